@@ -1,0 +1,1 @@
+//! covray-bsdf: scattering models in the local shading frame.

@@ -1,0 +1,2 @@
+//! covray-cli: render a scene description to EXR.
+fn main() {}

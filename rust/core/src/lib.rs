@@ -1,0 +1,1 @@
+//! covray-core: everything that renders.

@@ -1,0 +1,645 @@
+//! The scene description records. Conventions, stated once:
+//! - World space is right-handed, **Z up** (Blender's convention; the USD reader converts
+//!   Y-up stages), in scene units.
+//! - A 4×4 matrix is 16 numbers in **row-major** order for column vectors: the translation is
+//!   at indices 3, 7 and 11 (Blender's `matrix_world`, read row by row).
+//! - A camera looks down its local −Z with +Y up (USD / OpenGL).
+//! - Texture coordinates have v = 0 at the **bottom** row of an image (Blender, USD).
+//! - `roughness` is the artist's parameter; the GGX width is α = roughness² (Blender,
+//!   UsdPreviewSurface).
+//! - Colours are linear Rec.709 RGB.
+
+use serde::{Deserialize, Serialize};
+
+/// A complete scene.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SceneDesc {
+    /// The camera.
+    pub camera: CameraDesc,
+    /// Output resolution and pixel filter.
+    #[serde(default)]
+    pub film: FilmDesc,
+    /// Which light-transport algorithm and its settings.
+    #[serde(default)]
+    pub integrator: IntegratorDesc,
+    /// Sample count, sequence and seed.
+    #[serde(default)]
+    pub sampler: SamplerDesc,
+    /// Named textures that materials and lights refer to.
+    #[serde(default)]
+    pub textures: Vec<TextureDesc>,
+    /// Named materials.
+    #[serde(default)]
+    pub materials: Vec<MaterialDesc>,
+    /// Named triangle meshes, in object space.
+    #[serde(default)]
+    pub meshes: Vec<MeshDesc>,
+    /// Placements of meshes in the world; a mesh placed several times is stored once.
+    #[serde(default)]
+    pub instances: Vec<InstanceDesc>,
+    /// Light sources that are not emissive geometry.
+    #[serde(default)]
+    pub lights: Vec<LightDesc>,
+    /// What rays that leave the scene see.
+    #[serde(default)]
+    pub world: WorldDesc,
+}
+
+/// How a camera's field of view is measured.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FovAxis {
+    /// Along the image width.
+    X,
+    /// Along the image height.
+    Y,
+    /// Along the longer image side (Blender's sensor fit "Auto").
+    #[default]
+    Larger,
+    /// Along the shorter image side.
+    Smaller,
+}
+
+/// Where the camera is.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Placement {
+    /// Eye point, target point and up vector.
+    LookAt {
+        /// Eye position.
+        origin: [f32; 3],
+        /// Point looked at.
+        target: [f32; 3],
+        /// Up direction (need not be orthogonal to the view direction).
+        up: [f32; 3],
+    },
+    /// A world-from-camera matrix (row-major, column vectors).
+    Matrix([f32; 16]),
+}
+
+impl Default for Placement {
+    fn default() -> Self {
+        Placement::LookAt { origin: [0.0, -5.0, 1.0], target: [0.0, 0.0, 1.0], up: [0.0, 0.0, 1.0] }
+    }
+}
+
+/// A perspective camera with optional thin lens.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDesc {
+    /// Placement in the world.
+    #[serde(default)]
+    pub placement: Placement,
+    /// Full field of view in degrees, along `fov_axis`.
+    pub fov_deg: f32,
+    /// Which image side the field of view spans.
+    #[serde(default)]
+    pub fov_axis: FovAxis,
+    /// Film shift as a fraction of the `fov_axis` extent (Blender's shift_x, shift_y).
+    #[serde(default)]
+    pub shift: [f32; 2],
+    /// Thin-lens aperture radius in scene units; 0 is a pinhole.
+    #[serde(default)]
+    pub lens_radius: f32,
+    /// Distance to the plane in focus, in scene units (used when `lens_radius > 0`).
+    #[serde(default = "one")]
+    pub focus_distance: f32,
+    /// Near clip distance along the ray.
+    #[serde(default)]
+    pub near_clip: f32,
+    /// Far clip distance along the ray (absent = unbounded).
+    #[serde(default)]
+    pub far_clip: Option<f32>,
+}
+
+impl Default for CameraDesc {
+    fn default() -> Self {
+        CameraDesc {
+            placement: Placement::default(),
+            fov_deg: 40.0,
+            fov_axis: FovAxis::default(),
+            shift: [0.0; 2],
+            lens_radius: 0.0,
+            focus_distance: 1.0,
+            near_clip: 0.0,
+            far_clip: None,
+        }
+    }
+}
+
+/// The reconstruction filter of a pixel.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FilterDesc {
+    /// A box of half-width `radius` pixels (0.5 is one pixel wide).
+    Box {
+        /// Half-width in pixels.
+        #[serde(default = "half")]
+        radius: f32,
+    },
+    /// A truncated Gaussian of standard deviation `sigma` pixels, cut at `radius`.
+    Gaussian {
+        /// Truncation radius in pixels.
+        #[serde(default = "one_and_half")]
+        radius: f32,
+        /// Standard deviation in pixels.
+        #[serde(default = "half")]
+        sigma: f32,
+    },
+}
+
+impl Default for FilterDesc {
+    fn default() -> Self {
+        FilterDesc::Box { radius: 0.5 }
+    }
+}
+
+/// Resolution and pixel filter.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FilmDesc {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Pixel filter.
+    #[serde(default)]
+    pub filter: FilterDesc,
+    /// Optional render region `[x0, y0, x1, y1)` in pixels, row 0 at the top.
+    #[serde(default)]
+    pub crop: Option<[u32; 4]>,
+}
+
+impl Default for FilmDesc {
+    fn default() -> Self {
+        FilmDesc { width: 256, height: 256, filter: FilterDesc::default(), crop: None }
+    }
+}
+
+/// The light-transport algorithm.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorKind {
+    /// Unidirectional path tracing with next-event estimation and MIS.
+    #[default]
+    Pt,
+}
+
+/// Integrator settings.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorDesc {
+    /// Algorithm.
+    #[serde(default, rename = "type")]
+    pub kind: IntegratorKind,
+    /// Longest path in segments (1 = direct visibility of emitters only).
+    #[serde(default = "default_max_depth")]
+    pub max_depth: u32,
+    /// Depth from which Russian roulette may end paths.
+    #[serde(default = "default_rr_depth")]
+    pub rr_depth: u32,
+    /// Clamp on a sample's luminance (0 = off, the default: clamping biases).
+    #[serde(default)]
+    pub clamp: f32,
+}
+
+impl Default for IntegratorDesc {
+    fn default() -> Self {
+        IntegratorDesc {
+            kind: IntegratorKind::Pt,
+            max_depth: default_max_depth(),
+            rr_depth: default_rr_depth(),
+            clamp: 0.0,
+        }
+    }
+}
+
+/// The sample sequence.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SamplerKind {
+    /// Owen-scrambled Sobol (low discrepancy).
+    #[default]
+    Sobol,
+    /// Independent uniform random numbers.
+    Independent,
+}
+
+/// Sampling settings.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SamplerDesc {
+    /// Sequence.
+    #[serde(default, rename = "type")]
+    pub kind: SamplerKind,
+    /// Samples per pixel.
+    #[serde(default = "default_spp")]
+    pub spp: u32,
+    /// Seed; equal seeds give equal images whatever the thread count.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+impl Default for SamplerDesc {
+    fn default() -> Self {
+        SamplerDesc { kind: SamplerKind::Sobol, spp: default_spp(), seed: 0 }
+    }
+}
+
+/// How an image is decoded before any filtering.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ColorSpace {
+    /// sRGB-encoded colour: decoded with the sRGB EOTF (8-bit files are usually this).
+    #[default]
+    Srgb,
+    /// Already linear colour.
+    Linear,
+    /// Non-colour data (normal, roughness, height maps): used as stored.
+    Raw,
+}
+
+/// Texture lookup filter.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum TexFilter {
+    /// The texel under the lookup.
+    Nearest,
+    /// Bilinear interpolation of the four nearest texels.
+    #[default]
+    Bilinear,
+}
+
+/// What happens outside [0,1]².
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum WrapMode {
+    /// Tile.
+    #[default]
+    Repeat,
+    /// Extend the border texel.
+    Clamp,
+    /// Tile with every other copy mirrored.
+    Mirror,
+}
+
+/// Where an image's texels come from.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum ImageSource {
+    /// A file, relative to the scene file's folder unless absolute.
+    Path(String),
+    /// Texels in memory: row-major, row 0 at the top, `channels` floats per texel.
+    Inline {
+        /// Width in texels.
+        width: u32,
+        /// Height in texels.
+        height: u32,
+        /// Channels per texel (1, 3 or 4).
+        channels: u32,
+        /// The texel values, already in [0,1] encoded units for `srgb`, or linear.
+        data: Vec<f32>,
+    },
+}
+
+/// A named texture.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TextureDesc {
+    /// An image.
+    Image {
+        /// Name materials refer to.
+        name: String,
+        /// Texel source.
+        source: ImageSource,
+        /// Decoding.
+        #[serde(default)]
+        color_space: ColorSpace,
+        /// Lookup filter.
+        #[serde(default)]
+        filter: TexFilter,
+        /// Wrap mode.
+        #[serde(default)]
+        wrap: WrapMode,
+        /// uv scale applied before lookup.
+        #[serde(default = "unit2")]
+        uv_scale: [f32; 2],
+        /// uv offset applied after scaling.
+        #[serde(default)]
+        uv_offset: [f32; 2],
+    },
+    /// A procedural checkerboard of `checks` × `checks` squares per uv unit.
+    Checker {
+        /// Name materials refer to.
+        name: String,
+        /// Colour of the square containing uv (0,0).
+        color0: [f32; 3],
+        /// The other colour.
+        color1: [f32; 3],
+        /// Squares per uv unit along u and v.
+        checks: [f32; 2],
+    },
+}
+
+impl TextureDesc {
+    /// The texture's name.
+    pub fn name(&self) -> &str {
+        match self {
+            TextureDesc::Image { name, .. } | TextureDesc::Checker { name, .. } => name,
+        }
+    }
+}
+
+/// A colour-valued material input: a constant or a texture.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum ColorInput {
+    /// Grey constant.
+    Grey(f32),
+    /// RGB constant.
+    Rgb([f32; 3]),
+    /// A texture, optionally scaled.
+    Texture {
+        /// Texture name.
+        texture: String,
+        /// Multiplier.
+        #[serde(default = "unit3")]
+        scale: [f32; 3],
+    },
+}
+
+/// A scalar material input: a constant or one channel of a texture.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum FloatInput {
+    /// Constant.
+    Value(f32),
+    /// A texture channel, optionally scaled.
+    Texture {
+        /// Texture name.
+        texture: String,
+        /// Channel index (0 = R).
+        #[serde(default)]
+        channel: u32,
+        /// Multiplier.
+        #[serde(default = "one")]
+        scale: f32,
+    },
+}
+
+/// Conductor Fresnel parameters.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum ConductorFresnel {
+    /// Schlick's approximation with normal-incidence reflectance `f0` (1 = perfect mirror).
+    Schlick(ColorInput),
+    /// Complex index of refraction η + ik per channel (exact conductor Fresnel).
+    Complex {
+        /// Real part.
+        eta: [f32; 3],
+        /// Imaginary part (absorption).
+        k: [f32; 3],
+    },
+}
+
+/// The scattering model of a material.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum BsdfDesc {
+    /// Lambertian reflection.
+    Diffuse {
+        /// Albedo.
+        reflectance: ColorInput,
+    },
+    /// A metal: GGX microfacets, smooth when roughness is 0.
+    Conductor {
+        /// Artist roughness (α = roughness²).
+        #[serde(default)]
+        roughness: FloatInput,
+        /// Anisotropy in [0, 1): α_u = α / (1 − 0.9 a)^½, α_v = α (1 − 0.9 a)^½.
+        #[serde(default)]
+        anisotropy: f32,
+        /// Fresnel model.
+        fresnel: ConductorFresnel,
+    },
+    /// Glass-like reflection and refraction, smooth when roughness is 0.
+    Dielectric {
+        /// Artist roughness (α = roughness²).
+        #[serde(default)]
+        roughness: FloatInput,
+        /// Interior index of refraction (exterior is 1).
+        #[serde(default = "default_ior")]
+        ior: f32,
+        /// Multiplier on transmitted light.
+        #[serde(default = "white")]
+        transmittance: ColorInput,
+    },
+    /// The layered model that Blender's Principled BSDF and UsdPreviewSurface map onto: a
+    /// diffuse base under a dielectric GGX specular layer, blended with a metal by `metallic`
+    /// and with a rough glass by `transmission`.
+    Principled {
+        /// Base colour (diffuse albedo; metal F0).
+        base_color: ColorInput,
+        /// Metal weight in [0, 1].
+        #[serde(default)]
+        metallic: FloatInput,
+        /// Artist roughness (α = roughness²).
+        #[serde(default = "half_input")]
+        roughness: FloatInput,
+        /// Index of refraction of the specular layer.
+        #[serde(default = "default_ior")]
+        ior: f32,
+        /// Scale of the dielectric F0 (Blender's Specular IOR Level; 0.5 keeps the IOR's F0).
+        #[serde(default = "half")]
+        specular: f32,
+        /// Tints dielectric specular towards the base colour (0 = white).
+        #[serde(default)]
+        specular_tint: f32,
+        /// Glass weight in [0, 1].
+        #[serde(default)]
+        transmission: FloatInput,
+    },
+}
+
+/// A named material.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialDesc {
+    /// Name instances refer to.
+    pub name: String,
+    /// Scattering.
+    pub bsdf: BsdfDesc,
+    /// Emitted radiance (linear RGB, multiplied by `emission_strength`); absent = not emissive.
+    #[serde(default)]
+    pub emission: Option<ColorInput>,
+    /// Emission multiplier.
+    #[serde(default = "one")]
+    pub emission_strength: f32,
+    /// Emit from both faces (Blender's behaviour) rather than only the front face.
+    #[serde(default)]
+    pub emission_two_sided: bool,
+    /// Shade back faces like front faces (no effect on transmissive lobes).
+    #[serde(default = "yes")]
+    pub two_sided: bool,
+}
+
+/// A triangle mesh in object space.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MeshDesc {
+    /// Name instances refer to.
+    pub name: String,
+    /// Vertex positions, xyz per vertex.
+    pub positions: Vec<f32>,
+    /// Triangle corner indices, three per triangle.
+    pub indices: Vec<u32>,
+    /// Optional per-vertex shading normals, xyz per vertex.
+    #[serde(default)]
+    pub normals: Option<Vec<f32>>,
+    /// Optional per-vertex texture coordinates, uv per vertex.
+    #[serde(default)]
+    pub uvs: Option<Vec<f32>>,
+    /// Optional per-vertex tangents, xyzw per vertex (w = bitangent sign, MikkTSpace).
+    #[serde(default)]
+    pub tangents: Option<Vec<f32>>,
+    /// Optional per-triangle index into the instance's material list.
+    #[serde(default)]
+    pub face_materials: Option<Vec<u32>>,
+}
+
+impl MeshDesc {
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len() / 3
+    }
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+}
+
+/// One placement of a mesh.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct InstanceDesc {
+    /// Optional name for messages (an object or prim path).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Mesh name.
+    pub mesh: String,
+    /// Material names, indexed by the mesh's `face_materials` (one entry when absent).
+    pub materials: Vec<String>,
+    /// World-from-object matrix (row-major, column vectors).
+    #[serde(default = "identity16")]
+    pub world_from_object: [f32; 16],
+}
+
+/// A light that is not emissive geometry. Radiometric quantities are linear RGB, in W-like
+/// units consistent with the scene's radiance scale.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LightDesc {
+    /// An isotropic point source of radiant intensity `intensity` (W/sr).
+    Point {
+        /// Position.
+        position: [f32; 3],
+        /// Radiant intensity.
+        intensity: [f32; 3],
+    },
+    /// A point source restricted to a cone, with a smooth falloff (pbrt-v4 `SpotLight`).
+    Spot {
+        /// Position.
+        position: [f32; 3],
+        /// Axis of the cone.
+        direction: [f32; 3],
+        /// Radiant intensity on the axis.
+        intensity: [f32; 3],
+        /// Full cone angle in degrees.
+        cone_angle_deg: f32,
+        /// Width of the falloff at the cone edge, in degrees.
+        #[serde(default)]
+        cone_delta_deg: f32,
+    },
+    /// A light at infinity (sun), delta when `angle_deg` is 0.
+    Distant {
+        /// Direction the light travels (from the light into the scene).
+        direction: [f32; 3],
+        /// Irradiance on a surface facing the light (W/m²).
+        irradiance: [f32; 3],
+    },
+}
+
+/// The environment: what a ray that leaves the scene sees.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum WorldDesc {
+    /// Black.
+    #[default]
+    None,
+    /// Uniform radiance from every direction.
+    Constant {
+        /// Radiance.
+        radiance: [f32; 3],
+    },
+    /// A lat-long (equirectangular) image, importance sampled. Oriented as Blender's
+    /// Environment Texture: the top row is +Z, the image centre looks along +X, and u grows
+    /// clockwise seen from above (towards −Y).
+    Environment {
+        /// Texture name (an image texture, linear).
+        texture: String,
+        /// Radiance multiplier.
+        #[serde(default = "one")]
+        strength: f32,
+        /// Rotation about +Z in degrees.
+        #[serde(default)]
+        rotation_deg: f32,
+    },
+}
+
+fn one() -> f32 {
+    1.0
+}
+fn half() -> f32 {
+    0.5
+}
+fn one_and_half() -> f32 {
+    1.5
+}
+fn yes() -> bool {
+    true
+}
+fn unit2() -> [f32; 2] {
+    [1.0; 2]
+}
+fn unit3() -> [f32; 3] {
+    [1.0; 3]
+}
+fn white() -> ColorInput {
+    ColorInput::Grey(1.0)
+}
+fn half_input() -> FloatInput {
+    FloatInput::Value(0.5)
+}
+fn default_ior() -> f32 {
+    1.5
+}
+fn default_max_depth() -> u32 {
+    8
+}
+fn default_rr_depth() -> u32 {
+    5
+}
+fn default_spp() -> u32 {
+    16
+}
+/// The identity matrix in the row-major layout.
+pub fn identity16() -> [f32; 16] {
+    [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+}
+
+impl Default for FloatInput {
+    fn default() -> Self {
+        FloatInput::Value(0.0)
+    }
+}

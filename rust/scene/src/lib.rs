@@ -1,0 +1,14 @@
+//! covray-scene: the scene description IR.
+//!
+//! A [`SceneDesc`] is plain data (arrays and records, no behaviour). Every front end — JSON
+//! files, the Python API, the Blender exporter, the USD reader — produces one; the renderer
+//! builds from it. Validation happens once, here, and every message names the offending
+//! element by its JSON pointer and, where it has one, its name.
+
+mod desc;
+mod io;
+mod validate;
+
+pub use desc::*;
+pub use io::{LoadError, from_json_str, load_json, to_json_string};
+pub use validate::{Diagnostic, Report, Severity, validate};

@@ -1,0 +1,613 @@
+//! One validation pass over a [`SceneDesc`], before anything is built.
+//!
+//! Every problem is reported with its JSON pointer (`/meshes/2/indices/17`) and, where the
+//! element has one, its name, so a user can find it in the file or in the DCC that wrote it.
+//! Errors make the scene unrenderable; warnings describe what the build will drop or fix.
+
+use crate::*;
+use std::collections::HashMap;
+use std::fmt;
+
+/// How bad a finding is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Severity {
+    /// The build will work around it (and say so).
+    Warning,
+    /// The scene cannot be rendered as described.
+    Error,
+}
+
+/// One finding.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diagnostic {
+    /// Warning or error.
+    pub severity: Severity,
+    /// JSON pointer of the offending element.
+    pub at: String,
+    /// What is wrong, naming the element.
+    pub message: String,
+}
+
+/// All findings of one validation pass.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Report {
+    /// Findings in scene order.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+impl Report {
+    /// True when at least one finding is an error.
+    pub fn has_errors(&self) -> bool {
+        self.diagnostics.iter().any(|d| d.severity == Severity::Error)
+    }
+    /// The errors only.
+    pub fn errors(&self) -> impl Iterator<Item = &Diagnostic> {
+        self.diagnostics.iter().filter(|d| d.severity == Severity::Error)
+    }
+    /// The warnings only.
+    pub fn warnings(&self) -> impl Iterator<Item = &Diagnostic> {
+        self.diagnostics.iter().filter(|d| d.severity == Severity::Warning)
+    }
+    fn error(&mut self, at: String, message: String) {
+        self.diagnostics.push(Diagnostic { severity: Severity::Error, at, message });
+    }
+    fn warn(&mut self, at: String, message: String) {
+        self.diagnostics.push(Diagnostic { severity: Severity::Warning, at, message });
+    }
+}
+
+impl fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = match self.severity {
+            Severity::Warning => "warning",
+            Severity::Error => "error",
+        };
+        write!(f, "{s}: {}: {}", self.at, self.message)
+    }
+}
+
+impl fmt::Display for Report {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for d in &self.diagnostics {
+            writeln!(f, "{d}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Checks a scene; see the module docs.
+pub fn validate(desc: &SceneDesc) -> Report {
+    let mut r = Report::default();
+    check_camera(&desc.camera, &mut r);
+    check_film(&desc.film, &mut r);
+    if desc.sampler.spp == 0 {
+        r.error("/sampler/spp".into(), "samples per pixel must be at least 1".into());
+    }
+    if desc.integrator.max_depth == 0 {
+        r.error("/integrator/max_depth".into(), "max_depth must be at least 1".into());
+    }
+    let textures = unique_names(desc.textures.iter().map(|t| t.name()), "/textures", &mut r);
+    for (i, t) in desc.textures.iter().enumerate() {
+        check_texture(t, &format!("/textures/{i}"), &mut r);
+    }
+    let materials = unique_names(desc.materials.iter().map(|m| m.name.as_str()), "/materials", &mut r);
+    for (i, m) in desc.materials.iter().enumerate() {
+        check_material(m, &format!("/materials/{i}"), &textures, &mut r);
+    }
+    let meshes = unique_names(desc.meshes.iter().map(|m| m.name.as_str()), "/meshes", &mut r);
+    for (i, m) in desc.meshes.iter().enumerate() {
+        check_mesh(m, &format!("/meshes/{i}"), &mut r);
+    }
+    for (i, inst) in desc.instances.iter().enumerate() {
+        check_instance(desc, inst, &format!("/instances/{i}"), &meshes, &materials, &mut r);
+    }
+    for (i, l) in desc.lights.iter().enumerate() {
+        check_light(l, &format!("/lights/{i}"), &mut r);
+    }
+    check_world(&desc.world, &textures, &mut r);
+    r
+}
+
+fn finite(v: &[f32]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn non_negative(v: &[f32]) -> bool {
+    v.iter().all(|x| x.is_finite() && *x >= 0.0)
+}
+
+fn unique_names<'a>(
+    names: impl Iterator<Item = &'a str>,
+    at: &str,
+    r: &mut Report,
+) -> HashMap<&'a str, usize> {
+    let mut map = HashMap::new();
+    for (i, n) in names.enumerate() {
+        if n.is_empty() {
+            r.error(format!("{at}/{i}/name"), "name must not be empty".into());
+        } else if let Some(first) = map.insert(n, i) {
+            r.error(format!("{at}/{i}/name"), format!("name `{n}` is also used by {at}/{first}"));
+        }
+    }
+    map
+}
+
+fn check_camera(c: &CameraDesc, r: &mut Report) {
+    if !(c.fov_deg > 0.0 && c.fov_deg < 180.0) {
+        r.error("/camera/fov_deg".into(), format!("field of view {} must be in (0, 180) degrees", c.fov_deg));
+    }
+    if !(c.lens_radius >= 0.0 && c.lens_radius.is_finite()) {
+        r.error("/camera/lens_radius".into(), "lens radius must be finite and >= 0".into());
+    }
+    if c.lens_radius > 0.0 && !(c.focus_distance > 0.0 && c.focus_distance.is_finite()) {
+        r.error("/camera/focus_distance".into(), "focus distance must be finite and > 0".into());
+    }
+    if !finite(&c.shift) {
+        r.error("/camera/shift".into(), "shift must be finite".into());
+    }
+    if c.far_clip.is_some_and(|f| !(f > c.near_clip)) || !(c.near_clip >= 0.0) {
+        r.error("/camera/near_clip".into(), "need 0 <= near_clip < far_clip".into());
+    }
+    match &c.placement {
+        Placement::LookAt { origin, target, up } => {
+            let d: Vec<f32> = (0..3).map(|k| target[k] - origin[k]).collect();
+            let len2: f32 = d.iter().map(|x| x * x).sum();
+            let cross =
+                [d[1] * up[2] - d[2] * up[1], d[2] * up[0] - d[0] * up[2], d[0] * up[1] - d[1] * up[0]];
+            let c2: f32 = cross.iter().map(|x| x * x).sum();
+            if !finite(origin) || !finite(target) || !finite(up) {
+                r.error("/camera/placement".into(), "look_at vectors must be finite".into());
+            } else if !(len2 > 0.0) {
+                r.error("/camera/placement".into(), "look_at origin and target coincide".into());
+            } else if !(c2 > 1e-12 * len2) {
+                r.error(
+                    "/camera/placement".into(),
+                    "look_at up vector is parallel to the view direction".into(),
+                );
+            }
+        }
+        Placement::Matrix(m) => check_matrix(m, "/camera/placement", r),
+    }
+}
+
+fn check_matrix(m: &[f32; 16], at: &str, r: &mut Report) {
+    if !finite(m) {
+        r.error(at.into(), "matrix has non-finite entries".into());
+        return;
+    }
+    let a = |i: usize, j: usize| m[i * 4 + j] as f64;
+    let det = a(0, 0) * (a(1, 1) * a(2, 2) - a(1, 2) * a(2, 1))
+        - a(0, 1) * (a(1, 0) * a(2, 2) - a(1, 2) * a(2, 0))
+        + a(0, 2) * (a(1, 0) * a(2, 1) - a(1, 1) * a(2, 0));
+    if det.abs() < 1e-30 {
+        r.error(at.into(), "matrix is singular (a zero scale flattens the object)".into());
+    }
+    if m[12] != 0.0 || m[13] != 0.0 || m[14] != 0.0 || m[15] != 1.0 {
+        r.error(
+            at.into(),
+            "matrix must be affine: last row must be [0, 0, 0, 1] (row-major, column vectors)".into(),
+        );
+    }
+}
+
+fn check_film(f: &FilmDesc, r: &mut Report) {
+    const MAX: u32 = 1 << 16;
+    if f.width == 0 || f.height == 0 || f.width > MAX || f.height > MAX {
+        r.error("/film".into(), format!("resolution {}x{} must be between 1 and {MAX}", f.width, f.height));
+    }
+    if let Some([x0, y0, x1, y1]) = f.crop
+        && (x0 >= x1 || y0 >= y1 || x1 > f.width || y1 > f.height)
+    {
+        r.error(
+            "/film/crop".into(),
+            format!("crop [{x0}, {y0}, {x1}, {y1}) is empty or outside the {}x{} image", f.width, f.height),
+        );
+    }
+    match f.filter {
+        FilterDesc::Box { radius } if !(radius > 0.0 && radius <= 8.0) => {
+            r.error("/film/filter/radius".into(), "box radius must be in (0, 8] pixels".into())
+        }
+        FilterDesc::Gaussian { radius, sigma } if !(radius > 0.0 && radius <= 8.0 && sigma > 0.0) => {
+            r.error("/film/filter".into(), "gaussian needs radius in (0, 8] and sigma > 0".into())
+        }
+        _ => {}
+    }
+}
+
+fn check_texture(t: &TextureDesc, at: &str, r: &mut Report) {
+    match t {
+        TextureDesc::Image { name, source, uv_scale, uv_offset, .. } => {
+            if let ImageSource::Inline { width, height, channels, data } = source {
+                if *width == 0 || *height == 0 {
+                    r.error(format!("{at}/source"), format!("texture `{name}` has zero size"));
+                } else if ![1, 3, 4].contains(channels) {
+                    r.error(
+                        format!("{at}/source/channels"),
+                        format!("texture `{name}`: channels must be 1, 3 or 4"),
+                    );
+                } else if data.len() != (*width as usize) * (*height as usize) * (*channels as usize) {
+                    r.error(
+                        format!("{at}/source/data"),
+                        format!(
+                            "texture `{name}`: expected {}x{}x{} values, got {}",
+                            width,
+                            height,
+                            channels,
+                            data.len()
+                        ),
+                    );
+                } else if !finite(data) {
+                    r.warn(
+                        format!("{at}/source/data"),
+                        format!("texture `{name}` has NaN/Inf texels; they will read as 0"),
+                    );
+                }
+            }
+            if !finite(uv_scale) || !finite(uv_offset) {
+                r.error(at.into(), format!("texture `{name}`: uv transform must be finite"));
+            }
+        }
+        TextureDesc::Checker { name, color0, color1, checks } => {
+            if !finite(color0) || !finite(color1) || !finite(checks) {
+                r.error(at.into(), format!("checker `{name}` has non-finite values"));
+            }
+        }
+    }
+}
+
+fn check_color(c: &ColorInput, at: &str, textures: &HashMap<&str, usize>, r: &mut Report) {
+    match c {
+        ColorInput::Grey(v) if !(v.is_finite() && *v >= 0.0) => {
+            r.error(at.into(), format!("value {v} must be finite and >= 0"))
+        }
+        ColorInput::Rgb(v) if !non_negative(v) => {
+            r.error(at.into(), format!("colour {v:?} must be finite and >= 0"))
+        }
+        ColorInput::Texture { texture, scale } => {
+            if !textures.contains_key(texture.as_str()) {
+                r.error(at.into(), format!("unknown texture `{texture}`"));
+            }
+            if !finite(scale) {
+                r.error(format!("{at}/scale"), "scale must be finite".into());
+            }
+        }
+        _ => {}
+    }
+}
+
+fn check_float(f: &FloatInput, at: &str, range: (f32, f32), textures: &HashMap<&str, usize>, r: &mut Report) {
+    match f {
+        FloatInput::Value(v) if !(*v >= range.0 && *v <= range.1) => {
+            r.error(at.into(), format!("value {v} must be in [{}, {}]", range.0, range.1))
+        }
+        FloatInput::Texture { texture, channel, scale } => {
+            if !textures.contains_key(texture.as_str()) {
+                r.error(at.into(), format!("unknown texture `{texture}`"));
+            }
+            if *channel > 3 || !scale.is_finite() {
+                r.error(at.into(), "channel must be 0..3 and scale finite".into());
+            }
+        }
+        _ => {}
+    }
+}
+
+fn check_material(m: &MaterialDesc, at: &str, tex: &HashMap<&str, usize>, r: &mut Report) {
+    let b = format!("{at}/bsdf");
+    match &m.bsdf {
+        BsdfDesc::Diffuse { reflectance } => check_color(reflectance, &format!("{b}/reflectance"), tex, r),
+        BsdfDesc::Conductor { roughness, anisotropy, fresnel } => {
+            check_float(roughness, &format!("{b}/roughness"), (0.0, 1.0), tex, r);
+            if !(0.0..1.0).contains(anisotropy) {
+                r.error(format!("{b}/anisotropy"), "anisotropy must be in [0, 1)".into());
+            }
+            match fresnel {
+                ConductorFresnel::Schlick(f0) => check_color(f0, &format!("{b}/fresnel/schlick"), tex, r),
+                ConductorFresnel::Complex { eta, k } => {
+                    if !(eta.iter().all(|x| *x > 0.0 && x.is_finite()) && non_negative(k)) {
+                        r.error(format!("{b}/fresnel/complex"), "need eta > 0 and k >= 0".into());
+                    }
+                }
+            }
+        }
+        BsdfDesc::Dielectric { roughness, ior, transmittance } => {
+            check_float(roughness, &format!("{b}/roughness"), (0.0, 1.0), tex, r);
+            check_ior(*ior, &format!("{b}/ior"), r);
+            check_color(transmittance, &format!("{b}/transmittance"), tex, r);
+        }
+        BsdfDesc::Principled {
+            base_color,
+            metallic,
+            roughness,
+            ior,
+            specular,
+            specular_tint,
+            transmission,
+        } => {
+            check_color(base_color, &format!("{b}/base_color"), tex, r);
+            check_float(metallic, &format!("{b}/metallic"), (0.0, 1.0), tex, r);
+            check_float(roughness, &format!("{b}/roughness"), (0.0, 1.0), tex, r);
+            check_float(transmission, &format!("{b}/transmission"), (0.0, 1.0), tex, r);
+            check_ior(*ior, &format!("{b}/ior"), r);
+            if !(*specular >= 0.0 && specular.is_finite()) || !(0.0..=1.0).contains(specular_tint) {
+                r.error(b.clone(), "need specular >= 0 and specular_tint in [0, 1]".into());
+            }
+        }
+    }
+    if let Some(e) = &m.emission {
+        check_color(e, &format!("{at}/emission"), tex, r);
+    }
+    if !(m.emission_strength >= 0.0 && m.emission_strength.is_finite()) {
+        r.error(format!("{at}/emission_strength"), "must be finite and >= 0".into());
+    }
+}
+
+fn check_ior(ior: f32, at: &str, r: &mut Report) {
+    if !(ior > 0.0 && ior.is_finite()) {
+        r.error(at.into(), format!("index of refraction {ior} must be finite and > 0"));
+    }
+}
+
+fn check_mesh(m: &MeshDesc, at: &str, r: &mut Report) {
+    let name = &m.name;
+    let nv = m.vertex_count();
+    if m.positions.len() % 3 != 0 {
+        r.error(
+            format!("{at}/positions"),
+            format!("mesh `{name}`: positions length {} is not a multiple of 3", m.positions.len()),
+        );
+        return;
+    }
+    if m.indices.len() % 3 != 0 || m.indices.is_empty() {
+        r.error(
+            format!("{at}/indices"),
+            format!("mesh `{name}`: needs a non-zero multiple of 3 indices, got {}", m.indices.len()),
+        );
+        return;
+    }
+    if let Some((i, &bad)) = m.indices.iter().enumerate().find(|(_, ix)| **ix as usize >= nv) {
+        r.error(
+            format!("{at}/indices/{i}"),
+            format!("mesh `{name}`: index {bad} out of range (mesh has {nv} vertices)"),
+        );
+        return;
+    }
+    if let Some(i) = m.positions.iter().position(|x| !x.is_finite()) {
+        r.error(
+            format!("{at}/positions/{i}"),
+            format!("mesh `{name}`: vertex {} has a NaN or infinite coordinate", i / 3),
+        );
+    }
+    let attr = |len: Option<usize>, per: usize, field: &str, r: &mut Report| {
+        if let Some(len) = len
+            && len != nv * per
+        {
+            r.error(
+                format!("{at}/{field}"),
+                format!("mesh `{name}`: {field} has {len} values, expected {} ({per} per vertex)", nv * per),
+            );
+        }
+    };
+    attr(m.normals.as_ref().map(Vec::len), 3, "normals", r);
+    attr(m.uvs.as_ref().map(Vec::len), 2, "uvs", r);
+    attr(m.tangents.as_ref().map(Vec::len), 4, "tangents", r);
+    for (field, v) in [("normals", &m.normals), ("uvs", &m.uvs), ("tangents", &m.tangents)] {
+        if v.as_ref().is_some_and(|v| !finite(v)) {
+            r.warn(
+                format!("{at}/{field}"),
+                format!(
+                    "mesh `{name}`: {field} contain NaN/Inf; affected vertices fall back to geometric values"
+                ),
+            );
+        }
+    }
+    if let Some(fm) = &m.face_materials
+        && fm.len() != m.triangle_count()
+    {
+        r.error(
+            format!("{at}/face_materials"),
+            format!("mesh `{name}`: {} face materials for {} triangles", fm.len(), m.triangle_count()),
+        );
+    }
+    let degenerate = degenerate_triangles(m);
+    if degenerate > 0 {
+        r.warn(
+            at.into(),
+            format!(
+                "mesh `{name}`: {degenerate} degenerate (zero-area or non-finite) triangle(s) will be dropped"
+            ),
+        );
+    }
+}
+
+/// Counts triangles with zero area or non-finite corners (the build drops them).
+pub fn degenerate_triangles(m: &MeshDesc) -> usize {
+    m.indices.chunks_exact(3).filter(|t| is_degenerate(m, t)).count()
+}
+
+/// True when a triangle has (relatively) zero area or a non-finite corner.
+pub fn is_degenerate(m: &MeshDesc, tri: &[u32]) -> bool {
+    let p = |i: u32| {
+        let i = i as usize * 3;
+        [m.positions[i] as f64, m.positions[i + 1] as f64, m.positions[i + 2] as f64]
+    };
+    let (a, b, c) = (p(tri[0]), p(tri[1]), p(tri[2]));
+    let e1 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let e2 = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+    let cr = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
+    let area2: f64 = cr.iter().map(|x| x * x).sum();
+    let l1: f64 = e1.iter().map(|x| x * x).sum();
+    let l2: f64 = e2.iter().map(|x| x * x).sum();
+    let scale = l1.max(l2);
+    !(area2.is_finite() && scale.is_finite()) || area2 <= 1e-24 * scale * scale || scale == 0.0
+}
+
+fn check_instance(
+    desc: &SceneDesc,
+    inst: &InstanceDesc,
+    at: &str,
+    meshes: &HashMap<&str, usize>,
+    materials: &HashMap<&str, usize>,
+    r: &mut Report,
+) {
+    let label = inst.name.as_deref().unwrap_or(&inst.mesh);
+    let Some(&mi) = meshes.get(inst.mesh.as_str()) else {
+        r.error(format!("{at}/mesh"), format!("instance `{label}`: unknown mesh `{}`", inst.mesh));
+        return;
+    };
+    if inst.materials.is_empty() {
+        r.error(format!("{at}/materials"), format!("instance `{label}`: needs at least one material"));
+    }
+    for (k, m) in inst.materials.iter().enumerate() {
+        if !materials.contains_key(m.as_str()) {
+            r.error(format!("{at}/materials/{k}"), format!("instance `{label}`: unknown material `{m}`"));
+        }
+    }
+    if let Some(fm) = &desc.meshes[mi].face_materials
+        && let Some(&max) = fm.iter().max()
+        && max as usize >= inst.materials.len()
+    {
+        r.error(
+            format!("{at}/materials"),
+            format!(
+                "instance `{label}`: mesh `{}` uses material slot {max} but only {} given",
+                inst.mesh,
+                inst.materials.len()
+            ),
+        );
+    }
+    check_matrix(&inst.world_from_object, &format!("{at}/world_from_object"), r);
+}
+
+fn check_light(l: &LightDesc, at: &str, r: &mut Report) {
+    let ok = match l {
+        LightDesc::Point { position, intensity } => finite(position) && non_negative(intensity),
+        LightDesc::Spot { position, direction, intensity, cone_angle_deg, cone_delta_deg } => {
+            if !(*cone_angle_deg > 0.0 && *cone_angle_deg <= 180.0 && *cone_delta_deg >= 0.0) {
+                r.error(
+                    at.into(),
+                    "spot light: cone_angle_deg must be in (0, 180] and cone_delta_deg >= 0".into(),
+                );
+            }
+            finite(position) && non_negative(intensity) && nonzero(direction)
+        }
+        LightDesc::Distant { direction, irradiance } => non_negative(irradiance) && nonzero(direction),
+    };
+    if !ok {
+        r.error(at.into(), "light has non-finite or negative values, or a zero direction".into());
+    }
+}
+
+fn nonzero(v: &[f32; 3]) -> bool {
+    finite(v) && v.iter().any(|x| *x != 0.0)
+}
+
+fn check_world(w: &WorldDesc, textures: &HashMap<&str, usize>, r: &mut Report) {
+    match w {
+        WorldDesc::Constant { radiance } if !non_negative(radiance) => {
+            r.error("/world/radiance".into(), "radiance must be finite and >= 0".into())
+        }
+        WorldDesc::Environment { texture, strength, rotation_deg } => {
+            if !textures.contains_key(texture.as_str()) {
+                r.error("/world/texture".into(), format!("unknown texture `{texture}`"));
+            }
+            if !(*strength >= 0.0 && strength.is_finite() && rotation_deg.is_finite()) {
+                r.error("/world".into(), "strength must be >= 0 and rotation finite".into());
+            }
+        }
+        _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene() -> SceneDesc {
+        crate::from_json_str(
+            r#"{
+            "camera": {"fov_deg": 45},
+            "materials": [{"name": "m", "bsdf": {"type": "diffuse", "reflectance": [0.5, 0.5, 0.5]}}],
+            "meshes": [{"name": "quad", "positions": [0,0,0, 1,0,0, 1,1,0, 0,1,0], "indices": [0,1,2, 0,2,3]}],
+            "instances": [{"mesh": "quad", "materials": ["m"]}]
+        }"#,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn clean_scene_has_no_findings() {
+        assert!(validate(&scene()).diagnostics.is_empty());
+    }
+
+    #[test]
+    fn nan_vertex_is_an_error_naming_the_mesh() {
+        let mut s = scene();
+        s.meshes[0].positions[4] = f32::NAN;
+        let rep = validate(&s);
+        assert!(rep.has_errors());
+        let e = rep.errors().next().unwrap();
+        assert_eq!(e.at, "/meshes/0/positions/4");
+        assert!(e.message.contains("`quad`") && e.message.contains("vertex 1"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_index_is_an_error() {
+        let mut s = scene();
+        s.meshes[0].indices[5] = 99;
+        let rep = validate(&s);
+        assert!(rep.errors().any(|e| e.at == "/meshes/0/indices/5" && e.message.contains("99")));
+    }
+
+    #[test]
+    fn degenerate_triangle_is_a_warning() {
+        let mut s = scene();
+        s.meshes[0].indices.extend([0, 1, 1]);
+        let rep = validate(&s);
+        assert!(!rep.has_errors());
+        assert!(rep.warnings().any(|w| w.message.contains("1 degenerate")));
+    }
+
+    #[test]
+    fn dangling_references_are_errors() {
+        let mut s = scene();
+        s.instances[0].materials[0] = "nope".into();
+        s.instances.push(InstanceDesc {
+            name: Some("/World/Obj".into()),
+            mesh: "gone".into(),
+            materials: vec!["m".into()],
+            world_from_object: identity16(),
+        });
+        let rep = validate(&s);
+        let msgs: Vec<String> = rep.errors().map(|e| e.to_string()).collect();
+        assert!(msgs.iter().any(|m| m.contains("unknown material `nope`")), "{msgs:?}");
+        assert!(
+            msgs.iter().any(|m| m.contains("/World/Obj") && m.contains("unknown mesh `gone`")),
+            "{msgs:?}"
+        );
+    }
+
+    #[test]
+    fn singular_transform_and_bad_ranges_are_errors() {
+        let mut s = scene();
+        s.instances[0].world_from_object[0] = 0.0;
+        s.materials[0].bsdf = BsdfDesc::Conductor {
+            roughness: FloatInput::Value(1.5),
+            anisotropy: 0.0,
+            fresnel: ConductorFresnel::Schlick(ColorInput::Grey(1.0)),
+        };
+        s.camera.fov_deg = 0.0;
+        let rep = validate(&s);
+        let at: Vec<&str> = rep.errors().map(|e| e.at.as_str()).collect();
+        assert!(at.contains(&"/instances/0/world_from_object"), "{at:?}");
+        assert!(at.contains(&"/materials/0/bsdf/roughness"), "{at:?}");
+        assert!(at.contains(&"/camera/fov_deg"), "{at:?}");
+    }
+
+    #[test]
+    fn duplicate_names_are_errors() {
+        let mut s = scene();
+        s.materials.push(s.materials[0].clone());
+        assert!(validate(&s).errors().any(|e| e.at == "/materials/1/name"));
+    }
+}

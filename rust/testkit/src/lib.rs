@@ -1,0 +1,1 @@
+//! covray-testkit: statistical test machinery shared by covray test suites.
