@@ -329,7 +329,8 @@ fn check_material(m: &MaterialDesc, at: &str, tex: &HashMap<&str, usize>, r: &mu
             check_float(roughness, &format!("{b}/roughness"), (0.0, 1.0), tex, r);
             check_float(transmission, &format!("{b}/transmission"), (0.0, 1.0), tex, r);
             check_ior(*ior, &format!("{b}/ior"), r);
-            if !(*specular >= 0.0 && specular.is_finite()) || !(0.0..=1.0).contains(specular_tint) {
+            let specular_ok = *specular >= 0.0 && specular.is_finite();
+            if !specular_ok || !(0.0..=1.0).contains(specular_tint) {
                 r.error(b.clone(), "need specular >= 0 and specular_tint in [0, 1]".into());
             }
         }
@@ -351,14 +352,14 @@ fn check_ior(ior: f32, at: &str, r: &mut Report) {
 fn check_mesh(m: &MeshDesc, at: &str, r: &mut Report) {
     let name = &m.name;
     let nv = m.vertex_count();
-    if m.positions.len() % 3 != 0 {
+    if !m.positions.len().is_multiple_of(3) {
         r.error(
             format!("{at}/positions"),
             format!("mesh `{name}`: positions length {} is not a multiple of 3", m.positions.len()),
         );
         return;
     }
-    if m.indices.len() % 3 != 0 || m.indices.is_empty() {
+    if !m.indices.len().is_multiple_of(3) || m.indices.is_empty() {
         r.error(
             format!("{at}/indices"),
             format!("mesh `{name}`: needs a non-zero multiple of 3 indices, got {}", m.indices.len()),
