@@ -23,10 +23,20 @@
 //! - The world-space [`Bsdf`] wrapper owns the two corrections that need the geometric normal
 //!   (light-leak guard and the shading-normal adjoint), so models never see it.
 
+pub mod conductor;
+pub mod dielectric;
+pub mod diffuse;
 pub mod fresnel;
 pub mod microfacet;
+pub mod principled;
+mod world;
 
+pub use conductor::{Conductor, ConductorFresnel};
+pub use dielectric::Dielectric;
+pub use diffuse::Diffuse;
 pub use microfacet::TrowbridgeReitz;
+pub use principled::{Principled, PrincipledParams};
+pub use world::{Bsdf, WorldSample};
 
 use covray_math::{Rgb, Vec2, Vec3A};
 use std::ops::{BitAnd, BitOr, BitOrAssign};
@@ -161,7 +171,7 @@ pub struct BsdfSample {
 
 impl BsdfSample {
     /// The throughput update f |cos θi| / pdf (zero when pdf is zero). `wi` must be in the
-    /// frame where z is the shading normal (the local frame; the world-space `Bsdf` applies
+    /// frame where z is the shading normal (the local frame; the world-space [`Bsdf`] applies
     /// its own cosine).
     #[inline]
     pub fn weight(&self) -> Rgb {
@@ -193,3 +203,46 @@ pub trait BxdfModel {
     fn pdf(&self, wo: Vec3A, wi: Vec3A, mode: Transport) -> f32;
 }
 
+/// The closed set of covray's scattering models.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bxdf {
+    /// Lambertian reflection.
+    Diffuse(Diffuse),
+    /// Smooth or GGX metal.
+    Conductor(Conductor),
+    /// Smooth or GGX glass.
+    Dielectric(Dielectric),
+    /// The principled layering (metal, glass, specular over diffuse).
+    Principled(Principled),
+}
+
+/// Implements [`BxdfModel`] for [`Bxdf`] by forwarding every method to the variant, and
+/// `From<Variant> for Bxdf`.
+macro_rules! delegate_bxdf {
+    ($($v:ident),*) => {
+        impl BxdfModel for Bxdf {
+            #[inline]
+            fn flags(&self) -> LobeFlags {
+                match self { $(Bxdf::$v(b) => b.flags(),)* }
+            }
+            #[inline]
+            fn eval(&self, wo: Vec3A, wi: Vec3A, mode: Transport) -> Rgb {
+                match self { $(Bxdf::$v(b) => b.eval(wo, wi, mode),)* }
+            }
+            #[inline]
+            fn sample(&self, wo: Vec3A, uc: f32, u: Vec2, mode: Transport) -> Option<BsdfSample> {
+                match self { $(Bxdf::$v(b) => b.sample(wo, uc, u, mode),)* }
+            }
+            #[inline]
+            fn pdf(&self, wo: Vec3A, wi: Vec3A, mode: Transport) -> f32 {
+                match self { $(Bxdf::$v(b) => b.pdf(wo, wi, mode),)* }
+            }
+        }
+        $(impl From<$v> for Bxdf {
+            #[inline]
+            fn from(b: $v) -> Self { Bxdf::$v(b) }
+        })*
+    };
+}
+
+delegate_bxdf!(Diffuse, Conductor, Dielectric, Principled);

@@ -1,0 +1,134 @@
+//! Metals: a perfect mirror when the roughness is effectively zero, else GGX microfacet
+//! reflection f = F(wo·h) D(h) G2(wo, wi) / (4 |cos θo| |cos θi|) (Cook & Torrance 1982;
+//! Walter et al. 2007 Eq. 20) sampled with visible normals (Heitz 2018) and the reflection
+//! Jacobian 1/(4|wo·h|) (Walter et al. 2007 Eq. 14). Reflects on the side of `wo`.
+
+use crate::fresnel::{fr_conductor_rgb, fr_schlick};
+use crate::microfacet::{TrowbridgeReitz, half_vector};
+use crate::{BsdfSample, BxdfModel, LobeFlags, Transport};
+use covray_math::float::{COS_GRAZING, PDF_MIN};
+use covray_math::frame::reflect;
+use covray_math::{Rgb, Vec2, Vec3A};
+
+/// The Fresnel term of a conductor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ConductorFresnel {
+    /// Schlick's approximation with normal-incidence reflectance F0 (1 = ideal mirror).
+    Schlick(Rgb),
+    /// Exact conductor Fresnel for the complex index η + ik per channel.
+    Complex {
+        /// Real part of the index.
+        eta: Rgb,
+        /// Imaginary part (extinction).
+        k: Rgb,
+    },
+}
+
+impl ConductorFresnel {
+    /// Reflectance at |cos θ| = `cos` between the direction and the (micro)normal.
+    #[inline]
+    pub fn eval(&self, cos: f32) -> Rgb {
+        match *self {
+            ConductorFresnel::Schlick(f0) => fr_schlick(f0, cos),
+            ConductorFresnel::Complex { eta, k } => fr_conductor_rgb(cos, eta, k),
+        }
+    }
+}
+
+/// A smooth or rough (GGX) metal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Conductor {
+    distrib: TrowbridgeReitz,
+    fresnel: ConductorFresnel,
+}
+
+impl Conductor {
+    /// A conductor with GGX widths `alpha_x`, `alpha_y` (α = roughness²). A Schlick F0 is
+    /// clamped to [0, 1].
+    #[inline]
+    pub fn new(alpha_x: f32, alpha_y: f32, fresnel: ConductorFresnel) -> Self {
+        let fresnel = match fresnel {
+            ConductorFresnel::Schlick(f0) => ConductorFresnel::Schlick(f0.max(Rgb::ZERO).min(Rgb::ONE)),
+            c => c,
+        };
+        Self { distrib: TrowbridgeReitz::new(alpha_x, alpha_y), fresnel }
+    }
+
+    /// The microfacet distribution.
+    #[inline(always)]
+    pub fn distribution(&self) -> &TrowbridgeReitz {
+        &self.distrib
+    }
+
+    /// The Fresnel term.
+    #[inline(always)]
+    pub fn fresnel(&self) -> &ConductorFresnel {
+        &self.fresnel
+    }
+}
+
+impl BxdfModel for Conductor {
+    #[inline]
+    fn flags(&self) -> LobeFlags {
+        if self.distrib.effectively_smooth() {
+            LobeFlags::SPECULAR_REFLECTION
+        } else {
+            LobeFlags::GLOSSY_REFLECTION
+        }
+    }
+
+    #[inline]
+    fn eval(&self, wo: Vec3A, wi: Vec3A, _mode: Transport) -> Rgb {
+        if self.distrib.effectively_smooth()
+            || wo.z.abs() < COS_GRAZING
+            || wi.z.abs() < COS_GRAZING
+            || wo.z * wi.z < 0.0
+        {
+            return Rgb::ZERO;
+        }
+        let Some(wm) = half_vector(wo, wi) else { return Rgb::ZERO };
+        self.fresnel.eval(wo.dot(wm).abs()) * self.distrib.reflection_dg(wo, wi, wm)
+    }
+
+    #[inline]
+    fn sample(&self, wo: Vec3A, _uc: f32, u: Vec2, _mode: Transport) -> Option<BsdfSample> {
+        let cos_o = wo.z.abs();
+        if cos_o < COS_GRAZING {
+            return None;
+        }
+        if self.distrib.effectively_smooth() {
+            let wi = Vec3A::new(-wo.x, -wo.y, wo.z);
+            return Some(BsdfSample {
+                f: self.fresnel.eval(cos_o) / cos_o,
+                wi,
+                pdf: 1.0,
+                flags: LobeFlags::SPECULAR_REFLECTION,
+                eta: 1.0,
+            });
+        }
+        let wm = self.distrib.sample_visible(wo, u);
+        let wi = reflect(wo, wm);
+        if wo.z * wi.z <= 0.0 || wi.z.abs() < COS_GRAZING {
+            return None;
+        }
+        let pdf = self.distrib.reflection_pdf(wo, wm);
+        if !(pdf > PDF_MIN) {
+            return None;
+        }
+        let f = self.fresnel.eval(wo.dot(wm).abs()) * self.distrib.reflection_dg(wo, wi, wm);
+        Some(BsdfSample { f, wi, pdf, flags: LobeFlags::GLOSSY_REFLECTION, eta: 1.0 })
+    }
+
+    #[inline]
+    fn pdf(&self, wo: Vec3A, wi: Vec3A, _mode: Transport) -> f32 {
+        if self.distrib.effectively_smooth()
+            || wo.z.abs() < COS_GRAZING
+            || wi.z.abs() < COS_GRAZING
+            || wo.z * wi.z < 0.0
+        {
+            return 0.0;
+        }
+        let Some(wm) = half_vector(wo, wi) else { return 0.0 };
+        self.distrib.reflection_pdf(wo, wm)
+    }
+}

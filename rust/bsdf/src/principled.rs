@@ -1,0 +1,309 @@
+//! The layered model that Blender's Principled BSDF and UsdPreviewSurface map onto.
+//!
+//! With m = metallic, t = transmission, c = base colour, α = roughness², η = ior,
+//! η_s = the specular-layer index whose F0 is `2·specular·F0(η)` (Blender 4 "Specular IOR
+//! Level": F0 = ((η−1)/(η+1))² scaled by 2·specular, turned back into an index so the exact
+//! Fresnel curve is kept), τ = lerp(1, c, specular_tint), F_s(x) = exact dielectric Fresnel
+//! with η_s, and h the reflection half vector:
+//!
+//! ```text
+//! f = m · D G Schlick(c, wo·h) / (4|cos θo||cos θi|)                        metal
+//!   + (1−m) t · f_glass(wo, wi; α, η, transmittance = c)                   glass (Walter 2007)
+//!   + (1−m)(1−t) · [ τ D G F_s(wo·h) / (4|cos θo||cos θi|)                  specular layer
+//!                  + c/π · (1 − F_s(|cos θo|)) (1 − F_s(|cos θi|)) ]         diffuse base
+//! ```
+//!
+//! The diffuse base is weighted by the Fresnel transmittance of the macrosurface on the way in
+//! and on the way out (as for a Lambertian under a smooth coat, without inter-reflection; cf.
+//! Shirley et al. 1997, "A Practitioners' Assessment of Light Reflection Models", §3, and
+//! Ashikhmin & Shirley 2000 Eq. 5). This keeps the model **reciprocal** for every reflection
+//! pair, and energy-conserving: the layer loses F_s on the way in and the hemispherical
+//! average F̄_s on the way out, which covers the excess of the rough specular albedo over
+//! F_s(cos θo) (checked by the furnace suite). Reflection lobes are two-sided; from inside
+//! (wo.z < 0) the glass lobe refracts with 1/η.
+//!
+//! Sampling (one-sample MIS over lobes, Veach 1997 §9.2.4): lobe k is chosen with probability
+//! p_k = e_k / Σ e, where the albedo estimates at c_o = |cos θo| are
+//! e_metal = m·max(lum(Schlick(c, c_o)), 0.02), e_glass = (1−m)t·(F + (1−F)·lum(c)) with
+//! F = F(cos θo; η), e_spec = (1−m)(1−t)·lum(τ)·F_s(c_o), e_diff = (1−m)(1−t)·lum(c)·(1 − F_s(c_o)).
+//! A sampled rough direction returns the full f and the mixture pdf Σ p_k pdf_k. When α is
+//! effectively smooth the metal, specular and glass lobes are deltas; the three mirror deltas
+//! coincide and are returned as one mirror sample whose probability is the sum of theirs.
+
+use crate::dielectric::Dielectric;
+use crate::fresnel::{eta_from_f0, f0_from_eta, fr_dielectric, fr_schlick};
+use crate::microfacet::{TrowbridgeReitz, half_vector};
+use crate::{BsdfSample, BxdfModel, LobeFlags, Transport};
+use covray_math::float::{COS_GRAZING, PDF_MIN};
+use covray_math::frame::reflect;
+use covray_math::sampling::{cosine_hemisphere_pdf, square_to_cosine_hemisphere};
+use covray_math::spectrum::luminance;
+use covray_math::{INV_PI, Rgb, Vec2, Vec3A};
+
+/// Plain-number parameters of [`Principled`] (defaults are Blender 4's).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PrincipledParams {
+    /// Diffuse albedo, metal F0 and glass tint (clamped to [0, 1]).
+    pub base_color: Rgb,
+    /// Metal weight in [0, 1].
+    pub metallic: f32,
+    /// GGX width α = roughness².
+    pub alpha: f32,
+    /// Index of refraction of the dielectric parts.
+    pub eta: f32,
+    /// Blender's "Specular IOR Level": 0.5 keeps F0(η); F0 scales by 2·specular.
+    pub specular: f32,
+    /// Tints the dielectric specular towards the base colour (0 = white).
+    pub specular_tint: f32,
+    /// Glass weight in [0, 1].
+    pub transmission: f32,
+}
+
+impl Default for PrincipledParams {
+    fn default() -> Self {
+        Self {
+            base_color: Rgb::splat(0.8),
+            metallic: 0.0,
+            alpha: 0.25,
+            eta: 1.5,
+            specular: 0.5,
+            specular_tint: 0.0,
+            transmission: 0.0,
+        }
+    }
+}
+
+/// The principled layered BSDF (formula and sampling in the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Principled {
+    base: Rgb,
+    tint: Rgb,
+    distrib: TrowbridgeReitz,
+    glass: Dielectric,
+    eta_spec: f32,
+    w_metal: f32,
+    w_glass: f32,
+    w_layer: f32,
+}
+
+/// Lobe-selection probabilities at one `wo`.
+#[derive(Clone, Copy)]
+struct Probs {
+    metal: f32,
+    spec: f32,
+    glass: f32,
+    diff: f32,
+}
+
+impl Principled {
+    /// Builds the model; weights are clamped to [0, 1], colours to [0, 1].
+    pub fn new(p: PrincipledParams) -> Self {
+        let c01 = |x: f32| if x > 0.0 { x.min(1.0) } else { 0.0 };
+        let base = p.base_color.max(Rgb::ZERO).min(Rgb::ONE);
+        let eta = if p.eta > 0.0 && p.eta.is_finite() { p.eta } else { 1.5 };
+        let m = c01(p.metallic);
+        let t = c01(p.transmission);
+        let f0 = (f0_from_eta(eta) * 2.0 * p.specular.max(0.0)).min(0.99);
+        let tint = Rgb::ONE.lerp(base, c01(p.specular_tint));
+        Self {
+            base,
+            tint,
+            distrib: TrowbridgeReitz::isotropic(p.alpha),
+            glass: Dielectric::new(p.alpha, p.alpha, eta, base),
+            eta_spec: eta_from_f0(f0),
+            w_metal: m,
+            w_glass: (1.0 - m) * t,
+            w_layer: (1.0 - m) * (1.0 - t),
+        }
+    }
+
+    #[inline(always)]
+    fn smooth(&self) -> bool {
+        self.distrib.effectively_smooth()
+    }
+
+    #[inline]
+    fn probs(&self, wo: Vec3A) -> Probs {
+        let c = wo.z.abs();
+        let fs = fr_dielectric(c, self.eta_spec);
+        let fg = fr_dielectric(wo.z, self.glass.eta());
+        let metal = self.w_metal * luminance(fr_schlick(self.base, c)).max(0.02);
+        let glass = self.w_glass * (fg + (1.0 - fg) * luminance(self.base));
+        let spec = self.w_layer * luminance(self.tint) * fs;
+        let diff = self.w_layer * luminance(self.base) * (1.0 - fs);
+        let sum = metal + spec + glass + diff;
+        if !(sum > 0.0) {
+            return Probs { metal: 0.0, spec: 0.0, glass: 0.0, diff: 0.0 };
+        }
+        let k = 1.0 / sum;
+        Probs { metal: metal * k, spec: spec * k, glass: glass * k, diff: diff * k }
+    }
+
+    /// The diffuse base's value for a same-side pair.
+    #[inline]
+    fn diffuse(&self, wo: Vec3A, wi: Vec3A) -> Rgb {
+        let to = 1.0 - fr_dielectric(wo.z.abs(), self.eta_spec);
+        let ti = 1.0 - fr_dielectric(wi.z.abs(), self.eta_spec);
+        self.base * (self.w_layer * INV_PI * to * ti)
+    }
+
+    /// Sum of the mirror-direction reflectances (smooth case), for |cos θo| = `c`.
+    #[inline]
+    fn mirror_reflectance(&self, wo: Vec3A) -> Rgb {
+        let c = wo.z.abs();
+        self.w_metal * fr_schlick(self.base, c)
+            + self.tint * (self.w_layer * fr_dielectric(c, self.eta_spec))
+            + Rgb::splat(self.w_glass * fr_dielectric(wo.z, self.glass.eta()))
+    }
+
+    #[inline]
+    fn sample_smooth(&self, wo: Vec3A, uc: f32, u: Vec2, p: Probs, mode: Transport) -> Option<BsdfSample> {
+        let cos_o = wo.z.abs();
+        let fg = fr_dielectric(wo.z, self.glass.eta());
+        let p_mirror = p.metal + p.spec + p.glass * fg;
+        if uc < p_mirror {
+            return Some(BsdfSample {
+                f: self.mirror_reflectance(wo) / cos_o,
+                wi: Vec3A::new(-wo.x, -wo.y, wo.z),
+                pdf: p_mirror,
+                flags: LobeFlags::SPECULAR_REFLECTION,
+                eta: 1.0,
+            });
+        }
+        if uc < p.metal + p.spec + p.glass {
+            // The glass's refraction: its own sample with a number that forces transmission.
+            let s = self.glass.sample(wo, 1.0, u, mode)?;
+            return Some(BsdfSample { f: s.f * self.w_glass, pdf: p.glass * s.pdf, ..s });
+        }
+        self.sample_diffuse(wo, u, p, mode)
+    }
+
+    #[inline]
+    fn sample_diffuse(&self, wo: Vec3A, u: Vec2, p: Probs, mode: Transport) -> Option<BsdfSample> {
+        let mut wi = square_to_cosine_hemisphere(u);
+        if wi.z < COS_GRAZING {
+            return None;
+        }
+        if wo.z < 0.0 {
+            wi.z = -wi.z;
+        }
+        if self.smooth() {
+            let pdf = p.diff * cosine_hemisphere_pdf(wi.z.abs());
+            return Some(BsdfSample {
+                f: self.diffuse(wo, wi),
+                wi,
+                pdf,
+                flags: LobeFlags::DIFFUSE_REFLECTION,
+                eta: 1.0,
+            });
+        }
+        self.full_sample(wo, wi, p, LobeFlags::DIFFUSE_REFLECTION, 1.0, mode)
+    }
+
+    /// A rough-case sample at `wi`: the full f and mixture pdf.
+    #[inline]
+    fn full_sample(
+        &self,
+        wo: Vec3A,
+        wi: Vec3A,
+        p: Probs,
+        flags: LobeFlags,
+        eta: f32,
+        mode: Transport,
+    ) -> Option<BsdfSample> {
+        let pdf = self.pdf_with(wo, wi, p, mode);
+        if !(pdf > PDF_MIN) {
+            return None;
+        }
+        Some(BsdfSample { f: self.eval(wo, wi, mode), wi, pdf, flags, eta })
+    }
+
+    #[inline]
+    fn pdf_with(&self, wo: Vec3A, wi: Vec3A, p: Probs, mode: Transport) -> f32 {
+        if wo.z.abs() < COS_GRAZING || wi.z.abs() < COS_GRAZING {
+            return 0.0;
+        }
+        if wo.z * wi.z < 0.0 {
+            return if p.glass > 0.0 { p.glass * self.glass.pdf(wo, wi, mode) } else { 0.0 };
+        }
+        let pd = p.diff * cosine_hemisphere_pdf(wi.z.abs());
+        if self.smooth() {
+            return pd;
+        }
+        let Some(wm) = half_vector(wo, wi) else { return pd };
+        let pr = self.distrib.reflection_pdf(wo, wm);
+        pd + pr * (p.metal + p.spec + p.glass * fr_dielectric(wo.dot(wm), self.glass.eta()))
+    }
+}
+
+impl BxdfModel for Principled {
+    #[inline]
+    fn flags(&self) -> LobeFlags {
+        let mut f = LobeFlags::NONE;
+        let micro = if self.smooth() { LobeFlags::SPECULAR } else { LobeFlags::GLOSSY };
+        if self.w_metal > 0.0 || self.w_layer > 0.0 && self.eta_spec != 1.0 || self.w_glass > 0.0 {
+            f |= micro | LobeFlags::REFLECTION;
+        }
+        if self.w_layer > 0.0 && self.base != Rgb::ZERO {
+            f |= LobeFlags::DIFFUSE_REFLECTION;
+        }
+        if self.w_glass > 0.0 && self.base != Rgb::ZERO {
+            f |= micro | LobeFlags::TRANSMISSION;
+        }
+        f
+    }
+
+    #[inline]
+    fn eval(&self, wo: Vec3A, wi: Vec3A, mode: Transport) -> Rgb {
+        if wo.z.abs() < COS_GRAZING || wi.z.abs() < COS_GRAZING {
+            return Rgb::ZERO;
+        }
+        if wo.z * wi.z < 0.0 {
+            return if self.w_glass > 0.0 { self.glass.eval(wo, wi, mode) * self.w_glass } else { Rgb::ZERO };
+        }
+        let diff = self.diffuse(wo, wi);
+        if self.smooth() {
+            return diff;
+        }
+        let Some(wm) = half_vector(wo, wi) else { return diff };
+        let c = wo.dot(wm).abs();
+        let fresnel = self.w_metal * fr_schlick(self.base, c)
+            + self.tint * (self.w_layer * fr_dielectric(c, self.eta_spec))
+            + Rgb::splat(self.w_glass * fr_dielectric(wo.dot(wm), self.glass.eta()));
+        diff + fresnel * self.distrib.reflection_dg(wo, wi, wm)
+    }
+
+    #[inline]
+    fn sample(&self, wo: Vec3A, uc: f32, u: Vec2, mode: Transport) -> Option<BsdfSample> {
+        if wo.z.abs() < COS_GRAZING {
+            return None;
+        }
+        let p = self.probs(wo);
+        if self.smooth() {
+            return self.sample_smooth(wo, uc, u, p, mode);
+        }
+        let c_ms = p.metal + p.spec;
+        if uc < c_ms {
+            let wm = self.distrib.sample_visible(wo, u);
+            let wi = reflect(wo, wm);
+            if wo.z * wi.z <= 0.0 {
+                return None;
+            }
+            return self.full_sample(wo, wi, p, LobeFlags::GLOSSY_REFLECTION, 1.0, mode);
+        }
+        if uc < c_ms + p.glass {
+            let uc = ((uc - c_ms) / p.glass).min(1.0 - f32::EPSILON);
+            let s = self.glass.sample(wo, uc, u, mode)?;
+            return self.full_sample(wo, s.wi, p, s.flags, s.eta, mode);
+        }
+        self.sample_diffuse(wo, u, p, mode)
+    }
+
+    #[inline]
+    fn pdf(&self, wo: Vec3A, wi: Vec3A, mode: Transport) -> f32 {
+        if wo.z.abs() < COS_GRAZING {
+            return 0.0;
+        }
+        self.pdf_with(wo, wi, self.probs(wo), mode)
+    }
+}
