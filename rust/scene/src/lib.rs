@@ -11,4 +11,4 @@ mod validate;
 
 pub use desc::*;
 pub use io::{LoadError, from_json_str, load_json, to_json_string};
-pub use validate::{Diagnostic, Report, Severity, validate};
+pub use validate::{Diagnostic, Report, Severity, degenerate_triangles, is_degenerate, validate};

@@ -1,1 +1,4 @@
 //! covray-testkit: statistical test machinery shared by covray test suites.
+
+pub mod scenes;
+pub mod zstat;

@@ -1,0 +1,84 @@
+//! Command-line parsing (a handful of flags; no parser dependency needed).
+
+use std::path::PathBuf;
+
+/// Usage text.
+pub const USAGE: &str = "usage: covray-cli render SCENE.json -o OUT.exr [options]
+
+options:
+  -o, --output PATH   multi-layer EXR to write (required)
+  --spp N             samples per pixel (default: the scene's)
+  --threads N         worker threads (default: all cores)
+  --seed N            sampler seed (default: the scene's)
+  --png PATH          also write an sRGB PNG preview of the beauty pass
+  -q, --quiet         no progress or statistics
+  -h, --help          this text
+";
+
+/// What to do.
+pub enum Command {
+    /// Print usage.
+    Help,
+    /// Render a scene.
+    Render(RenderArgs),
+}
+
+/// Arguments of `render`.
+pub struct RenderArgs {
+    pub scene: PathBuf,
+    pub output: PathBuf,
+    pub spp: Option<u32>,
+    pub threads: usize,
+    pub seed: Option<u64>,
+    pub png: Option<PathBuf>,
+    pub quiet: bool,
+}
+
+fn number<T: std::str::FromStr>(flag: &str, v: Option<&String>) -> Result<T, String> {
+    let v = v.ok_or_else(|| format!("{flag} needs a value"))?;
+    v.parse().map_err(|_| format!("{flag}: `{v}` is not a valid number"))
+}
+
+/// Parses the arguments after the program name.
+pub fn parse(argv: &[String]) -> Result<Command, String> {
+    if argv.is_empty() || argv.iter().any(|a| a == "-h" || a == "--help") {
+        return Ok(Command::Help);
+    }
+    if argv[0] != "render" {
+        return Err(format!("unknown command `{}`", argv[0]));
+    }
+    let mut scene = None;
+    let mut r = RenderArgs {
+        scene: PathBuf::new(),
+        output: PathBuf::new(),
+        spp: None,
+        threads: 0,
+        seed: None,
+        png: None,
+        quiet: false,
+    };
+    let mut output = None;
+    let mut it = argv[1..].iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "-o" | "--output" => output = Some(PathBuf::from(it.next().ok_or("-o needs a path")?)),
+            "--spp" => {
+                let n: u32 = number(a, it.next())?;
+                if n == 0 {
+                    return Err("--spp must be at least 1".into());
+                }
+                r.spp = Some(n);
+            }
+            "--threads" => r.threads = number(a, it.next())?,
+            "--seed" => r.seed = Some(number(a, it.next())?),
+            "--png" => r.png = Some(PathBuf::from(it.next().ok_or("--png needs a path")?)),
+            "-q" | "--quiet" => r.quiet = true,
+            s if s.starts_with('-') => return Err(format!("unknown option `{s}`")),
+            s if scene.is_none() => scene = Some(PathBuf::from(s)),
+            s => return Err(format!("unexpected argument `{s}`")),
+        }
+    }
+    r.scene = scene.ok_or("missing SCENE.json")?;
+    r.output = output.ok_or("missing -o OUT.exr")?;
+    Ok(Command::Render(r))
+}

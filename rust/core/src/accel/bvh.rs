@@ -1,0 +1,218 @@
+//! A two-level BVH over obvhs compressed wide BVHs (CWBVH; Ylitie, Karras, Laine, "Efficient
+//! Incoherent Ray Traversal on GPUs Through Compressed Wide BVHs", HPG 2017), built with PLOC.
+//!
+//! obvhs has no instancing of its own, and leaves the primitive test to the caller. Here:
+//! - every mesh placed once is flattened into one world-space BLAS ("world geometry");
+//! - a mesh placed several times keeps one object-space BLAS, shared by its instances, and a
+//!   TLAS over the instances' world bounds transforms rays into object space;
+//! - the triangle test is covray's own watertight one ([`intersect_triangle`]);
+//! - shadow rays use obvhs' early-out miss traversal.
+//!
+//! No obvhs type leaves this module.
+
+use crate::geometry::Ray;
+use crate::shape::{RayShear, TriHit, TriangleMesh, intersect_triangle};
+use covray_math::{Mat4, Vec3A};
+use obvhs::BvhBuildParams;
+use obvhs::aabb::Aabb;
+use obvhs::cwbvh::CwBvh;
+use obvhs::cwbvh::builder::{build_cwbvh, build_cwbvh_from_tris};
+use obvhs::triangle::Triangle;
+use std::time::Duration;
+
+/// `PrimHit::geom` of a hit on the flattened world geometry.
+pub const WORLD_GEOM: u32 = u32::MAX;
+
+/// The closest hit found by [`Accel::intersect`].
+#[derive(Clone, Copy, Debug)]
+pub struct PrimHit {
+    /// [`WORLD_GEOM`], or the index of the instance hit.
+    pub geom: u32,
+    /// Triangle index within its mesh.
+    pub tri: u32,
+    /// Distance and barycentrics.
+    pub hit: TriHit,
+}
+
+/// A bottom-level BVH over one mesh's triangles.
+pub struct Blas {
+    bvh: CwBvh,
+    /// Triangle corners in BVH leaf order, so the traversal reads them sequentially.
+    tris: Vec<[Vec3A; 3]>,
+    /// Leaf slot → triangle index in the mesh.
+    prims: Vec<u32>,
+}
+
+impl Blas {
+    /// Builds over every triangle of `mesh` (positions in the mesh's own space).
+    pub fn build(mesh: &TriangleMesh) -> Blas {
+        let obvhs_tris: Vec<Triangle> = mesh
+            .tris
+            .iter()
+            .map(|&[a, b, c]| Triangle {
+                v0: mesh.p[a as usize],
+                v1: mesh.p[b as usize],
+                v2: mesh.p[c as usize],
+            })
+            .collect();
+        let bvh =
+            build_cwbvh_from_tris(&obvhs_tris, BvhBuildParams::medium_build(), &mut Duration::default());
+        let prims = bvh.primitive_indices.clone();
+        let tris = prims
+            .iter()
+            .map(|&i| {
+                let t = &obvhs_tris[i as usize];
+                [t.v0, t.v1, t.v2]
+            })
+            .collect();
+        Blas { bvh, tris, prims }
+    }
+
+    /// Bounds of the mesh.
+    pub fn bounds(&self) -> (Vec3A, Vec3A) {
+        (self.bvh.total_aabb.min, self.bvh.total_aabb.max)
+    }
+
+    #[inline]
+    fn closest(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<(u32, TriHit)> {
+        let shear = RayShear::new(o, d);
+        let ray = obvhs::ray::Ray::new(o, d, 0.0, t_max);
+        let mut best: Option<(u32, TriHit)> = None;
+        let mut hit = obvhs::ray::RayHit::none();
+        self.bvh.ray_traverse(ray, &mut hit, |r, slot| {
+            match intersect_triangle(&shear, &self.tris[slot], r.tmax) {
+                Some(h) => {
+                    best = Some((self.prims[slot], h));
+                    h.t
+                }
+                None => f32::INFINITY,
+            }
+        });
+        best
+    }
+
+    #[inline]
+    fn any(&self, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
+        let shear = RayShear::new(o, d);
+        let ray = obvhs::ray::Ray::new(o, d, 0.0, t_max);
+        !self.bvh.ray_traverse_miss(ray, |r, slot| {
+            intersect_triangle(&shear, &self.tris[slot], r.tmax).map_or(f32::INFINITY, |h| h.t)
+        })
+    }
+}
+
+/// One placement of a shared mesh.
+pub struct AccelInstance {
+    /// Index into [`Accel::blases`] (and the scene's shared-mesh table).
+    pub blas: u32,
+    /// World from object.
+    pub world_from_object: Mat4,
+    /// Object from world.
+    pub object_from_world: Mat4,
+}
+
+/// The scene's ray-query structure.
+pub struct Accel {
+    world: Option<Blas>,
+    /// BLASes of meshes shared by several instances.
+    pub blases: Vec<Blas>,
+    /// Instances of shared meshes.
+    pub instances: Vec<AccelInstance>,
+    tlas: Option<CwBvh>,
+    bounds: (Vec3A, Vec3A),
+}
+
+impl Accel {
+    /// Builds from the flattened world mesh (if it has triangles) and instanced BLASes.
+    pub fn build(world: &TriangleMesh, blases: Vec<Blas>, instances: Vec<AccelInstance>) -> Accel {
+        let world = (!world.tris.is_empty()).then(|| Blas::build(world));
+        let mut lo = Vec3A::splat(f32::INFINITY);
+        let mut hi = Vec3A::splat(f32::NEG_INFINITY);
+        if let Some(w) = &world {
+            let (a, b) = w.bounds();
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+        let inst_aabbs: Vec<Aabb> = instances
+            .iter()
+            .map(|inst| {
+                let (a, b) = blases[inst.blas as usize].bounds();
+                let mut bb = Aabb::empty();
+                for k in 0..8 {
+                    let c = Vec3A::new(
+                        if k & 1 == 0 { a.x } else { b.x },
+                        if k & 2 == 0 { a.y } else { b.y },
+                        if k & 4 == 0 { a.z } else { b.z },
+                    );
+                    bb.extend(inst.world_from_object.transform_point3a(c));
+                }
+                bb
+            })
+            .collect();
+        for bb in &inst_aabbs {
+            lo = lo.min(bb.min);
+            hi = hi.max(bb.max);
+        }
+        let tlas = (!inst_aabbs.is_empty())
+            .then(|| build_cwbvh(&inst_aabbs, BvhBuildParams::medium_build(), &mut Duration::default()));
+        if lo.x > hi.x {
+            lo = Vec3A::ZERO;
+            hi = Vec3A::ZERO;
+        }
+        Accel { world, blases, instances, tlas, bounds: (lo, hi) }
+    }
+
+    /// World-space bounds of all geometry (a zero box for an empty scene).
+    pub fn bounds(&self) -> (Vec3A, Vec3A) {
+        self.bounds
+    }
+
+    /// The closest hit along `ray` within `(0, ray.t_max)`.
+    pub fn intersect(&self, ray: &Ray) -> Option<PrimHit> {
+        let mut t_max = ray.t_max;
+        let mut best = None;
+        if let Some(w) = &self.world
+            && let Some((tri, h)) = w.closest(ray.o, ray.d, t_max)
+        {
+            t_max = h.t;
+            best = Some(PrimHit { geom: WORLD_GEOM, tri, hit: h });
+        }
+        if let Some(tlas) = &self.tlas {
+            let oray = obvhs::ray::Ray::new(ray.o, ray.d, 0.0, t_max);
+            let mut hit = obvhs::ray::RayHit::none();
+            tlas.ray_traverse(oray, &mut hit, |r, slot| {
+                let i = tlas.primitive_indices[slot];
+                let inst = &self.instances[i as usize];
+                let o = inst.object_from_world.transform_point3a(ray.o);
+                let d = inst.object_from_world.transform_vector3a(ray.d);
+                match self.blases[inst.blas as usize].closest(o, d, r.tmax) {
+                    Some((tri, h)) => {
+                        best = Some(PrimHit { geom: i, tri, hit: h });
+                        h.t
+                    }
+                    None => f32::INFINITY,
+                }
+            });
+        }
+        best
+    }
+
+    /// True when anything blocks `ray` within `(0, ray.t_max)`.
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        if let Some(w) = &self.world
+            && w.any(ray.o, ray.d, ray.t_max)
+        {
+            return true;
+        }
+        if let Some(tlas) = &self.tlas {
+            let oray = obvhs::ray::Ray::new(ray.o, ray.d, 0.0, ray.t_max);
+            return !tlas.ray_traverse_miss(oray, |r, slot| {
+                let inst = &self.instances[tlas.primitive_indices[slot] as usize];
+                let o = inst.object_from_world.transform_point3a(ray.o);
+                let d = inst.object_from_world.transform_vector3a(ray.d);
+                if self.blases[inst.blas as usize].any(o, d, r.tmax) { 0.0 } else { f32::INFINITY }
+            });
+        }
+        false
+    }
+}

@@ -1,0 +1,250 @@
+//! The perspective camera (pinhole or thin lens) and its pixel reconstruction filter.
+//!
+//! Camera space: the camera looks down −Z with +Y up and +X right (USD, OpenGL). Raster space:
+//! (0, 0) is the top-left corner of the image, x grows right and y grows down, in pixels.
+
+use covray_math::distrib::Distribution1D;
+use covray_math::sampling::square_to_disk_concentric;
+use covray_math::{Mat4, Vec2, Vec3, Vec3A};
+use covray_scene::{CameraDesc, FilmDesc, FilterDesc, FovAxis, Placement};
+
+use crate::geometry::Ray;
+
+/// A perspective camera.
+#[derive(Clone, Debug)]
+pub struct Camera {
+    world_from_camera: Mat4,
+    /// Camera position in world space.
+    pub position: Vec3A,
+    /// Unit view direction in world space.
+    pub forward: Vec3A,
+    /// tan of the half field of view along x and y.
+    tan_half: Vec2,
+    shift: Vec2,
+    width: f32,
+    height: f32,
+    lens_radius: f32,
+    focus_distance: f32,
+    near: f32,
+    far: f32,
+}
+
+/// Converts a row-major, column-vector matrix of the scene description to glam's layout.
+pub fn mat4_from_row_major(m: &[f32; 16]) -> Mat4 {
+    Mat4::from_cols_array(m).transpose()
+}
+
+impl Camera {
+    /// Builds from a validated description.
+    pub fn new(desc: &CameraDesc, film: &FilmDesc) -> Camera {
+        let world_from_camera = match &desc.placement {
+            Placement::LookAt { origin, target, up } => {
+                let o = Vec3::from(*origin);
+                let fwd = (Vec3::from(*target) - o).normalize();
+                let right = fwd.cross(Vec3::from(*up)).normalize();
+                let true_up = right.cross(fwd);
+                Mat4::from_cols(right.extend(0.0), true_up.extend(0.0), (-fwd).extend(0.0), o.extend(1.0))
+            }
+            Placement::Matrix(m) => mat4_from_row_major(m),
+        };
+        let (w, h) = (film.width as f32, film.height as f32);
+        let t = (desc.fov_deg.to_radians() * 0.5).tan();
+        let along_x = match desc.fov_axis {
+            FovAxis::X => true,
+            FovAxis::Y => false,
+            FovAxis::Larger => w >= h,
+            FovAxis::Smaller => w < h,
+        };
+        let tan_half = if along_x { Vec2::new(t, t * h / w) } else { Vec2::new(t * w / h, t) };
+        // A shift of 1 moves the image by the full extent of the fitted axis.
+        let shift = Vec2::from(desc.shift) * 2.0 * t;
+        let position = world_from_camera.transform_point3a(Vec3A::ZERO);
+        let forward = world_from_camera.transform_vector3a(-Vec3A::Z).normalize();
+        Camera {
+            world_from_camera,
+            position,
+            forward,
+            tan_half,
+            shift,
+            width: w,
+            height: h,
+            lens_radius: desc.lens_radius,
+            focus_distance: desc.focus_distance,
+            near: desc.near_clip,
+            far: desc.far_clip.unwrap_or(f32::INFINITY),
+        }
+    }
+
+    /// The camera-space direction (z = −1) through raster point `p`.
+    #[inline]
+    fn camera_dir(&self, p: Vec2) -> Vec3A {
+        let ndc = Vec2::new(2.0 * p.x / self.width - 1.0, 1.0 - 2.0 * p.y / self.height);
+        let xy = ndc * self.tan_half + self.shift;
+        Vec3A::new(xy.x, xy.y, -1.0)
+    }
+
+    /// The primary ray through raster point `p_raster`, with lens sample `u_lens`. The direction
+    /// is unit length; the ray starts at the near clip plane and ends at the far one.
+    #[inline]
+    pub fn generate_ray(&self, p_raster: Vec2, u_lens: Vec2) -> Ray {
+        let mut d = self.camera_dir(p_raster);
+        let mut o = Vec3A::ZERO;
+        if self.lens_radius > 0.0 {
+            let lens = self.lens_radius * square_to_disk_concentric(u_lens);
+            let p_focus = d * self.focus_distance;
+            o = Vec3A::new(lens.x, lens.y, 0.0);
+            d = p_focus - o;
+        }
+        let dn = d.normalize();
+        let o_w = self.world_from_camera.transform_point3a(o);
+        let d_w = self.world_from_camera.transform_vector3a(dn).normalize();
+        // Clip planes are along the ray, as Mitsuba and pbrt measure them.
+        let mut ray = Ray::new(o_w + d_w * self.near, d_w);
+        ray.t_max = self.far - self.near;
+        ray
+    }
+
+    /// Distance along the view axis of world point `p` (the `depth` AOV).
+    #[inline]
+    pub fn view_depth(&self, p: Vec3A) -> f32 {
+        (p - self.position).dot(self.forward)
+    }
+}
+
+/// A separable pixel reconstruction filter, importance sampled: each camera sample lands at an
+/// offset drawn from the filter and carries the weight f/pdf (pbrt-v4 §8.8).
+#[derive(Clone, Debug)]
+pub enum PixelFilter {
+    /// Box of half-width `radius` pixels; weight 1.
+    Box {
+        /// Half-width.
+        radius: f32,
+    },
+    /// Truncated Gaussian, shifted to reach zero at `radius` (pbrt-v4 `GaussianFilter`).
+    Gaussian {
+        /// Truncation radius in pixels.
+        radius: f32,
+        /// Standard deviation in pixels.
+        sigma: f32,
+        /// Tabulated 1D density over [−radius, radius].
+        dist: Distribution1D,
+    },
+}
+
+const FILTER_TABLE: usize = 64;
+
+impl PixelFilter {
+    /// Builds from the description.
+    pub fn new(desc: &FilterDesc) -> Self {
+        match *desc {
+            FilterDesc::Box { radius } => PixelFilter::Box { radius },
+            FilterDesc::Gaussian { radius, sigma } => {
+                let table: Vec<f32> = (0..FILTER_TABLE)
+                    .map(|i| {
+                        let x = ((i as f32 + 0.5) / FILTER_TABLE as f32 * 2.0 - 1.0) * radius;
+                        gaussian_1d(x, radius, sigma)
+                    })
+                    .collect();
+                PixelFilter::Gaussian { radius, sigma, dist: Distribution1D::new(&table) }
+            }
+        }
+    }
+
+    /// Largest offset a sample may have, in pixels.
+    pub fn radius(&self) -> f32 {
+        match self {
+            PixelFilter::Box { radius } | PixelFilter::Gaussian { radius, .. } => *radius,
+        }
+    }
+
+    /// Samples an offset from the pixel centre and its weight.
+    #[inline]
+    pub fn sample(&self, u: Vec2) -> (Vec2, f32) {
+        match self {
+            PixelFilter::Box { radius } => ((2.0 * u - Vec2::ONE) * *radius, 1.0),
+            PixelFilter::Gaussian { radius, sigma, dist } => {
+                let (x, px, _) = dist.sample_continuous(u.x);
+                let (y, py, _) = dist.sample_continuous(u.y);
+                let off = (Vec2::new(x, y) * 2.0 - Vec2::ONE) * *radius;
+                // pdf over offsets is p(x)/(2r); the normalized filter is f/(∫f)².
+                let norm = (2.0 * *radius * dist.integral() as f32).powi(2);
+                let f = gaussian_1d(off.x, *radius, *sigma) * gaussian_1d(off.y, *radius, *sigma) / norm;
+                let pdf = px * py / (4.0 * radius * radius);
+                (off, if pdf > 0.0 { f / pdf } else { 0.0 })
+            }
+        }
+    }
+}
+
+fn gaussian_1d(x: f32, radius: f32, sigma: f32) -> f32 {
+    let g = |x: f32| (-(x * x) / (2.0 * sigma * sigma)).exp();
+    (g(x) - g(radius)).max(0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam(fov_axis: FovAxis, w: u32, h: u32) -> Camera {
+        let desc = CameraDesc {
+            placement: Placement::LookAt {
+                origin: [0.0, -5.0, 0.0],
+                target: [0.0, 0.0, 0.0],
+                up: [0.0, 0.0, 1.0],
+            },
+            fov_deg: 90.0,
+            fov_axis,
+            ..CameraDesc::default()
+        };
+        Camera::new(&desc, &FilmDesc { width: w, height: h, ..FilmDesc::default() })
+    }
+
+    #[test]
+    fn centre_ray_looks_at_target_and_corners_span_the_fov() {
+        let c = cam(FovAxis::X, 200, 100);
+        let r = c.generate_ray(Vec2::new(100.0, 50.0), Vec2::ZERO);
+        assert!((r.d - Vec3A::Y).length() < 1e-6, "{}", r.d);
+        // Right edge of a 90° horizontal fov: 45° to +x (image right is world +x here).
+        let r = c.generate_ray(Vec2::new(200.0, 50.0), Vec2::ZERO);
+        assert!((r.d - Vec3A::new(1.0, 1.0, 0.0).normalize()).length() < 1e-5, "{}", r.d);
+        // Top row looks up (+z), half the horizontal tangent for a 2:1 image.
+        let r = c.generate_ray(Vec2::new(100.0, 0.0), Vec2::ZERO);
+        assert!((r.d.z / r.d.y - 0.5).abs() < 1e-5, "{}", r.d);
+    }
+
+    #[test]
+    fn larger_axis_fit_matches_explicit_axis() {
+        let a = cam(FovAxis::Larger, 100, 200).generate_ray(Vec2::new(0.0, 0.0), Vec2::ZERO);
+        let b = cam(FovAxis::Y, 100, 200).generate_ray(Vec2::new(0.0, 0.0), Vec2::ZERO);
+        assert!((a.d - b.d).length() < 1e-6);
+    }
+
+    #[test]
+    fn thin_lens_rays_meet_on_the_focus_plane() {
+        let desc = CameraDesc { lens_radius: 0.2, focus_distance: 3.0, ..CameraDesc::default() };
+        let film = FilmDesc { width: 64, height: 64, ..FilmDesc::default() };
+        let c = Camera::new(&desc, &film);
+        let p = Vec2::new(20.0, 40.0);
+        let pin = c.generate_ray(p, Vec2::splat(0.5));
+        let focus = |r: &Ray| r.at((3.0 - 0.0) / r.d.dot(c.forward));
+        let target = focus(&pin);
+        for u in [Vec2::new(0.1, 0.2), Vec2::new(0.9, 0.7), Vec2::new(0.5, 0.0)] {
+            let r = c.generate_ray(p, u);
+            assert!((focus(&r) - target).length() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn gaussian_filter_weights_average_to_one() {
+        let f = PixelFilter::new(&FilterDesc::Gaussian { radius: 1.5, sigma: 0.5 });
+        let n = 128;
+        let mut sum = 0.0f64;
+        for i in 0..n * n {
+            let u = Vec2::new(((i % n) as f32 + 0.5) / n as f32, ((i / n) as f32 + 0.5) / n as f32);
+            let (off, w) = f.sample(u);
+            assert!(off.abs().max_element() <= 1.5);
+            sum += w as f64;
+        }
+        assert!((sum / (n * n) as f64 - 1.0).abs() < 0.02, "{}", sum / (n * n) as f64);
+    }
+}

@@ -1,0 +1,78 @@
+//! Pieces shared by the integrators: next-event estimation with MIS, emission on hit, and
+//! Russian roulette (Veach 1997, ch. 9; pbrt-v4 §13.4).
+
+use super::Counters;
+use crate::geometry::{SurfaceHit, spawn_ray, spawn_ray_to};
+use crate::sampler::Sampler;
+use crate::scene::Scene;
+use covray_bsdf::{Bsdf, Transport};
+use covray_math::sampling::power_heuristic;
+use covray_math::{Rgb, Vec3A};
+
+/// Direct illumination at `hit` from one light chosen by power, one light sample, weighted
+/// against BSDF sampling by the power heuristic. `wo` is the unit direction to the previous
+/// vertex. Returns f · Li · |cos| / pdf · w (without the path throughput).
+#[inline]
+pub fn sample_direct(
+    scene: &Scene,
+    hit: &SurfaceHit,
+    bsdf: &Bsdf,
+    wo: Vec3A,
+    sampler: &mut Sampler,
+    counters: &mut Counters,
+) -> Rgb {
+    let u_light = sampler.get_1d();
+    let u = sampler.get_2d();
+    let Some((li_index, pmf)) = scene.light_sampler.sample(u_light) else {
+        return Rgb::ZERO;
+    };
+    let light = &scene.lights[li_index];
+    let Some(ls) = light.sample_li(hit.p, u, &scene.sphere, &scene.textures) else {
+        return Rgb::ZERO;
+    };
+    if !(ls.pdf > 0.0) || ls.li.max_element() <= 0.0 {
+        return Rgb::ZERO;
+    }
+    let f = bsdf.eval(wo, ls.wi, Transport::Radiance) * ls.wi.dot(hit.ns).abs();
+    if f.max_element() <= 0.0 {
+        return Rgb::ZERO;
+    }
+    counters.shadow_rays += 1;
+    let shadow = if ls.infinite {
+        spawn_ray(hit.p, hit.p_err, hit.ng, ls.wi)
+    } else {
+        spawn_ray_to(hit.p, hit.p_err, hit.ng, ls.p_light)
+    };
+    if scene.occluded(&shadow) {
+        return Rgb::ZERO;
+    }
+    let pdf_light = pmf * ls.pdf;
+    if ls.delta {
+        return f * ls.li / pdf_light;
+    }
+    let pdf_bsdf = bsdf.pdf(wo, ls.wi, Transport::Radiance);
+    f * ls.li * (power_heuristic(pdf_light, pdf_bsdf) / pdf_light)
+}
+
+/// MIS weight of emission found by BSDF sampling: the light-sampling strategy could have
+/// produced the same point with density `pmf · pdf_li`.
+#[inline]
+pub fn emission_weight(specular_bounce: bool, pdf_bsdf: f32, pdf_light: f32) -> f32 {
+    if specular_bounce { 1.0 } else { power_heuristic(pdf_bsdf, pdf_light) }
+}
+
+/// Russian roulette on the throughput (including the η² of refractions, so paths inside
+/// glass are not killed for the radiance scaling they will undo on exit). Returns false when
+/// the path ends; otherwise scales `beta` to stay unbiased.
+#[inline]
+pub fn russian_roulette(beta: &mut Rgb, eta_scale: f32, sampler: &mut Sampler) -> bool {
+    let m = (*beta * eta_scale).max_element();
+    if m < 1.0 {
+        let q = (1.0 - m).max(0.05);
+        if sampler.get_1d() < q {
+            return false;
+        }
+        *beta /= 1.0 - q;
+    }
+    true
+}

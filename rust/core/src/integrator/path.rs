@@ -1,0 +1,113 @@
+//! Unidirectional path tracing with next-event estimation and multiple importance sampling
+//! (Veach 1997 §9; the shape of pbrt-v4 `PathIntegrator::Li`, §13.4).
+//!
+//! Depth counts path segments as Mitsuba does: `max_depth = 1` shows emitters only, 2 adds
+//! direct lighting, and so on.
+
+use super::Counters;
+use super::kit::{emission_weight, russian_roulette, sample_direct};
+use crate::film::SampleValue;
+use crate::geometry::{Ray, spawn_ray};
+use crate::material::Material;
+use crate::sampler::Sampler;
+use crate::scene::Scene;
+use covray_bsdf::Transport;
+use covray_math::Rgb;
+
+/// Radiance along camera ray `ray`, with the first-hit AOVs.
+pub fn li(scene: &Scene, mut ray: Ray, sampler: &mut Sampler, counters: &mut Counters) -> SampleValue {
+    let max_depth = scene.integrator.max_depth;
+    let rr_depth = scene.integrator.rr_depth;
+    let mut out = SampleValue::default();
+    let mut l = Rgb::ZERO;
+    let mut beta = Rgb::ONE;
+    let mut eta_scale = 1.0f32;
+    let mut specular_bounce = true;
+    let mut albedo_done = false;
+    let mut prev_pdf = 0.0f32;
+    let mut prev_p = ray.o;
+    let mut depth = 1u32;
+    counters.camera_rays += 1;
+    loop {
+        // --- Find the next vertex; add what escaping rays see ---
+        let Some(mut hit) = scene.intersect(&ray) else {
+            let dir = ray.d.normalize();
+            for &i in &scene.escape_lights {
+                let light = &scene.lights[i as usize];
+                let le = light.le_escape(dir);
+                let pdf_light = scene.light_sampler.pmf(i as usize) * light.pdf_li(prev_p, dir, prev_p);
+                l += beta * le * emission_weight(specular_bounce, prev_pdf, pdf_light);
+            }
+            if !albedo_done {
+                out.albedo = l;
+            }
+            break;
+        };
+        let wo = -ray.d.normalize();
+        if depth == 1 {
+            out.normal = hit.ns;
+            out.depth = scene.camera.view_depth(hit.p);
+            out.alpha = 1.0;
+        }
+
+        // --- Emission at the hit, weighted against light sampling ---
+        if hit.is_emitter() {
+            let light = &scene.lights[hit.light as usize];
+            let le = light.le_area(wo, hit.uv, &scene.textures);
+            if le.max_element() > 0.0 {
+                let pdf_light =
+                    scene.light_sampler.pmf(hit.light as usize) * light.pdf_li(prev_p, -wo, hit.p);
+                l += beta * le * emission_weight(specular_bounce, prev_pdf, pdf_light);
+            }
+        }
+        if depth >= max_depth {
+            break;
+        }
+
+        // --- The BSDF, with back faces of opaque two-sided materials shaded as front faces ---
+        let mat: &Material = &scene.materials[hit.material as usize];
+        if mat.two_sided && !mat.is_transmissive() && wo.dot(hit.ng) < 0.0 {
+            hit.ng = -hit.ng;
+            hit.ns = -hit.ns;
+        }
+        let (bsdf, albedo) = mat.bsdf(&hit, &scene.textures);
+        let non_specular = bsdf.flags().is_non_specular();
+        if !albedo_done && non_specular {
+            out.albedo = albedo;
+            albedo_done = true;
+        }
+
+        // --- Next-event estimation ---
+        if non_specular {
+            l += beta * sample_direct(scene, &hit, &bsdf, wo, sampler, counters);
+        }
+
+        // --- Sample the BSDF for the next direction ---
+        let uc = sampler.get_1d();
+        let u = sampler.get_2d();
+        let Some(ws) = bsdf.sample(wo, uc, u, Transport::Radiance) else {
+            break;
+        };
+        let bs = ws.local;
+        beta *= ws.weight();
+        if !(beta.max_element() > 0.0) || !beta.is_finite() {
+            break;
+        }
+        specular_bounce = bs.is_specular();
+        prev_pdf = bs.pdf;
+        prev_p = hit.p;
+        if bs.is_transmission() {
+            eta_scale *= bs.eta * bs.eta;
+        }
+        ray = spawn_ray(hit.p, hit.p_err, hit.ng, ws.wi);
+        counters.extension_rays += 1;
+        depth += 1;
+
+        // --- Russian roulette ---
+        if depth > rr_depth && !russian_roulette(&mut beta, eta_scale, sampler) {
+            break;
+        }
+    }
+    out.l = l;
+    out
+}

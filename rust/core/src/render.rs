@@ -1,0 +1,211 @@
+//! The render loop: tiles over a rayon pool, deterministic sampling, progress, cancellation
+//! and statistics.
+//!
+//! The image is cut into 16×16 tiles; each tile renders a range of sample indices for its
+//! pixels. Samples depend only on (pixel, index, seed), so the result is the same for any
+//! thread count or tile order. A sample whose radiance is NaN, infinite or negative never
+//! reaches the film: it is replaced by zero and counted.
+
+use crate::film::{Film, PixelSums, SampleValue};
+use crate::integrator::{Counters, path};
+use crate::sampler::Sampler;
+use crate::scene::Scene;
+use covray_math::Vec2;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
+
+const TILE: u32 = 16;
+
+/// Render-time options (scene settings hold the defaults).
+#[derive(Clone, Debug, Default)]
+pub struct RenderOptions {
+    /// Samples per pixel; `None` uses the scene's sampler setting.
+    pub spp: Option<u32>,
+    /// Worker threads; 0 uses every core.
+    pub threads: usize,
+    /// Seed; `None` uses the scene's.
+    pub seed: Option<u64>,
+}
+
+/// Receives progress from worker threads and can ask the render to stop.
+pub trait Progress: Sync {
+    /// Fraction done in [0, 1]; called after every tile.
+    fn update(&self, _fraction: f64) {}
+    /// Polled before every tile: return true to stop early.
+    fn cancelled(&self) -> bool {
+        false
+    }
+}
+
+/// A [`Progress`] that only reports nothing and never cancels.
+pub struct NoProgress;
+impl Progress for NoProgress {}
+
+/// A [`Progress`] holding a cancellation flag another thread may set.
+#[derive(Default)]
+pub struct CancelFlag(pub AtomicBool);
+impl Progress for CancelFlag {
+    fn cancelled(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+/// What a render did.
+#[derive(Clone, Debug, Default)]
+pub struct RenderStats {
+    /// Wall-clock seconds of sampling (scene build excluded).
+    pub seconds: f64,
+    /// Camera samples taken.
+    pub samples: u64,
+    /// Ray counts and rejected samples.
+    pub counters: Counters,
+    /// Worker threads used.
+    pub threads: usize,
+    /// True when the render stopped early on request.
+    pub cancelled: bool,
+}
+
+impl RenderStats {
+    /// Camera samples per second.
+    pub fn samples_per_second(&self) -> f64 {
+        if self.seconds > 0.0 { self.samples as f64 / self.seconds } else { 0.0 }
+    }
+}
+
+/// Why a render could not start.
+#[derive(Debug)]
+pub struct RenderError(pub String);
+
+impl std::fmt::Display for RenderError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for RenderError {}
+
+struct Tile {
+    x0: u32,
+    y0: u32,
+    x1: u32,
+    y1: u32,
+}
+
+fn tiles(scene: &Scene) -> Vec<Tile> {
+    let (w, h) = (scene.film.width, scene.film.height);
+    let [cx0, cy0, cx1, cy1] = scene.film.crop.unwrap_or([0, 0, w, h]);
+    let mut out = Vec::new();
+    let mut y = cy0;
+    while y < cy1 {
+        let mut x = cx0;
+        while x < cx1 {
+            out.push(Tile { x0: x, y0: y, x1: (x + TILE).min(cx1), y1: (y + TILE).min(cy1) });
+            x += TILE;
+        }
+        y += TILE;
+    }
+    out
+}
+
+/// Renders samples `[first, first + count)` of every pixel of one tile.
+fn render_tile(
+    scene: &Scene,
+    t: &Tile,
+    first: u32,
+    count: u32,
+    seed: u64,
+    c: &mut Counters,
+) -> Vec<PixelSums> {
+    let mut sums = vec![PixelSums::default(); ((t.x1 - t.x0) * (t.y1 - t.y0)) as usize];
+    let kind = scene.sampler.kind;
+    let mut k = 0;
+    for py in t.y0..t.y1 {
+        for px in t.x0..t.x1 {
+            let acc = &mut sums[k];
+            k += 1;
+            for index in first..first + count {
+                let mut sampler = Sampler::new(kind, seed, px, py, index);
+                let (offset, weight) = scene.filter.sample(sampler.get_2d());
+                let u_lens = sampler.get_2d();
+                let p = Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset;
+                let ray = scene.camera.generate_ray(p, u_lens);
+                let mut v: SampleValue = path::li(scene, ray, &mut sampler, c);
+                if !(v.l.is_finite() && v.l.min_element() >= 0.0) {
+                    c.rejected += 1;
+                    v.l = covray_math::Rgb::ZERO;
+                }
+                acc.add(&v, weight);
+            }
+        }
+    }
+    sums
+}
+
+/// Renders the scene into a new film.
+pub fn render(
+    scene: &Scene,
+    opts: &RenderOptions,
+    progress: &dyn Progress,
+) -> Result<(Film, RenderStats), RenderError> {
+    let mut film = Film::new(scene.film.width, scene.film.height);
+    let stats = render_into(scene, &mut film, 0, opts.spp.unwrap_or(scene.sampler.spp), opts, progress)?;
+    Ok((film, stats))
+}
+
+/// Adds samples `[first, first + count)` of every pixel to `film` (so a caller can render
+/// progressively, or split a frame across machines and [`Film::merge`] the parts).
+pub fn render_into(
+    scene: &Scene,
+    film: &mut Film,
+    first: u32,
+    count: u32,
+    opts: &RenderOptions,
+    progress: &dyn Progress,
+) -> Result<RenderStats, RenderError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .map_err(|e| RenderError(format!("cannot start {} render threads: {e}", opts.threads)))?;
+    let seed = opts.seed.unwrap_or(scene.sampler.seed);
+    let tiles = tiles(scene);
+    let done = AtomicUsize::new(0);
+    let cancelled = AtomicBool::new(false);
+    let t0 = Instant::now();
+    let results: Vec<Option<(Vec<PixelSums>, Counters, u64)>> = pool.install(|| {
+        tiles
+            .par_iter()
+            .map(|t| {
+                if cancelled.load(Ordering::Relaxed) || progress.cancelled() {
+                    cancelled.store(true, Ordering::Relaxed);
+                    return None;
+                }
+                let mut c = Counters::default();
+                let sums = render_tile(scene, t, first, count, seed, &mut c);
+                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                progress.update(n as f64 / tiles.len() as f64);
+                let samples = sums.len() as u64 * count as u64;
+                Some((sums, c, samples))
+            })
+            .collect()
+    });
+    let mut stats = RenderStats {
+        seconds: t0.elapsed().as_secs_f64(),
+        threads: pool.current_num_threads(),
+        cancelled: cancelled.load(Ordering::Relaxed),
+        ..RenderStats::default()
+    };
+    for (t, r) in tiles.iter().zip(results) {
+        let Some((sums, c, n)) = r else { continue };
+        stats.counters.merge(&c);
+        stats.samples += n;
+        let mut k = 0;
+        for y in t.y0..t.y1 {
+            for x in t.x0..t.x1 {
+                film.pixels[(y * film.width + x) as usize].merge_from(&sums[k]);
+                k += 1;
+            }
+        }
+    }
+    Ok(stats)
+}

@@ -1,0 +1,289 @@
+//! `Scene::build`: every precomputation, once, from a validated description.
+
+use super::{InstanceInfo, Scene, SceneStats, SharedMesh, convert};
+use crate::accel::{Accel, AccelInstance, Blas};
+use crate::camera::{Camera, PixelFilter, mat4_from_row_major};
+use crate::light::{EnvMap, Light, LightSampler, SceneSphere};
+use crate::shape::TriangleMesh;
+use crate::texture::Texture;
+use covray_math::frame::Frame;
+use covray_math::{Mat4, Rgb, Vec2, Vec3A, Vec4};
+use covray_scene::{LightDesc, MeshDesc, Report, SceneDesc, WorldDesc, validate};
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::time::Instant;
+
+/// Why a scene could not be built.
+#[derive(Debug)]
+pub enum BuildError {
+    /// Validation found errors; the report lists every one with its location.
+    Invalid(Report),
+}
+
+impl std::fmt::Display for BuildError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BuildError::Invalid(r) => {
+                let n = r.errors().count();
+                writeln!(f, "the scene has {n} error(s):")?;
+                for e in r.errors() {
+                    writeln!(f, "  {e}")?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+impl std::error::Error for BuildError {}
+
+/// Object-space mesh with degenerate triangles dropped; returns it and the number dropped.
+fn mesh_from_desc(m: &MeshDesc) -> (TriangleMesh, usize) {
+    let v3 = |a: &[f32]| a.chunks_exact(3).map(|c| Vec3A::new(c[0], c[1], c[2])).collect::<Vec<_>>();
+    let p = v3(&m.positions);
+    let n = m.normals.as_ref().map(|n| {
+        v3(n).into_iter().map(|v| if v.is_finite() { v.normalize_or_zero() } else { Vec3A::ZERO }).collect()
+    });
+    let uv = m.uvs.as_ref().map(|uv| {
+        uv.chunks_exact(2)
+            .map(|c| if c[0].is_finite() && c[1].is_finite() { Vec2::new(c[0], c[1]) } else { Vec2::ZERO })
+            .collect()
+    });
+    let tangent = m.tangents.as_ref().map(|t| {
+        t.chunks_exact(4)
+            .map(|c| {
+                let v = Vec4::new(c[0], c[1], c[2], c[3]);
+                if v.is_finite() { v } else { Vec4::ZERO }
+            })
+            .collect()
+    });
+    let mut tris = Vec::with_capacity(m.triangle_count());
+    let mut tri_slot = Vec::with_capacity(m.triangle_count());
+    let mut dropped = 0;
+    for (k, t) in m.indices.chunks_exact(3).enumerate() {
+        if covray_scene::is_degenerate(m, t) {
+            dropped += 1;
+            continue;
+        }
+        tris.push([t[0], t[1], t[2]]);
+        tri_slot.push(m.face_materials.as_ref().map_or(0, |f| f[k]));
+    }
+    (TriangleMesh { p, n, uv, tangent, tris, tri_slot }, dropped)
+}
+
+/// Appends `src` transformed by `m` to the world mesh.
+fn flatten_into(world: &mut TriangleMesh, src: &TriangleMesh, m: &Mat4) {
+    let base = world.p.len() as u32;
+    let nm = m.inverse().transpose();
+    let count = world.p.len();
+    world.p.extend(src.p.iter().map(|&p| m.transform_point3a(p)));
+    // Attributes are all-or-nothing on the world mesh: fill gaps with neutral values.
+    let fill_n = |w: &mut Option<Vec<Vec3A>>, s: &Option<Vec<Vec3A>>| {
+        if s.is_some() || w.is_some() {
+            let w = w.get_or_insert_with(|| vec![Vec3A::ZERO; count]);
+            match s {
+                Some(s) => w.extend(s.iter().map(|&n| nm.transform_vector3a(n).normalize_or_zero())),
+                None => w.extend(std::iter::repeat_n(Vec3A::ZERO, src.p.len())),
+            }
+        }
+    };
+    fill_n(&mut world.n, &src.n);
+    if src.uv.is_some() || world.uv.is_some() {
+        let w = world.uv.get_or_insert_with(|| vec![Vec2::ZERO; count]);
+        match &src.uv {
+            Some(s) => w.extend_from_slice(s),
+            None => w.extend(std::iter::repeat_n(Vec2::ZERO, src.p.len())),
+        }
+    }
+    if src.tangent.is_some() || world.tangent.is_some() {
+        let w = world.tangent.get_or_insert_with(|| vec![Vec4::ZERO; count]);
+        match &src.tangent {
+            Some(s) => w.extend(s.iter().map(|t| {
+                let v = m.transform_vector3a(Vec3A::new(t.x, t.y, t.z)).normalize_or_zero();
+                Vec4::new(v.x, v.y, v.z, t.w)
+            })),
+            None => w.extend(std::iter::repeat_n(Vec4::ZERO, src.p.len())),
+        }
+    }
+    world.tris.extend(src.tris.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+    world.tri_slot.extend_from_slice(&src.tri_slot);
+}
+
+fn infinite_light(desc: &SceneDesc, textures: &[Texture], tex_index: &HashMap<String, u32>) -> Option<Light> {
+    match &desc.world {
+        WorldDesc::None => None,
+        WorldDesc::Constant { radiance } => {
+            let r = Rgb::from(*radiance);
+            (r.max_element() > 0.0).then_some(Light::Constant { radiance: r })
+        }
+        WorldDesc::Environment { texture, strength, rotation_deg } => {
+            let Texture::Image(img) = &textures[tex_index[texture] as usize] else {
+                return None;
+            };
+            Some(Light::Env(Box::new(EnvMap::new(img.image.clone(), *strength, *rotation_deg))))
+        }
+    }
+}
+
+fn point_lights(desc: &SceneDesc) -> Vec<Light> {
+    desc.lights
+        .iter()
+        .map(|l| match l {
+            LightDesc::Point { position, intensity } => {
+                Light::Point { p: Vec3A::from(*position), intensity: Rgb::from(*intensity) }
+            }
+            LightDesc::Spot { position, direction, intensity, cone_angle_deg, cone_delta_deg } => {
+                let half = (cone_angle_deg * 0.5).to_radians();
+                let start = (half - cone_delta_deg.to_radians()).max(0.0);
+                Light::Spot {
+                    p: Vec3A::from(*position),
+                    frame: Frame::from_z(Vec3A::from(*direction).normalize()),
+                    intensity: Rgb::from(*intensity),
+                    cos_start: start.cos(),
+                    cos_end: half.cos(),
+                }
+            }
+            LightDesc::Distant { direction, irradiance } => Light::Distant {
+                to_light: -Vec3A::from(*direction).normalize(),
+                irradiance: Rgb::from(*irradiance),
+            },
+        })
+        .collect()
+}
+
+impl Scene {
+    /// Validates and builds. Warnings (dropped triangles, unreadable textures, …) are kept in
+    /// `Scene::warnings`; errors abort with every finding listed.
+    pub fn build(desc: &SceneDesc) -> Result<Scene, BuildError> {
+        let t0 = Instant::now();
+        let report = validate(desc);
+        if report.has_errors() {
+            return Err(BuildError::Invalid(report));
+        }
+        let mut warnings: Vec<String> = report.warnings().map(|w| w.to_string()).collect();
+        let (textures, tex_index, tex_warn) = convert::textures(desc);
+        warnings.extend(tex_warn);
+        let materials: Vec<_> = desc.materials.iter().map(|m| convert::material(m, &tex_index)).collect();
+        let mat_index: HashMap<&str, u32> =
+            desc.materials.iter().enumerate().map(|(i, m)| (m.name.as_str(), i as u32)).collect();
+        let mesh_index: HashMap<&str, usize> =
+            desc.meshes.iter().enumerate().map(|(i, m)| (m.name.as_str(), i)).collect();
+
+        // A mesh stays shared (one object-space BLAS) when placed more than once without any
+        // emissive material; everything else is flattened into world space.
+        let inst_mats: Vec<Vec<u32>> = desc
+            .instances
+            .iter()
+            .map(|i| i.materials.iter().map(|m| mat_index[m.as_str()]).collect())
+            .collect();
+        let mut uses = vec![0usize; desc.meshes.len()];
+        for i in &desc.instances {
+            uses[mesh_index[i.mesh.as_str()]] += 1;
+        }
+        let emissive = |k: usize| inst_mats[k].iter().any(|&m| materials[m as usize].emission.is_some());
+        let is_shared = |k: usize| uses[mesh_index[desc.instances[k].mesh.as_str()]] > 1 && !emissive(k);
+        let meshes: Vec<(TriangleMesh, usize)> = desc.meshes.par_iter().map(mesh_from_desc).collect();
+        let mut stats = SceneStats {
+            dropped_triangles: meshes.iter().map(|m| m.1).sum(),
+            textures_loaded: textures.len(),
+            ..SceneStats::default()
+        };
+
+        let mut world = TriangleMesh::default();
+        let mut world_tri_material = Vec::new();
+        let mut shared_of_mesh: HashMap<usize, u32> = HashMap::new();
+        let mut shared_meshes = Vec::new();
+        let mut instances = Vec::new();
+        let mut accel_instances = Vec::new();
+        for (k, inst) in desc.instances.iter().enumerate() {
+            let mi = mesh_index[inst.mesh.as_str()];
+            let m = mat4_from_row_major(&inst.world_from_object);
+            let mesh = &meshes[mi].0;
+            stats.placed_triangles += mesh.tris.len();
+            if is_shared(k) {
+                let blas = *shared_of_mesh.entry(mi).or_insert_with(|| {
+                    shared_meshes.push(SharedMesh { mesh: mesh.clone() });
+                    stats.unique_triangles += mesh.tris.len();
+                    (shared_meshes.len() - 1) as u32
+                });
+                instances.push(InstanceInfo {
+                    world_from_object: m,
+                    normal_matrix: m.inverse().transpose(),
+                    materials: inst_mats[k].clone(),
+                });
+                accel_instances.push(AccelInstance {
+                    blas,
+                    world_from_object: m,
+                    object_from_world: m.inverse(),
+                });
+            } else {
+                flatten_into(&mut world, mesh, &m);
+                world_tri_material.extend(mesh.tri_slot.iter().map(|&s| inst_mats[k][s as usize]));
+                stats.unique_triangles += mesh.tris.len();
+            }
+        }
+        stats.shared_instances = instances.len();
+
+        // Area lights: one per emissive world triangle.
+        let mut lights = Vec::new();
+        let mut world_tri_light = vec![u32::MAX; world.tris.len()];
+        for (t, tri) in world.tris.iter().enumerate() {
+            let mat = &materials[world_tri_material[t] as usize];
+            let Some(emission) = &mat.emission else { continue };
+            let p = tri.map(|i| world.p[i as usize]);
+            let uv = match &world.uv {
+                Some(uv) => tri.map(|i| uv[i as usize]),
+                None => [Vec2::ZERO, Vec2::X, Vec2::Y],
+            };
+            let c = (p[1] - p[0]).cross(p[2] - p[0]);
+            world_tri_light[t] = lights.len() as u32;
+            lights.push(Light::Area {
+                p,
+                uv,
+                n: c.normalize(),
+                area: 0.5 * c.length(),
+                emission: emission.clone(),
+                two_sided: mat.emission_two_sided,
+            });
+        }
+        stats.area_lights = lights.len();
+        lights.extend(point_lights(desc));
+        let mut escape_lights = Vec::new();
+        if let Some(l) = infinite_light(desc, &textures, &tex_index) {
+            escape_lights.push(lights.len() as u32);
+            lights.push(l);
+        }
+
+        let blases: Vec<Blas> = shared_meshes.par_iter().map(|s| Blas::build(&s.mesh)).collect();
+        let accel = Accel::build(&world, blases, accel_instances);
+        let (lo, hi) = accel.bounds();
+        let center = 0.5 * (lo + hi);
+        let sphere = SceneSphere { center, radius: (0.5 * (hi - lo).length()).max(1e-3) };
+        let light_sampler = LightSampler::new(&lights, &sphere, &textures);
+        if lights.is_empty() {
+            warnings.push("the scene has no lights: it renders black".into());
+        }
+        stats.build_seconds = t0.elapsed().as_secs_f64();
+        Ok(Scene {
+            accel,
+            world_mesh: world,
+            world_tri_material,
+            world_tri_light,
+            shared_meshes,
+            instances,
+            materials,
+            textures,
+            lights,
+            escape_lights,
+            light_sampler,
+            sphere,
+            camera: Camera::new(&desc.camera, &desc.film),
+            filter: PixelFilter::new(&desc.film.filter),
+            film: desc.film.clone(),
+            integrator: desc.integrator.clone(),
+            sampler: desc.sampler.clone(),
+            stats,
+            warnings,
+        })
+    }
+}

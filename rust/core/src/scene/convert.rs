@@ -1,0 +1,205 @@
+//! Scene description → render-ready textures and materials. Only textures that some material
+//! or light uses are loaded; a texture that cannot be read becomes a visible magenta fallback
+//! with a warning naming it, never a crash.
+
+use crate::light::Emission;
+use crate::material::{ColorSrc, FloatSrc, FresnelSrc, Material, MaterialKind};
+use crate::texture::{Image, ImageTexture, Texture};
+use covray_math::{Rgb, Vec2};
+use covray_scene::{
+    BsdfDesc, ColorInput, ConductorFresnel, FloatInput, ImageSource, MaterialDesc, SceneDesc, TextureDesc,
+    WorldDesc,
+};
+use rayon::prelude::*;
+use std::collections::{HashMap, HashSet};
+use std::path::Path;
+use std::sync::Arc;
+
+/// Fallback colour of a texture that could not be read: loud on purpose.
+pub const MISSING_TEXTURE: Rgb = Rgb::new(1.0, 0.0, 1.0);
+
+fn color_textures<'a>(c: &'a ColorInput, out: &mut HashSet<&'a str>) {
+    if let ColorInput::Texture { texture, .. } = c {
+        out.insert(texture);
+    }
+}
+
+fn float_textures<'a>(f: &'a FloatInput, out: &mut HashSet<&'a str>) {
+    if let FloatInput::Texture { texture, .. } = f {
+        out.insert(texture);
+    }
+}
+
+/// Names of the textures that the scene's materials and world use.
+fn used_textures(desc: &SceneDesc) -> HashSet<&str> {
+    let mut used = HashSet::new();
+    for m in &desc.materials {
+        match &m.bsdf {
+            BsdfDesc::Diffuse { reflectance } => color_textures(reflectance, &mut used),
+            BsdfDesc::Conductor { roughness, fresnel, .. } => {
+                float_textures(roughness, &mut used);
+                if let ConductorFresnel::Schlick(c) = fresnel {
+                    color_textures(c, &mut used);
+                }
+            }
+            BsdfDesc::Dielectric { roughness, transmittance, .. } => {
+                float_textures(roughness, &mut used);
+                color_textures(transmittance, &mut used);
+            }
+            BsdfDesc::Principled { base_color, metallic, roughness, transmission, .. } => {
+                color_textures(base_color, &mut used);
+                for f in [metallic, roughness, transmission] {
+                    float_textures(f, &mut used);
+                }
+            }
+        }
+        if let Some(e) = &m.emission {
+            color_textures(e, &mut used);
+        }
+    }
+    if let WorldDesc::Environment { texture, .. } = &desc.world {
+        used.insert(texture);
+    }
+    used
+}
+
+fn magenta() -> Arc<Image> {
+    Arc::new(Image::from_linear(1, 1, 3, MISSING_TEXTURE.to_array().to_vec()).0)
+}
+
+/// Loads the used textures (in parallel). Returns the table, the name → index map, and warnings.
+pub fn textures(desc: &SceneDesc) -> (Vec<Texture>, HashMap<String, u32>, Vec<String>) {
+    let used = used_textures(desc);
+    let todo: Vec<(usize, &TextureDesc)> =
+        desc.textures.iter().enumerate().filter(|(_, t)| used.contains(t.name())).collect();
+    let results: Vec<(Texture, Vec<String>)> = todo
+        .par_iter()
+        .map(|(i, t)| {
+            let mut warn = Vec::new();
+            let tex = match t {
+                TextureDesc::Checker { color0, color1, checks, .. } => Texture::Checker {
+                    c0: Rgb::from(*color0),
+                    c1: Rgb::from(*color1),
+                    checks: Vec2::from(*checks),
+                },
+                TextureDesc::Image { name, source, color_space, filter, wrap, uv_scale, uv_offset } => {
+                    let at = format!("/textures/{i}");
+                    let loaded = match source {
+                        ImageSource::Path(p) => {
+                            Image::load(Path::new(p), *color_space).map_err(|e| e.to_string())
+                        }
+                        ImageSource::Inline { width, height, channels, data } => {
+                            Ok(Image::decode(*width, *height, *channels, data.clone(), *color_space))
+                        }
+                    };
+                    let image = match loaded {
+                        Ok((img, bad)) => {
+                            if bad > 0 {
+                                warn.push(format!(
+                                    "{at}: texture `{name}` had {bad} NaN/Inf texel value(s), read as 0"
+                                ));
+                            }
+                            Arc::new(img)
+                        }
+                        Err(e) => {
+                            warn.push(format!("{at}: texture `{name}`: {e}; rendering it magenta"));
+                            magenta()
+                        }
+                    };
+                    Texture::Image(ImageTexture {
+                        image,
+                        filter: *filter,
+                        wrap: *wrap,
+                        scale: Vec2::from(*uv_scale),
+                        offset: Vec2::from(*uv_offset),
+                    })
+                }
+            };
+            (tex, warn)
+        })
+        .collect();
+    let mut index = HashMap::new();
+    let mut table = Vec::new();
+    let mut warnings = Vec::new();
+    for ((_, t), (tex, w)) in todo.iter().zip(results) {
+        index.insert(t.name().to_string(), table.len() as u32);
+        table.push(tex);
+        warnings.extend(w);
+    }
+    (table, index, warnings)
+}
+
+fn color(c: &ColorInput, tex: &HashMap<String, u32>) -> ColorSrc {
+    match c {
+        ColorInput::Grey(v) => ColorSrc::Const(Rgb::splat(*v)),
+        ColorInput::Rgb(v) => ColorSrc::Const(Rgb::from(*v)),
+        ColorInput::Texture { texture, scale } => {
+            ColorSrc::Tex { tex: tex[texture], scale: Rgb::from(*scale) }
+        }
+    }
+}
+
+fn float(f: &FloatInput, tex: &HashMap<String, u32>) -> FloatSrc {
+    match f {
+        FloatInput::Value(v) => FloatSrc::Const(*v),
+        FloatInput::Texture { texture, channel, scale } => {
+            FloatSrc::Tex { tex: tex[texture], channel: (*channel).min(3) as u8, scale: *scale }
+        }
+    }
+}
+
+/// Converts one material description.
+pub fn material(m: &MaterialDesc, tex: &HashMap<String, u32>) -> Material {
+    let kind = match &m.bsdf {
+        BsdfDesc::Diffuse { reflectance } => MaterialKind::Diffuse { reflectance: color(reflectance, tex) },
+        BsdfDesc::Conductor { roughness, anisotropy, fresnel } => MaterialKind::Conductor {
+            roughness: float(roughness, tex),
+            anisotropy: *anisotropy,
+            fresnel: match fresnel {
+                ConductorFresnel::Schlick(c) => FresnelSrc::Schlick(color(c, tex)),
+                ConductorFresnel::Complex { eta, k } => {
+                    FresnelSrc::Complex { eta: Rgb::from(*eta), k: Rgb::from(*k) }
+                }
+            },
+        },
+        BsdfDesc::Dielectric { roughness, ior, transmittance } => MaterialKind::Dielectric {
+            roughness: float(roughness, tex),
+            ior: *ior,
+            transmittance: color(transmittance, tex),
+        },
+        BsdfDesc::Principled {
+            base_color,
+            metallic,
+            roughness,
+            ior,
+            specular,
+            specular_tint,
+            transmission,
+        } => MaterialKind::Principled {
+            base_color: color(base_color, tex),
+            metallic: float(metallic, tex),
+            roughness: float(roughness, tex),
+            ior: *ior,
+            specular: *specular,
+            specular_tint: *specular_tint,
+            transmission: float(transmission, tex),
+        },
+    };
+    let emission = m.emission.as_ref().and_then(|e| {
+        let s = m.emission_strength;
+        match color(e, tex) {
+            ColorSrc::Const(c) => {
+                let c = c * s;
+                (c.max_element() > 0.0).then_some(Emission::Const(c))
+            }
+            ColorSrc::Tex { tex, scale } => (s > 0.0).then_some(Emission::Texture { tex, scale: scale * s }),
+        }
+    });
+    Material {
+        name: m.name.clone(),
+        kind,
+        emission,
+        emission_two_sided: m.emission_two_sided,
+        two_sided: m.two_sided,
+    }
+}

@@ -1,0 +1,123 @@
+//! The render-ready scene: geometry behind a BVH, materials, textures, lights and camera,
+//! built once from a validated [`SceneDesc`](covray_scene::SceneDesc).
+
+mod build;
+mod convert;
+
+pub use build::BuildError;
+
+use crate::accel::{Accel, WORLD_GEOM};
+use crate::camera::{Camera, PixelFilter};
+use crate::geometry::{Ray, SurfaceHit};
+use crate::light::{Light, LightSampler, SceneSphere};
+use crate::material::Material;
+use crate::shape::TriangleMesh;
+use crate::shape::mesh::{surface_hit, transform_hit};
+use crate::texture::Texture;
+use covray_math::Mat4;
+use covray_scene::{FilmDesc, IntegratorDesc, SamplerDesc};
+
+/// Facts about a built scene, for the log and for choosing work (DESIGN.md §6).
+#[derive(Clone, Debug, Default)]
+pub struct SceneStats {
+    /// Triangles after dropping degenerate ones, counting each shared mesh once.
+    pub unique_triangles: usize,
+    /// Triangles as placed in the world (instances expanded).
+    pub placed_triangles: usize,
+    /// Instances of shared meshes (in the top-level BVH).
+    pub shared_instances: usize,
+    /// Degenerate triangles dropped.
+    pub dropped_triangles: usize,
+    /// Textures loaded (only those some material or light uses).
+    pub textures_loaded: usize,
+    /// Emissive triangles turned into area lights.
+    pub area_lights: usize,
+    /// Wall-clock seconds of `Scene::build`.
+    pub build_seconds: f64,
+}
+
+/// An object-space mesh shared by several instances.
+pub struct SharedMesh {
+    /// Geometry.
+    pub mesh: TriangleMesh,
+}
+
+/// One placement of a shared mesh.
+pub struct InstanceInfo {
+    /// World from object.
+    pub world_from_object: Mat4,
+    /// Inverse transpose, for normals.
+    pub normal_matrix: Mat4,
+    /// Material index per slot of the mesh.
+    pub materials: Vec<u32>,
+}
+
+/// The render-ready scene.
+pub struct Scene {
+    /// Ray queries.
+    pub accel: Accel,
+    /// Meshes placed once, flattened into world space.
+    pub world_mesh: TriangleMesh,
+    /// Material of each world triangle.
+    pub world_tri_material: Vec<u32>,
+    /// Area light of each world triangle (`u32::MAX` when not emissive).
+    pub world_tri_light: Vec<u32>,
+    /// Meshes placed several times.
+    pub shared_meshes: Vec<SharedMesh>,
+    /// Their placements (indexed like `accel.instances`).
+    pub instances: Vec<InstanceInfo>,
+    /// Materials.
+    pub materials: Vec<Material>,
+    /// Textures (only those in use).
+    pub textures: Vec<Texture>,
+    /// All lights.
+    pub lights: Vec<Light>,
+    /// Lights that rays escaping the scene see (environment, constant).
+    pub escape_lights: Vec<u32>,
+    /// Power-proportional light choice.
+    pub light_sampler: LightSampler,
+    /// Bounding sphere.
+    pub sphere: SceneSphere,
+    /// Camera.
+    pub camera: Camera,
+    /// Pixel filter.
+    pub filter: PixelFilter,
+    /// Film settings.
+    pub film: FilmDesc,
+    /// Integrator settings.
+    pub integrator: IntegratorDesc,
+    /// Sampler settings.
+    pub sampler: SamplerDesc,
+    /// Build statistics.
+    pub stats: SceneStats,
+    /// Warnings from validation and build, each naming its source.
+    pub warnings: Vec<String>,
+}
+
+impl Scene {
+    /// The closest surface along `ray`, fully reconstructed in world space.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
+        let h = self.accel.intersect(ray)?;
+        if h.geom == WORLD_GEOM {
+            let mut s = surface_hit(&self.world_mesh, h.tri, h.hit.b1, h.hit.b2, h.hit.t);
+            s.material = self.world_tri_material[h.tri as usize];
+            s.light = self.world_tri_light[h.tri as usize];
+            Some(s)
+        } else {
+            let inst = &self.instances[h.geom as usize];
+            let blas = self.accel.instances[h.geom as usize].blas as usize;
+            let mesh = &self.shared_meshes[blas].mesh;
+            let mut s = surface_hit(mesh, h.tri, h.hit.b1, h.hit.b2, h.hit.t);
+            transform_hit(&mut s, &inst.world_from_object, &inst.normal_matrix);
+            s.material = inst.materials[mesh.tri_slot[h.tri as usize] as usize];
+            Some(s)
+        }
+    }
+
+    /// True when `ray` is blocked before `ray.t_max`.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        self.accel.occluded(ray)
+    }
+}

@@ -1,0 +1,7 @@
+//! Triangle meshes and the watertight ray-triangle test.
+
+pub mod mesh;
+pub mod triangle;
+
+pub use mesh::TriangleMesh;
+pub use triangle::{RayShear, TriHit, intersect_triangle};

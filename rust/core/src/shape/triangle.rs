@@ -1,0 +1,155 @@
+//! Watertight ray-triangle intersection (Woop, Benthin, Wald, "Watertight Ray/Triangle
+//! Intersection", JCGT 2(1), 2013) with the conservative distance bound of pbrt-v4 §6.5.3 and
+//! §6.8.4: rays through shared edges and vertices hit exactly one of the adjacent triangles, and
+//! a hit is reported only when its t is provably positive.
+
+use covray_math::Vec3A;
+use covray_math::float::gamma;
+
+/// Per-ray constants of the test: the dominant axis permutation and the shear that maps the ray
+/// direction to +z. Computed once per ray, reused for every triangle.
+#[derive(Clone, Copy, Debug)]
+pub struct RayShear {
+    o: Vec3A,
+    kx: usize,
+    ky: usize,
+    kz: usize,
+    sx: f32,
+    sy: f32,
+    sz: f32,
+}
+
+impl RayShear {
+    /// Prepares the test for ray `o + t d`.
+    #[inline]
+    pub fn new(o: Vec3A, d: Vec3A) -> Self {
+        let a = d.abs();
+        let kz = if a.x > a.y {
+            if a.x > a.z { 0 } else { 2 }
+        } else if a.y > a.z {
+            1
+        } else {
+            2
+        };
+        let kx = if kz == 2 { 0 } else { kz + 1 };
+        let ky = if kx == 2 { 0 } else { kx + 1 };
+        let sz = 1.0 / d[kz];
+        RayShear { o, kx, ky, kz, sx: -d[kx] * sz, sy: -d[ky] * sz, sz }
+    }
+
+    #[inline(always)]
+    fn transform(&self, p: Vec3A) -> Vec3A {
+        let q = p - self.o;
+        let z = q[self.kz];
+        Vec3A::new(q[self.kx] + self.sx * z, q[self.ky] + self.sy * z, z)
+    }
+}
+
+/// Distance and barycentrics of a hit: `p = b0 p0 + b1 p1 + b2 p2`.
+#[derive(Clone, Copy, Debug)]
+pub struct TriHit {
+    /// Ray parameter.
+    pub t: f32,
+    /// Barycentric weight of p1.
+    pub b1: f32,
+    /// Barycentric weight of p2.
+    pub b2: f32,
+}
+
+/// Intersects the prepared ray with triangle (p0, p1, p2) for `t` in (0, t_max).
+#[inline]
+pub fn intersect_triangle(r: &RayShear, p: &[Vec3A; 3], t_max: f32) -> Option<TriHit> {
+    let p0 = r.transform(p[0]);
+    let p1 = r.transform(p[1]);
+    let p2 = r.transform(p[2]);
+    // Edge functions; exact zeros are recomputed in f64 so edge hits are decided consistently.
+    let mut e0 = p1.x * p2.y - p1.y * p2.x;
+    let mut e1 = p2.x * p0.y - p2.y * p0.x;
+    let mut e2 = p0.x * p1.y - p0.y * p1.x;
+    if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+        let c = |a: Vec3A, b: Vec3A| (a.x as f64 * b.y as f64 - a.y as f64 * b.x as f64) as f32;
+        e0 = c(p1, p2);
+        e1 = c(p2, p0);
+        e2 = c(p0, p1);
+    }
+    if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+        return None;
+    }
+    let det = e0 + e1 + e2;
+    if det == 0.0 {
+        return None;
+    }
+    // Scaled distance, compared against the interval without dividing.
+    let (z0, z1, z2) = (p0.z * r.sz, p1.z * r.sz, p2.z * r.sz);
+    let t_scaled = e0 * z0 + e1 * z1 + e2 * z2;
+    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
+        return None;
+    }
+    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > t_max * det) {
+        return None;
+    }
+    let inv_det = 1.0 / det;
+    let t = t_scaled * inv_det;
+    // Conservative bound on the error of t; reject hits not provably in front (pbrt-v4 §6.8.4).
+    let max_zt = z0.abs().max(z1.abs()).max(z2.abs());
+    let max_xt = p0.x.abs().max(p1.x.abs()).max(p2.x.abs());
+    let max_yt = p0.y.abs().max(p1.y.abs()).max(p2.y.abs());
+    let delta_z = gamma(3) * max_zt;
+    let delta_x = gamma(5) * (max_xt + max_zt);
+    let delta_y = gamma(5) * (max_yt + max_zt);
+    let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+    let max_e = e0.abs().max(e1.abs()).max(e2.abs());
+    let delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
+    if t <= delta_t {
+        return None;
+    }
+    Some(TriHit { t, b1: e1 * inv_det, b2: e2 * inv_det })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use covray_math::rng::Pcg32;
+
+    fn hit(o: Vec3A, d: Vec3A, tri: &[Vec3A; 3]) -> Option<TriHit> {
+        intersect_triangle(&RayShear::new(o, d), tri, f32::INFINITY)
+    }
+
+    #[test]
+    fn hits_inside_and_misses_outside() {
+        let tri = [Vec3A::new(0.0, 0.0, 0.0), Vec3A::new(1.0, 0.0, 0.0), Vec3A::new(0.0, 1.0, 0.0)];
+        let h = hit(Vec3A::new(0.25, 0.25, 1.0), -Vec3A::Z, &tri).unwrap();
+        assert!((h.t - 1.0).abs() < 1e-6 && (h.b1 - 0.25).abs() < 1e-6 && (h.b2 - 0.25).abs() < 1e-6);
+        assert!(hit(Vec3A::new(0.75, 0.75, 1.0), -Vec3A::Z, &tri).is_none());
+        // Behind the origin.
+        assert!(hit(Vec3A::new(0.25, 0.25, -1.0), -Vec3A::Z, &tri).is_none());
+        // Both windings are hit.
+        let flipped = [tri[0], tri[2], tri[1]];
+        assert!(hit(Vec3A::new(0.25, 0.25, 1.0), -Vec3A::Z, &flipped).is_some());
+    }
+
+    #[test]
+    fn shared_edges_are_watertight() {
+        // A fan of triangles around a vertex: every ray through the fan hits at least one.
+        let c = Vec3A::new(0.3, -0.2, 0.0);
+        let n = 7;
+        let ring: Vec<Vec3A> = (0..n)
+            .map(|k| {
+                let a = k as f32 / n as f32 * std::f32::consts::TAU;
+                Vec3A::new(a.cos(), a.sin(), 0.1 * (k as f32 - 3.0).sin())
+            })
+            .collect();
+        let tris: Vec<[Vec3A; 3]> = (0..n).map(|k| [c, ring[k], ring[(k + 1) % n]]).collect();
+        let mut rng = Pcg32::new(1, 2);
+        for i in 0..20_000 {
+            // Aim exactly at the centre vertex or at points on the shared edges.
+            let k = i % n;
+            let s = if i % 3 == 0 { 0.0 } else { rng.next_f32() * 0.9 };
+            let target = c + (ring[k] - c) * s;
+            let o = Vec3A::new(rng.next_f32() - 0.5, rng.next_f32() - 0.5, 2.0 + rng.next_f32());
+            let d = target - o;
+            let hits = tris.iter().filter(|t| hit(o, d, t).is_some()).count();
+            assert!(hits >= 1, "ray {i} through a shared edge or vertex leaked");
+        }
+    }
+}

@@ -1,0 +1,79 @@
+//! Textures evaluated at a surface point.
+//!
+//! A lookup takes a [`TexCtx`]; the footprint it will carry (for prefiltered lookups) is the
+//! integrator's business, not the texture's.
+
+mod image;
+
+pub use image::{Image, ImageError};
+
+use covray_math::{Rgb, Vec2};
+use covray_scene::{TexFilter, WrapMode};
+use std::sync::Arc;
+
+/// Where a texture is evaluated.
+#[derive(Clone, Copy, Debug)]
+pub struct TexCtx {
+    /// Texture coordinates (v = 0 at the image bottom).
+    pub uv: Vec2,
+}
+
+/// An image placed in uv space.
+#[derive(Clone, Debug)]
+pub struct ImageTexture {
+    /// Linear texels.
+    pub image: Arc<Image>,
+    /// Lookup filter.
+    pub filter: TexFilter,
+    /// Wrap mode.
+    pub wrap: WrapMode,
+    /// uv scale.
+    pub scale: Vec2,
+    /// uv offset.
+    pub offset: Vec2,
+}
+
+/// A texture.
+#[derive(Clone, Debug)]
+pub enum Texture {
+    /// An image.
+    Image(ImageTexture),
+    /// A procedural checkerboard.
+    Checker {
+        /// Colour of the square at uv (0, 0).
+        c0: Rgb,
+        /// The other colour.
+        c1: Rgb,
+        /// Squares per uv unit.
+        checks: Vec2,
+    },
+}
+
+impl Texture {
+    /// RGBA value at `ctx` (alpha 1 where the source has none).
+    #[inline]
+    pub fn eval(&self, ctx: &TexCtx) -> [f32; 4] {
+        match self {
+            Texture::Image(t) => {
+                let st = ctx.uv * t.scale + t.offset;
+                match t.filter {
+                    TexFilter::Nearest => t.image.nearest(st, [t.wrap; 2]),
+                    TexFilter::Bilinear => t.image.bilinear(st, [t.wrap; 2]),
+                }
+            }
+            Texture::Checker { c0, c1, checks } => {
+                let c = (ctx.uv * *checks).floor();
+                let odd = (c.x as i64 + c.y as i64) & 1 == 1;
+                let v = if odd { *c1 } else { *c0 };
+                [v.x, v.y, v.z, 1.0]
+            }
+        }
+    }
+
+    /// RGB value at `ctx`.
+    #[inline]
+    pub fn eval_rgb(&self, ctx: &TexCtx) -> Rgb {
+        let v = self.eval(ctx);
+        Rgb::new(v[0], v[1], v[2])
+    }
+}
