@@ -30,18 +30,37 @@ fn sobol_dim0(index: u32) -> u32 {
     index.reverse_bits()
 }
 
-#[inline(always)]
-fn sobol_dim1(mut index: u32) -> u32 {
-    let mut x = 0u32;
-    let mut k = 0;
-    while index != 0 {
-        if index & 1 != 0 {
-            x ^= SOBOL_DIM1[k];
+/// `SOBOL_DIM1_BYTES[b][v]`: the XOR of the direction numbers selected by byte `b` of the index
+/// having value `v`, so a point costs four table reads instead of a loop over 32 bits.
+static SOBOL_DIM1_BYTES: [[u32; 256]; 4] = {
+    let mut t = [[0u32; 256]; 4];
+    let mut b = 0;
+    while b < 4 {
+        let mut v = 0;
+        while v < 256 {
+            let mut x = 0u32;
+            let mut bit = 0;
+            while bit < 8 {
+                if v & (1 << bit) != 0 {
+                    x ^= SOBOL_DIM1[b * 8 + bit];
+                }
+                bit += 1;
+            }
+            t[b][v] = x;
+            v += 1;
         }
-        index >>= 1;
-        k += 1;
+        b += 1;
     }
-    x
+    t
+};
+
+#[inline(always)]
+fn sobol_dim1(index: u32) -> u32 {
+    let [b0, b1, b2, b3] = index.to_le_bytes();
+    SOBOL_DIM1_BYTES[0][b0 as usize]
+        ^ SOBOL_DIM1_BYTES[1][b1 as usize]
+        ^ SOBOL_DIM1_BYTES[2][b2 as usize]
+        ^ SOBOL_DIM1_BYTES[3][b3 as usize]
 }
 
 /// Laine-Karras style hash permutation with Burley's improved constants (JCGT 2020, §3).
@@ -138,6 +157,11 @@ mod tests {
     fn sobol_dim1_matches_known_direction_numbers() {
         assert_eq!(&SOBOL_DIM1[..4], &[0x8000_0000, 0xc000_0000, 0xa000_0000, 0xf000_0000]);
         assert_eq!(SOBOL_DIM1[4], 0x8800_0000);
+        // The byte tables agree with the bit-by-bit definition.
+        for index in [0u32, 1, 2, 3, 255, 256, 0xdead_beef, u32::MAX] {
+            let slow = (0..32).filter(|k| index >> k & 1 == 1).fold(0, |x, k| x ^ SOBOL_DIM1[k]);
+            assert_eq!(sobol_dim1(index), slow, "{index:#x}");
+        }
     }
 
     /// The first 2^k points of each 2D dimension are stratified: one point per elementary
