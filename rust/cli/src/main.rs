@@ -59,6 +59,11 @@ fn run(a: &RenderArgs) -> Result<ExitCode, String> {
     let (film, stats) = render(&scene, &opts, &bar).map_err(|e| e.to_string())?;
     bar.finish();
     let layers = film.develop();
+    for out in std::iter::once(&a.output).chain(a.png.as_ref()) {
+        if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        }
+    }
     write_exr(&a.output, film.width, film.height, &layers).map_err(|e| e.to_string())?;
     if let Some(png) = &a.png {
         write_png_preview(png, film.width, film.height, &layers[0], 1.0).map_err(|e| e.to_string())?;

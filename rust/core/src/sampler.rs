@@ -25,13 +25,9 @@ const SOBOL_DIM1: [u32; 32] = {
     v
 };
 
-#[inline(always)]
-fn sobol_dim0(index: u32) -> u32 {
-    index.reverse_bits()
-}
-
 /// `SOBOL_DIM1_BYTES[b][v]`: the XOR of the direction numbers selected by byte `b` of the index
-/// having value `v`, so a point costs four table reads instead of a loop over 32 bits.
+/// having value `v`, **bit-reversed**, so a point costs four table reads instead of a loop over
+/// 32 bits, and comes out in the reversed form the Owen scramble works in.
 static SOBOL_DIM1_BYTES: [[u32; 256]; 4] = {
     let mut t = [[0u32; 256]; 4];
     let mut b = 0;
@@ -42,7 +38,7 @@ static SOBOL_DIM1_BYTES: [[u32; 256]; 4] = {
             let mut bit = 0;
             while bit < 8 {
                 if v & (1 << bit) != 0 {
-                    x ^= SOBOL_DIM1[b * 8 + bit];
+                    x ^= SOBOL_DIM1[b * 8 + bit].reverse_bits();
                 }
                 bit += 1;
             }
@@ -54,8 +50,9 @@ static SOBOL_DIM1_BYTES: [[u32; 256]; 4] = {
     t
 };
 
+/// Sobol dimension 1 of `index`, bit-reversed.
 #[inline(always)]
-fn sobol_dim1(index: u32) -> u32 {
+fn sobol_dim1_reversed(index: u32) -> u32 {
     let [b0, b1, b2, b3] = index.to_le_bytes();
     SOBOL_DIM1_BYTES[0][b0 as usize]
         ^ SOBOL_DIM1_BYTES[1][b1 as usize]
@@ -78,6 +75,13 @@ fn lk_permute(mut x: u32, seed: u32) -> u32 {
 #[inline(always)]
 fn owen_scramble(x: u32, seed: u32) -> u32 {
     lk_permute(x.reverse_bits(), seed).reverse_bits()
+}
+
+/// Owen scramble of a value given bit-reversed (saves a reversal: Sobol dimension 0 of `i` is
+/// `i.reverse_bits()`, so its reversed form is `i` itself).
+#[inline(always)]
+fn owen_scramble_reversed(x_reversed: u32, seed: u32) -> u32 {
+    lk_permute(x_reversed, seed).reverse_bits()
 }
 
 /// The samplers covray offers.
@@ -124,7 +128,7 @@ impl Sampler {
                 let (s_index, s0, _) = Self::dim_seeds(*pixel_seed, *dim);
                 *dim += 1;
                 let i = owen_scramble(*index, s_index);
-                u32_to_unit_f32(owen_scramble(sobol_dim0(i), s0))
+                u32_to_unit_f32(owen_scramble_reversed(i, s0))
             }
             Sampler::Independent(r) => r.next_f32(),
         }
@@ -139,8 +143,8 @@ impl Sampler {
                 *dim += 1;
                 let i = owen_scramble(*index, s_index);
                 Vec2::new(
-                    u32_to_unit_f32(owen_scramble(sobol_dim0(i), s0)),
-                    u32_to_unit_f32(owen_scramble(sobol_dim1(i), s1)),
+                    u32_to_unit_f32(owen_scramble_reversed(i, s0)),
+                    u32_to_unit_f32(owen_scramble_reversed(sobol_dim1_reversed(i), s1)),
                 )
             }
             Sampler::Independent(r) => Vec2::new(r.next_f32(), r.next_f32()),
@@ -160,7 +164,7 @@ mod tests {
         // The byte tables agree with the bit-by-bit definition.
         for index in [0u32, 1, 2, 3, 255, 256, 0xdead_beef, u32::MAX] {
             let slow = (0..32).filter(|k| index >> k & 1 == 1).fold(0, |x, k| x ^ SOBOL_DIM1[k]);
-            assert_eq!(sobol_dim1(index), slow, "{index:#x}");
+            assert_eq!(sobol_dim1_reversed(index), slow.reverse_bits(), "{index:#x}");
         }
     }
 

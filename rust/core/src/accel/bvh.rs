@@ -23,6 +23,13 @@ use std::time::Duration;
 /// `PrimHit::geom` of a hit on the flattened world geometry.
 pub const WORLD_GEOM: u32 = u32::MAX;
 
+/// obvhs' node test starts every interval at t = 1e-4 (`cwbvh::node::EPSILON`), which would
+/// cull geometry closer than 1e-4 × |d| to a ray's origin: a visible leak in a scene modelled
+/// at millimetre scale. Traversal therefore runs on a copy of the ray whose origin is moved
+/// back by this many t units, so the culled interval lies behind the true origin; triangle
+/// tests use the true ray, and distances handed to obvhs are shifted by the same amount.
+const NODE_T_MIN: f32 = 1e-4;
+
 /// The closest hit found by [`Accel::intersect`].
 #[derive(Clone, Copy, Debug)]
 pub struct PrimHit {
@@ -76,14 +83,15 @@ impl Blas {
     #[inline]
     fn closest(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<(u32, TriHit)> {
         let shear = RayShear::new(o, d);
-        let ray = obvhs::ray::Ray::new(o, d, 0.0, t_max);
         let mut best: Option<(u32, TriHit)> = None;
+        let mut best_t = t_max;
         let mut hit = obvhs::ray::RayHit::none();
-        self.bvh.ray_traverse(ray, &mut hit, |r, slot| {
-            match intersect_triangle(&shear, &self.tris[slot], r.tmax) {
+        self.bvh.ray_traverse(traversal_ray(o, d, t_max), &mut hit, |_, slot| {
+            match intersect_triangle(&shear, &self.tris[slot], best_t) {
                 Some(h) => {
                     best = Some((self.prims[slot], h));
-                    h.t
+                    best_t = h.t;
+                    h.t + NODE_T_MIN
                 }
                 None => f32::INFINITY,
             }
@@ -94,11 +102,16 @@ impl Blas {
     #[inline]
     fn any(&self, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
         let shear = RayShear::new(o, d);
-        let ray = obvhs::ray::Ray::new(o, d, 0.0, t_max);
-        !self.bvh.ray_traverse_miss(ray, |r, slot| {
-            intersect_triangle(&shear, &self.tris[slot], r.tmax).map_or(f32::INFINITY, |h| h.t)
+        !self.bvh.ray_traverse_miss(traversal_ray(o, d, t_max), |_, slot| {
+            intersect_triangle(&shear, &self.tris[slot], t_max).map_or(f32::INFINITY, |h| h.t + NODE_T_MIN)
         })
     }
+}
+
+/// The ray obvhs traverses: the true ray moved back by [`NODE_T_MIN`] (see there).
+#[inline(always)]
+fn traversal_ray(o: Vec3A, d: Vec3A, t_max: f32) -> obvhs::ray::Ray {
+    obvhs::ray::Ray::new(o - d * NODE_T_MIN, d, 0.0, t_max + NODE_T_MIN)
 }
 
 /// One placement of a shared mesh.
@@ -178,17 +191,17 @@ impl Accel {
             best = Some(PrimHit { geom: WORLD_GEOM, tri, hit: h });
         }
         if let Some(tlas) = &self.tlas {
-            let oray = obvhs::ray::Ray::new(ray.o, ray.d, 0.0, t_max);
             let mut hit = obvhs::ray::RayHit::none();
-            tlas.ray_traverse(oray, &mut hit, |r, slot| {
+            tlas.ray_traverse(traversal_ray(ray.o, ray.d, t_max), &mut hit, |_, slot| {
                 let i = tlas.primitive_indices[slot];
                 let inst = &self.instances[i as usize];
                 let o = inst.object_from_world.transform_point3a(ray.o);
                 let d = inst.object_from_world.transform_vector3a(ray.d);
-                match self.blases[inst.blas as usize].closest(o, d, r.tmax) {
+                match self.blases[inst.blas as usize].closest(o, d, t_max) {
                     Some((tri, h)) => {
                         best = Some(PrimHit { geom: i, tri, hit: h });
-                        h.t
+                        t_max = h.t;
+                        h.t + NODE_T_MIN
                     }
                     None => f32::INFINITY,
                 }
@@ -205,14 +218,66 @@ impl Accel {
             return true;
         }
         if let Some(tlas) = &self.tlas {
-            let oray = obvhs::ray::Ray::new(ray.o, ray.d, 0.0, ray.t_max);
-            return !tlas.ray_traverse_miss(oray, |r, slot| {
+            return !tlas.ray_traverse_miss(traversal_ray(ray.o, ray.d, ray.t_max), |_, slot| {
                 let inst = &self.instances[tlas.primitive_indices[slot] as usize];
                 let o = inst.object_from_world.transform_point3a(ray.o);
                 let d = inst.object_from_world.transform_vector3a(ray.d);
-                if self.blases[inst.blas as usize].any(o, d, r.tmax) { 0.0 } else { f32::INFINITY }
+                if self.blases[inst.blas as usize].any(o, d, ray.t_max) { 0.0 } else { f32::INFINITY }
             });
         }
         false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tri_mesh(z: f32, half: f32) -> TriangleMesh {
+        TriangleMesh {
+            p: vec![Vec3A::new(-half, -half, z), Vec3A::new(half, -half, z), Vec3A::new(0.0, half, z)],
+            tris: vec![[0, 1, 2]],
+            tri_slot: vec![0],
+            ..TriangleMesh::default()
+        }
+    }
+
+    /// Geometry closer to a ray origin than obvhs' internal node epsilon is still found, for
+    /// closest-hit and shadow queries, flattened and instanced.
+    #[test]
+    fn hits_very_close_to_the_origin_are_found() {
+        for z in [1.0f32, 1e-3, 5e-5, 1e-6, 1e-9] {
+            let world = tri_mesh(z, 10.0 * z);
+            let accel = Accel::build(&world, vec![], vec![]);
+            let ray = Ray::new(Vec3A::ZERO, Vec3A::Z);
+            let h = accel.intersect(&ray).unwrap_or_else(|| panic!("missed the triangle at {z}"));
+            assert!((h.hit.t - z).abs() < 1e-3 * z);
+            assert!(accel.occluded(&Ray { t_max: 2.0 * z, ..ray }));
+            assert!(!accel.occluded(&Ray { t_max: 0.5 * z, ..ray }), "blocked before the triangle at {z}");
+            let shared = Blas::build(&tri_mesh(z, 10.0 * z));
+            let inst = AccelInstance {
+                blas: 0,
+                world_from_object: Mat4::IDENTITY,
+                object_from_world: Mat4::IDENTITY,
+            };
+            let accel = Accel::build(&TriangleMesh::default(), vec![shared], vec![inst]);
+            assert!(accel.intersect(&ray).is_some(), "instanced: missed at {z}");
+            assert!(accel.occluded(&Ray { t_max: 2.0 * z, ..ray }), "instanced shadow: missed at {z}");
+        }
+    }
+
+    /// The closest of several hits wins, across world geometry and instances.
+    #[test]
+    fn closest_hit_across_levels() {
+        let world = tri_mesh(3.0, 5.0);
+        let shared = Blas::build(&tri_mesh(0.0, 5.0));
+        let m = Mat4::from_translation(covray_math::Vec3::new(0.0, 0.0, 2.0));
+        let inst = AccelInstance { blas: 0, world_from_object: m, object_from_world: m.inverse() };
+        let accel = Accel::build(&world, vec![shared], vec![inst]);
+        let h = accel.intersect(&Ray::new(Vec3A::ZERO, Vec3A::Z)).unwrap();
+        assert_eq!(h.geom, 0);
+        assert!((h.hit.t - 2.0).abs() < 1e-5);
+        let h = accel.intersect(&Ray::new(Vec3A::new(0.0, 0.0, 2.5), Vec3A::Z)).unwrap();
+        assert_eq!(h.geom, WORLD_GEOM);
     }
 }
