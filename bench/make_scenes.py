@@ -84,22 +84,25 @@ def icosphere(name, center, radius, subdivisions):
         return tuple(c / n for c in v)
 
     verts = [unit(v) for v in verts]
+
+    def mid(a, b, cache):
+        key = (min(a, b), max(a, b))
+        if key not in cache:
+            verts.append(unit(tuple((verts[a][k] + verts[b][k]) / 2 for k in range(3))))
+            cache[key] = len(verts) - 1
+        return cache[key]
+
     for _ in range(subdivisions):
         cache = {}
-
-        def mid(a, b):
-            key = (min(a, b), max(a, b))
-            if key not in cache:
-                verts.append(unit(tuple((verts[a][k] + verts[b][k]) / 2 for k in range(3))))
-                cache[key] = len(verts) - 1
-            return cache[key]
-
         new = []
         for a, b, c in faces:
-            ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
+            ab, bc, ca = mid(a, b, cache), mid(b, c, cache), mid(c, a, cache)
             new += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
         faces = new
-    r6 = lambda x: round(x, 6)  # noqa: E731
+
+    def r6(x):
+        return round(x, 6)
+
     return {
         "name": name,
         "positions": [r6(center[k] + radius * v[k]) for v in verts for k in range(3)],

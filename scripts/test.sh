@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Every check covray has: formatting, lints and all test suites. Sets up what it needs
+# (a Python venv with the linters) on a fresh machine; safe to re-run.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n== %s\n' "$*"; }
+
+step "python tools (.venv)"
+if [ ! -x .venv/bin/python ]; then
+  python3 -m venv .venv
+fi
+.venv/bin/python -m pip install -q --disable-pip-version-check ruff
+
+step "cargo fmt --check"
+cargo fmt --all -- --check
+
+step "cargo clippy (warnings are errors)"
+cargo clippy --workspace --all-targets --quiet -- -D warnings
+
+step "ruff"
+.venv/bin/ruff check .
+
+step "cargo test (release: the statistical suites render images)"
+cargo test --workspace --release
