@@ -1,1 +1,10 @@
 //! covray-testkit: statistical test machinery shared by covray test suites.
+//!
+//! - [`chi2`]: Pearson's χ² goodness-of-fit test of a direction sampler against its claimed
+//!   density, in the style of Mitsuba's `chi2` module.
+//! - [`furnace`]: white-furnace energy estimates ∫ f |cos θ| dω of BSDFs.
+//! - [`special`]: the regularized incomplete gamma function behind χ² p-values.
+
+pub mod chi2;
+pub mod furnace;
+pub mod special;
