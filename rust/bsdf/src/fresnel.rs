@@ -23,13 +23,16 @@ pub fn fr_dielectric(cos_i: f32, eta: f32) -> f32 {
         eta = 1.0 / eta;
         c = -c;
     }
-    let sin2_t = (1.0 - c * c) / (eta * eta);
-    if sin2_t >= 1.0 {
+    // η cos θt = g = √(η² − 1 + cos²θi) (Walter et al. 2007 Eq. 22): no cancellation near
+    // η = 1 or grazing, and g² < 0 is total internal reflection.
+    let g2 = eta * eta - 1.0 + c * c;
+    if g2 <= 0.0 {
         return 1.0;
     }
-    let cos_t = (1.0 - sin2_t).max(0.0).sqrt();
-    let r_par = (eta * c - cos_t) / (eta * c + cos_t);
-    let r_perp = (c - eta * cos_t) / (c + eta * cos_t);
+    let g = g2.sqrt();
+    let e2c = eta * eta * c;
+    let r_par = (e2c - g) / (e2c + g);
+    let r_perp = (c - g) / (c + g);
     0.5 * (r_par * r_par + r_perp * r_perp)
 }
 
