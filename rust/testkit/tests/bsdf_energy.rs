@@ -1,0 +1,324 @@
+//! White-furnace energy, agreement with independently integrated single-scattering albedos,
+//! and reciprocity.
+//!
+//! The references integrate the microfacet albedo over microfacet normals,
+//! E(wo) = ∫ D(h) cos θh · (wo·h)/(cos θo cos θh) · [F G2(wo, wr) + (1−F) G2(wo, wt)] dω_h,
+//! in the slope-space angle ψ (tan θh = α tan ψ, where D cos θh dω_h = sin ψ cos ψ dψ dφ / π),
+//! with their own trigonometric GGX, Smith Λ, Walter Eq. 22 Fresnel and Snell refraction, so
+//! they share no code with the models: a wrong Jacobian, G or D in `eval` shows up as a
+//! mismatch with the sampled albedo (whose `f` and `pdf` the χ² suite ties to `eval`/`pdf`).
+
+use covray_bsdf::{
+    BxdfModel, Conductor, ConductorFresnel, Dielectric, Diffuse, Principled, PrincipledParams, Transport,
+};
+use covray_math::rng::Pcg32;
+use covray_math::sampling::square_to_uniform_sphere;
+use covray_math::{Rgb, Vec2, Vec3A};
+use covray_testkit::furnace::{albedo_sampled, albedo_uniform};
+use std::f64::consts::PI;
+
+/// wo at cos θ = `c` (negative: inside), azimuth 1.1 rad.
+fn wo(c: f32) -> Vec3A {
+    let s = (1.0 - c * c).max(0.0).sqrt();
+    Vec3A::new(s * 1.1f32.cos(), s * 1.1f32.sin(), c)
+}
+
+/// Independent single-scattering albedo of an isotropic GGX interface for wo at cos θo = `c`
+/// (> 0). `eta = None`: a conductor with F = 1; `Some(η)`: a dielectric seen with relative
+/// index η (importance transport, no η² scaling).
+fn reference_albedo(alpha: f64, c: f64, eta: Option<f64>) -> f64 {
+    let lambda = |z: f64| {
+        let t2 = (1.0 - z * z).max(0.0) / (z * z);
+        0.5 * (-1.0 + (1.0 + alpha * alpha * t2).sqrt())
+    };
+    let g2 = |a: f64, b: f64| 1.0 / (1.0 + lambda(a) + lambda(b));
+    // Walter et al. 2007 Eq. 22.
+    let fresnel = |ci: f64, n: f64| {
+        let g2 = n * n - 1.0 + ci * ci;
+        if g2 < 0.0 {
+            return 1.0;
+        }
+        let g = g2.sqrt();
+        let a = (g - ci) / (g + ci);
+        let b = (ci * (g + ci) - 1.0) / (ci * (g - ci) + 1.0);
+        0.5 * a * a * (1.0 + b * b)
+    };
+    let w = [(1.0 - c * c).sqrt(), 0.0, c];
+    let (n_psi, n_phi) = (1200, 600);
+    let (dpsi, dphi) = (0.5 * PI / n_psi as f64, 2.0 * PI / n_phi as f64);
+    let mut sum = 0.0;
+    for i in 0..n_psi {
+        let psi = (i as f64 + 0.5) * dpsi;
+        let th = (alpha * psi.tan()).atan();
+        let measure = psi.sin() * psi.cos() / PI * dpsi * dphi;
+        for j in 0..n_phi {
+            let phi = (j as f64 + 0.5) * dphi;
+            let h = [th.sin() * phi.cos(), th.sin() * phi.sin(), th.cos()];
+            let wh = w[0] * h[0] + w[1] * h[1] + w[2] * h[2];
+            if wh <= 0.0 {
+                continue;
+            }
+            let wr_z = 2.0 * wh * h[2] - w[2];
+            let (f, mut v) = match eta {
+                None => (1.0, 0.0),
+                Some(n) => {
+                    let f = fresnel(wh, n);
+                    let cos_t2 = 1.0 - (1.0 - wh * wh) / (n * n);
+                    let mut v = 0.0;
+                    if cos_t2 > 0.0 {
+                        let wt_z = -w[2] / n + (wh / n - cos_t2.sqrt()) * h[2];
+                        if wt_z < 0.0 {
+                            v = (1.0 - f) * g2(c, -wt_z);
+                        }
+                    }
+                    (f, v)
+                }
+            };
+            if wr_z > 0.0 {
+                v += f * g2(c, wr_z);
+            }
+            sum += measure * v * wh / (c * h[2]);
+        }
+    }
+    sum
+}
+
+const SIDE: usize = 256; // 65 536 stratified samples per estimate
+
+#[test]
+fn lambertian_white_furnace() {
+    let d = Diffuse::new(Rgb::ONE);
+    for c in [1.0, 0.5, 0.05, -0.7] {
+        let s = albedo_sampled(&d, wo(c), Transport::Radiance, SIDE, 1);
+        assert!((s.total() - Rgb::ONE).abs().max_element() < 1e-5, "{:?}", s);
+        let u = albedo_uniform(&d, wo(c), Transport::Radiance, SIDE, 2);
+        assert!((u.total().x - 1.0).abs() < 4.0 * u.std_err.x, "{:?}", u);
+    }
+    // Reflectance above 1 is clamped, so the furnace never gains energy.
+    let s = albedo_sampled(&Diffuse::new(Rgb::splat(3.0)), wo(0.5), Transport::Radiance, 16, 1);
+    assert!((s.total() - Rgb::ONE).abs().max_element() < 1e-5);
+}
+
+#[test]
+fn conductor_energy_matches_single_scattering() {
+    let alphas = [0.01, 0.1, 0.3, 0.5, 0.8, 1.0];
+    for c in [1.0f32, 0.5, 0.1] {
+        let mut prev = (f32::INFINITY, f64::INFINITY);
+        for a in alphas {
+            let m = Conductor::new(a, a, ConductorFresnel::Schlick(Rgb::ONE));
+            let s = albedo_sampled(&m, wo(c), Transport::Radiance, SIDE, 3);
+            let (e, se) = (s.total().x, s.std_err.x);
+            let r = reference_albedo(a as f64, c as f64, None);
+            assert!(e <= 1.0 + 4.0 * se, "α {a} cos {c}: {e} > 1");
+            assert!(
+                (e as f64 - r).abs() < 4.0 * se as f64 + 1e-3,
+                "α {a} cos {c}: sampled {e} ± {se}, reference {r}"
+            );
+            // Away from grazing the single-scattering albedo falls with roughness; at cos θo = 0.1
+            // it is not monotone (α = 0.1 loses more than α = 0.3 to the horizon), and the
+            // reference agrees.
+            if c >= 0.5 {
+                assert!(r < prev.1 && e < prev.0, "energy must decrease with roughness: α {a} cos {c}");
+            }
+            if a >= 0.3 {
+                let u = albedo_uniform(&m, wo(c), Transport::Radiance, SIDE, 4);
+                let tol = 4.0 * (u.std_err.x as f64) + 1e-3;
+                assert!((u.total().x as f64 - r).abs() < tol, "α {a} cos {c}: uniform {:?} vs {r}", u);
+            }
+            if a == 0.01 {
+                assert!(e >= 0.99, "α = 0.01 loses almost nothing: {e}");
+            }
+            prev = (e, r);
+        }
+    }
+    // An anisotropic coloured conductor stays below its Fresnel bound.
+    let gold =
+        ConductorFresnel::Complex { eta: Rgb::new(0.143, 0.374, 1.442), k: Rgb::new(3.983, 2.385, 1.603) };
+    let m = Conductor::new(0.6, 0.1, gold);
+    let s = albedo_sampled(&m, wo(0.4), Transport::Radiance, SIDE, 5);
+    let u = albedo_uniform(&m, wo(0.4), Transport::Radiance, SIDE, 6);
+    assert!(s.total().max_element() <= 1.0);
+    assert!((s.total() - u.total()).abs().max_element() < 4.0 * (s.std_err + u.std_err).max_element());
+}
+
+#[test]
+fn dielectric_energy_and_eta_squared() {
+    let eta = 1.5f32;
+    for a in [0.0f32, 0.1, 0.3, 0.8] {
+        for c in [0.8f32, 0.3, -0.8, -0.3] {
+            let m = Dielectric::new(a, a, eta, Rgb::ONE);
+            let imp = albedo_sampled(&m, wo(c), Transport::Importance, SIDE, 7);
+            let rad = albedo_sampled(&m, wo(c), Transport::Radiance, SIDE, 7);
+            let (e, se) = (imp.total().x, imp.std_err.x);
+            let ctx = format!("α {a} cos {c}");
+            assert!(e <= 1.0 + 4.0 * se, "{ctx}: importance albedo {e} > 1");
+            if a == 0.0 {
+                assert!((e - 1.0).abs() < 1e-5, "{ctx}: smooth glass loses nothing: {e}");
+            } else {
+                let n = if c > 0.0 { eta } else { 1.0 / eta } as f64;
+                let r = reference_albedo(a as f64, c.abs() as f64, Some(n));
+                assert!(
+                    (e as f64 - r).abs() < 4.0 * se as f64 + 1.5e-3,
+                    "{ctx}: sampled {e} ± {se}, reference {r}"
+                );
+            }
+            // Same samples: radiance transmission is importance transmission / η'².
+            let etap = if c > 0.0 { eta } else { 1.0 / eta };
+            assert!((rad.reflect - imp.reflect).abs().max_element() < 1e-6, "{ctx}");
+            let want = imp.transmit / (etap * etap);
+            assert!((rad.transmit - want).abs().max_element() < 1e-4 * want.max_element() + 1e-7, "{ctx}");
+            assert!(imp.transmit.x > 0.05 || c == -0.3, "{ctx}: transmission expected");
+        }
+    }
+}
+
+fn principled_grid() -> Vec<(PrincipledParams, String)> {
+    let mut v = Vec::new();
+    for metallic in [0.0, 0.5, 1.0] {
+        for transmission in [0.0, 0.5, 1.0] {
+            for alpha in [0.0, 0.05, 0.3, 1.0] {
+                for (specular, tint) in [(0.5, 0.0), (1.0, 1.0), (0.0, 0.0)] {
+                    let p = PrincipledParams {
+                        base_color: Rgb::ONE,
+                        metallic,
+                        alpha,
+                        transmission,
+                        specular,
+                        specular_tint: tint,
+                        eta: 1.5,
+                    };
+                    v.push((
+                        p,
+                        format!("m {metallic} t {transmission} α {alpha} spec {specular} tint {tint}"),
+                    ));
+                }
+            }
+        }
+    }
+    v
+}
+
+#[test]
+fn principled_is_energy_conserving() {
+    let mut worst = 0.0f32;
+    for (p, name) in principled_grid() {
+        let m = Principled::new(p);
+        let cosines: &[f32] = if p.transmission > 0.0 { &[1.0, 0.5, 0.1, -0.6] } else { &[1.0, 0.5, 0.1] };
+        for &c in cosines {
+            let s = albedo_sampled(&m, wo(c), Transport::Importance, 128, 8);
+            let e = s.total().max_element();
+            worst = worst.max(e);
+            assert!(e <= 1.0 + 4.0 * s.std_err.max_element(), "{name} cos {c}: albedo {e}");
+            if p.alpha >= 0.3 {
+                let u = albedo_uniform(&m, wo(c), Transport::Importance, 256, 9);
+                let tol = 5.0 * (s.std_err + u.std_err).max_element() + 2e-3;
+                assert!((s.total() - u.total()).abs().max_element() < tol, "{name} cos {c}: {s:?} vs {u:?}");
+            }
+        }
+    }
+    eprintln!("principled: largest white-furnace albedo {worst}");
+    assert!(worst > 0.9, "white principled should reflect most light: {worst}");
+}
+
+#[test]
+fn principled_limits_are_the_plain_models() {
+    let base = Rgb::new(0.9, 0.5, 0.2);
+    let p = |metallic, transmission, specular| {
+        Principled::new(PrincipledParams {
+            base_color: base,
+            metallic,
+            alpha: 0.2,
+            transmission,
+            specular,
+            ..Default::default()
+        })
+    };
+    let metal = Conductor::new(0.2, 0.2, ConductorFresnel::Schlick(base));
+    let glass = Dielectric::new(0.2, 0.2, 1.5, base);
+    let diffuse = Diffuse::new(base);
+    let pairs: [(&dyn BxdfModel, &dyn BxdfModel); 3] =
+        [(&p(1.0, 0.0, 0.5), &metal), (&p(0.0, 1.0, 0.5), &glass), (&p(0.0, 0.0, 0.0), &diffuse)];
+    let mut rng = Pcg32::new(5, 5);
+    for (a, b) in pairs {
+        for _ in 0..2000 {
+            let wo = square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32()));
+            let wi = square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32()));
+            for mode in [Transport::Radiance, Transport::Importance] {
+                let (fa, fb) = (a.eval(wo, wi, mode), b.eval(wo, wi, mode));
+                assert!((fa - fb).abs().max_element() <= 1e-5 * fb.max_element().max(1.0), "{fa} vs {fb}");
+                let (pa, pb) = (a.pdf(wo, wi, mode), b.pdf(wo, wi, mode));
+                assert!((pa - pb).abs() <= 1e-5 * pb.max(1.0), "{pa} vs {pb}");
+            }
+        }
+    }
+}
+
+/// f(wo, wi) = f(wi, wo) for reflection pairs; for refraction in radiance mode the generalized
+/// reciprocity f(wo, wi)/η_o² = f(wi, wo)/η_i² (Veach 1997 Eq. 5.14, η_o, η_i the indices on
+/// the sides of wo, wi), and the importance BSDF is the adjoint f_imp(wo, wi) = f_rad(wi, wo).
+#[test]
+fn reciprocity() {
+    let gold =
+        ConductorFresnel::Complex { eta: Rgb::new(0.143, 0.374, 1.442), k: Rgb::new(3.983, 2.385, 1.603) };
+    let principled = |m, t| {
+        Principled::new(PrincipledParams {
+            base_color: Rgb::new(0.7, 0.4, 0.2),
+            metallic: m,
+            alpha: 0.15,
+            transmission: t,
+            specular_tint: 0.3,
+            ..Default::default()
+        })
+    };
+    let models: Vec<(&str, Box<dyn BxdfModel>, f32)> = vec![
+        ("diffuse", Box::new(Diffuse::new(Rgb::splat(0.6))), 1.0),
+        ("conductor", Box::new(Conductor::new(0.1, 0.4, gold)), 1.0),
+        ("dielectric", Box::new(Dielectric::new(0.3, 0.3, 1.5, Rgb::ONE)), 1.5),
+        ("dielectric-aniso", Box::new(Dielectric::new(0.1, 0.6, 1.33, Rgb::ONE)), 1.33),
+        ("principled-opaque", Box::new(principled(0.3, 0.0)), 1.5),
+        ("principled-glass", Box::new(principled(0.2, 0.6)), 1.5),
+    ];
+    let mut rng = Pcg32::new(77, 1);
+    for (name, m, eta) in &models {
+        let (mut n_refl, mut n_trans) = (0, 0);
+        for _ in 0..20_000 {
+            let a = square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32()));
+            let b = square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32()));
+            let fab = m.eval(a, b, Transport::Radiance);
+            let fba = m.eval(b, a, Transport::Radiance);
+            let scale = fab.max_element().max(fba.max_element());
+            if scale == 0.0 {
+                continue;
+            }
+            let idx = |w: Vec3A| if w.z > 0.0 { 1.0 } else { *eta };
+            // Refraction near the critical angle is ill-conditioned in f32 (cos θt comes from
+            // η² − 1 + cos²θ with cancellation): pairs whose microfacet is nearly tangent to
+            // either direction get a looser bound.
+            let mut tol = 1e-3;
+            let (sa, sb) = if a.z * b.z > 0.0 {
+                n_refl += 1;
+                (1.0, 1.0)
+            } else {
+                n_trans += 1;
+                let h = (a * idx(a) + b * idx(b)).normalize();
+                let cos_h = h.dot(a).abs().min(h.dot(b).abs());
+                if cos_h < 0.01 {
+                    continue; // conditioning ~ 1/cos θt: f32 cannot resolve these
+                } else if cos_h < 0.1 {
+                    tol = 2e-2;
+                }
+                (idx(a) * idx(a), idx(b) * idx(b))
+            };
+            let (l, r) = (fab / sa, fba / sb);
+            // (An absolute 10⁻⁷ covers pairs on the edge of a microfacet's sign conditions.)
+            let err = (l - r).abs().max_element();
+            assert!(err <= tol * l.max_element().max(r.max_element()) + 1e-7, "{name} {a} {b}: {l} vs {r}");
+            let imp = m.eval(a, b, Transport::Importance);
+            assert!(
+                (imp - fba).abs().max_element() <= tol * scale + 1e-7,
+                "{name}: importance is not the adjoint"
+            );
+        }
+        assert!(n_refl > 1000 && (n_trans > 1000) == (*eta != 1.0 && !name.contains("opaque")), "{name}");
+    }
+}
