@@ -9,7 +9,8 @@
 //! first, Cochran 1952's rule), the statistic Σ (O − E)²/E is referred to χ² with
 //! (cells − 1) degrees of freedom, and the test fails when the p-value is below
 //! `significance` (callers apply [`crate::special::sidak`] over their family of tests).
-//! Observations in a cell whose expected count is zero fail outright. On failure both tables
+//! Observations in a cell whose expected count is zero, and a non-finite pdf anywhere, fail
+//! outright. On failure both tables
 //! are written to `dump_dir/<name>.txt`.
 
 use crate::special::chi2_sf;
@@ -108,12 +109,24 @@ impl Chi2Test {
             }
         }
         let evals = std::cell::Cell::new(0u64);
+        let bad_pdf = std::cell::Cell::new(None);
         let expected = self.expected(&|w| {
             evals.set(evals.get() + 1);
-            pdf(w)
+            let p = pdf(w);
+            if p.is_finite() {
+                p
+            } else {
+                bad_pdf.set(Some((w, p)));
+                0.0
+            }
         });
         let mut report = self.evaluate(&observed, &expected);
         report.pdf_evals = evals.get();
+        if let Some((w, p)) = bad_pdf.get() {
+            report.passed = false;
+            report.p_value = 0.0;
+            report.message = format!("{}; the pdf is {p} at {w}", report.message);
+        }
         report
     }
 
@@ -289,5 +302,11 @@ mod tests {
         // Samples where the density is zero: must fail.
         let leak = t.run(|_, u| Some(-square_to_cosine_hemisphere(u)), |w| cosine_hemisphere_pdf(w.z) as f64);
         assert!(!leak.passed && leak.p_value == 0.0, "{}", leak.message);
+        // An infinite density somewhere: must fail, not produce a NaN that passes.
+        let inf = t.run(
+            |_, u| Some(square_to_cosine_hemisphere(u)),
+            |w| if w.z > 0.999 { f64::INFINITY } else { cosine_hemisphere_pdf(w.z) as f64 },
+        );
+        assert!(!inf.passed, "{}", inf.message);
     }
 }

@@ -71,6 +71,9 @@ pub fn gamma_q(a: f64, x: f64) -> f64 {
 
 /// Upper tail probability of the χ² distribution with `dof` degrees of freedom.
 pub fn chi2_sf(statistic: f64, dof: f64) -> f64 {
+    if statistic.is_nan() {
+        return 0.0; // a broken statistic must never pass
+    }
     if !(statistic > 0.0) {
         return 1.0;
     }
@@ -112,6 +115,7 @@ mod tests {
         let k = 800.0f64;
         let median = k * (1.0 - 2.0 / (9.0 * k)).powi(3);
         assert!((chi2_sf(median, k) - 0.5).abs() < 1e-3);
+        assert_eq!(chi2_sf(f64::NAN, 10.0), 0.0);
         assert!((sidak(0.01, 1) - 0.01).abs() < 1e-15 && sidak(0.01, 50) < 0.01 / 49.0);
     }
 }
