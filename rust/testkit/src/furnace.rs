@@ -6,12 +6,17 @@
 //! - [`albedo_uniform`] integrates `eval` with stratified uniform-sphere directions, for a
 //!   cross-check independent of `sample` and `pdf` (non-delta lobes only).
 //!
-//! Standard errors are the i.i.d. formula; with stratification they are conservative.
+//! Each estimate is the mean of [`REPLICATES`] independent stratified (jittered) passes, and
+//! its standard error is the spread of the pass means (valid for stratified sampling, where the
+//! i.i.d. formula would overstate the error by orders of magnitude and let bugs pass).
 
 use covray_bsdf::{BxdfModel, Transport};
 use covray_math::rng::Pcg32;
 use covray_math::sampling::square_to_uniform_sphere;
 use covray_math::{Rgb, Vec2, Vec3A};
+
+/// Independent stratified passes per estimate.
+pub const REPLICATES: usize = 16;
 
 /// A directional-albedo estimate.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -20,7 +25,7 @@ pub struct Albedo {
     pub reflect: Rgb,
     /// Mean transmitted energy.
     pub transmit: Rgb,
-    /// Standard error of `reflect + transmit`.
+    /// Standard error of `reflect + transmit` (from the spread of the passes).
     pub std_err: Rgb,
     /// Number of estimator evaluations.
     pub count: usize,
@@ -33,68 +38,59 @@ impl Albedo {
     }
 }
 
-/// Running sums for one estimate.
-#[derive(Default)]
-struct Acc {
-    r: [f64; 3],
-    t: [f64; 3],
-    sq: [f64; 3],
+/// Runs `REPLICATES` passes of `per_side²` jittered points through `estimate(u, rng)`, which
+/// returns (value, is_transmission).
+fn replicate(side: usize, seed: u64, mut estimate: impl FnMut(Vec2, &mut Pcg32) -> (Rgb, bool)) -> Albedo {
+    let per_side = (side / REPLICATES.isqrt()).max(1);
+    let n = per_side * per_side;
+    let (mut r, mut t) = (Rgb::ZERO.as_dvec3(), Rgb::ZERO.as_dvec3());
+    let mut means = Vec::with_capacity(REPLICATES);
+    for rep in 0..REPLICATES {
+        let mut rng = Pcg32::new(seed, 2 * rep as u64);
+        let mut rng_e = Pcg32::new(seed, 2 * rep as u64 + 1);
+        let (mut pr, mut pt) = (Rgb::ZERO.as_dvec3(), Rgb::ZERO.as_dvec3());
+        for k in 0..n {
+            let (i, j) = ((k % per_side) as f32, (k / per_side) as f32);
+            let u = Vec2::new((i + rng.next_f32()) / per_side as f32, (j + rng.next_f32()) / per_side as f32);
+            let (v, transmit) = estimate(u, &mut rng_e);
+            if transmit {
+                pt += v.as_dvec3();
+            } else {
+                pr += v.as_dvec3();
+            }
+        }
+        r += pr / n as f64;
+        t += pt / n as f64;
+        means.push((pr + pt) / n as f64);
+    }
+    let k = REPLICATES as f64;
+    let (r, t) = (r / k, t / k);
+    let mean = r + t;
+    let var =
+        means.iter().map(|m| (*m - mean) * (*m - mean)).fold(Rgb::ZERO.as_dvec3(), |a, b| a + b) / (k - 1.0);
+    Albedo {
+        reflect: r.as_vec3(),
+        transmit: t.as_vec3(),
+        std_err: (var / k).map(f64::sqrt).as_vec3(),
+        count: n * REPLICATES,
+    }
 }
 
-impl Acc {
-    fn add(&mut self, v: Rgb, transmit: bool) {
-        let s = if transmit { &mut self.t } else { &mut self.r };
-        for c in 0..3 {
-            s[c] += v[c] as f64;
-            self.sq[c] += (v[c] as f64) * (v[c] as f64);
-        }
-    }
-
-    fn finish(&self, n: usize) -> Albedo {
-        let nf = n as f64;
-        let mean = |s: &[f64; 3]| Rgb::new((s[0] / nf) as f32, (s[1] / nf) as f32, (s[2] / nf) as f32);
-        let mut se = Rgb::ZERO;
-        for c in 0..3 {
-            let m = (self.r[c] + self.t[c]) / nf;
-            se[c] = ((self.sq[c] / nf - m * m).max(0.0) / (nf - 1.0).max(1.0)).sqrt() as f32;
-        }
-        Albedo { reflect: mean(&self.r), transmit: mean(&self.t), std_err: se, count: n }
-    }
-}
-
-/// Stratified points of the unit square: `side × side` jittered cells.
-fn jittered(side: usize, rng: &mut Pcg32) -> impl Iterator<Item = Vec2> + '_ {
-    (0..side * side).map(move |k| {
-        let (i, j) = ((k % side) as f32, (k / side) as f32);
-        Vec2::new((i + rng.next_f32()) / side as f32, (j + rng.next_f32()) / side as f32)
+/// Mean of `sample(wo)`'s weight over about `side²` stratified samples.
+pub fn albedo_sampled(m: &impl BxdfModel, wo: Vec3A, mode: Transport, side: usize, seed: u64) -> Albedo {
+    replicate(side, seed, |u, rng| match m.sample(wo, rng.next_f32(), u, mode) {
+        Some(s) => (s.weight(), s.wi.z * wo.z < 0.0),
+        None => (Rgb::ZERO, false),
     })
 }
 
-/// Mean of `sample(wo)`'s weight over `side²` stratified samples.
-pub fn albedo_sampled(m: &impl BxdfModel, wo: Vec3A, mode: Transport, side: usize, seed: u64) -> Albedo {
-    let mut acc = Acc::default();
-    let mut rng = Pcg32::new(seed, 1);
-    let mut rng_c = Pcg32::new(seed, 2);
-    for u in jittered(side, &mut rng) {
-        if let Some(s) = m.sample(wo, rng_c.next_f32(), u, mode) {
-            acc.add(s.weight(), s.wi.z * wo.z < 0.0);
-        } else {
-            acc.add(Rgb::ZERO, false);
-        }
-    }
-    acc.finish(side * side)
-}
-
-/// ∫ eval(wo, wi) |cos θi| dωi by stratified uniform-sphere integration over `side²` points.
+/// ∫ eval(wo, wi) |cos θi| dωi by stratified uniform-sphere integration over about `side²`
+/// points.
 pub fn albedo_uniform(m: &impl BxdfModel, wo: Vec3A, mode: Transport, side: usize, seed: u64) -> Albedo {
-    let mut acc = Acc::default();
-    let mut rng = Pcg32::new(seed, 3);
-    for u in jittered(side, &mut rng) {
+    replicate(side, seed ^ 0x9e37, |u, _| {
         let wi = square_to_uniform_sphere(u);
-        let v = m.eval(wo, wi, mode) * (wi.z.abs() * 4.0 * std::f32::consts::PI);
-        acc.add(v, wi.z * wo.z < 0.0);
-    }
-    acc.finish(side * side)
+        (m.eval(wo, wi, mode) * (wi.z.abs() * 4.0 * std::f32::consts::PI), wi.z * wo.z < 0.0)
+    })
 }
 
 #[cfg(test)]

@@ -85,6 +85,14 @@ fn reference_albedo(alpha: f64, c: f64, eta: Option<f64>) -> f64 {
 
 const SIDE: usize = 256; // 65 536 stratified samples per estimate
 
+/// |estimate − reference| < 4 σ + `abs_tol`, where σ must itself be small: a heavy-tailed
+/// estimator (e.g. an `eval` with a spurious singularity) has a huge σ and must not pass on it.
+fn assert_close(est: f32, se: f32, reference: f64, abs_tol: f64, ctx: &str) {
+    assert!(se < 0.01, "{ctx}: standard error {se} is too large to test anything");
+    let tol = 4.0 * se as f64 + abs_tol;
+    assert!((est as f64 - reference).abs() < tol, "{ctx}: {est} ± {se}, reference {reference}");
+}
+
 #[test]
 fn lambertian_white_furnace() {
     let d = Diffuse::new(Rgb::ONE);
@@ -92,7 +100,7 @@ fn lambertian_white_furnace() {
         let s = albedo_sampled(&d, wo(c), Transport::Radiance, SIDE, 1);
         assert!((s.total() - Rgb::ONE).abs().max_element() < 1e-5, "{:?}", s);
         let u = albedo_uniform(&d, wo(c), Transport::Radiance, SIDE, 2);
-        assert!((u.total().x - 1.0).abs() < 4.0 * u.std_err.x, "{:?}", u);
+        assert_close(u.total().x, u.std_err.x, 1.0, 0.0, &format!("Lambert uniform cos {c}"));
     }
     // Reflectance above 1 is clamped, so the furnace never gains energy.
     let s = albedo_sampled(&Diffuse::new(Rgb::splat(3.0)), wo(0.5), Transport::Radiance, 16, 1);
@@ -110,10 +118,7 @@ fn conductor_energy_matches_single_scattering() {
             let (e, se) = (s.total().x, s.std_err.x);
             let r = reference_albedo(a as f64, c as f64, None);
             assert!(e <= 1.0 + 4.0 * se, "α {a} cos {c}: {e} > 1");
-            assert!(
-                (e as f64 - r).abs() < 4.0 * se as f64 + 1e-3,
-                "α {a} cos {c}: sampled {e} ± {se}, reference {r}"
-            );
+            assert_close(e, se, r, 1e-3, &format!("conductor α {a} cos {c} sampled"));
             // Away from grazing the single-scattering albedo falls with roughness; at cos θo = 0.1
             // it is not monotone (α = 0.1 loses more than α = 0.3 to the horizon), and the
             // reference agrees.
@@ -122,8 +127,7 @@ fn conductor_energy_matches_single_scattering() {
             }
             if a >= 0.3 {
                 let u = albedo_uniform(&m, wo(c), Transport::Radiance, SIDE, 4);
-                let tol = 4.0 * (u.std_err.x as f64) + 1e-3;
-                assert!((u.total().x as f64 - r).abs() < tol, "α {a} cos {c}: uniform {:?} vs {r}", u);
+                assert_close(u.total().x, u.std_err.x, r, 1e-3, &format!("conductor α {a} cos {c} uniform"));
             }
             if a == 0.01 {
                 assert!(e >= 0.99, "α = 0.01 loses almost nothing: {e}");
@@ -138,7 +142,9 @@ fn conductor_energy_matches_single_scattering() {
     let s = albedo_sampled(&m, wo(0.4), Transport::Radiance, SIDE, 5);
     let u = albedo_uniform(&m, wo(0.4), Transport::Radiance, SIDE, 6);
     assert!(s.total().max_element() <= 1.0);
-    assert!((s.total() - u.total()).abs().max_element() < 4.0 * (s.std_err + u.std_err).max_element());
+    for k in 0..3 {
+        assert_close(s.total()[k], s.std_err[k] + u.std_err[k], u.total()[k] as f64, 0.0, "anisotropic gold");
+    }
 }
 
 #[test]
@@ -157,10 +163,13 @@ fn dielectric_energy_and_eta_squared() {
             } else {
                 let n = if c > 0.0 { eta } else { 1.0 / eta } as f64;
                 let r = reference_albedo(a as f64, c.abs() as f64, Some(n));
-                assert!(
-                    (e as f64 - r).abs() < 4.0 * se as f64 + 1.5e-3,
-                    "{ctx}: sampled {e} ± {se}, reference {r}"
-                );
+                assert_close(e, se, r, 1.5e-3, &format!("{ctx} sampled"));
+                // The sampled albedo only sees f/pdf; integrating `eval` alone catches an error
+                // shared by both (e.g. in the refraction Jacobian).
+                if a >= 0.3 {
+                    let u = albedo_uniform(&m, wo(c), Transport::Importance, 512, 8);
+                    assert_close(u.total().x, u.std_err.x, r, 2e-3, &format!("{ctx} uniform"));
+                }
             }
             // Same samples: radiance transmission is importance transmission / η'².
             let etap = if c > 0.0 { eta } else { 1.0 / eta };
@@ -209,10 +218,13 @@ fn principled_is_energy_conserving() {
             let e = s.total().max_element();
             worst = worst.max(e);
             assert!(e <= 1.0 + 4.0 * s.std_err.max_element(), "{name} cos {c}: albedo {e}");
-            if p.alpha >= 0.3 {
-                let u = albedo_uniform(&m, wo(c), Transport::Importance, 256, 9);
-                let tol = 5.0 * (s.std_err + u.std_err).max_element() + 2e-3;
-                assert!((s.total() - u.total()).abs().max_element() < tol, "{name} cos {c}: {s:?} vs {u:?}");
+            // (Uniform sampling of a narrow glass lobe is too noisy to compare: α = 1 only there.)
+            if p.alpha == 1.0 || p.alpha >= 0.3 && p.transmission == 0.0 {
+                let u = albedo_uniform(&m, wo(c), Transport::Importance, 512, 9);
+                for k in 0..3 {
+                    let se = s.std_err[k] + u.std_err[k];
+                    assert_close(s.total()[k], se, u.total()[k] as f64, 2e-3, &format!("{name} cos {c}"));
+                }
             }
         }
     }
