@@ -1,4 +1,14 @@
 //! covray-testkit: statistical test machinery shared by covray test suites.
+//!
+//! - [`chi2`]: Pearson's χ² goodness-of-fit test of a direction sampler against its claimed
+//!   density, in the style of Mitsuba's `chi2` module.
+//! - [`furnace`]: white-furnace energy estimates ∫ f |cos θ| dω of BSDFs.
+//! - [`special`]: the regularized incomplete gamma function behind χ² p-values.
+//! - [`scenes`]: builders of small scenes with known answers.
+//! - [`zstat`]: block z-tests of a render against an independent reference image.
 
+pub mod chi2;
+pub mod furnace;
 pub mod scenes;
+pub mod special;
 pub mod zstat;
