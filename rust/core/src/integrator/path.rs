@@ -66,7 +66,12 @@ pub fn li(scene: &Scene, mut ray: Ray, sampler: &mut Sampler, counters: &mut Cou
 
         // --- The BSDF, with back faces of opaque two-sided materials shaded as front faces ---
         let mat: &Material = &scene.materials[hit.material as usize];
-        if mat.two_sided && !mat.is_transmissive() && wo.dot(hit.ng) < 0.0 {
+        if !mat.is_transmissive() && wo.dot(hit.ng) < 0.0 {
+            if !mat.two_sided {
+                // A one-sided opaque surface seen from behind is black (the BSDF models
+                // themselves mirror such directions, so the choice is made here).
+                break;
+            }
             hit.ng = -hit.ng;
             hit.ns = -hit.ns;
         }
