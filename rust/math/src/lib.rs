@@ -11,7 +11,7 @@ pub mod rng;
 pub mod sampling;
 pub mod spectrum;
 
-pub use glam::{Mat3, Mat3A, Mat4, UVec2, Vec2, Vec3, Vec3A, Vec4};
+pub use glam::{Mat3, Mat3A, Mat4, UVec2, Vec2, Vec3, Vec3A, Vec3Swizzles, Vec4};
 pub use spectrum::Rgb;
 
 /// π as `f32`.

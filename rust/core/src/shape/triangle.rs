@@ -3,17 +3,16 @@
 //! §6.8.4: rays through shared edges and vertices hit exactly one of the adjacent triangles, and
 //! a hit is reported only when its t is provably positive.
 
-use covray_math::Vec3A;
 use covray_math::float::gamma;
+use covray_math::{Vec3A, Vec3Swizzles};
 
 /// Per-ray constants of the test: the dominant axis permutation and the shear that maps the ray
 /// direction to +z. Computed once per ray, reused for every triangle.
 #[derive(Clone, Copy, Debug)]
 pub struct RayShear {
     o: Vec3A,
-    kx: usize,
-    ky: usize,
-    kz: usize,
+    /// The dominant axis of the direction, which becomes z.
+    kz: u8,
     sx: f32,
     sy: f32,
     sz: f32,
@@ -31,17 +30,26 @@ impl RayShear {
         } else {
             2
         };
-        let kx = if kz == 2 { 0 } else { kz + 1 };
-        let ky = if kx == 2 { 0 } else { kx + 1 };
-        let sz = 1.0 / d[kz];
-        RayShear { o, kx, ky, kz, sx: -d[kx] * sz, sy: -d[ky] * sz, sz }
+        let dp = permute(d, kz);
+        let sz = 1.0 / dp.z;
+        RayShear { o, kz, sx: -dp.x * sz, sy: -dp.y * sz, sz }
     }
 
     #[inline(always)]
     fn transform(&self, p: Vec3A) -> Vec3A {
-        let q = p - self.o;
-        let z = q[self.kz];
-        Vec3A::new(q[self.kx] + self.sx * z, q[self.ky] + self.sy * z, z)
+        let q = permute(p - self.o, self.kz);
+        Vec3A::new(q.x + self.sx * q.z, q.y + self.sy * q.z, q.z)
+    }
+}
+
+/// Rotates the axes so that axis `kz` becomes z (kx = kz + 1, ky = kz + 2, cyclically), with
+/// static swizzles: indexing a SIMD vector by a runtime axis costs a store and reloads.
+#[inline(always)]
+fn permute(v: Vec3A, kz: u8) -> Vec3A {
+    match kz {
+        0 => v.yzx(),
+        1 => v.zxy(),
+        _ => v,
     }
 }
 
