@@ -266,6 +266,39 @@ mod tests {
         }
     }
 
+    /// The BVH finds exactly the hits a brute-force loop over the triangles finds.
+    #[test]
+    fn bvh_agrees_with_brute_force() {
+        let mut rng = covray_math::rng::Pcg32::new(5, 6);
+        let mut r = || rng.next_f32() * 2.0 - 1.0;
+        for n in [1usize, 3, 9, 40, 300] {
+            let mut mesh = TriangleMesh::default();
+            for k in 0..n {
+                let c = Vec3A::new(r(), r(), r()) * 3.0;
+                let base = mesh.p.len() as u32;
+                mesh.p.extend([c, c + Vec3A::new(r(), r(), r()), c + Vec3A::new(r(), r(), r())]);
+                mesh.tris.push([base, base + 1, base + 2]);
+                mesh.tri_slot.push(k as u32);
+            }
+            let blas = Blas::build(&mesh);
+            for _ in 0..2000 {
+                let o = Vec3A::new(r(), r(), r()) * 6.0;
+                let d = Vec3A::new(r(), r(), r()).normalize_or(Vec3A::X);
+                let shear = RayShear::new(o, d);
+                let mut want: Option<(u32, f32)> = None;
+                for (i, t) in mesh.tris.iter().enumerate() {
+                    let tri = t.map(|v| mesh.p[v as usize]);
+                    if let Some(h) = intersect_triangle(&shear, &tri, want.map_or(f32::INFINITY, |w| w.1)) {
+                        want = Some((i as u32, h.t));
+                    }
+                }
+                let got = blas.closest(o, d, f32::INFINITY).map(|(i, h)| (i, h.t));
+                assert_eq!(got, want, "{n} triangles");
+                assert_eq!(blas.any(o, d, f32::INFINITY), want.is_some(), "{n} triangles");
+            }
+        }
+    }
+
     /// The closest of several hits wins, across world geometry and instances.
     #[test]
     fn closest_hit_across_levels() {
