@@ -119,6 +119,7 @@ fn render_tile(
 ) -> Vec<PixelSums> {
     let mut sums = vec![PixelSums::default(); ((t.x1 - t.x0) * (t.y1 - t.y0)) as usize];
     let kind = scene.sampler.kind;
+    let clamp = scene.integrator.clamp;
     let mut k = 0;
     for py in t.y0..t.y1 {
         for px in t.x0..t.x1 {
@@ -134,6 +135,12 @@ fn render_tile(
                 if !(v.l.is_finite() && v.l.min_element() >= 0.0) {
                     c.rejected += 1;
                     v.l = covray_math::Rgb::ZERO;
+                } else if clamp > 0.0 {
+                    // Optional (biased) firefly clamp on the sample's luminance; off by default.
+                    let lum = covray_math::spectrum::luminance(v.l);
+                    if lum > clamp {
+                        v.l *= clamp / lum;
+                    }
                 }
                 acc.add(&v, weight);
             }

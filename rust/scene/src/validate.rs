@@ -83,6 +83,9 @@ pub fn validate(desc: &SceneDesc) -> Report {
     if desc.sampler.spp == 0 {
         r.error("/sampler/spp".into(), "samples per pixel must be at least 1".into());
     }
+    if !(desc.integrator.clamp >= 0.0 && desc.integrator.clamp.is_finite()) {
+        r.error("/integrator/clamp".into(), "clamp must be finite and >= 0 (0 turns it off)".into());
+    }
     if desc.integrator.max_depth == 0 {
         r.error("/integrator/max_depth".into(), "max_depth must be at least 1".into());
     }

@@ -153,3 +153,15 @@ fn missing_texture_file_warns_and_renders_magenta() {
     let i = (20 * 40 + 20) * 4;
     assert!(b[i] > 5.0 * b[i + 1] && b[i + 2] > 5.0 * b[i + 1], "{:?}", &b[i..i + 3]);
 }
+
+#[test]
+fn clamp_is_off_by_default_and_bounds_sample_luminance_when_set() {
+    let mut d = small_scene();
+    assert_eq!(d.integrator.clamp, 0.0);
+    let unclamped = beauty(&d, 0, 4);
+    d.integrator.clamp = 0.05;
+    let clamped = beauty(&d, 0, 4);
+    let lum = |p: &[f32]| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2];
+    assert!(clamped.chunks_exact(4).all(|p| lum(p) <= 0.05 * 1.001));
+    assert!(unclamped.chunks_exact(4).any(|p| lum(p) > 0.1));
+}
