@@ -14,6 +14,7 @@
 
 pub mod accel;
 pub mod camera;
+pub mod covariance;
 pub mod film;
 pub mod geometry;
 pub mod integrator;

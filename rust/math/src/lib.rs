@@ -10,8 +10,9 @@ pub mod frame;
 pub mod rng;
 pub mod sampling;
 pub mod spectrum;
+pub mod sym;
 
-pub use glam::{Mat3, Mat3A, Mat4, UVec2, Vec2, Vec3, Vec3A, Vec3Swizzles, Vec4};
+pub use glam::{DVec3, Mat3, Mat3A, Mat4, UVec2, Vec2, Vec3, Vec3A, Vec3Swizzles, Vec4};
 pub use spectrum::Rgb;
 
 /// π as `f32`.

@@ -1,0 +1,181 @@
+//! The covariance operators, one function each (THEORY.md §3 steps 1–5, §4.2, §10).
+
+use covray_math::DVec3;
+use covray_math::sym::{Mat4d, Sym2, Sym4};
+
+/// |n·e_z| is clamped to at least this at grazing incidence (THEORY.md §10).
+pub const COS_MIN: f64 = 1e-3;
+
+/// Largest variance any entry may reach (in scene units² or rad²): a footprint wider than this
+/// is meaningless and only invites overflow.
+pub const VAR_MAX: f64 = 1e12;
+
+/// The primal covariance around a ray and the ray's frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RayCov {
+    /// Covariance of (x, y, u, v).
+    pub s: Sym4,
+    /// e_x, e_y, e_z (unit, right-handed); e_z is the propagation direction.
+    pub frame: [DVec3; 3],
+}
+
+/// A surface's local frame: tangents t₁, t₂ and normal n (unit, orthogonal).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceFrame {
+    /// First tangent.
+    pub t1: DVec3,
+    /// Second tangent.
+    pub t2: DVec3,
+    /// Normal.
+    pub n: DVec3,
+}
+
+/// An orthonormal frame with `z` as e_z (Duff et al. 2017, as `Frame::from_z`).
+pub fn ray_frame(z: DVec3) -> [DVec3; 3] {
+    let sign = 1.0f64.copysign(z.z);
+    let a = -1.0 / (sign + z.z);
+    let b = z.x * z.y * a;
+    let x = DVec3::new(1.0 + sign * z.x * z.x * a, sign * b, -sign * z.x);
+    let y = DVec3::new(b, sign + z.y * z.y * a, -z.y);
+    [x, y, z]
+}
+
+/// D(e) = diag(J_pos, J_dir): ray coordinates (x, y, u, v) in frame `e` → surface phase space
+/// (p, a) (THEORY.md §3, "Jacobians from 3D vectors"); |det J_pos · det J_dir| = 1.
+pub fn ray_to_surface(e: &[DVec3; 3], f: &SurfaceFrame) -> Mat4d {
+    let t = [f.t1, f.t2];
+    let mut nz = f.n.dot(e[2]);
+    if nz.abs() < COS_MIN {
+        nz = COS_MIN.copysign(if nz == 0.0 { 1.0 } else { nz });
+    }
+    let mut m = [[0.0; 4]; 4];
+    for i in 0..2 {
+        for j in 0..2 {
+            m[i][j] = t[i].dot(e[j]) - f.n.dot(e[j]) * t[i].dot(e[2]) / nz;
+            m[2 + i][2 + j] = t[i].dot(e[j]);
+        }
+    }
+    m
+}
+
+fn inv2(a: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    let inv = if det.abs() > 1e-300 { 1.0 / det } else { 0.0 };
+    [[a[1][1] * inv, -a[0][1] * inv], [-a[1][0] * inv, a[0][0] * inv]]
+}
+
+/// D(e)⁻¹, by closed-form 2×2 block inverses.
+pub fn surface_to_ray(e: &[DVec3; 3], f: &SurfaceFrame) -> Mat4d {
+    let d = ray_to_surface(e, f);
+    let jp = inv2([[d[0][0], d[0][1]], [d[1][0], d[1][1]]]);
+    let jd = inv2([[d[2][2], d[2][3]], [d[3][2], d[3][3]]]);
+    let mut m = [[0.0; 4]; 4];
+    for i in 0..2 {
+        for j in 0..2 {
+            m[i][j] = jp[i][j];
+            m[2 + i][2 + j] = jd[i][j];
+        }
+    }
+    m
+}
+
+impl RayCov {
+    /// Free-space travel by `d` (P §4.2): x ← x + d u, so S ← T S Tᵀ with T = [[I, dI], [0, I]].
+    pub fn travel(&mut self, d: f64) {
+        let t = [[1.0, 0.0, d, 0.0], [0.0, 1.0, 0.0, d], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+        self.s = clamp_entries(self.s.congruence(&t));
+    }
+
+    /// Step 1: the covariance in the surface phase space of frame `f`.
+    pub fn to_surface(&self, f: &SurfaceFrame) -> Sym4 {
+        clamp_entries(self.s.congruence(&ray_to_surface(&self.frame, f)))
+    }
+
+    /// Step 5: back to ray coordinates around the outgoing direction `wo` (unit, propagation
+    /// direction). The transverse frame around `wo` is arbitrary; footprints do not depend on it.
+    pub fn from_surface(s_surf: &Sym4, f: &SurfaceFrame, wo: DVec3) -> RayCov {
+        let frame = ray_frame(wo);
+        let s = clamp_entries(s_surf.congruence(&surface_to_ray(&frame, f)));
+        let (s, _) = s.psd_repair();
+        RayCov { s, frame }
+    }
+}
+
+/// Step 2: the spatial footprint at the vertex, the primal 2×2 marginal S_s[p, p] in (t₁, t₂).
+pub fn footprint(s_surf: &Sym4) -> Sym2 {
+    s_surf.block(0)
+}
+
+/// Step 3: deterministic scattering a' = η a + g W p (mirror, refraction and curvature at once),
+/// with g = (ω_o·n) − η (ω_i·n) for propagation directions ω_i (incoming) and ω_o (outgoing),
+/// W = dn/dp the shape operator in (t₁, t₂), and η = η_i/η_t (1 for reflection).
+pub fn scatter(s_surf: &Sym4, g: f64, w: [[f64; 2]; 2], eta: f64) -> Sym4 {
+    let mut a = [[0.0; 4]; 4];
+    a[0][0] = 1.0;
+    a[1][1] = 1.0;
+    a[2][2] = eta;
+    a[3][3] = eta;
+    for i in 0..2 {
+        for j in 0..2 {
+            a[2 + i][j] = g * w[i][j];
+        }
+    }
+    clamp_entries(s_surf.congruence(&a))
+}
+
+/// Step 4: the BSDF lobe convolves the angular block: S_s[a, a] += S_lobe (P App. A in primal
+/// form, THEORY.md §2.6).
+pub fn add_lobe(s_surf: &Sym4, lobe: &Sym2) -> Sym4 {
+    let mut s = *s_surf;
+    s.set(2, 2, s.get(2, 2) + lobe.a);
+    s.set(2, 3, s.get(2, 3) + lobe.b);
+    s.set(3, 3, s.get(3, 3) + lobe.c);
+    clamp_entries(s)
+}
+
+/// The a-space lobe of a GGX microfacet BSDF (THEORY.md §4.2): S_lobe = g_h² Σ_slope with the
+/// peak-curvature-matched slope variance α²/4 per axis, g_h = |(ω_o·h) − η (ω_i·h)|
+/// (2 |ω_i·h| for reflection).
+pub fn ggx_lobe(alpha_x: f64, alpha_y: f64, g_h: f64) -> Sym2 {
+    let g2 = g_h * g_h;
+    Sym2 { a: g2 * alpha_x * alpha_x / 4.0, b: 0.0, c: g2 * alpha_y * alpha_y / 4.0 }
+}
+
+/// The Lambertian lobe: the cosine lobe is uniform on the unit disk of projected directions,
+/// variance 1/4 per axis (THEORY.md §4.2).
+pub fn lambert_lobe() -> Sym2 {
+    Sym2 { a: 0.25, b: 0.0, c: 0.25 }
+}
+
+/// Bounds every variance by [`VAR_MAX`] without breaking positive semi-definiteness: row and
+/// column i are scaled by min(1, √(VAR_MAX/S_ii)), a congruence with a diagonal matrix
+/// (clamping entries one by one would not be). Non-finite entries (an upstream bug) are zeroed
+/// and the result repaired, so no NaN or overflow leaves an operator (THEORY.md §10).
+fn clamp_entries(s: Sym4) -> Sym4 {
+    let mut s = s;
+    if !s.is_finite() {
+        for v in &mut s.m {
+            if !v.is_finite() {
+                *v = 0.0;
+            }
+        }
+        s = s.psd_repair().0;
+    }
+    let mut scale = [1.0f64; 4];
+    let mut any = false;
+    for (i, k) in scale.iter_mut().enumerate() {
+        let d = s.get(i, i);
+        if d > VAR_MAX {
+            *k = (VAR_MAX / d).sqrt();
+            any = true;
+        }
+    }
+    if any {
+        for i in 0..4 {
+            for j in i..4 {
+                s.set(i, j, s.get(i, j) * scale[i] * scale[j]);
+            }
+        }
+    }
+    s
+}

@@ -1,0 +1,325 @@
+//! Small symmetric matrices in f64, for the covariance algebra (THEORY.md §3, §10): a 2×2 with a
+//! robust closed-form eigen-decomposition and a 4×4 with Jacobi eigen-decomposition and PSD
+//! repair. Storage is symmetric by construction, so round-off can never make them asymmetric.
+
+/// A 4×4 matrix, row-major, f64 (general, for congruence transforms).
+pub type Mat4d = [[f64; 4]; 4];
+
+/// The 4×4 identity.
+pub const IDENTITY4: Mat4d =
+    [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+
+/// A symmetric 2×2 matrix [[a, b], [b, c]].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sym2 {
+    /// (0, 0).
+    pub a: f64,
+    /// (0, 1) = (1, 0).
+    pub b: f64,
+    /// (1, 1).
+    pub c: f64,
+}
+
+impl Sym2 {
+    /// Eigenvalues (λ₀ ≥ λ₁, both clamped at 0) and the angle φ of λ₀'s eigenvector
+    /// (cos φ, sin φ), by the closed form of THEORY.md §6.3, stable for any scale.
+    pub fn eigen(&self) -> (f64, f64, f64) {
+        let half_tr = 0.5 * (self.a + self.c);
+        let half_diff = 0.5 * (self.a - self.c);
+        let r = half_diff.hypot(self.b);
+        let l0 = (half_tr + r).max(0.0);
+        let l1 = (half_tr - r).max(0.0);
+        let phi = 0.5 * (2.0 * self.b).atan2(self.a - self.c);
+        (l0, l1, phi)
+    }
+
+    /// Determinant.
+    pub fn det(&self) -> f64 {
+        self.a * self.c - self.b * self.b
+    }
+}
+
+/// A symmetric 4×4 matrix stored as its upper triangle (10 entries).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sym4 {
+    /// Upper triangle, row by row: (0,0) (0,1) (0,2) (0,3) (1,1) (1,2) (1,3) (2,2) (2,3) (3,3).
+    pub m: [f64; 10],
+}
+
+#[inline(always)]
+const fn idx(i: usize, j: usize) -> usize {
+    let (i, j) = if i <= j { (i, j) } else { (j, i) };
+    // Offsets of rows 0..3 in the packed upper triangle: 0, 4, 7, 9.
+    let row = [0, 4, 7, 9][i];
+    row + (j - i)
+}
+
+impl Sym4 {
+    /// The zero matrix.
+    pub const ZERO: Sym4 = Sym4 { m: [0.0; 10] };
+
+    /// A diagonal matrix.
+    pub fn diag(d: [f64; 4]) -> Sym4 {
+        let mut s = Sym4::ZERO;
+        for i in 0..4 {
+            s.set(i, i, d[i]);
+        }
+        s
+    }
+
+    /// Entry (i, j).
+    #[inline(always)]
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        self.m[idx(i, j)]
+    }
+
+    /// Sets entry (i, j) and, by symmetry, (j, i).
+    #[inline(always)]
+    pub fn set(&mut self, i: usize, j: usize, v: f64) {
+        self.m[idx(i, j)] = v;
+    }
+
+    /// The full matrix.
+    pub fn to_mat(&self) -> Mat4d {
+        let mut out = [[0.0; 4]; 4];
+        for i in 0..4 {
+            for j in 0..4 {
+                out[i][j] = self.get(i, j);
+            }
+        }
+        out
+    }
+
+    /// The symmetric part of a full matrix.
+    pub fn from_mat(a: &Mat4d) -> Sym4 {
+        let mut s = Sym4::ZERO;
+        for i in 0..4 {
+            for j in i..4 {
+                s.set(i, j, 0.5 * (a[i][j] + a[j][i]));
+            }
+        }
+        s
+    }
+
+    /// The congruence M S Mᵀ.
+    pub fn congruence(&self, mm: &Mat4d) -> Sym4 {
+        // T = M S, then (T Mᵀ) upper triangle.
+        let s = self.to_mat();
+        let mut t = [[0.0; 4]; 4];
+        for i in 0..4 {
+            for j in 0..4 {
+                t[i][j] = (0..4).map(|k| mm[i][k] * s[k][j]).sum();
+            }
+        }
+        let mut out = Sym4::ZERO;
+        for i in 0..4 {
+            for j in i..4 {
+                out.set(i, j, (0..4).map(|k| t[i][k] * mm[j][k]).sum());
+            }
+        }
+        out
+    }
+
+    /// Entry-wise sum.
+    pub fn add(&self, o: &Sym4) -> Sym4 {
+        let mut s = *self;
+        for k in 0..10 {
+            s.m[k] += o.m[k];
+        }
+        s
+    }
+
+    /// The 2×2 block of rows/columns (i, i+1).
+    pub fn block(&self, i: usize) -> Sym2 {
+        Sym2 { a: self.get(i, i), b: self.get(i, i + 1), c: self.get(i + 1, i + 1) }
+    }
+
+    /// True when every entry is finite.
+    pub fn is_finite(&self) -> bool {
+        self.m.iter().all(|v| v.is_finite())
+    }
+
+    /// Eigenvalues and eigenvectors (as matrix columns) by cyclic Jacobi rotations (converges
+    /// quadratically; a handful of sweeps for 4×4).
+    pub fn eigen(&self) -> ([f64; 4], Mat4d) {
+        let mut a = self.to_mat();
+        let mut v = IDENTITY4;
+        for _sweep in 0..32 {
+            let off: f64 =
+                (0..4).flat_map(|i| (i + 1..4).map(move |j| (i, j))).map(|(i, j)| a[i][j] * a[i][j]).sum();
+            let scale: f64 = (0..4).map(|i| a[i][i] * a[i][i]).sum::<f64>() + off;
+            if off <= 1e-30 * scale || off == 0.0 {
+                break;
+            }
+            for p in 0..4 {
+                for q in p + 1..4 {
+                    if a[p][q] == 0.0 {
+                        continue;
+                    }
+                    let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+                    let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                    let t = if theta == 0.0 { 1.0 } else { t };
+                    let c = 1.0 / (t * t + 1.0).sqrt();
+                    let s = t * c;
+                    for k in 0..4 {
+                        let (akp, akq) = (a[k][p], a[k][q]);
+                        a[k][p] = c * akp - s * akq;
+                        a[k][q] = s * akp + c * akq;
+                    }
+                    for k in 0..4 {
+                        let (apk, aqk) = (a[p][k], a[q][k]);
+                        a[p][k] = c * apk - s * aqk;
+                        a[q][k] = s * apk + c * aqk;
+                    }
+                    for k in 0..4 {
+                        let (vkp, vkq) = (v[k][p], v[k][q]);
+                        v[k][p] = c * vkp - s * vkq;
+                        v[k][q] = s * vkp + c * vkq;
+                    }
+                }
+            }
+        }
+        ([a[0][0], a[1][1], a[2][2], a[3][3]], v)
+    }
+
+    /// True when the matrix is positive semi-definite up to round-off relative to its largest
+    /// diagonal entry D. Cholesky with complete (diagonal) pivoting (Higham, "Analysis of the
+    /// Cholesky decomposition of a semi-definite matrix", 1990): eliminate the largest remaining
+    /// diagonal each step; once it falls below 1e-12 D, every remaining entry must be below
+    /// 1e-9 D, i.e. the rest is numerically zero. Stable for rank-deficient matrices, and cheap
+    /// enough for every path vertex (no eigen-decomposition).
+    pub fn is_psd(&self) -> bool {
+        let mut a = self.to_mat();
+        if (0..4).any(|i| !(a[i][i] >= 0.0)) {
+            return false;
+        }
+        let scale = (0..4).map(|i| a[i][i]).fold(0.0, f64::max);
+        if scale == 0.0 {
+            return self.m.iter().all(|v| *v == 0.0);
+        }
+        let mut left = [true; 4];
+        for _ in 0..4 {
+            let (p, dp) = (0..4)
+                .filter(|&i| left[i])
+                .map(|i| (i, a[i][i]))
+                .fold((4, f64::NEG_INFINITY), |b, c| if c.1 > b.1 { c } else { b });
+            if dp <= 1e-12 * scale {
+                // What remains must be numerically zero (a negative diagonal means indefinite).
+                return (0..4).filter(|&i| left[i]).all(|i| {
+                    a[i][i] >= -1e-12 * scale
+                        && (0..4).filter(|&j| left[j]).all(|j| a[i][j].abs() <= 1e-9 * scale)
+                });
+            }
+            left[p] = false;
+            // Schur complement update of the remaining block.
+            for i in 0..4 {
+                for j in 0..4 {
+                    if left[i] && left[j] {
+                        a[i][j] -= a[i][p] * a[p][j] / dp;
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// The nearest positive semi-definite matrix (negative eigenvalues set to 0). Returns the
+    /// repaired matrix and whether anything changed.
+    pub fn psd_repair(&self) -> (Sym4, bool) {
+        if self.is_psd() {
+            return (*self, false);
+        }
+        let (l, v) = self.eigen();
+        let mut out = Sym4::ZERO;
+        for i in 0..4 {
+            for j in i..4 {
+                out.set(i, j, (0..4).map(|k| v[i][k] * l[k].max(0.0) * v[j][k]).sum());
+            }
+        }
+        (out, true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Pcg32;
+
+    /// G Gᵀ for a random G: positive semi-definite by construction.
+    fn random_psd(r: &mut Pcg32) -> Sym4 {
+        let mut g = [[0.0; 4]; 4];
+        for row in &mut g {
+            for v in row.iter_mut() {
+                *v = r.next_f32() as f64 * 2.0 - 1.0;
+            }
+        }
+        Sym4::diag([1.0; 4]).congruence(&g)
+    }
+
+    #[test]
+    fn packed_indices_are_a_bijection() {
+        let mut seen = [false; 10];
+        for i in 0..4 {
+            for j in i..4 {
+                assert!(!seen[idx(i, j)]);
+                seen[idx(i, j)] = true;
+                assert_eq!(idx(i, j), idx(j, i));
+            }
+        }
+    }
+
+    #[test]
+    fn jacobi_reconstructs_and_orders_nothing_away() {
+        let mut r = Pcg32::new(1, 1);
+        for _ in 0..200 {
+            let s = Sym4::from_mat(&random_psd(&mut r).to_mat());
+            let (l, v) = s.eigen();
+            for i in 0..4 {
+                for j in 0..4 {
+                    let rec: f64 = (0..4).map(|k| v[i][k] * l[k] * v[j][k]).sum();
+                    assert!((rec - s.get(i, j)).abs() < 1e-9, "{rec} vs {}", s.get(i, j));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn psd_check_and_repair() {
+        let mut r = Pcg32::new(2, 2);
+        for _ in 0..200 {
+            let s = random_psd(&mut r);
+            assert!(s.is_psd());
+            let (rep, changed) = s.psd_repair();
+            assert!(!changed && rep == s);
+        }
+        let bad = Sym4::diag([1.0, -0.5, 2.0, 0.0]);
+        assert!(!bad.is_psd());
+        let (rep, changed) = bad.psd_repair();
+        assert!(changed && rep.is_psd());
+        assert!((rep.get(1, 1)).abs() < 1e-12 && (rep.get(2, 2) - 2.0).abs() < 1e-12);
+        // Rank-deficient but PSD (a pinhole camera's zero spatial block).
+        assert!(Sym4::diag([0.0, 0.0, 1e-6, 1e-6]).is_psd());
+        // A zero diagonal with coupling is indefinite, whatever the other entries.
+        let mut coupled = Sym4::diag([0.0, 1.0, 1.0, 1.0]);
+        coupled.set(0, 1, 1e-3);
+        assert!(!coupled.is_psd());
+        // Nearly singular but PSD at a large scale (eigenvalues 1e12 and ~0).
+        let mut big = Sym4::diag([1e12, 1e12, 1.0, 0.0]);
+        big.set(0, 1, 1e12 * (1.0 - 1e-15));
+        assert!(big.is_psd());
+    }
+
+    #[test]
+    fn sym2_eigen_is_exact_for_rotated_ellipses() {
+        for k in 0..50 {
+            let phi = -1.5 + k as f64 * 0.06;
+            let (l0, l1) = (4.0, 0.25);
+            let (c, s) = (phi.cos(), phi.sin());
+            let m = Sym2 { a: l0 * c * c + l1 * s * s, b: (l0 - l1) * c * s, c: l0 * s * s + l1 * c * c };
+            let (e0, e1, p) = m.eigen();
+            assert!((e0 - l0).abs() < 1e-12 && (e1 - l1).abs() < 1e-12);
+            let dp = (p - phi).rem_euclid(std::f64::consts::PI);
+            assert!(dp < 1e-9 || (std::f64::consts::PI - dp) < 1e-9, "{p} vs {phi}");
+        }
+    }
+}
