@@ -29,6 +29,10 @@ pub struct Camera {
     far: f32,
 }
 
+/// Standard deviation, in pixels, of the Gaussian that covariance tracing assigns to a pixel
+/// (THEORY.md §5.1: with EWA's 2σ convention this reproduces one-pixel ray differentials).
+pub const PIXEL_SIGMA: f64 = 0.5;
+
 /// Converts a row-major, column-vector matrix of the scene description to glam's layout.
 pub fn mat4_from_row_major(m: &[f32; 16]) -> Mat4 {
     Mat4::from_cols_array(m).transpose()
@@ -102,6 +106,48 @@ impl Camera {
         let mut ray = Ray::new(o_w + d_w * self.near, d_w);
         ray.t_max = self.far - self.near;
         ray
+    }
+
+    /// The primal covariance of the pixel filter's light field around the pinhole/central ray
+    /// through raster point `p` (THEORY.md §5.1): positions from the lens, directions from the
+    /// per-pixel direction derivatives J with a Gaussian pixel filter of σ = 0.5 px, shrunk by
+    /// the number of strata min(spp, 64) as pbrt scales ray differentials; for a thin lens the
+    /// aperture adds S_xx = r²/4, S_xu = −S_xx/z_f, S_uu += S_xx/z_f² with z_f the distance to the
+    /// focus plane along the ray.
+    pub fn ray_covariance(&self, p: Vec2, spp: u32) -> crate::covariance::RayCov {
+        use crate::covariance::ops::ray_frame;
+        use covray_math::DVec3;
+        use covray_math::sym::Sym4;
+        let world = |v: Vec3A| -> DVec3 {
+            let w = self.world_from_camera.transform_vector3a(v);
+            DVec3::new(w.x as f64, w.y as f64, w.z as f64)
+        };
+        // The unnormalized camera direction is linear in the raster position, so its per-pixel
+        // derivatives are exact constants; the gnomonic offset of D + δ around D is δ⊥/|D|.
+        let big_d = world(self.camera_dir(p));
+        let len = big_d.length();
+        let d0 = big_d / len;
+        let frame = ray_frame(d0);
+        let dx = world(Vec3A::new(2.0 * self.tan_half.x / self.width, 0.0, 0.0));
+        let dy = world(Vec3A::new(0.0, -2.0 * self.tan_half.y / self.height, 0.0));
+        let offset = |d: DVec3| [d.dot(frame[0]) / len, d.dot(frame[1]) / len];
+        let (jx, jy) = (offset(dx), offset(dy));
+        let var = PIXEL_SIGMA * PIXEL_SIGMA / spp.clamp(1, 64) as f64;
+        let mut s = Sym4::ZERO;
+        s.set(2, 2, var * (jx[0] * jx[0] + jy[0] * jy[0]));
+        s.set(2, 3, var * (jx[0] * jx[1] + jy[0] * jy[1]));
+        s.set(3, 3, var * (jx[1] * jx[1] + jy[1] * jy[1]));
+        if self.lens_radius > 0.0 {
+            let sxx = (self.lens_radius as f64).powi(2) / 4.0;
+            let cos = d0.dot(DVec3::new(self.forward.x as f64, self.forward.y as f64, self.forward.z as f64));
+            let zf = self.focus_distance as f64 / cos.max(1e-6);
+            for i in 0..2 {
+                s.set(i, i, sxx);
+                s.set(i, i + 2, -sxx / zf);
+                s.set(i + 2, i + 2, s.get(i + 2, i + 2) + sxx / (zf * zf));
+            }
+        }
+        crate::covariance::RayCov { s, frame }
     }
 
     /// Distance along the view axis of world point `p` (the `depth` AOV).
