@@ -13,6 +13,8 @@
 //! converge to the footprint-averaged image, not to the unfiltered one; `pt` and `bdpt` are
 //! compared with each other with filtering off.
 
+pub mod footprint;
 pub mod ops;
 
+pub use footprint::uv_covariance;
 pub use ops::{RayCov, SurfaceFrame, ggx_lobe, lambert_lobe};
