@@ -1,0 +1,183 @@
+//! Developed films as numpy arrays (`float32`, shape `(H, W, C)`, row 0 at the top), and
+//! writing them to files.
+
+use crate::errors::{guarded, internal_error, output_error, run_caught};
+use covray_core::film::Layer;
+use covray_core::output::{write_exr, write_png_preview};
+use covray_core::render::RenderStats;
+use numpy::ndarray::Array3;
+use numpy::prelude::*;
+use numpy::{PyArray3, PyArrayDyn};
+use pyo3::exceptions::{PyKeyError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+use std::path::PathBuf;
+
+/// A layer's name, channel names and pixels.
+type NamedArray = (&'static str, &'static [&'static str], Py<PyArray3<f32>>);
+
+/// The developed layers of one render and its statistics.
+#[pyclass(module = "covray", name = "RenderResult", frozen)]
+pub struct RenderResult {
+    width: u32,
+    height: u32,
+    /// Name, channel names and pixels of each layer, in the core's order.
+    layers: Vec<NamedArray>,
+    pub(crate) stats: RenderStats,
+}
+
+impl RenderResult {
+    /// Moves the developed layers into numpy arrays (no copy).
+    pub fn new(
+        py: Python<'_>,
+        width: u32,
+        height: u32,
+        layers: Vec<Layer>,
+        stats: RenderStats,
+    ) -> PyResult<Self> {
+        let (w, h) = (width as usize, height as usize);
+        let mut out = Vec::with_capacity(layers.len());
+        for l in layers {
+            let shape = (h, w, l.channels.len());
+            let a = Array3::from_shape_vec(shape, l.data)
+                .map_err(|e| internal_error(&format!("layer {} does not fit {shape:?}: {e}", l.name)))?;
+            out.push((l.name, l.channels, a.into_pyarray(py).unbind()));
+        }
+        Ok(RenderResult { width, height, layers: out, stats })
+    }
+
+    /// The layers' current contents (a caller may have edited the arrays) as core layers.
+    fn core_layers(&self, py: Python<'_>, only: Option<&str>) -> PyResult<Vec<Layer>> {
+        let mut out = Vec::new();
+        for (name, channels, array) in &self.layers {
+            if only.is_some_and(|o| o != *name) {
+                continue;
+            }
+            let a = array.bind(py);
+            let want = [self.height as usize, self.width as usize, channels.len()];
+            if a.shape() != want {
+                return Err(PyValueError::new_err(format!(
+                    "layer {name} has been reshaped to {:?}; expected {want:?}",
+                    a.shape()
+                )));
+            }
+            let ro = a.cast::<PyArrayDyn<f32>>().map(|d| d.readonly());
+            let data = match &ro {
+                Ok(ro) => match ro.as_slice() {
+                    Ok(s) => s.to_vec(),
+                    Err(_) => ro.as_array().iter().copied().collect(),
+                },
+                Err(e) => return Err(PyValueError::new_err(format!("layer {name}: {e}"))),
+            };
+            out.push(Layer { name, channels, data });
+        }
+        Ok(out)
+    }
+}
+
+/// The stats of a render as a dict.
+pub fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("seconds", s.seconds)?;
+    d.set_item("samples", s.samples)?;
+    d.set_item("samples_per_second", s.samples_per_second())?;
+    d.set_item("threads", s.threads)?;
+    d.set_item("cancelled", s.cancelled)?;
+    d.set_item("camera_rays", s.counters.camera_rays)?;
+    d.set_item("extension_rays", s.counters.extension_rays)?;
+    d.set_item("shadow_rays", s.counters.shadow_rays)?;
+    d.set_item("rejected", s.counters.rejected)?;
+    Ok(d)
+}
+
+#[pymethods]
+impl RenderResult {
+    /// Layer name → `float32` array of shape `(height, width, channels)`, row 0 at the top:
+    /// `beauty` (RGBA), `albedo` (RGB), `normal` (XYZ), `depth` (Z), `variance` (RGB).
+    /// The arrays are this result's own: edits show in later `write_exr`/`write_png` calls.
+    #[getter]
+    fn layers<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (name, _, a) in &self.layers {
+            d.set_item(*name, a.bind(py))?;
+        }
+        Ok(d)
+    }
+
+    /// Layer name → its channel names (`("R", "G", "B", "A")` for `beauty`, …).
+    #[getter]
+    fn channels<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (name, channels, _) in &self.layers {
+            d.set_item(*name, PyTuple::new(py, channels.iter())?)?;
+        }
+        Ok(d)
+    }
+
+    /// Sampling time and counts: `seconds`, `samples`, `samples_per_second`, `threads`,
+    /// `cancelled`, `camera_rays`, `extension_rays`, `shadow_rays`, `rejected`.
+    #[getter]
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        stats_dict(py, &self.stats)
+    }
+
+    /// Image width in pixels.
+    #[getter]
+    fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Image height in pixels.
+    #[getter]
+    fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// The named layer's array (as in `layers`).
+    fn __getitem__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        self.layers
+            .iter()
+            .find(|(n, _, _)| *n == name)
+            .map(|(_, _, a)| a.bind(py).clone())
+            .ok_or_else(|| PyKeyError::new_err(name.to_string()))
+    }
+
+    /// Writes every layer to one multi-layer OpenEXR file (beauty as `R G B A`, the others as
+    /// `<layer>.<channel>`, float32, ZIP).
+    fn write_exr(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        guarded(|| {
+            let layers = self.core_layers(py, None)?;
+            let (w, h) = (self.width, self.height);
+            match py.detach(|| run_caught(|| write_exr(&path, w, h, &layers))) {
+                Ok(Ok(())) => Ok(()),
+                Ok(Err(e)) => Err(output_error(py, &path, e.0)),
+                Err(panic) => Err(internal_error(&panic)),
+            }
+        })
+    }
+
+    /// Writes the beauty layer as an 8-bit sRGB PNG, scaled by `exposure` and clamped.
+    #[pyo3(signature = (path, exposure = 1.0))]
+    fn write_png(&self, py: Python<'_>, path: PathBuf, exposure: f32) -> PyResult<()> {
+        guarded(|| {
+            let layers = self.core_layers(py, Some("beauty"))?;
+            let (w, h) = (self.width, self.height);
+            match py.detach(|| run_caught(|| write_png_preview(&path, w, h, &layers[0], exposure))) {
+                Ok(Ok(())) => Ok(()),
+                Ok(Err(e)) => Err(output_error(py, &path, e.0)),
+                Err(panic) => Err(internal_error(&panic)),
+            }
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<covray.RenderResult {}x{}, {} samples in {:.3}s{}>",
+            self.width,
+            self.height,
+            self.stats.samples,
+            self.stats.seconds,
+            if self.stats.cancelled { ", cancelled" } else { "" }
+        )
+    }
+}
