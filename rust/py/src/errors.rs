@@ -81,7 +81,12 @@ pub fn scene_error(py: Python<'_>, findings: &[Finding]) -> PyErr {
 pub fn io_error(path: &std::path::Path, source: &std::io::Error) -> PyErr {
     let filename = path.to_string_lossy().into_owned();
     match source.raw_os_error() {
-        Some(errno) => FileError::new_err((errno, source.to_string(), filename)),
+        Some(errno) => {
+            // io::Error prints "No such file or directory (os error 2)"; OSError adds the errno.
+            let text = source.to_string();
+            let strerror = text.rsplit_once(" (os error ").map_or(text.as_str(), |(s, _)| s).to_string();
+            FileError::new_err((errno, strerror, filename))
+        }
         None => FileError::new_err(format!("{filename}: {source}")),
     }
 }

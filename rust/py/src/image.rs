@@ -2,6 +2,7 @@
 //! writing them to files.
 
 use crate::errors::{guarded, internal_error, output_error, run_caught};
+use crate::scene::c_order_vec;
 use covray_core::film::Layer;
 use covray_core::output::{write_exr, write_png_preview};
 use covray_core::render::RenderStats;
@@ -61,14 +62,10 @@ impl RenderResult {
                     a.shape()
                 )));
             }
-            let ro = a.cast::<PyArrayDyn<f32>>().map(|d| d.readonly());
-            let data = match &ro {
-                Ok(ro) => match ro.as_slice() {
-                    Ok(s) => s.to_vec(),
-                    Err(_) => ro.as_array().iter().copied().collect(),
-                },
-                Err(e) => return Err(PyValueError::new_err(format!("layer {name}: {e}"))),
-            };
+            let ro = a
+                .cast::<PyArrayDyn<f32>>()
+                .map_err(|e| PyValueError::new_err(format!("layer {name}: {e}")))?;
+            let data = c_order_vec(&ro.readonly());
             out.push(Layer { name, channels, data });
         }
         Ok(out)

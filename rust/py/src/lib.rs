@@ -3,7 +3,7 @@
 //! Conversions only — Python scene descriptions to [`covray_scene::SceneDesc`], films to numpy
 //! arrays, core errors to Python exceptions — around covray-core, which does all the work
 //! without the GIL. The public Python API is `python/covray/__init__.py`; its stubs are
-//! `python/covray/_native.pyi`, kept in step with this crate by `tests/python/test_stubs.py`.
+//! `python/covray/_native.pyi`, kept in step with this crate by `tests/python/test_package.py`.
 
 mod errors;
 mod image;

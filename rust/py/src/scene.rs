@@ -15,7 +15,7 @@ use crate::errors::{
 use covray_core::scene::{BuildError, Scene as CoreScene};
 use covray_scene::{ImageSource, LoadError, SceneDesc, TextureDesc};
 use numpy::prelude::*;
-use numpy::{PyArrayDyn, PyUntypedArray};
+use numpy::{PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArray};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
@@ -364,10 +364,7 @@ fn f32_array(a: &Bound<'_, PyUntypedArray>, at: &str) -> PyResult<Result<Vec<f32
         &converted
     };
     let ro = a.cast::<PyArrayDyn<f32>>()?.readonly();
-    Ok(Ok(match ro.as_slice() {
-        Ok(s) => s.to_vec(),
-        Err(_) => ro.as_array().iter().copied().collect(),
-    }))
+    Ok(Ok(c_order_vec(&ro)))
 }
 
 /// Copies a uint32 array into a Vec, in C order; other integer dtypes are range-checked first.
@@ -397,10 +394,16 @@ fn u32_array(a: &Bound<'_, PyUntypedArray>, at: &str) -> PyResult<Result<Vec<u32
         &converted
     };
     let ro = a.cast::<PyArrayDyn<u32>>()?.readonly();
-    Ok(Ok(match ro.as_slice() {
-        Ok(s) => s.to_vec(),
-        Err(_) => ro.as_array().iter().copied().collect(),
-    }))
+    Ok(Ok(c_order_vec(&ro)))
+}
+
+/// The elements of an array in C (row-major) order, whatever its memory layout: one copy.
+pub(crate) fn c_order_vec<T: numpy::Element + Copy>(ro: &PyReadonlyArrayDyn<'_, T>) -> Vec<T> {
+    // `as_slice` also accepts Fortran-contiguous arrays, whose memory order is not C order.
+    match ro.as_slice() {
+        Ok(s) if ro.is_c_contiguous() => s.to_vec(),
+        _ => ro.as_array().iter().copied().collect(),
+    }
 }
 
 /// A dict (JSON schema, numpy arrays allowed for the bulk fields) as a `SceneDesc`.
