@@ -56,3 +56,14 @@ def plane_dict() -> dict[str, Any]:
 def heavy_scene(spp: int) -> dict[str, Any]:
     """A 128x128 lit plane: 64 tiles of 16x16 pixels, each `spp` samples per pixel."""
     return diffuse_plane_scene([0.5, 0.5, 0.5], [1.0, 1.0, 1.0], width=128, height=128, spp=spp)
+
+
+def grid_mesh(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """An n x n grid of quads (2 n^2 triangles) over [-1, 1]^2 at z = 0."""
+    xs = np.linspace(-1.0, 1.0, n + 1, dtype=np.float32)
+    x, y = np.meshgrid(xs, xs)
+    positions = np.stack([x, y, np.zeros_like(x)], axis=-1).reshape(-1, 3)
+    k = np.arange(n * n)
+    v = (k // n) * (n + 1) + k % n
+    indices = np.stack([v, v + 1, v + n + 2, v, v + n + 2, v + n + 1], axis=-1).reshape(-1, 3)
+    return positions, indices.astype(np.uint32)

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import _thread
 import threading
 import time
 
 import pytest
 
 import covray
-from conftest import heavy_scene
+from conftest import grid_mesh, heavy_scene, top_down_scene
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +31,7 @@ class Counter(threading.Thread):
 
 
 def test_render_releases_the_gil():
-    scene = covray.Scene.from_dict(heavy_scene(spp=128))
+    scene = covray.Scene.from_dict(heavy_scene(spp=64))
     counter = Counter()
     counter.start()
     try:
@@ -44,6 +45,37 @@ def test_render_releases_the_gil():
     assert r.stats["seconds"] > 0.2, "the render should take long enough to measure"
     # Python counts millions per second; a render holding the GIL would leave it near zero.
     assert during > 10_000, during
+
+
+def test_scene_build_releases_the_gil():
+    d = top_down_scene()
+    positions, indices = grid_mesh(300)
+    d["materials"].append({"name": "m", "bsdf": {"type": "diffuse", "reflectance": 0.5}})
+    d["meshes"].append({"name": "grid", "positions": positions, "indices": indices})
+    d["instances"].append({"mesh": "grid", "materials": ["m"]})
+    counter = Counter()
+    counter.start()
+    try:
+        time.sleep(0.05)
+        before = counter.count
+        scene = covray.Scene.from_dict(d)
+        during = counter.count - before
+    finally:
+        counter.stop.set()
+        counter.join()
+    assert scene.stats["unique_triangles"] == 2 * 300 * 300
+    assert scene.stats["build_seconds"] > 0.01
+    assert during > 10_000, during
+
+
+def test_ctrl_c_cancels_a_render(heavy):
+    timer = threading.Timer(0.2, _thread.interrupt_main)
+    timer.start()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        covray.render(heavy)
+    timer.join()
+    assert time.perf_counter() - t0 < 2.0
 
 
 def test_session_polls_while_python_runs_and_cancel_returns_within_a_second(heavy):
