@@ -90,6 +90,24 @@ def test_unsupported_values_and_nan_are_scene_errors():
         covray.Scene.from_dict([1, 2])  # type: ignore[arg-type]
 
 
+def test_self_containing_values_are_scene_errors_not_crashes():
+    d = top_down_scene()
+    loop: list = []
+    loop.append(loop)
+    d["film"]["crop"] = loop
+
+    class Forever:
+        def tolist(self) -> Forever:
+            return self
+
+    d["camera"]["shift"] = Forever()
+    with pytest.raises(covray.SceneError) as info:
+        covray.Scene.from_dict(d)
+    pointers = [at for at, _ in info.value.errors]
+    assert pointers[0] == "/camera/shift"
+    assert pointers[1].startswith("/film/crop/0/0/0")
+
+
 def test_missing_file_is_a_file_error(tmp_path):
     missing = tmp_path / "missing.json"
     with pytest.raises(covray.FileError) as info:

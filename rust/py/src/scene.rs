@@ -151,10 +151,52 @@ enum Bulk {
     U32(Vec<u32>),
 }
 
+/// A bulk field of a mesh.
+#[derive(Clone, Copy, Debug)]
+enum MeshField {
+    Positions,
+    Normals,
+    Uvs,
+    Tangents,
+    Indices,
+    FaceMaterials,
+}
+
+impl MeshField {
+    fn from_name(name: &str) -> Option<MeshField> {
+        Some(match name {
+            "positions" => MeshField::Positions,
+            "normals" => MeshField::Normals,
+            "uvs" => MeshField::Uvs,
+            "tangents" => MeshField::Tangents,
+            "indices" => MeshField::Indices,
+            "face_materials" => MeshField::FaceMaterials,
+            _ => return None,
+        })
+    }
+
+    fn elem(self) -> Elem {
+        match self {
+            MeshField::Indices | MeshField::FaceMaterials => Elem::U32,
+            _ => Elem::F32,
+        }
+    }
+}
+
 /// Where a bulk array goes.
+#[derive(Clone, Copy, Debug)]
 enum Slot {
-    Mesh(usize, &'static str),
+    Mesh(usize, MeshField),
     TextureData(usize),
+}
+
+impl Slot {
+    fn elem(self) -> Elem {
+        match self {
+            Slot::Mesh(_, f) => f.elem(),
+            Slot::TextureData(_) => Elem::F32,
+        }
+    }
 }
 
 /// One segment of the path being walked.
@@ -177,24 +219,15 @@ fn pointer(path: &[Seg]) -> String {
 }
 
 /// The bulk field at `path`, if it is one.
-fn bulk_slot(path: &[Seg]) -> Option<(Slot, Elem)> {
+fn bulk_slot(path: &[Seg]) -> Option<Slot> {
     match path {
         [Seg::Key(top), Seg::Index(i), Seg::Key(field)] if top == "meshes" => {
-            let (name, elem) = match field.as_str() {
-                "positions" => ("positions", Elem::F32),
-                "normals" => ("normals", Elem::F32),
-                "uvs" => ("uvs", Elem::F32),
-                "tangents" => ("tangents", Elem::F32),
-                "indices" => ("indices", Elem::U32),
-                "face_materials" => ("face_materials", Elem::U32),
-                _ => return None,
-            };
-            Some((Slot::Mesh(*i, name), elem))
+            MeshField::from_name(field).map(|f| Slot::Mesh(*i, f))
         }
         [Seg::Key(top), Seg::Index(i), Seg::Key(src), Seg::Key(inline), Seg::Key(data)]
             if top == "textures" && src == "source" && inline == "inline" && data == "data" =>
         {
-            Some((Slot::TextureData(*i), Elem::F32))
+            Some(Slot::TextureData(*i))
         }
         _ => None,
     }
@@ -202,6 +235,9 @@ fn bulk_slot(path: &[Seg]) -> Option<(Slot, Elem)> {
 
 /// Reports at most this many conversion errors (a bad million-element list says enough).
 const MAX_FINDINGS: usize = 50;
+
+/// Deeper than any scene (the schema nests about 6 levels); stops self-containing lists.
+const MAX_DEPTH: usize = 64;
 
 struct Walker {
     path: Vec<Seg>,
@@ -222,11 +258,20 @@ impl Walker {
     }
 
     fn value(&mut self, o: &Bound<'_, PyAny>) -> PyResult<Value> {
-        if let Some((slot, elem)) = bulk_slot(&self.path)
+        self.walk(o, true)
+    }
+
+    /// Converts `o`; `convert` allows one step through `ravel().tolist()`, `os.fspath` or
+    /// `tolist()` (so an object converting to itself cannot loop).
+    fn walk(&mut self, o: &Bound<'_, PyAny>, convert: bool) -> PyResult<Value> {
+        if self.path.len() > MAX_DEPTH {
+            return Ok(self.fail("nested too deeply (a list that contains itself?)"));
+        }
+        if let Some(slot) = bulk_slot(&self.path)
             && !o.is_none()
         {
             let at = pointer(&self.path);
-            match read_bulk(o, elem, &at)? {
+            match read_bulk(o, slot.elem(), &at)? {
                 Ok(b) => self.bulk.push((slot, b)),
                 Err(f) => {
                     self.fail_at(f.at, f.message);
@@ -278,15 +323,17 @@ impl Walker {
                 items.push(value?);
             }
             Ok(Value::Array(items))
+        } else if !convert {
+            Ok(self.fail(format!("a {} is not a scene value", type_name(o))))
         } else if let Ok(a) = o.cast::<PyUntypedArray>() {
             // Matrices and vectors as numpy arrays: flat, in C order, like the schema's lists.
-            self.value(&a.call_method0("ravel")?.call_method0("tolist")?)
+            self.walk(&a.call_method0("ravel")?.call_method0("tolist")?, false)
         } else if o.hasattr("__fspath__")? {
             let os = o.py().import("os")?;
-            self.value(&os.call_method1("fspath", (o,))?)
+            self.walk(&os.call_method1("fspath", (o,))?, false)
         } else if o.hasattr("tolist")? {
             // numpy scalars, array.array, memoryview.
-            self.value(&o.call_method0("tolist")?)
+            self.walk(&o.call_method0("tolist")?, false)
         } else {
             Ok(self.fail(format!("a {} is not a scene value", type_name(o))))
         }
@@ -438,19 +485,19 @@ fn fill_bulk(desc: &mut SceneDesc, bulk: Vec<(Slot, Bulk)>) {
             (Slot::Mesh(i, field), Bulk::F32(v)) => {
                 let m = &mut desc.meshes[i];
                 match field {
-                    "positions" => m.positions = v,
-                    "normals" => m.normals = Some(v),
-                    "uvs" => m.uvs = Some(v),
-                    "tangents" => m.tangents = Some(v),
-                    _ => unreachable!("float field {field}"),
+                    MeshField::Positions => m.positions = v,
+                    MeshField::Normals => m.normals = Some(v),
+                    MeshField::Uvs => m.uvs = Some(v),
+                    MeshField::Tangents => m.tangents = Some(v),
+                    MeshField::Indices | MeshField::FaceMaterials => unreachable!("{field:?} read as floats"),
                 }
             }
             (Slot::Mesh(i, field), Bulk::U32(v)) => {
                 let m = &mut desc.meshes[i];
                 match field {
-                    "indices" => m.indices = v,
-                    "face_materials" => m.face_materials = Some(v),
-                    _ => unreachable!("index field {field}"),
+                    MeshField::Indices => m.indices = v,
+                    MeshField::FaceMaterials => m.face_materials = Some(v),
+                    _ => unreachable!("{field:?} read as integers"),
                 }
             }
             (Slot::TextureData(i), Bulk::F32(v)) => {
@@ -460,7 +507,7 @@ fn fill_bulk(desc: &mut SceneDesc, bulk: Vec<(Slot, Bulk)>) {
                     *data = v;
                 }
             }
-            (Slot::TextureData(_), Bulk::U32(_)) => unreachable!("texture data is float"),
+            (Slot::TextureData(_), Bulk::U32(_)) => unreachable!("texture data read as integers"),
         }
     }
 }
