@@ -130,7 +130,7 @@ pub fn guarded<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
 }
 
 /// A serde path (`materials[2].bsdf.roughness`, as `serde_path_to_error` prints it) as a JSON
-/// pointer (`/materials/2/bsdf/roughness`); `.` and `` (the root) become ``.
+/// pointer (`/materials/2/bsdf/roughness`); the root (`.` or empty) becomes the empty pointer.
 pub fn serde_path_to_pointer(path: &str) -> String {
     let mut out = String::new();
     if path == "." {
