@@ -7,6 +7,7 @@ checker_scene.py): the same triangles, camera, light and materials. Its 256x256 
 check texture with nearest lookup is written as covray's procedural checker with 256 checks per
 uv unit, which samples identically (white at uv (0, 0), the image's bottom-left texel).
 """
+
 import json
 import os
 
@@ -46,21 +47,33 @@ def glossy_checker():
         "integrator": {"type": "pt", "max_depth": MAX_DEPTH, "rr_depth": 5},
         "sampler": {"type": "sobol", "spp": 64, "seed": 0},
         "textures": [
-            {"type": "checker", "name": "checks", "color0": [1, 1, 1], "color1": [0, 0, 0],
-             "checks": [CHECKS, CHECKS]},
+            {
+                "type": "checker",
+                "name": "checks",
+                "color0": [1, 1, 1],
+                "color1": [0, 0, 0],
+                "checks": [CHECKS, CHECKS],
+            },
         ],
         "materials": [
-            {"name": "floor", "bsdf": {"type": "conductor", "roughness": ROUGHNESS,
-                                       "fresnel": {"schlick": 1.0}}},
+            {
+                "name": "floor",
+                "bsdf": {"type": "conductor", "roughness": ROUGHNESS, "fresnel": {"schlick": 1.0}},
+            },
             {"name": "wall", "bsdf": {"type": "diffuse", "reflectance": {"texture": "checks"}}},
-            {"name": "light", "bsdf": {"type": "diffuse", "reflectance": 0.0},
-             "emission": [LIGHT_RADIANCE] * 3},
+            {
+                "name": "light",
+                "bsdf": {"type": "diffuse", "reflectance": 0.0},
+                "emission": [LIGHT_RADIANCE] * 3,
+            },
         ],
         "meshes": [
             quad("ground", [(-4, -7, 0), (4, -7, 0), (4, 2, 0), (-4, 2, 0)]),
             quad("wall", [(-3, 2, 0), (3, 2, 0), (3, 2, 6), (-3, 2, 6)]),
-            quad("light", [(lx - h, ly - h, lz), (lx - h, ly + h, lz),
-                           (lx + h, ly + h, lz), (lx + h, ly - h, lz)]),
+            quad(
+                "light",
+                [(lx - h, ly - h, lz), (lx - h, ly + h, lz), (lx + h, ly + h, lz), (lx + h, ly - h, lz)],
+            ),
         ],
         "instances": [
             {"mesh": "ground", "materials": ["floor"]},
@@ -72,12 +85,43 @@ def glossy_checker():
 
 def icosphere(name, center, radius, subdivisions):
     """Icosphere mesh with smooth per-vertex normals."""
-    t = (1.0 + 5.0 ** 0.5) / 2.0
-    verts = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t),
-             (0, -1, -t), (0, 1, -t), (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
-    faces = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
-             (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
-             (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]
+    t = (1.0 + 5.0**0.5) / 2.0
+    verts = [
+        (-1, t, 0),
+        (1, t, 0),
+        (-1, -t, 0),
+        (1, -t, 0),
+        (0, -1, t),
+        (0, 1, t),
+        (0, -1, -t),
+        (0, 1, -t),
+        (t, 0, -1),
+        (t, 0, 1),
+        (-t, 0, -1),
+        (-t, 0, 1),
+    ]
+    faces = [
+        (0, 11, 5),
+        (0, 5, 1),
+        (0, 1, 7),
+        (0, 7, 10),
+        (0, 10, 11),
+        (1, 5, 9),
+        (5, 11, 4),
+        (11, 10, 2),
+        (10, 7, 6),
+        (7, 1, 8),
+        (3, 9, 4),
+        (3, 4, 2),
+        (3, 2, 6),
+        (3, 6, 8),
+        (3, 8, 9),
+        (4, 9, 5),
+        (2, 4, 11),
+        (6, 2, 10),
+        (8, 6, 7),
+        (9, 8, 1),
+    ]
 
     def unit(v):
         n = sum(c * c for c in v) ** 0.5
@@ -118,28 +162,45 @@ def demo():
     floor["uvs"] = [0, 0, 60, 0, 60, 60, 0, 60]
     return {
         "camera": {
-            "placement": {"look_at": {"origin": [0.0, -6.5, 1.6], "target": [0.0, 0.0, 0.6],
-                                      "up": [0, 0, 1]}},
+            "placement": {
+                "look_at": {"origin": [0.0, -6.5, 1.6], "target": [0.0, 0.0, 0.6], "up": [0, 0, 1]}
+            },
             "fov_deg": 38.0,
             "fov_axis": "x",
         },
-        "film": {"width": 480, "height": 270, "filter": {"type": "gaussian", "radius": 1.5,
-                                                           "sigma": 0.5}},
+        "film": {"width": 480, "height": 270, "filter": {"type": "gaussian", "radius": 1.5, "sigma": 0.5}},
         "integrator": {"type": "pt", "max_depth": 12, "rr_depth": 5},
         "sampler": {"type": "sobol", "spp": 64, "seed": 0},
         "textures": [
-            {"type": "checker", "name": "checks", "color0": [0.8, 0.8, 0.8],
-             "color1": [0.1, 0.1, 0.1], "checks": [4, 4]},
+            {
+                "type": "checker",
+                "name": "checks",
+                "color0": [0.8, 0.8, 0.8],
+                "color1": [0.1, 0.1, 0.1],
+                "checks": [4, 4],
+            },
         ],
         "materials": [
             {"name": "floor", "bsdf": {"type": "diffuse", "reflectance": {"texture": "checks"}}},
-            {"name": "gold", "bsdf": {"type": "conductor", "roughness": 0.25, "fresnel": {
-                "complex": {"eta": [0.143, 0.374, 1.442], "k": [3.983, 2.385, 1.603]}}}},
+            {
+                "name": "gold",
+                "bsdf": {
+                    "type": "conductor",
+                    "roughness": 0.25,
+                    "fresnel": {"complex": {"eta": [0.143, 0.374, 1.442], "k": [3.983, 2.385, 1.603]}},
+                },
+            },
             {"name": "glass", "bsdf": {"type": "dielectric", "roughness": 0.0, "ior": 1.5}},
-            {"name": "plastic", "bsdf": {"type": "principled", "base_color": [0.05, 0.2, 0.6],
-                                         "roughness": 0.3}},
-            {"name": "lamp", "bsdf": {"type": "diffuse", "reflectance": 0.0},
-             "emission": [1.0, 0.95, 0.85], "emission_strength": 12.0},
+            {
+                "name": "plastic",
+                "bsdf": {"type": "principled", "base_color": [0.05, 0.2, 0.6], "roughness": 0.3},
+            },
+            {
+                "name": "lamp",
+                "bsdf": {"type": "diffuse", "reflectance": 0.0},
+                "emission": [1.0, 0.95, 0.85],
+                "emission_strength": 12.0,
+            },
         ],
         "meshes": [
             floor,
@@ -148,12 +209,21 @@ def demo():
         ],
         "instances": [
             {"mesh": "floor", "materials": ["floor"]},
-            {"mesh": "ball", "materials": ["gold"],
-             "world_from_object": [0.6, 0, 0, -1.5, 0, 0.6, 0, 0.2, 0, 0, 0.6, 0.6, 0, 0, 0, 1]},
-            {"mesh": "ball", "materials": ["glass"],
-             "world_from_object": [0.6, 0, 0, 0.0, 0, 0.6, 0, -0.6, 0, 0, 0.6, 0.6, 0, 0, 0, 1]},
-            {"mesh": "ball", "materials": ["plastic"],
-             "world_from_object": [0.6, 0, 0, 1.5, 0, 0.6, 0, 0.2, 0, 0, 0.6, 0.6, 0, 0, 0, 1]},
+            {
+                "mesh": "ball",
+                "materials": ["gold"],
+                "world_from_object": [0.6, 0, 0, -1.5, 0, 0.6, 0, 0.2, 0, 0, 0.6, 0.6, 0, 0, 0, 1],
+            },
+            {
+                "mesh": "ball",
+                "materials": ["glass"],
+                "world_from_object": [0.6, 0, 0, 0.0, 0, 0.6, 0, -0.6, 0, 0, 0.6, 0.6, 0, 0, 0, 1],
+            },
+            {
+                "mesh": "ball",
+                "materials": ["plastic"],
+                "world_from_object": [0.6, 0, 0, 1.5, 0, 0.6, 0, 0.2, 0, 0, 0.6, 0.6, 0, 0, 0, 1],
+            },
             {"mesh": "lamp", "materials": ["lamp"]},
         ],
         "world": {"type": "constant", "radiance": [0.25, 0.32, 0.45]},

@@ -64,28 +64,44 @@ REEXEC_ENV = "COVRAY_PEERS_REEXEC"
 def parse_args(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--spp", default=None, help="spp sweep, comma separated (default 16,64,256,1024)")
-    ap.add_argument("--quick", action="store_true",
-                    help="spp 16,64, reference 4096 spp, covray check 1024 spp")
+    ap.add_argument(
+        "--quick", action="store_true", help="spp 16,64, reference 4096 spp, covray check 1024 spp"
+    )
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--res", type=int, default=256)
     ap.add_argument("--ref-spp", type=int, default=None, help="reference spp (default 16384, quick 4096)")
     ap.add_argument("--ref-variant", default="llvm_ad_rgb", help="Mitsuba variant of the reference")
     ap.add_argument("--ref-exr", default=None, help="use this EXR as the reference instead")
     ap.add_argument("--force-ref", action="store_true", help="re-render the cached reference")
-    ap.add_argument("--check-spp", type=int, default=None,
-                    help="spp of covray's agreement check against the reference (default 4096, quick 1024;"
-                         " 0 skips it)")
-    ap.add_argument("--target-rmse", type=float, default=None,
-                    help="RMSE for time-to-RMSE (default: Mitsuba llvm's at 256 spp)")
-    ap.add_argument("--renderers", default=",".join(ALL_RENDERERS),
-                    help=f"subset of {','.join(ALL_RENDERERS)}")
-    ap.add_argument("--peers-dir", default=os.environ.get("COVRAY_PEERS_DIR")
-                    or os.path.join(REPO, "..", "shared", "peers"))
-    ap.add_argument("--peer-python", default=None,
-                    help="python with bpy, mitsuba, OpenImageIO, numpy "
-                         "(default $PEERS_PYTHON, else .peers-venv/bin/python)")
-    ap.add_argument("--covray-bin", default=os.environ.get("COVRAY_BIN")
-                    or os.path.join(REPO, "target", "release", "covray-cli"))
+    ap.add_argument(
+        "--check-spp",
+        type=int,
+        default=None,
+        help="spp of covray's agreement check against the reference (default 4096, quick 1024; 0 skips it)",
+    )
+    ap.add_argument(
+        "--target-rmse",
+        type=float,
+        default=None,
+        help="RMSE for time-to-RMSE (default: Mitsuba llvm's at 256 spp)",
+    )
+    ap.add_argument(
+        "--renderers", default=",".join(ALL_RENDERERS), help=f"subset of {','.join(ALL_RENDERERS)}"
+    )
+    ap.add_argument(
+        "--peers-dir",
+        default=os.environ.get("COVRAY_PEERS_DIR") or os.path.join(REPO, "..", "shared", "peers"),
+    )
+    ap.add_argument(
+        "--peer-python",
+        default=None,
+        help="python with bpy, mitsuba, OpenImageIO, numpy "
+        "(default $PEERS_PYTHON, else .peers-venv/bin/python)",
+    )
+    ap.add_argument(
+        "--covray-bin",
+        default=os.environ.get("COVRAY_BIN") or os.path.join(REPO, "target", "release", "covray-cli"),
+    )
     ap.add_argument("--out", default=os.path.join(REPO, "bench", "out"))
     a = ap.parse_args(argv)
     a.spp = a.spp or ("16,64" if a.quick else "16,64,256,1024")
@@ -126,27 +142,38 @@ def have_analysis_modules():
 def reexec_with_peer_python(a):
     """numpy/OpenImageIO missing here: run this script again with the peer interpreter."""
     if os.environ.get(REEXEC_ENV) or not os.path.exists(a.peer_python):
-        sys.exit(f"peers.py: numpy and OpenImageIO are needed; {a.peer_python} does not provide them "
-                 "(set --peer-python or PEERS_PYTHON; see bench/README.md)")
+        sys.exit(
+            f"peers.py: numpy and OpenImageIO are needed; {a.peer_python} does not provide them "
+            "(set --peer-python or PEERS_PYTHON; see bench/README.md)"
+        )
     env = dict(os.environ, **{REEXEC_ENV: command_line()})
-    os.execve(a.peer_python, [a.peer_python, os.path.abspath(__file__)] + sys.argv[1:], env)
+    os.execve(a.peer_python, [a.peer_python, os.path.abspath(__file__), *sys.argv[1:]], env)
 
 
 def command_line():
     return os.environ.get(REEXEC_ENV) or shlex.join(
-        [os.path.basename(sys.executable), os.path.relpath(sys.argv[0])] + sys.argv[1:])
+        [os.path.basename(sys.executable), os.path.relpath(sys.argv[0]), *sys.argv[1:]]
+    )
 
 
 def machine_info():
-    cpu = next((ln.split(":", 1)[1].strip() for ln in read_lines("/proc/cpuinfo") if ln.startswith("model name")),
-               platform.processor())
+    cpu = next(
+        (ln.split(":", 1)[1].strip() for ln in read_lines("/proc/cpuinfo") if ln.startswith("model name")),
+        platform.processor(),
+    )
     try:
         nproc = int(subprocess.run(["nproc"], check=False, capture_output=True, text=True).stdout.strip())
     except (OSError, ValueError):
         nproc = len(os.sched_getaffinity(0))
     mem = next((ln.split()[1] for ln in read_lines("/proc/meminfo") if ln.startswith("MemTotal")), "0")
-    return {"nproc": nproc, "cpu_model": cpu, "mem_gib": round(int(mem) / 2**20, 1),
-            "kernel": platform.release(), "hostname": platform.node(), "loadavg_start": loadavg()}
+    return {
+        "nproc": nproc,
+        "cpu_model": cpu,
+        "mem_gib": round(int(mem) / 2**20, 1),
+        "kernel": platform.release(),
+        "hostname": platform.node(),
+        "loadavg_start": loadavg(),
+    }
 
 
 def read_lines(path):
@@ -186,8 +213,9 @@ def run(name, cmd, log_dir, env=None, echo=None):
     lines = []
     with open(os.path.join(log_dir, f"{name}.log"), "w") as log:
         log.write("$ " + shlex.join(cmd) + "\n")
-        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                             env=env, cwd=REPO)
+        p = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=REPO
+        )
         for line in p.stdout:
             log.write(line)
             lines.append(line.rstrip("\n"))
@@ -197,8 +225,15 @@ def run(name, cmd, log_dir, env=None, echo=None):
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return {"cmd": shlex.join(cmd), "rc": rc, "wall_s": wall, "cpu_s": cpu,
-            "cores_used": cpu / wall if wall > 0 else 0.0, "loadavg_before": load, "output": lines}
+    return {
+        "cmd": shlex.join(cmd),
+        "rc": rc,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "cores_used": cpu / wall if wall > 0 else 0.0,
+        "loadavg_before": load,
+        "output": lines,
+    }
 
 
 def check_rc(r, name, ok=(0,)):
@@ -211,8 +246,11 @@ def covray_scene(a, sampler):
     """Path of the covray scene with the given sampler at a.res (a copy under OUT/scenes if it differs)."""
     with open(SCENE) as f:
         desc = json.load(f)
-    if desc.get("sampler", {}).get("type", "sobol") == sampler and \
-            desc["film"]["width"] == a.res and desc["film"]["height"] == a.res:
+    if (
+        desc.get("sampler", {}).get("type", "sobol") == sampler
+        and desc["film"]["width"] == a.res
+        and desc["film"]["height"] == a.res
+    ):
         return SCENE
     desc.setdefault("sampler", {})["type"] = sampler
     desc["film"]["width"] = desc["film"]["height"] = a.res
@@ -224,20 +262,48 @@ def covray_scene(a, sampler):
 
 
 def covray_render(a, scene, spp, seed, out_exr, name):
-    r = run(name, [a.covray_bin, "render", scene, "-o", out_exr, "--spp", str(spp),
-                   "--threads", str(a.threads), "--seed", str(seed)], os.path.join(a.out, "logs"))
+    r = run(
+        name,
+        [
+            a.covray_bin,
+            "render",
+            scene,
+            "-o",
+            out_exr,
+            "--spp",
+            str(spp),
+            "--threads",
+            str(a.threads),
+            "--seed",
+            str(seed),
+        ],
+        os.path.join(a.out, "logs"),
+    )
     check_rc(r, name, ok=(0, 2))
     m = next((STATS_RE.search(x) for x in r["output"] if STATS_RE.search(x)), None)
     if m is None:
         sys.exit(f"peers.py: no statistics line in the output of {name}")
     samples, secs, thr = int(m.group(1)), float(m.group(2)), int(m.group(3))
-    row = {"spp": spp, "seed": seed, "file": out_exr, "samples": samples, "seconds": secs,
-           "threads": thr, "wall_s": r["wall_s"], "cpu_s": r["cpu_s"], "cores_used": r["cores_used"],
-           "loadavg_before": r["loadavg_before"], "msps": samples / secs / 1e6,
-           "msps_wall": samples / r["wall_s"] / 1e6,
-           "warnings": [x for x in r["output"] if "warning" in x]}
-    print(f"   [{name}] {secs:7.2f}s sampling, {r['wall_s']:7.2f}s wall, {row['msps']:.2f} Msamples/s "
-          f"({r['cores_used']:.2f} cores busy)", flush=True)
+    row = {
+        "spp": spp,
+        "seed": seed,
+        "file": out_exr,
+        "samples": samples,
+        "seconds": secs,
+        "threads": thr,
+        "wall_s": r["wall_s"],
+        "cpu_s": r["cpu_s"],
+        "cores_used": r["cores_used"],
+        "loadavg_before": r["loadavg_before"],
+        "msps": samples / secs / 1e6,
+        "msps_wall": samples / r["wall_s"] / 1e6,
+        "warnings": [x for x in r["output"] if "warning" in x],
+    }
+    print(
+        f"   [{name}] {secs:7.2f}s sampling, {r['wall_s']:7.2f}s wall, {row['msps']:.2f} Msamples/s "
+        f"({r['cores_used']:.2f} cores busy)",
+        flush=True,
+    )
     return row
 
 
@@ -246,10 +312,16 @@ def run_covray(a, key):
     scene = covray_scene(a, sampler)
     d = os.path.join(a.out, "covray")
     os.makedirs(d, exist_ok=True)
-    rows = [covray_render(a, scene, spp, 0, os.path.join(d, f"{key}_spp{spp}.exr"), f"{key}_spp{spp}")
-            for spp in a.spp_list]
-    return {"scene": os.path.relpath(scene, REPO), "sampler": sampler, "renders": rows,
-            "process": {"wall_s": sum(x["wall_s"] for x in rows), "cpu_s": sum(x["cpu_s"] for x in rows)}}
+    rows = [
+        covray_render(a, scene, spp, 0, os.path.join(d, f"{key}_spp{spp}.exr"), f"{key}_spp{spp}")
+        for spp in a.spp_list
+    ]
+    return {
+        "scene": os.path.relpath(scene, REPO),
+        "sampler": sampler,
+        "renders": rows,
+        "process": {"wall_s": sum(x["wall_s"] for x in rows), "cpu_s": sum(x["cpu_s"] for x in rows)},
+    }
 
 
 def peer_env(a):
@@ -263,16 +335,31 @@ def echo_peer(line):
 
 def run_peer(a, key):
     env = peer_env(a)
-    common = ["--spp", ",".join(map(str, a.spp_list)), "--ref-spp", "0",
-              "--threads", str(a.threads), "--res", str(a.res)]
+    common = [
+        "--spp",
+        ",".join(map(str, a.spp_list)),
+        "--ref-spp",
+        "0",
+        "--threads",
+        str(a.threads),
+        "--res",
+        str(a.res),
+    ]
     if key == "cycles":
         tag = "cycles"
         cmd = [a.peer_python, os.path.join(a.peers_dir, "cycles_checker.py"), *common, "--tag", tag]
     else:
         variant = {"mitsuba_llvm": "llvm_ad_rgb", "mitsuba_scalar": "scalar_rgb"}[key]
         tag = f"mitsuba_{variant}"
-        cmd = [a.peer_python, os.path.join(a.peers_dir, "mitsuba_checker.py"), "--variant", variant,
-               *common, "--tag", tag]
+        cmd = [
+            a.peer_python,
+            os.path.join(a.peers_dir, "mitsuba_checker.py"),
+            "--variant",
+            variant,
+            *common,
+            "--tag",
+            tag,
+        ]
     times = os.path.join(env["PEERS_OUT"], f"{tag}_times.json")
     if os.path.exists(times):
         os.remove(times)
@@ -283,9 +370,16 @@ def run_peer(a, key):
     npx = a.res * a.res
     rows = []
     for x in info.pop("renders"):
-        rows.append({"spp": x["spp"], "seed": x["seed"], "file": os.path.join(env["PEERS_OUT"], x["file"]),
-                     "samples": npx * x["spp"], "seconds": x["seconds"],
-                     "msps": npx * x["spp"] / x["seconds"] / 1e6})
+        rows.append(
+            {
+                "spp": x["spp"],
+                "seed": x["seed"],
+                "file": os.path.join(env["PEERS_OUT"], x["file"]),
+                "samples": npx * x["spp"],
+                "seconds": x["seconds"],
+                "msps": npx * x["spp"] / x["seconds"] / 1e6,
+            }
+        )
     proc = {k: r[k] for k in ("cmd", "wall_s", "cpu_s", "cores_used", "loadavg_before")}
     return {"info": info, "renders": rows, "process": proc}
 
@@ -295,7 +389,13 @@ def reference(a):
     if a.ref_exr:
         return {"file": os.path.abspath(a.ref_exr), "source": "given (--ref-exr)", "cached": True}
     scripts = [os.path.join(a.peers_dir, n) for n in ("checker_scene.py", "mitsuba_checker.py")]
-    key = {"variant": a.ref_variant, "spp": a.ref_spp, "res": a.res, "seed": 1, "scripts_sha256": sha256(scripts)}
+    key = {
+        "variant": a.ref_variant,
+        "spp": a.ref_spp,
+        "res": a.res,
+        "seed": 1,
+        "scripts_sha256": sha256(scripts),
+    }
     d = os.path.join(a.out, "ref")
     base = os.path.join(d, f"mitsuba_{a.ref_variant}_ref{a.ref_spp}_res{a.res}")
     meta_path = base + ".json"
@@ -303,16 +403,32 @@ def reference(a):
         with open(meta_path) as f:
             meta = json.load(f)
         if all(meta.get(k) == v for k, v in key.items()):
-            print(f"== reference: cached {os.path.relpath(base + '.exr', REPO)} "
-                  f"({meta['seconds']:.1f}s to render on {meta.get('date', '?')})", flush=True)
+            print(
+                f"== reference: cached {os.path.relpath(base + '.exr', REPO)} "
+                f"({meta['seconds']:.1f}s to render on {meta.get('date', '?')})",
+                flush=True,
+            )
             return dict(meta, file=base + ".exr", cached=True)
         print("== reference: cache does not match (scene scripts or settings changed), re-rendering")
     print(f"== reference: Mitsuba {a.ref_variant} at {a.ref_spp} spp (cached for later runs)", flush=True)
     env = peer_env(a)
     tag = f"ref_{a.ref_variant}_res{a.res}"
-    cmd = [a.peer_python, os.path.join(a.peers_dir, "mitsuba_checker.py"), "--variant", a.ref_variant,
-           "--spp", "", "--ref-spp", str(a.ref_spp), "--threads", str(a.threads), "--res", str(a.res),
-           "--tag", tag]
+    cmd = [
+        a.peer_python,
+        os.path.join(a.peers_dir, "mitsuba_checker.py"),
+        "--variant",
+        a.ref_variant,
+        "--spp",
+        "",
+        "--ref-spp",
+        str(a.ref_spp),
+        "--threads",
+        str(a.threads),
+        "--res",
+        str(a.res),
+        "--tag",
+        tag,
+    ]
     r = run("reference", cmd, os.path.join(a.out, "logs"), env=env, echo=echo_peer)
     check_rc(r, "reference render")
     with open(os.path.join(env["PEERS_OUT"], f"{tag}_times.json")) as f:
@@ -320,8 +436,13 @@ def reference(a):
     rr = info.pop("renders")[0]
     os.makedirs(d, exist_ok=True)
     shutil.move(os.path.join(env["PEERS_OUT"], rr["file"]), base + ".exr")
-    meta = dict(key, seconds=rr["seconds"], info=info, source=f"Mitsuba {a.ref_variant} {a.ref_spp} spp seed 1",
-                date=datetime.datetime.now().astimezone().isoformat(timespec="seconds"))
+    meta = dict(
+        key,
+        seconds=rr["seconds"],
+        info=info,
+        source=f"Mitsuba {a.ref_variant} {a.ref_spp} spp seed 1",
+        date=datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+    )
     with open(meta_path, "w") as f:
         json.dump(meta, f, indent=1)
     return dict(meta, file=base + ".exr", cached=False)
@@ -345,12 +466,15 @@ def time_to_rmse(points, target):
         seg = 0 if g > max(le) else len(pts) - 2
     if le[seg + 1] == le[seg] or lt[seg + 1] == lt[seg]:
         return None
-    slope = (le[seg + 1] - le[seg]) / (lt[seg + 1] - lt[seg])    # d log RMSE / d log t, ideally -0.5
+    slope = (le[seg + 1] - le[seg]) / (lt[seg + 1] - lt[seg])  # d log RMSE / d log t, ideally -0.5
     if extrapolated and g < min(le) and slope > -0.1:
         return {"seconds": None, "extrapolated": True, "slope": slope, "note": "error floor: not reached"}
     f = (g - le[seg]) / (le[seg + 1] - le[seg])
-    return {"seconds": math.exp(lt[seg] + f * (lt[seg + 1] - lt[seg])), "extrapolated": extrapolated,
-            "slope": slope}
+    return {
+        "seconds": math.exp(lt[seg] + f * (lt[seg + 1] - lt[seg])),
+        "extrapolated": extrapolated,
+        "slope": slope,
+    }
 
 
 def analyse(a, results, ref_meta):
@@ -368,10 +492,14 @@ def analyse(a, results, ref_meta):
     def stats(path):
         img = S.read_exr_rgb(path).astype(np.float64)
         e = C.rmse(img, ref)
-        return {"rmse": e, "rel_rmse": e / ref_mean, "block8_rmse": C.rmse(C.blocks(img), rblk),
-                "mean_ratio": float(img.mean() / ref_mean),
-                "wall_mean_ratio": float(img[:hz].mean() / ref[:hz].mean()),
-                "refl_mean_ratio": float(img[hz:].mean() / ref[hz:].mean())}
+        return {
+            "rmse": e,
+            "rel_rmse": e / ref_mean,
+            "block8_rmse": C.rmse(C.blocks(img), rblk),
+            "mean_ratio": float(img.mean() / ref_mean),
+            "wall_mean_ratio": float(img[:hz].mean() / ref[:hz].mean()),
+            "refl_mean_ratio": float(img[hz:].mean() / ref[hz:].mean()),
+        }
 
     for res in results.values():
         for row in res["renders"]:
@@ -412,9 +540,15 @@ def analyse(a, results, ref_meta):
             ratios[f"{c}/{p}"] = {
                 "msps_covray_over_peer": results[c]["msps"] / results[p]["msps"],
                 "time_to_rmse_peer_over_covray": tp["seconds"] / tc["seconds"] if ok else None,
-                "extrapolated": bool(ok and (tc["extrapolated"] or tp["extrapolated"]))}
-    return {"ref_mean": ref_mean, "horizon_row": hz, "stats": stats,
-            "target": {"rmse": target, "source": src}, "ratios": ratios}
+                "extrapolated": bool(ok and (tc["extrapolated"] or tp["extrapolated"])),
+            }
+    return {
+        "ref_mean": ref_mean,
+        "horizon_row": hz,
+        "stats": stats,
+        "target": {"rmse": target, "source": src},
+        "ratios": ratios,
+    }
 
 
 def covray_check(a, results, ref_mean, stats):
@@ -423,8 +557,14 @@ def covray_check(a, results, ref_mean, stats):
         return None
     print(f"== covray agreement check: sobol, {a.check_spp} spp, seed 1", flush=True)
     d = os.path.join(a.out, "covray")
-    row = covray_render(a, covray_scene(a, "sobol"), a.check_spp, 1,
-                        os.path.join(d, f"covray_check_spp{a.check_spp}.exr"), f"covray_check_spp{a.check_spp}")
+    row = covray_render(
+        a,
+        covray_scene(a, "sobol"),
+        a.check_spp,
+        1,
+        os.path.join(d, f"covray_check_spp{a.check_spp}.exr"),
+        f"covray_check_spp{a.check_spp}",
+    )
     row.update(stats(row["file"]))
     # noise-only RMSE to expect: per-sample variance from covray's independent sweep (an upper bound
     # for Sobol) and the reference's from the Mitsuba sweep of the same variant
@@ -467,8 +607,10 @@ def report(a, doc):
     lines = [
         "# covray vs peer renderers: glossy checker",
         "",
-        (f"- machine: {m['cpu_model']}, nproc {m['nproc']}, {m['mem_gib']} GiB; load average at start "
-         f"{' '.join(map(str, m['loadavg_start']))}, at end {' '.join(map(str, m['loadavg_end']))}"),
+        (
+            f"- machine: {m['cpu_model']}, nproc {m['nproc']}, {m['mem_gib']} GiB; load average at start "
+            f"{' '.join(map(str, m['loadavg_start']))}, at end {' '.join(map(str, m['loadavg_end']))}"
+        ),
         f"- {a.threads} threads, {a.res}x{a.res}, spp sweep {','.join(map(str, spp))}; date {doc['date']}",
         f"- command: `{doc['command']}`",
         f"- reference: {doc['reference']['source']} (mean {an['ref_mean']:.4f})",
@@ -490,12 +632,19 @@ def report(a, doc):
             + " | ".join(fmt(by[s]["rmse"], 4) if s in by else "—" for s in spp)
             + f" | {fmt_t(r['time_to_target'])}"
             + (f" (wall {fmt_t(r['time_to_target_wall'])})" if r.get("time_to_target_wall") else "")
-            + f" | {r['renders'][-1]['mean_ratio']:.4f} | {fmt(cores, 2)} |")
+            + f" | {r['renders'][-1]['mean_ratio']:.4f} | {fmt(cores, 2)} |"
+        )
     if an["ratios"]:
-        lines += ["", "Ratios (above 1: covray ahead):", "",
-                  ("| peer | Msamples/s covray(sobol)/peer | covray(indep)/peer "
-                   "| time to RMSE peer/covray(sobol) | peer/covray(indep) |"),
-                  "|---|---:|---:|---:|---:|"]
+        lines += [
+            "",
+            "Ratios (above 1: covray ahead):",
+            "",
+            (
+                "| peer | Msamples/s covray(sobol)/peer | covray(indep)/peer "
+                "| time to RMSE peer/covray(sobol) | peer/covray(indep) |"
+            ),
+            "|---|---:|---:|---:|---:|",
+        ]
         for p in PEERS:
             if p not in res:
                 continue
@@ -505,32 +654,47 @@ def report(a, doc):
             def tr(d):
                 v = d.get("time_to_rmse_peer_over_covray")
                 return "—" if v is None else f"{v:.2f}{'*' if d['extrapolated'] else ''}"
-            lines.append(f"| {LABELS[p]} | {fmt(s.get('msps_covray_over_peer'), 2)} | "
-                         f"{fmt(i.get('msps_covray_over_peer'), 2)} | {tr(s)} | {tr(i)} |")
+
+            lines.append(
+                f"| {LABELS[p]} | {fmt(s.get('msps_covray_over_peer'), 2)} | "
+                f"{fmt(i.get('msps_covray_over_peer'), 2)} | {tr(s)} | {tr(i)} |"
+            )
     c = doc.get("covray_check")
     if c:
         exp = c.get("expected_noise_rmse")
-        lines += ["", f"covray agreement check ({c['spp']} spp sobol, seed 1, vs reference): mean ratio "
-                  f"{c['mean_ratio']:.4f} (wall seen directly {c['wall_mean_ratio']:.4f}, glossy reflection "
-                  f"{c['refl_mean_ratio']:.4f}), RMSE {c['rmse']:.4f} (rel. {c['rel_rmse']:.4f}"
-                  + (f"; noise alone: at most about {exp:.4f} (independent-sampler estimate), of which reference "
-                     f"{c['ref_noise_rmse']:.4f}"
-                     if exp else "")
-                  + f"), 8x8-block RMSE {c['block8_rmse']:.4f}"
-                  + (f" (noise alone about {c['expected_noise_block8_rmse']:.4f}; mean ratio noise "
-                     f"±{c['mean_ratio_noise_sigma']:.4f})" if exp else "")
-                  + f"; {c['msps']:.2f} Msamples/s."]
+        lines += [
+            "",
+            f"covray agreement check ({c['spp']} spp sobol, seed 1, vs reference): mean ratio "
+            f"{c['mean_ratio']:.4f} (wall seen directly {c['wall_mean_ratio']:.4f}, glossy reflection "
+            f"{c['refl_mean_ratio']:.4f}), RMSE {c['rmse']:.4f} (rel. {c['rel_rmse']:.4f}"
+            + (
+                f"; noise alone: at most about {exp:.4f} (independent-sampler estimate), of which reference "
+                f"{c['ref_noise_rmse']:.4f}"
+                if exp
+                else ""
+            )
+            + f"), 8x8-block RMSE {c['block8_rmse']:.4f}"
+            + (
+                f" (noise alone about {c['expected_noise_block8_rmse']:.4f}; mean ratio noise "
+                f"±{c['mean_ratio_noise_sigma']:.4f})"
+                if exp
+                else ""
+            )
+            + f"; {c['msps']:.2f} Msamples/s.",
+        ]
     lines += ["", NOTES.format(threads=a.threads)]
     return "\n".join(lines) + "\n"
 
 
-NOTES = ("Msamples/s: width*height*spp summed over the sweep / render seconds summed (peers: as timed "
-         "by the shared scripts, scene load and warm-up excluded; covray: its reported sampling time; "
-         "process wall: covray-cli's whole process). Time to target RMSE: log-log interpolation of "
-         "render seconds vs RMSE along the sweep; * = extrapolated outside the sweep. RMSE includes the "
-         "reference's own noise. \"cores busy\": process CPU seconds / wall seconds "
-         "(at most {threads}; less means waiting or competing processes; peers' processes include "
-         "single-threaded start-up). Other processes on the machine add noise to all timings.")
+NOTES = (
+    "Msamples/s: width*height*spp summed over the sweep / render seconds summed (peers: as timed "
+    "by the shared scripts, scene load and warm-up excluded; covray: its reported sampling time; "
+    "process wall: covray-cli's whole process). Time to target RMSE: log-log interpolation of "
+    "render seconds vs RMSE along the sweep; * = extrapolated outside the sweep. RMSE includes the "
+    'reference\'s own noise. "cores busy": process CPU seconds / wall seconds '
+    "(at most {threads}; less means waiting or competing processes; peers' processes include "
+    "single-threaded start-up). Other processes on the machine add noise to all timings."
+)
 
 
 # ---------------------------------------------------------------------------- main
@@ -544,8 +708,10 @@ def main():
         if not os.path.exists(os.path.join(a.peers_dir, need)):
             sys.exit(f"peers.py: {need} not found in --peers-dir {a.peers_dir} (COVRAY_PEERS_DIR)")
     if any(r.startswith("covray") for r in a.renderer_list) and not os.access(a.covray_bin, os.X_OK):
-        sys.exit(f"peers.py: covray binary {a.covray_bin} missing; build it with "
-                 "`cargo build --release -p covray-cli` (or pass --covray-bin)")
+        sys.exit(
+            f"peers.py: covray binary {a.covray_bin} missing; build it with "
+            "`cargo build --release -p covray-cli` (or pass --covray-bin)"
+        )
     sys.path.insert(0, a.peers_dir)
     os.makedirs(a.out, exist_ok=True)
     ign = os.path.join(a.out, ".gitignore")
@@ -554,12 +720,21 @@ def main():
             f.write("# scratch output of bench/peers.py\n*\n")
 
     t_start = time.perf_counter()
-    doc = {"command": command_line(),
-           "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
-           "machine": machine_info(), "threads": a.threads, "res": a.res, "spp": a.spp_list,
-           "quick": a.quick, "renderers": {}}
-    print(f"== peers benchmark: {a.threads} threads, {a.res}x{a.res}, spp {a.spp_list}, "
-          f"{doc['machine']['cpu_model']} x{doc['machine']['nproc']}", flush=True)
+    doc = {
+        "command": command_line(),
+        "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "machine": machine_info(),
+        "threads": a.threads,
+        "res": a.res,
+        "spp": a.spp_list,
+        "quick": a.quick,
+        "renderers": {},
+    }
+    print(
+        f"== peers benchmark: {a.threads} threads, {a.res}x{a.res}, spp {a.spp_list}, "
+        f"{doc['machine']['cpu_model']} x{doc['machine']['nproc']}",
+        flush=True,
+    )
     ref_meta = reference(a)
     for key in a.renderer_list:
         print(f"== {LABELS[key]}", flush=True)
@@ -588,13 +763,23 @@ def versions(a, doc):
     import numpy
     import OpenImageIO
 
-    v = {"python": platform.python_version(), "numpy": numpy.__version__, "openimageio": OpenImageIO.VERSION_STRING,
-         "covray_git": git("rev-parse", "HEAD"), "covray_git_dirty": bool(git("status", "--porcelain")),
-         "peers_scripts_sha256": sha256([os.path.join(a.peers_dir, n) for n in
-                                         ("checker_scene.py", "cycles_checker.py", "mitsuba_checker.py")])}
+    v = {
+        "python": platform.python_version(),
+        "numpy": numpy.__version__,
+        "openimageio": OpenImageIO.VERSION_STRING,
+        "covray_git": git("rev-parse", "HEAD"),
+        "covray_git_dirty": bool(git("status", "--porcelain")),
+        "peers_scripts_sha256": sha256(
+            [
+                os.path.join(a.peers_dir, n)
+                for n in ("checker_scene.py", "cycles_checker.py", "mitsuba_checker.py")
+            ]
+        ),
+    }
     if os.path.exists(a.covray_bin):
         v["covray_bin_mtime"] = datetime.datetime.fromtimestamp(os.path.getmtime(a.covray_bin)).isoformat(
-            timespec="seconds")
+            timespec="seconds"
+        )
     for r in doc["renderers"].values():
         info = r.get("info", {})
         if "blender" in info:

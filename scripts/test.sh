@@ -10,7 +10,7 @@ step "python tools (.venv)"
 if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
 fi
-.venv/bin/python -m pip install -q --disable-pip-version-check ruff
+.venv/bin/python -m pip install -q --disable-pip-version-check ruff pytest numpy
 
 step "cargo fmt --check"
 cargo fmt --all -- --check
@@ -23,3 +23,7 @@ step "ruff"
 
 step "cargo test (release: the statistical suites render images)"
 cargo test --workspace --release
+
+step "python package (pip install . builds the abi3 wheel with maturin) and its tests"
+.venv/bin/python -m pip install -q --disable-pip-version-check .
+.venv/bin/python -m pytest -q tests/python

@@ -53,8 +53,13 @@ assert np.isfinite(img).all() and img.mean() > 0
 
 def variant_works(variant):
     """True when `variant` loads and renders a tiny scene (tried in a child process)."""
-    proc = subprocess.run([sys.executable, "-c", PROBE.format(variant=variant)],
-                          check=False, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-c", PROBE.format(variant=variant)],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     if proc.returncode != 0:
         tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:]
         print(f"variant {variant} failed: {tail}", file=sys.stderr)
@@ -112,8 +117,7 @@ def render_scene(mi, name, args):
         acc += img
         acc2 += img * img
         if (k + 1) % max(1, args.passes // 8) == 0:
-            print(f"  {name}: pass {k + 1}/{args.passes} "
-                  f"({time.perf_counter() - t0:.0f}s)", flush=True)
+            print(f"  {name}: pass {k + 1}/{args.passes} ({time.perf_counter() - t0:.0f}s)", flush=True)
     seconds = time.perf_counter() - t0
 
     K = args.passes
@@ -179,23 +183,33 @@ def main():
     command = shlex.join([Path(sys.executable).as_posix(), *sys.argv])
 
     for name in (s for s in args.scenes.split(",") if s):
-        print(f"{name}: {args.passes} passes x {args.spp} spp, {variant}, "
-              f"{dr.thread_count()} thread(s)", flush=True)
+        print(
+            f"{name}: {args.passes} passes x {args.spp} spp, {variant}, {dr.thread_count()} thread(s)",
+            flush=True,
+        )
         mean, var_mean, info = render_scene(mi, name, args)
         write_exr(args.out / f"{name}_mean.exr", mean)
         write_exr(args.out / f"{name}_var.exr", var_mean)
         info = {
-            "renderer": "mitsuba", "mitsuba_version": mi.__version__,
-            "drjit_version": dr.__version__, "variant": variant, "threads": dr.thread_count(),
-            "integrator": "path (NEE + MIS), independent sampler", **info,
-            "machine": platform.machine(), "command": command,
+            "renderer": "mitsuba",
+            "mitsuba_version": mi.__version__,
+            "drjit_version": dr.__version__,
+            "variant": variant,
+            "threads": dr.thread_count(),
+            "integrator": "path (NEE + MIS), independent sampler",
+            **info,
+            "machine": platform.machine(),
+            "command": command,
             "files": {"mean": f"{name}_mean.exr", "var": f"{name}_var.exr"},
         }
         (args.out / f"{name}.json").write_text(json.dumps(info, indent=1) + "\n")
-        print(f"{name}: {info['render_seconds']}s, mean luminance {info['mean_luminance']:.4f}, "
-              f"ref noise rms {info['ref_noise_rms']:.2e} "
-              f"({info['ref_noise_rms_over_mean']:.2e} of the mean), "
-              f"64-spp noise est {info['spp64_noise_rms_est']:.3e}", flush=True)
+        print(
+            f"{name}: {info['render_seconds']}s, mean luminance {info['mean_luminance']:.4f}, "
+            f"ref noise rms {info['ref_noise_rms']:.2e} "
+            f"({info['ref_noise_rms_over_mean']:.2e} of the mean), "
+            f"64-spp noise est {info['spp64_noise_rms_est']:.3e}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

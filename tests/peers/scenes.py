@@ -65,15 +65,40 @@ def icosphere(subdivisions, radius=1.0):
     """Icosahedron refined `subdivisions` times, vertices on a sphere; faces point out."""
     t = (1.0 + math.sqrt(5.0)) / 2.0
     verts = [
-        (-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0),
-        (0, -1, t), (0, 1, t), (0, -1, -t), (0, 1, -t),
-        (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1),
+        (-1, t, 0),
+        (1, t, 0),
+        (-1, -t, 0),
+        (1, -t, 0),
+        (0, -1, t),
+        (0, 1, t),
+        (0, -1, -t),
+        (0, 1, -t),
+        (t, 0, -1),
+        (t, 0, 1),
+        (-t, 0, -1),
+        (-t, 0, 1),
     ]
     faces = [
-        (0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11),
-        (1, 5, 9), (5, 11, 4), (11, 10, 2), (10, 7, 6), (7, 1, 8),
-        (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8), (3, 8, 9),
-        (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1),
+        (0, 11, 5),
+        (0, 5, 1),
+        (0, 1, 7),
+        (0, 7, 10),
+        (0, 10, 11),
+        (1, 5, 9),
+        (5, 11, 4),
+        (11, 10, 2),
+        (10, 7, 6),
+        (7, 1, 8),
+        (3, 9, 4),
+        (3, 4, 2),
+        (3, 2, 6),
+        (3, 6, 8),
+        (3, 8, 9),
+        (4, 9, 5),
+        (2, 4, 11),
+        (6, 2, 10),
+        (8, 6, 7),
+        (9, 8, 1),
     ]
     verts = [np.array(p, np.float64) / np.linalg.norm(p) for p in verts]
     for _ in range(subdivisions):
@@ -200,18 +225,26 @@ def cornell():
     pos, idx = box((0.6, 0.6, 1.2))
     check_outward(pos, idx, np.array([0.0, 0.0, 0.6]))
     meshes.append(mesh_desc("tall_box", pos, idx))
-    instances.append({
-        "name": "tall_box", "mesh": "tall_box", "materials": ["white"],
-        "world_from_object": rot_z_translate(20.0, (-0.38, 0.35, 0.0)),
-    })
+    instances.append(
+        {
+            "name": "tall_box",
+            "mesh": "tall_box",
+            "materials": ["white"],
+            "world_from_object": rot_z_translate(20.0, (-0.38, 0.35, 0.0)),
+        }
+    )
 
     pos, idx = icosphere(2, 0.4)
     meshes.append(mesh_desc("gold_sphere", pos, idx))
-    instances.append({
-        "name": "gold_sphere", "mesh": "gold_sphere", "materials": ["gold"],
-        # rest just above the floor
-        "world_from_object": rot_z_translate(0.0, (0.42, -0.3, 1e-3 - pos[:, 2].min())),
-    })
+    instances.append(
+        {
+            "name": "gold_sphere",
+            "mesh": "gold_sphere",
+            "materials": ["gold"],
+            # rest just above the floor
+            "world_from_object": rot_z_translate(0.0, (0.42, -0.3, 1e-3 - pos[:, 2].min())),
+        }
+    )
 
     # fov 37: the room fills the frame (39.3 leaves a one-pixel black ring at the open front)
     scene = common([0.0, -3.9, 1.0], [0.0, 0.0, 1.0], 37.0, 8)
@@ -255,17 +288,25 @@ def glass():
 
     pos, idx = icosphere(2, 0.5)
     meshes.append(mesh_desc("glass_sphere", pos, idx))
-    instances.append({
-        "name": "glass_sphere", "mesh": "glass_sphere", "materials": ["glass"],
-        "world_from_object": rot_z_translate(0.0, (-0.55, 0.0, 1e-3 - pos[:, 2].min())),
-    })
+    instances.append(
+        {
+            "name": "glass_sphere",
+            "mesh": "glass_sphere",
+            "materials": ["glass"],
+            "world_from_object": rot_z_translate(0.0, (-0.55, 0.0, 1e-3 - pos[:, 2].min())),
+        }
+    )
 
     pos, idx = box((0.6, 0.6, 0.6))
     meshes.append(mesh_desc("rough_box", pos, idx))
-    instances.append({
-        "name": "rough_box", "mesh": "rough_box", "materials": ["rough_glass"],
-        "world_from_object": rot_z_translate(30.0, (0.65, 0.15, 1e-3)),
-    })
+    instances.append(
+        {
+            "name": "rough_box",
+            "mesh": "rough_box",
+            "materials": ["rough_glass"],
+            "world_from_object": rot_z_translate(30.0, (0.65, 0.15, 1e-3)),
+        }
+    )
 
     scene = common([0.0, -4.0, 1.6], [0.0, 0.0, 0.45], 40.0, 12)
     scene["materials"] = [

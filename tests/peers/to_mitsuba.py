@@ -75,18 +75,30 @@ def _matrix(m, where):
 
 
 def convert_camera(cam, mi):
-    _only(cam, {"placement", "fov_deg", "fov_axis", "shift", "lens_radius",
-                "focus_distance", "near_clip", "far_clip"}, "camera")
+    _only(
+        cam,
+        {
+            "placement",
+            "fov_deg",
+            "fov_axis",
+            "shift",
+            "lens_radius",
+            "focus_distance",
+            "near_clip",
+            "far_clip",
+        },
+        "camera",
+    )
     if any(cam.get("shift", [0.0, 0.0])):
         raise Unsupported("camera: film shift is not supported")
     if cam.get("lens_radius", 0.0) != 0.0:
         raise Unsupported("camera: thin lens is not supported")
-    placement = cam.get("placement", {"look_at": {"origin": [0, -5, 1], "target": [0, 0, 1],
-                                                  "up": [0, 0, 1]}})
+    placement = cam.get(
+        "placement", {"look_at": {"origin": [0, -5, 1], "target": [0, 0, 1], "up": [0, 0, 1]}}
+    )
     if "look_at" in placement:
         la = placement["look_at"]
-        to_world = mi.ScalarTransform4f().look_at(
-            origin=la["origin"], target=la["target"], up=la["up"])
+        to_world = mi.ScalarTransform4f().look_at(origin=la["origin"], target=la["target"], up=la["up"])
     elif "matrix" in placement:
         # covray's camera looks down local -Z with +Y up; Mitsuba's looks down +Z with +Y up
         # and +X to the image left. Rotating 180 degrees about Y maps one frame onto the other.
@@ -137,8 +149,12 @@ def convert_integrator(integ):
     if integ.get("clamp", 0.0) != 0.0:
         raise Unsupported("integrator: clamping is not supported")
     # Russian roulette is unbiased in both renderers; its depth only changes the noise.
-    return {"type": "path", "max_depth": int(integ.get("max_depth", 8)),
-            "rr_depth": int(integ.get("rr_depth", 5)), "hide_emitters": False}
+    return {
+        "type": "path",
+        "max_depth": int(integ.get("max_depth", 8)),
+        "rr_depth": int(integ.get("rr_depth", 5)),
+        "hide_emitters": False,
+    }
 
 
 def convert_bsdf(mat):
@@ -165,8 +181,7 @@ def convert_bsdf(mat):
         if rough == 0.0:
             out["type"] = "conductor"
         else:
-            out.update(type="roughconductor", distribution="ggx", alpha=rough**2,
-                       sample_visible=True)
+            out.update(type="roughconductor", distribution="ggx", alpha=rough**2, sample_visible=True)
     elif kind == "dielectric":
         _only(bsdf, {"type", "roughness", "ior", "transmittance"}, where)
         transmissive = True
@@ -179,8 +194,7 @@ def convert_bsdf(mat):
         if rough == 0.0:
             out["type"] = "dielectric"
         else:
-            out.update(type="roughdielectric", distribution="ggx", alpha=rough**2,
-                       sample_visible=True)
+            out.update(type="roughdielectric", distribution="ggx", alpha=rough**2, sample_visible=True)
     else:
         raise Unsupported(f"{where}: BSDF type {kind!r} is not supported")
     if mat.get("two_sided", True) and not transmissive:
@@ -195,8 +209,7 @@ def convert_emitter(mat):
     where = f"material {mat['name']!r}"
     if mat.get("emission_two_sided", False):
         raise Unsupported(f"{where}: two-sided emission is not supported")
-    radiance = [x * float(mat.get("emission_strength", 1.0))
-                for x in _rgb(mat["emission"], where)]
+    radiance = [x * float(mat.get("emission_strength", 1.0)) for x in _rgb(mat["emission"], where)]
     return {"type": "area", "radiance": _spectrum(radiance)}
 
 
@@ -209,8 +222,10 @@ def build_mesh(mi, name, positions, indices, bsdf, emitter):
     mesh = mi.Mesh(name, len(positions), len(indices), props=props)
     params = mi.traverse(mesh)
     # the buffer types differ between variants (scalar: drjit ArrayXf, llvm: Float)
-    for key, data in (("vertex_positions", positions.astype(np.float32)),
-                      ("faces", indices.astype(np.uint32))):
+    for key, data in (
+        ("vertex_positions", positions.astype(np.float32)),
+        ("faces", indices.astype(np.uint32)),
+    ):
         params[key] = type(params[key])(data.reshape(-1))
     params.update()
     return mesh
@@ -218,18 +233,30 @@ def build_mesh(mi, name, positions, indices, bsdf, emitter):
 
 def convert(desc, mi):
     """Mitsuba scene dict for a parsed SceneDesc (a dict from covray's JSON)."""
-    _only(desc, {"camera", "film", "integrator", "sampler", "textures", "materials",
-                 "meshes", "instances", "lights", "world"}, "scene")
+    _only(
+        desc,
+        {
+            "camera",
+            "film",
+            "integrator",
+            "sampler",
+            "textures",
+            "materials",
+            "meshes",
+            "instances",
+            "lights",
+            "world",
+        },
+        "scene",
+    )
     if desc.get("textures"):
         raise Unsupported("textures are not supported")
     if desc.get("lights"):
         raise Unsupported("non-geometric lights are not supported")
     sensor = convert_camera(desc["camera"], mi)
     sensor["film"] = convert_film(desc.get("film"))
-    sensor["sampler"] = {"type": "independent",
-                         "sample_count": int(desc.get("sampler", {}).get("spp", 16))}
-    scene = {"type": "scene", "integrator": convert_integrator(desc.get("integrator")),
-             "sensor": sensor}
+    sensor["sampler"] = {"type": "independent", "sample_count": int(desc.get("sampler", {}).get("spp", 16))}
+    scene = {"type": "scene", "integrator": convert_integrator(desc.get("integrator")), "sensor": sensor}
 
     materials = {m["name"]: m for m in desc.get("materials", [])}
     meshes = {}
@@ -248,8 +275,7 @@ def convert(desc, mi):
             raise Unsupported(f"instance {label!r}: exactly one material is supported")
         mat = materials[inst["materials"][0]]
         pos, idx = meshes[inst["mesh"]]
-        m = _matrix(inst.get("world_from_object", np.eye(4).reshape(-1)),
-                    f"instance {label!r}")
+        m = _matrix(inst.get("world_from_object", np.eye(4).reshape(-1)), f"instance {label!r}")
         if np.linalg.det(m[:3, :3]) <= 0.0:
             raise Unsupported(f"instance {label!r}: mirroring transforms are not supported")
         world = pos @ m[:3, :3].T + m[:3, 3]
@@ -258,8 +284,7 @@ def convert(desc, mi):
 
     world = desc.get("world", {"type": "none"})
     if world.get("type") == "constant":
-        scene["world"] = {"type": "constant",
-                          "radiance": _spectrum(_rgb(world["radiance"], "world"))}
+        scene["world"] = {"type": "constant", "radiance": _spectrum(_rgb(world["radiance"], "world"))}
     elif world.get("type") != "none":
         raise Unsupported(f"world: {world.get('type')!r} is not supported")
     return scene
@@ -282,8 +307,7 @@ def main():
         d = load_scene(path, mi)
         scene = mi.load_dict(d)
         shapes = scene.shapes()
-        print(f"{path}: {len(shapes)} shapes, {len(scene.emitters())} emitters, "
-              f"bbox {scene.bbox()}")
+        print(f"{path}: {len(shapes)} shapes, {len(scene.emitters())} emitters, bbox {scene.bbox()}")
 
 
 if __name__ == "__main__":
