@@ -177,7 +177,7 @@ impl Material {
     /// The BSDF at `hit` and the surface albedo for the albedo AOV.
     #[inline]
     pub fn bsdf(&self, hit: &SurfaceHit, textures: &[Texture]) -> (Bsdf, Rgb) {
-        let ctx = TexCtx { uv: hit.uv };
+        let ctx = TexCtx::point(hit.uv);
         let (bxdf, albedo): (Bxdf, Rgb) = match &self.kind {
             MaterialKind::Diffuse { reflectance } => {
                 let r = reflectance.eval(&ctx, textures);

@@ -34,7 +34,7 @@ impl Emission {
     pub fn eval(&self, uv: Vec2, textures: &[Texture]) -> Rgb {
         match self {
             Emission::Const(c) => *c,
-            Emission::Texture { tex, scale } => textures[*tex as usize].eval_rgb(&TexCtx { uv }) * *scale,
+            Emission::Texture { tex, scale } => textures[*tex as usize].eval_rgb(&TexCtx::point(uv)) * *scale,
         }
     }
 }

@@ -1,22 +1,17 @@
 //! Textures evaluated at a surface point.
 //!
-//! A lookup takes a [`TexCtx`]; the footprint it will carry (for prefiltered lookups) is the
-//! integrator's business, not the texture's.
+//! A lookup takes a [`TexCtx`] carrying the uv footprint; where that footprint comes from (ray
+//! differentials or covariance) is the integrator's business, not the texture's.
 
+mod footprint;
 mod image;
 
+pub use footprint::{TexCtx, UvCovariance};
 pub use image::{Image, ImageError};
 
 use covray_math::{Rgb, Vec2};
 use covray_scene::{TexFilter, WrapMode};
 use std::sync::Arc;
-
-/// Where a texture is evaluated.
-#[derive(Clone, Copy, Debug)]
-pub struct TexCtx {
-    /// Texture coordinates (v = 0 at the image bottom).
-    pub uv: Vec2,
-}
 
 /// An image placed in uv space.
 #[derive(Clone, Debug)]

@@ -1,0 +1,134 @@
+//! The uv footprint a lookup filters over, and its two equivalent forms.
+//!
+//! A footprint is carried as two uv derivative vectors, `duv/dx` and `duv/dy`, with pbrt's
+//! meaning: the uv step of one pixel (or one equivalent ray-differential step) along each screen
+//! axis. The Gaussian the prefiltering lookups apply to such a footprint has the uv covariance
+//!
+//! ```text
+//! Σ_uv = ¼ (duvdx duvdxᵀ + duvdy duvdyᵀ),
+//! ```
+//!
+//! i.e. a standard deviation of half the derivative along each axis. That is pbrt-v3's nominal
+//! EWA Gaussian (`MIPMap::EWA`, weight e^{−2r²} with r = 1 on the derivative ellipse), and it
+//! makes σ = 0.5 px camera differentials equal to one-pixel differentials (THEORY §6.4 step 3).
+//! A covariance footprint Σ is turned into derivative vectors `2 √λᵢ eᵢ` along its eigenvectors,
+//! which gives back the same Σ.
+
+use covray_math::Vec2;
+
+/// A symmetric 2×2 uv covariance (1σ, uv units²), in `f64` as the covariance tracer works.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UvCovariance {
+    /// Var(u).
+    pub uu: f64,
+    /// Cov(u, v).
+    pub uv: f64,
+    /// Var(v).
+    pub vv: f64,
+}
+
+impl UvCovariance {
+    /// The covariance `¼ (d0 d0ᵀ + d1 d1ᵀ)` that two derivative vectors stand for.
+    pub fn from_derivatives(d0: Vec2, d1: Vec2) -> UvCovariance {
+        let (x0, y0, x1, y1) = (d0.x as f64, d0.y as f64, d1.x as f64, d1.y as f64);
+        UvCovariance {
+            uu: 0.25 * (x0 * x0 + x1 * x1),
+            uv: 0.25 * (x0 * y0 + x1 * y1),
+            vv: 0.25 * (y0 * y0 + y1 * y1),
+        }
+    }
+
+    /// True when every entry is finite.
+    pub fn is_finite(&self) -> bool {
+        self.uu.is_finite() && self.uv.is_finite() && self.vv.is_finite()
+    }
+
+    /// Eigenvalues (λ₊ ≥ λ₋ ≥ 0) and the unit eigenvector of λ₊, by the robust closed form of
+    /// THEORY §6.3: λ± = (a+c)/2 ± √(((a−c)/2)² + b²), φ = ½ atan2(2b, a−c). Negative round-off
+    /// is clamped to 0.
+    pub fn eigen(&self) -> (f64, f64, [f64; 2]) {
+        let (a, b, c) = (self.uu, self.uv, self.vv);
+        let mean = 0.5 * (a + c);
+        let r = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+        let hi = (mean + r).max(0.0);
+        // λ₋ from the determinant avoids the cancellation of mean − r when the ellipse is thin.
+        let lo = if hi > 0.0 { ((a * c - b * b) / hi).clamp(0.0, hi) } else { 0.0 };
+        let phi = 0.5 * (2.0 * b).atan2(a - c);
+        (hi, lo, [phi.cos(), phi.sin()])
+    }
+}
+
+/// Where a texture is evaluated, and over which uv footprint.
+#[derive(Clone, Copy, Debug)]
+pub struct TexCtx {
+    /// Texture coordinates (v = 0 at the image bottom).
+    pub uv: Vec2,
+    /// uv change per pixel step along x (zero for a point lookup).
+    pub duvdx: Vec2,
+    /// uv change per pixel step along y (zero for a point lookup).
+    pub duvdy: Vec2,
+}
+
+impl TexCtx {
+    /// A lookup at `uv` with no footprint: every filter reduces to its point form.
+    #[inline]
+    pub fn point(uv: Vec2) -> TexCtx {
+        TexCtx { uv, duvdx: Vec2::ZERO, duvdy: Vec2::ZERO }
+    }
+
+    /// A lookup with a footprint given as uv derivatives (see the module docs for the Gaussian
+    /// they stand for).
+    #[inline]
+    pub fn with_derivatives(uv: Vec2, duvdx: Vec2, duvdy: Vec2) -> TexCtx {
+        TexCtx { uv, duvdx, duvdy }
+    }
+
+    /// A lookup whose filter is the Gaussian of uv covariance `cov`: the derivatives become
+    /// `2√λᵢ eᵢ` along its eigenvectors. A non-finite covariance gives a point lookup.
+    pub fn with_covariance(uv: Vec2, cov: UvCovariance) -> TexCtx {
+        if !cov.is_finite() {
+            return TexCtx::point(uv);
+        }
+        let (hi, lo, e) = cov.eigen();
+        let (s0, s1) = (2.0 * hi.sqrt(), 2.0 * lo.sqrt());
+        let duvdx = Vec2::new((s0 * e[0]) as f32, (s0 * e[1]) as f32);
+        let duvdy = Vec2::new((-s1 * e[1]) as f32, (s1 * e[0]) as f32);
+        TexCtx { uv, duvdx, duvdy }
+    }
+
+    /// The Gaussian covariance of this footprint.
+    pub fn covariance(&self) -> UvCovariance {
+        UvCovariance::from_derivatives(self.duvdx, self.duvdy)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn covariance_round_trips_through_derivatives() {
+        let cov = UvCovariance { uu: 3e-4, uv: -1.2e-4, vv: 1e-4 };
+        let back = TexCtx::with_covariance(Vec2::ZERO, cov).covariance();
+        for (x, y) in [(cov.uu, back.uu), (cov.uv, back.uv), (cov.vv, back.vv)] {
+            assert!((x - y).abs() < 1e-9, "{cov:?} {back:?}");
+        }
+    }
+
+    #[test]
+    fn eigen_of_a_thin_rotated_ellipse() {
+        // σ² = 64 along 30°, 1 across.
+        let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+        let cov = UvCovariance { uu: 64.0 * c * c + s * s, uv: 63.0 * c * s, vv: 64.0 * s * s + c * c };
+        let (hi, lo, e) = cov.eigen();
+        assert!((hi - 64.0).abs() < 1e-9 && (lo - 1.0).abs() < 1e-9, "{hi} {lo}");
+        assert!((e[0] - c).abs() < 1e-9 && (e[1] - s).abs() < 1e-9, "{e:?}");
+    }
+
+    #[test]
+    fn non_finite_covariance_is_a_point() {
+        let cov = UvCovariance { uu: f64::NAN, uv: 0.0, vv: 1.0 };
+        let ctx = TexCtx::with_covariance(Vec2::splat(0.5), cov);
+        assert_eq!((ctx.duvdx, ctx.duvdy), (Vec2::ZERO, Vec2::ZERO));
+    }
+}
