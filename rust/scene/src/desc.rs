@@ -269,6 +269,8 @@ pub enum TexFilter {
     /// Bilinear interpolation of the four nearest texels.
     #[default]
     Bilinear,
+    /// Bilinear at the two mip levels around the footprint's width, blended (`"trilinear"`).
+    Trilinear,
 }
 
 /// What happens outside [0,1]².

@@ -106,13 +106,13 @@ pub fn textures(desc: &SceneDesc) -> (Vec<Texture>, HashMap<String, u32>, Vec<St
                             magenta()
                         }
                     };
-                    Texture::Image(ImageTexture {
+                    Texture::Image(ImageTexture::new(
                         image,
-                        filter: *filter,
-                        wrap: *wrap,
-                        scale: Vec2::from(*uv_scale),
-                        offset: Vec2::from(*uv_offset),
-                    })
+                        *filter,
+                        *wrap,
+                        Vec2::from(*uv_scale),
+                        Vec2::from(*uv_offset),
+                    ))
                 }
             };
             (tex, warn)

@@ -2,12 +2,16 @@
 //!
 //! A lookup takes a [`TexCtx`] carrying the uv footprint; where that footprint comes from (ray
 //! differentials or covariance) is the integrator's business, not the texture's.
+//! [`TexFilter::Trilinear`] reads it through a [`MipMap`] built with the texture; `Nearest`
+//! and `Bilinear` ignore it.
 
 mod footprint;
 mod image;
+mod mipmap;
 
 pub use footprint::{TexCtx, UvCovariance};
 pub use image::{Image, ImageError};
+pub use mipmap::{MipMap, downsample};
 
 use covray_math::{Rgb, Vec2};
 use covray_scene::{TexFilter, WrapMode};
@@ -26,6 +30,16 @@ pub struct ImageTexture {
     pub scale: Vec2,
     /// uv offset.
     pub offset: Vec2,
+    /// The pyramid, built for the filters that read one (trilinear).
+    pub mip: Option<Arc<MipMap>>,
+}
+
+impl ImageTexture {
+    /// Places `image` in uv space, building its pyramid if `filter` needs one.
+    pub fn new(image: Arc<Image>, filter: TexFilter, wrap: WrapMode, scale: Vec2, offset: Vec2) -> Self {
+        let mip = matches!(filter, TexFilter::Trilinear).then(|| Arc::new(MipMap::new(image.clone())));
+        ImageTexture { image, filter, wrap, scale, offset, mip }
+    }
 }
 
 /// A texture.
@@ -51,9 +65,13 @@ impl Texture {
         match self {
             Texture::Image(t) => {
                 let st = ctx.uv * t.scale + t.offset;
-                match t.filter {
-                    TexFilter::Nearest => t.image.nearest(st, [t.wrap; 2]),
-                    TexFilter::Bilinear => t.image.bilinear(st, [t.wrap; 2]),
+                let wrap = [t.wrap; 2];
+                match (t.filter, &t.mip) {
+                    (TexFilter::Nearest, _) => t.image.nearest(st, wrap),
+                    (TexFilter::Trilinear, Some(m)) => {
+                        m.trilinear(st, ctx.duvdx * t.scale, ctx.duvdy * t.scale, wrap)
+                    }
+                    _ => t.image.bilinear(st, wrap),
                 }
             }
             Texture::Checker { c0, c1, checks } => {
