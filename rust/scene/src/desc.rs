@@ -271,6 +271,8 @@ pub enum TexFilter {
     Bilinear,
     /// Bilinear at the two mip levels around the footprint's width, blended (`"trilinear"`).
     Trilinear,
+    /// Elliptical Gaussian over the footprint on a mip level (Heckbert 1986; `"ewa"`).
+    Ewa,
 }
 
 /// What happens outside [0,1]².

@@ -150,7 +150,7 @@ impl Image {
 }
 
 #[inline(always)]
-fn wrap_index(i: i64, n: u32, wrap: WrapMode) -> u32 {
+pub(super) fn wrap_index(i: i64, n: u32, wrap: WrapMode) -> u32 {
     let n = n as i64;
     let j = match wrap {
         WrapMode::Repeat => i.rem_euclid(n),

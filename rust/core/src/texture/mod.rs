@@ -2,13 +2,15 @@
 //!
 //! A lookup takes a [`TexCtx`] carrying the uv footprint; where that footprint comes from (ray
 //! differentials or covariance) is the integrator's business, not the texture's.
-//! [`TexFilter::Trilinear`] reads it through a [`MipMap`] built with the texture; `Nearest`
-//! and `Bilinear` ignore it.
+//! [`TexFilter::Trilinear`] and [`TexFilter::Ewa`] read it through a [`MipMap`] built with the
+//! texture; `Nearest` and `Bilinear` ignore it.
 
+mod ewa;
 mod footprint;
 mod image;
 mod mipmap;
 
+pub use ewa::{EWA_BILINEAR_SIGMA, EWA_MAX_ANISOTROPY, EWA_MINOR_TEXELS, EWA_RADIUS};
 pub use footprint::{TexCtx, UvCovariance};
 pub use image::{Image, ImageError};
 pub use mipmap::{MipMap, downsample};
@@ -30,14 +32,15 @@ pub struct ImageTexture {
     pub scale: Vec2,
     /// uv offset.
     pub offset: Vec2,
-    /// The pyramid, built for the filters that read one (trilinear).
+    /// The pyramid, built for the filters that read one (trilinear, EWA).
     pub mip: Option<Arc<MipMap>>,
 }
 
 impl ImageTexture {
     /// Places `image` in uv space, building its pyramid if `filter` needs one.
     pub fn new(image: Arc<Image>, filter: TexFilter, wrap: WrapMode, scale: Vec2, offset: Vec2) -> Self {
-        let mip = matches!(filter, TexFilter::Trilinear).then(|| Arc::new(MipMap::new(image.clone())));
+        let mip = matches!(filter, TexFilter::Trilinear | TexFilter::Ewa)
+            .then(|| Arc::new(MipMap::new(image.clone())));
         ImageTexture { image, filter, wrap, scale, offset, mip }
     }
 }
@@ -71,6 +74,7 @@ impl Texture {
                     (TexFilter::Trilinear, Some(m)) => {
                         m.trilinear(st, ctx.duvdx * t.scale, ctx.duvdy * t.scale, wrap)
                     }
+                    (TexFilter::Ewa, Some(m)) => m.ewa(st, ctx.duvdx * t.scale, ctx.duvdy * t.scale, wrap),
                     _ => t.image.bilinear(st, wrap),
                 }
             }
