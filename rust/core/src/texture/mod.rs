@@ -5,6 +5,7 @@
 //! [`TexFilter::Trilinear`] and [`TexFilter::Ewa`] read it through a [`MipMap`] built with the
 //! texture; `Nearest` and `Bilinear` ignore it.
 
+pub mod bench;
 mod ewa;
 mod footprint;
 mod image;
