@@ -24,6 +24,15 @@
 //! blocks, so its per-texel weights are a staircase fit to the ideal ones, with relative L2
 //! error ≈ 1/(√12 σ_l) for σ_l in level-l texels (the error on white noise, relative to the
 //! filtered signal's spread).
+//!
+//! Wrap modes apply per level. Repeat and Mirror (even sizes) commute with the box pyramid;
+//! Clamp does not: a coarse level clamps to its border texels, the means of edge blocks, so a
+//! footprint reaching past a clamped edge sees a smoother border than the clamped level 0
+//! would give (as with pbrt's per-level clamping).
+//!
+//! Cost: about π R² (σ_l² + 1/6) texels per level, two levels per lookup (≈ 12 taps at
+//! σ = 0.5 texel, 90 at σ = 1.5, ×anisotropy). [`EWA_MINOR_TEXELS`] and [`EWA_RADIUS`] trade
+//! that against the errors above.
 
 use super::MipMap;
 use super::image::wrap_index;
