@@ -59,8 +59,12 @@ impl MipMap {
     pub fn trilinear_lod(&self, dst0: Vec2, dst1: Vec2) -> f32 {
         let base = &self.levels[0];
         let (w, h) = (base.width as f64, base.height as f64);
-        // In f64 so that a huge finite derivative stays finite; NaN fails every comparison.
-        let len = |d: Vec2| (d.x as f64 * w).hypot(d.y as f64 * h);
+        // In f64 so that a huge finite derivative squares without overflow (f32::MAX × 2¹⁶
+        // texels squared is ~1e86); NaN fails every comparison.
+        let len = |d: Vec2| {
+            let (x, y) = (d.x as f64 * w, d.y as f64 * h);
+            (x * x + y * y).sqrt()
+        };
         let width = len(dst0).max(len(dst1));
         if !(width > 1.0) || !(len(dst0) + len(dst1)).is_finite() {
             return 0.0;
