@@ -269,6 +269,10 @@ pub enum TexFilter {
     /// Bilinear interpolation of the four nearest texels.
     #[default]
     Bilinear,
+    /// Bilinear at the two mip levels around the footprint's width, blended (`"trilinear"`).
+    Trilinear,
+    /// Elliptical Gaussian over the footprint on a mip level (Heckbert 1986; `"ewa"`).
+    Ewa,
 }
 
 /// What happens outside [0,1]².

@@ -1,22 +1,24 @@
 //! Textures evaluated at a surface point.
 //!
-//! A lookup takes a [`TexCtx`]; the footprint it will carry (for prefiltered lookups) is the
-//! integrator's business, not the texture's.
+//! A lookup takes a [`TexCtx`] carrying the uv footprint; where that footprint comes from (ray
+//! differentials or covariance) is the integrator's business, not the texture's.
+//! [`TexFilter::Trilinear`] and [`TexFilter::Ewa`] read it through a [`MipMap`] built with the
+//! texture; `Nearest` and `Bilinear` ignore it.
 
+pub mod bench;
+mod ewa;
+mod footprint;
 mod image;
+mod mipmap;
 
+pub use ewa::{EWA_BILINEAR_SIGMA, EWA_MAX_ANISOTROPY, EWA_MINOR_TEXELS, EWA_RADIUS};
+pub use footprint::{TexCtx, UvCovariance};
 pub use image::{Image, ImageError};
+pub use mipmap::{MipMap, downsample};
 
 use covray_math::{Rgb, Vec2};
 use covray_scene::{TexFilter, WrapMode};
 use std::sync::Arc;
-
-/// Where a texture is evaluated.
-#[derive(Clone, Copy, Debug)]
-pub struct TexCtx {
-    /// Texture coordinates (v = 0 at the image bottom).
-    pub uv: Vec2,
-}
 
 /// An image placed in uv space.
 #[derive(Clone, Debug)]
@@ -31,6 +33,17 @@ pub struct ImageTexture {
     pub scale: Vec2,
     /// uv offset.
     pub offset: Vec2,
+    /// The pyramid, built for the filters that read one (trilinear, EWA).
+    pub mip: Option<Arc<MipMap>>,
+}
+
+impl ImageTexture {
+    /// Places `image` in uv space, building its pyramid if `filter` needs one.
+    pub fn new(image: Arc<Image>, filter: TexFilter, wrap: WrapMode, scale: Vec2, offset: Vec2) -> Self {
+        let mip = matches!(filter, TexFilter::Trilinear | TexFilter::Ewa)
+            .then(|| Arc::new(MipMap::new(image.clone())));
+        ImageTexture { image, filter, wrap, scale, offset, mip }
+    }
 }
 
 /// A texture.
@@ -56,9 +69,14 @@ impl Texture {
         match self {
             Texture::Image(t) => {
                 let st = ctx.uv * t.scale + t.offset;
-                match t.filter {
-                    TexFilter::Nearest => t.image.nearest(st, [t.wrap; 2]),
-                    TexFilter::Bilinear => t.image.bilinear(st, [t.wrap; 2]),
+                let wrap = [t.wrap; 2];
+                match (t.filter, &t.mip) {
+                    (TexFilter::Nearest, _) => t.image.nearest(st, wrap),
+                    (TexFilter::Trilinear, Some(m)) => {
+                        m.trilinear(st, ctx.duvdx * t.scale, ctx.duvdy * t.scale, wrap)
+                    }
+                    (TexFilter::Ewa, Some(m)) => m.ewa(st, ctx.duvdx * t.scale, ctx.duvdy * t.scale, wrap),
+                    _ => t.image.bilinear(st, wrap),
                 }
             }
             Texture::Checker { c0, c1, checks } => {
