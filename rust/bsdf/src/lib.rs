@@ -246,3 +246,22 @@ macro_rules! delegate_bxdf {
 }
 
 delegate_bxdf!(Diffuse, Conductor, Dielectric, Principled);
+
+impl Bxdf {
+    /// The GGX widths (α_x, α_y) of the model's microfacet lobes along the shading frame's
+    /// tangents, which the covariance tracer turns into the lobe's angular covariance
+    /// (THEORY.md §4.2; DESIGN.md §3: the BSDF exposes its lobe so that `covariance` never
+    /// needs to know the models). Diffuse has none and returns (0, 0); a smooth lobe returns
+    /// its clamped near-zero width, which the caller never uses because such samples are
+    /// flagged specular.
+    #[inline]
+    pub fn microfacet_alphas(&self) -> (f32, f32) {
+        let of = |d: &TrowbridgeReitz| (d.alpha_x(), d.alpha_y());
+        match self {
+            Bxdf::Diffuse(_) => (0.0, 0.0),
+            Bxdf::Conductor(c) => of(c.distribution()),
+            Bxdf::Dielectric(d) => of(d.distribution()),
+            Bxdf::Principled(p) => p.microfacet_alphas(),
+        }
+    }
+}

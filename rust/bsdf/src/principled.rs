@@ -117,6 +117,12 @@ impl Principled {
         }
     }
 
+    /// The GGX widths of the specular, metal and glass lobes (they share one roughness).
+    #[inline]
+    pub fn microfacet_alphas(&self) -> (f32, f32) {
+        (self.distrib.alpha_x(), self.distrib.alpha_y())
+    }
+
     #[inline(always)]
     fn smooth(&self) -> bool {
         self.distrib.effectively_smooth()

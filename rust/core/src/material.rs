@@ -174,10 +174,12 @@ impl Material {
         }
     }
 
-    /// The BSDF at `hit` and the surface albedo for the albedo AOV.
+    /// The BSDF at `hit` and the surface albedo for the albedo AOV, with every texture
+    /// looked up over the footprint in `ctx` (its uv is the hit's; the footprint comes from
+    /// the integrator: none, ray differentials or the covariance tracer).
     #[inline]
-    pub fn bsdf(&self, hit: &SurfaceHit, textures: &[Texture]) -> (Bsdf, Rgb) {
-        let ctx = TexCtx::point(hit.uv);
+    pub fn bsdf(&self, hit: &SurfaceHit, textures: &[Texture], ctx: &TexCtx) -> (Bsdf, Rgb) {
+        let ctx = *ctx;
         let (bxdf, albedo): (Bxdf, Rgb) = match &self.kind {
             MaterialKind::Diffuse { reflectance } => {
                 let r = reflectance.eval(&ctx, textures);

@@ -11,6 +11,7 @@ use crate::geometry::{Ray, spawn_ray};
 use crate::material::Material;
 use crate::sampler::Sampler;
 use crate::scene::Scene;
+use crate::texture::TexCtx;
 use covray_bsdf::Transport;
 use covray_math::Rgb;
 
@@ -75,7 +76,7 @@ pub fn li(scene: &Scene, mut ray: Ray, sampler: &mut Sampler, counters: &mut Cou
             hit.ng = -hit.ng;
             hit.ns = -hit.ns;
         }
-        let (bsdf, albedo) = mat.bsdf(&hit, &scene.textures);
+        let (bsdf, albedo) = mat.bsdf(&hit, &scene.textures, &TexCtx::point(hit.uv));
         let non_specular = bsdf.flags().is_non_specular();
         if !albedo_done && non_specular {
             out.albedo = albedo;
