@@ -10,6 +10,8 @@ options:
   --spp N             samples per pixel (default: the scene's)
   --threads N         worker threads (default: all cores)
   --seed N            sampler seed (default: the scene's)
+  --integrator NAME   pt, cpt or auto (default: the scene's)
+  --no-filter         point texture lookups (cpt still traces and reports footprints)
   --png PATH          also write an sRGB PNG preview of the beauty pass
   -q, --quiet         no progress or statistics
   -h, --help          this text
@@ -32,6 +34,8 @@ pub struct RenderArgs {
     pub seed: Option<u64>,
     pub png: Option<PathBuf>,
     pub quiet: bool,
+    pub integrator: Option<covray_scene::IntegratorKind>,
+    pub no_filter: bool,
 }
 
 fn number<T: std::str::FromStr>(flag: &str, v: Option<&String>) -> Result<T, String> {
@@ -56,6 +60,8 @@ pub fn parse(argv: &[String]) -> Result<Command, String> {
         seed: None,
         png: None,
         quiet: false,
+        integrator: None,
+        no_filter: false,
     };
     let mut output = None;
     let mut it = argv[1..].iter();
@@ -73,6 +79,17 @@ pub fn parse(argv: &[String]) -> Result<Command, String> {
             "--seed" => r.seed = Some(number(a, it.next())?),
             "--png" => r.png = Some(PathBuf::from(it.next().ok_or("--png needs a path")?)),
             "-q" | "--quiet" => r.quiet = true,
+            "--no-filter" => r.no_filter = true,
+            "--integrator" => {
+                use covray_scene::IntegratorKind as K;
+                let v = it.next().ok_or("--integrator needs a name")?;
+                r.integrator = Some(match v.as_str() {
+                    "pt" => K::Pt,
+                    "cpt" => K::Cpt,
+                    "auto" => K::Auto,
+                    o => return Err(format!("--integrator: `{o}` is not one of pt, cpt, auto")),
+                });
+            }
             s if s.starts_with('-') => return Err(format!("unknown option `{s}`")),
             s if scene.is_none() => scene = Some(PathBuf::from(s)),
             s => return Err(format!("unexpected argument `{s}`")),

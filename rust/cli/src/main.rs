@@ -37,7 +37,13 @@ fn main() -> ExitCode {
 }
 
 fn run(a: &RenderArgs) -> Result<ExitCode, String> {
-    let desc = covray_scene::load_json(&a.scene).map_err(|e| e.to_string())?;
+    let mut desc = covray_scene::load_json(&a.scene).map_err(|e| e.to_string())?;
+    if let Some(k) = a.integrator {
+        desc.integrator.kind = k;
+    }
+    if a.no_filter {
+        desc.integrator.filter_textures = false;
+    }
     let scene = Scene::build(&desc).map_err(|e| format!("{}: {e}", a.scene.display()))?;
     for w in &scene.warnings {
         eprintln!("covray: warning: {w}");
@@ -53,6 +59,7 @@ fn run(a: &RenderArgs) -> Result<ExitCode, String> {
             scene.lights.len(),
             s.textures_loaded
         );
+        eprintln!("covray: integrator: {}", scene.plan.reason);
     }
     let opts = RenderOptions { spp: a.spp, threads: a.threads, seed: a.seed };
     let bar = progress::Bar::new(a.quiet);

@@ -5,7 +5,7 @@
 
 use covray_math::distrib::Distribution1D;
 use covray_math::sampling::square_to_disk_concentric;
-use covray_math::{Mat4, Vec2, Vec3, Vec3A};
+use covray_math::{DVec3, Mat4, Vec2, Vec3, Vec3A};
 use covray_scene::{CameraDesc, FilmDesc, FilterDesc, FovAxis, Placement};
 
 use crate::geometry::Ray;
@@ -27,6 +27,9 @@ pub struct Camera {
     focus_distance: f32,
     near: f32,
     far: f32,
+    /// Smallest per-pixel angle step over the image along x and y (radians), for the
+    /// camera-based footprint after non-specular bounces (pbrt-v4 `Approximate_dp_dxy`).
+    min_pixel_angle: [f64; 2],
 }
 
 /// Standard deviation, in pixels, of the Gaussian that covariance tracing assigns to a pixel
@@ -64,7 +67,7 @@ impl Camera {
         let shift = Vec2::from(desc.shift) * 2.0 * t;
         let position = world_from_camera.transform_point3a(Vec3A::ZERO);
         let forward = world_from_camera.transform_vector3a(-Vec3A::Z).normalize();
-        Camera {
+        let mut cam = Camera {
             world_from_camera,
             position,
             forward,
@@ -76,7 +79,52 @@ impl Camera {
             focus_distance: desc.focus_distance,
             near: desc.near_clip,
             far: desc.far_clip.unwrap_or(f32::INFINITY),
+            min_pixel_angle: [0.0; 2],
+        };
+        // pbrt-v4 finds the smallest camera differentials on a grid over the image.
+        let mut min = [f64::INFINITY; 2];
+        for i in 0..=16 {
+            for j in 0..=16 {
+                let p = Vec2::new(w * i as f32 / 16.0, h * j as f32 / 16.0);
+                let (_, jx, jy) = cam.pixel_direction_derivatives(p);
+                min[0] = min[0].min(jx[0].hypot(jx[1]));
+                min[1] = min[1].min(jy[0].hypot(jy[1]));
+            }
         }
+        cam.min_pixel_angle = min;
+        cam
+    }
+
+    /// The smallest per-pixel angle steps over the image (x, y), in radians.
+    pub fn min_pixel_angle(&self) -> [f64; 2] {
+        self.min_pixel_angle
+    }
+
+    /// World-space camera right and up axes (unit).
+    pub fn right_up(&self) -> (Vec3A, Vec3A) {
+        (
+            self.world_from_camera.transform_vector3a(Vec3A::X).normalize(),
+            self.world_from_camera.transform_vector3a(Vec3A::Y).normalize(),
+        )
+    }
+
+    /// The ray frame around the pinhole ray through raster point `p`, and the gnomonic direction
+    /// offsets (in that frame's e_x, e_y) of one pixel step along raster x and y: the camera's
+    /// ray-differential directions. The camera direction is linear in the raster position, so
+    /// these derivatives are exact; the offset of D + δ around D is δ⊥/|D|.
+    pub fn pixel_direction_derivatives(&self, p: Vec2) -> ([DVec3; 3], [f64; 2], [f64; 2]) {
+        use crate::covariance::ops::ray_frame;
+        let world = |v: Vec3A| -> DVec3 {
+            let w = self.world_from_camera.transform_vector3a(v);
+            DVec3::new(w.x as f64, w.y as f64, w.z as f64)
+        };
+        let big_d = world(self.camera_dir(p));
+        let len = big_d.length();
+        let frame = ray_frame(big_d / len);
+        let dx = world(Vec3A::new(2.0 * self.tan_half.x / self.width, 0.0, 0.0));
+        let dy = world(Vec3A::new(0.0, -2.0 * self.tan_half.y / self.height, 0.0));
+        let offset = |d: DVec3| [d.dot(frame[0]) / len, d.dot(frame[1]) / len];
+        (frame, offset(dx), offset(dy))
     }
 
     /// The camera-space direction (z = −1) through raster point `p`.
@@ -115,23 +163,9 @@ impl Camera {
     /// aperture adds S_xx = r²/4, S_xu = −S_xx/z_f, S_uu += S_xx/z_f² with z_f the distance to the
     /// focus plane along the ray.
     pub fn ray_covariance(&self, p: Vec2, spp: u32) -> crate::covariance::RayCov {
-        use crate::covariance::ops::ray_frame;
-        use covray_math::DVec3;
         use covray_math::sym::Sym4;
-        let world = |v: Vec3A| -> DVec3 {
-            let w = self.world_from_camera.transform_vector3a(v);
-            DVec3::new(w.x as f64, w.y as f64, w.z as f64)
-        };
-        // The unnormalized camera direction is linear in the raster position, so its per-pixel
-        // derivatives are exact constants; the gnomonic offset of D + δ around D is δ⊥/|D|.
-        let big_d = world(self.camera_dir(p));
-        let len = big_d.length();
-        let d0 = big_d / len;
-        let frame = ray_frame(d0);
-        let dx = world(Vec3A::new(2.0 * self.tan_half.x / self.width, 0.0, 0.0));
-        let dy = world(Vec3A::new(0.0, -2.0 * self.tan_half.y / self.height, 0.0));
-        let offset = |d: DVec3| [d.dot(frame[0]) / len, d.dot(frame[1]) / len];
-        let (jx, jy) = (offset(dx), offset(dy));
+        let (frame, jx, jy) = self.pixel_direction_derivatives(p);
+        let d0 = frame[2];
         let var = PIXEL_SIGMA * PIXEL_SIGMA / spp.clamp(1, 64) as f64;
         let mut s = Sym4::ZERO;
         s.set(2, 2, var * (jx[0] * jx[0] + jy[0] * jy[0]));

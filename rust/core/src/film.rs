@@ -18,6 +18,25 @@ pub struct SampleValue {
     pub depth: f32,
     /// 1 where the camera ray hit geometry.
     pub alpha: f32,
+    /// What the footprint tracker saw (integrators that filter only).
+    pub fp: FootprintSample,
+}
+
+/// One sample's footprint record (DESIGN.md §4, docs/aovs.md).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FootprintSample {
+    /// Footprint at the first hit: 1σ semi-axes (major, minor) in scene units and the major
+    /// axis' angle from the tangent t₁ (radians); `None` on a miss.
+    pub first: Option<[f32; 3]>,
+    /// The same at the first vertex after a non-specular bounce.
+    pub indirect: Option<[f32; 3]>,
+    /// log₂ of the 2σ footprint (minor axis, the mip level a filter would read) in texels of
+    /// the material's main texture at the first hit, and major/minor there.
+    pub texels_first: Option<[f32; 2]>,
+    /// log₂ texel footprint at the first indirect vertex.
+    pub texels_indirect: Option<f32>,
+    /// Vertices of the path where prefiltering changed a lookup.
+    pub filtered: u32,
 }
 
 /// Accumulated sums for one pixel.
@@ -74,6 +93,65 @@ impl PixelSums {
     }
 }
 
+/// Accumulated footprint records of one pixel: each quantity is averaged over the samples
+/// that have it (angles through their doubled-angle vectors, so 0 and π agree).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FootprintSums {
+    /// Σ w, Σ w major, Σ w minor, Σ w cos 2θ, Σ w sin 2θ at the first hit.
+    pub first: [f64; 5],
+    /// The same at the first indirect vertex.
+    pub indirect: [f64; 5],
+    /// Σ w, Σ w lod, Σ w aniso at the first hit.
+    pub texels_first: [f64; 3],
+    /// Σ w, Σ w lod at the first indirect vertex.
+    pub texels_indirect: [f64; 2],
+    /// Σ w, Σ w filtered vertices.
+    pub filtered: [f64; 2],
+}
+
+impl FootprintSums {
+    /// Adds one sample with filter weight `w`.
+    #[inline]
+    pub fn add(&mut self, s: &FootprintSample, w: f32) {
+        let w = w as f64;
+        let ellipse = |acc: &mut [f64; 5], e: &[f32; 3]| {
+            let th = 2.0 * e[2] as f64;
+            acc[0] += w;
+            acc[1] += w * e[0] as f64;
+            acc[2] += w * e[1] as f64;
+            acc[3] += w * th.cos();
+            acc[4] += w * th.sin();
+        };
+        if let Some(e) = &s.first {
+            ellipse(&mut self.first, e);
+        }
+        if let Some(e) = &s.indirect {
+            ellipse(&mut self.indirect, e);
+        }
+        if let Some(t) = &s.texels_first {
+            self.texels_first[0] += w;
+            self.texels_first[1] += w * t[0] as f64;
+            self.texels_first[2] += w * t[1] as f64;
+        }
+        if let Some(t) = s.texels_indirect {
+            self.texels_indirect[0] += w;
+            self.texels_indirect[1] += w * t as f64;
+        }
+        self.filtered[0] += w;
+        self.filtered[1] += w * s.filtered as f64;
+    }
+
+    /// Adds another accumulation of the same pixel.
+    pub fn merge_from(&mut self, o: &FootprintSums) {
+        let add = |a: &mut [f64], b: &[f64]| a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+        add(&mut self.first, &o.first);
+        add(&mut self.indirect, &o.indirect);
+        add(&mut self.texels_first, &o.texels_first);
+        add(&mut self.texels_indirect, &o.texels_indirect);
+        add(&mut self.filtered, &o.filtered);
+    }
+}
+
 /// The film of one render: the full image, of which the crop window is rendered.
 #[derive(Clone, Debug)]
 pub struct Film {
@@ -83,6 +161,8 @@ pub struct Film {
     pub height: u32,
     /// Row-major pixel sums, row 0 at the top.
     pub pixels: Vec<PixelSums>,
+    /// Row-major footprint sums, present when the integrator tracks footprints.
+    pub footprints: Option<Vec<FootprintSums>>,
 }
 
 /// A developed image: named layers of float channels, row-major, row 0 at the top.
@@ -99,7 +179,19 @@ pub struct Layer {
 impl Film {
     /// An empty film.
     pub fn new(width: u32, height: u32) -> Film {
-        Film { width, height, pixels: vec![PixelSums::default(); (width * height) as usize] }
+        Film {
+            width,
+            height,
+            pixels: vec![PixelSums::default(); (width * height) as usize],
+            footprints: None,
+        }
+    }
+
+    /// Makes room for footprint sums (once; idempotent).
+    pub fn enable_footprints(&mut self) {
+        if self.footprints.is_none() {
+            self.footprints = Some(vec![FootprintSums::default(); self.pixels.len()]);
+        }
     }
 
     /// Adds the sums of another film of the same size (e.g. another sample range).
@@ -107,6 +199,14 @@ impl Film {
         assert_eq!((self.width, self.height), (other.width, other.height), "film sizes differ");
         for (a, b) in self.pixels.iter_mut().zip(&other.pixels) {
             a.merge_from(b);
+        }
+        if let Some(of) = &other.footprints {
+            self.enable_footprints();
+            if let Some(f) = &mut self.footprints {
+                for (a, b) in f.iter_mut().zip(of) {
+                    a.merge_from(b);
+                }
+            }
         }
     }
 
@@ -136,13 +236,55 @@ impl Film {
             beauty.push((p.alpha * inv) as f32);
             depth.push((p.depth * inv) as f32);
         }
-        vec![
+        let mut layers = vec![
             Layer { name: "beauty", channels: &["R", "G", "B", "A"], data: beauty },
             Layer { name: "albedo", channels: &["R", "G", "B"], data: albedo },
             Layer { name: "normal", channels: &["X", "Y", "Z"], data: normal },
             Layer { name: "depth", channels: &["Z"], data: depth },
             Layer { name: "variance", channels: &["R", "G", "B"], data: variance },
-        ]
+        ];
+        if let Some(f) = &self.footprints {
+            layers.extend(develop_footprints(f));
+        }
+        layers
+    }
+}
+
+/// The footprint passes of DESIGN.md §4 (meanings in docs/aovs.md). Pixels without any
+/// sample carrying a quantity develop to 0.
+fn develop_footprints(f: &[FootprintSums]) -> Vec<Layer> {
+    let n = f.len();
+    let mut fp0 = Vec::with_capacity(n * 3);
+    let mut fp1 = Vec::with_capacity(n * 3);
+    let mut tex = Vec::with_capacity(n * 3);
+    let mut depth = Vec::with_capacity(n);
+    let mean = |s: f64, w: f64| if w > 0.0 { (s / w) as f32 } else { 0.0 };
+    let ellipse = |out: &mut Vec<f32>, a: &[f64; 5]| {
+        out.push(mean(a[1], a[0]));
+        out.push(mean(a[2], a[0]));
+        out.push(if a[0] > 0.0 { (0.5 * a[4].atan2(a[3])) as f32 } else { 0.0 });
+    };
+    for p in f {
+        ellipse(&mut fp0, &p.first);
+        ellipse(&mut fp1, &p.indirect);
+        tex.push(mean(p.texels_first[1], p.texels_first[0]));
+        tex.push(mean(p.texels_indirect[1], p.texels_indirect[0]));
+        tex.push(mean(p.texels_first[2], p.texels_first[0]));
+        depth.push(mean(p.filtered[1], p.filtered[0]));
+    }
+    vec![
+        Layer { name: "footprint0", channels: &["major", "minor", "angle"], data: fp0 },
+        Layer { name: "footprint1", channels: &["major", "minor", "angle"], data: fp1 },
+        Layer { name: "footprint_texels", channels: &["lod0", "lod1", "aniso"], data: tex },
+        Layer { name: "filtered_depth", channels: &["X"], data: depth },
+    ]
+}
+
+impl Film {
+    /// The sums of pixel (x, y) and its footprint sums, if tracked.
+    pub fn pixel(&self, x: u32, y: u32) -> (&PixelSums, Option<&FootprintSums>) {
+        let i = (y * self.width + x) as usize;
+        (&self.pixels[i], self.footprints.as_ref().map(|f| &f[i]))
     }
 }
 

@@ -230,3 +230,64 @@ impl Material {
         (Bsdf::new(Self::shading_frame(hit), hit.ng, bxdf), albedo)
     }
 }
+
+impl ColorSrc {
+    /// The texture this parameter reads, if any.
+    pub fn texture(&self) -> Option<u32> {
+        match self {
+            ColorSrc::Tex { tex, .. } => Some(*tex),
+            ColorSrc::Const(_) => None,
+        }
+    }
+}
+
+impl FloatSrc {
+    /// The texture this parameter reads, if any.
+    pub fn texture(&self) -> Option<u32> {
+        match self {
+            FloatSrc::Tex { tex, .. } => Some(*tex),
+            FloatSrc::Const(_) => None,
+        }
+    }
+}
+
+impl Material {
+    /// Every texture the material reads, its "main" (colour) texture first: the one whose
+    /// texel size the `footprint_texels` pass reports.
+    pub fn textures(&self) -> Vec<u32> {
+        let mut out = Vec::new();
+        let mut push = |t: Option<u32>| {
+            if let Some(t) = t
+                && !out.contains(&t)
+            {
+                out.push(t);
+            }
+        };
+        match &self.kind {
+            MaterialKind::Diffuse { reflectance } => push(reflectance.texture()),
+            MaterialKind::Conductor { roughness, fresnel, .. } => {
+                if let FresnelSrc::Schlick(f0) = fresnel {
+                    push(f0.texture());
+                }
+                push(roughness.texture());
+            }
+            MaterialKind::Dielectric { roughness, transmittance, .. } => {
+                push(transmittance.texture());
+                push(roughness.texture());
+            }
+            MaterialKind::Principled { base_color, metallic, roughness, transmission, .. } => {
+                push(base_color.texture());
+                push(roughness.texture());
+                push(metallic.texture());
+                push(transmission.texture());
+            }
+        }
+        out
+    }
+
+    /// True when some lookup of this material can change with the footprint, i.e. when
+    /// prefiltering has anything to do here (DESIGN.md §6).
+    pub fn is_filterable(&self) -> bool {
+        !self.textures().is_empty()
+    }
+}

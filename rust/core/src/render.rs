@@ -6,8 +6,9 @@
 //! thread count or tile order. A sample whose radiance is NaN, infinite or negative never
 //! reaches the film: it is replaced by zero and counted.
 
-use crate::film::{Film, PixelSums, SampleValue};
-use crate::integrator::{Counters, path};
+use crate::film::{Film, FootprintSums, PixelSums, SampleValue};
+use crate::integrator::footprint::{CovarianceTracer, Footprints, NoFootprint, RayDifferentials};
+use crate::integrator::{Counters, FootprintSource, path};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use covray_math::Vec2;
@@ -114,16 +115,41 @@ fn render_tile(
     t: &Tile,
     first: u32,
     count: u32,
+    spp: u32,
     seed: u64,
     c: &mut Counters,
-) -> Vec<PixelSums> {
-    let mut sums = vec![PixelSums::default(); ((t.x1 - t.x0) * (t.y1 - t.y0)) as usize];
+) -> (Vec<PixelSums>, Option<Vec<FootprintSums>>) {
+    match scene.plan.source {
+        FootprintSource::None => render_tile_with::<NoFootprint>(scene, t, first, count, spp, seed, c),
+        FootprintSource::RayDifferentials => {
+            render_tile_with::<RayDifferentials>(scene, t, first, count, spp, seed, c)
+        }
+        FootprintSource::Covariance => {
+            render_tile_with::<CovarianceTracer>(scene, t, first, count, spp, seed, c)
+        }
+    }
+}
+
+/// [`render_tile`] for one footprint tracker (monomorphized: trackers not used cost nothing).
+fn render_tile_with<F: Footprints>(
+    scene: &Scene,
+    t: &Tile,
+    first: u32,
+    count: u32,
+    spp: u32,
+    seed: u64,
+    c: &mut Counters,
+) -> (Vec<PixelSums>, Option<Vec<FootprintSums>>) {
+    let n = ((t.x1 - t.x0) * (t.y1 - t.y0)) as usize;
+    let mut sums = vec![PixelSums::default(); n];
+    let mut fsums = if F::ACTIVE { vec![FootprintSums::default(); n] } else { Vec::new() };
     let kind = scene.sampler.kind;
     let clamp = scene.integrator.clamp;
     let mut k = 0;
     for py in t.y0..t.y1 {
         for px in t.x0..t.x1 {
             let acc = &mut sums[k];
+            let mut facc = fsums.get_mut(k);
             k += 1;
             for index in first..first + count {
                 let mut sampler = Sampler::new(kind, seed, px, py, index);
@@ -131,7 +157,8 @@ fn render_tile(
                 let u_lens = sampler.get_2d();
                 let p = Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset;
                 let ray = scene.camera.generate_ray(p, u_lens);
-                let mut v: SampleValue = path::li(scene, ray, &mut sampler, c);
+                let mut fpt = F::start(&scene.camera, p, ray.d, spp);
+                let mut v: SampleValue = path::li(scene, ray, &mut fpt, &mut sampler, c);
                 if !(v.l.is_finite() && v.l.min_element() >= 0.0) {
                     c.rejected += 1;
                     v.l = covray_math::Rgb::ZERO;
@@ -143,10 +170,13 @@ fn render_tile(
                     }
                 }
                 acc.add(&v, weight);
+                if let Some(f) = facc.as_deref_mut() {
+                    f.add(&v.fp, weight);
+                }
             }
         }
     }
-    sums
+    (sums, F::ACTIVE.then_some(fsums))
 }
 
 /// Renders the scene into a new film.
@@ -179,7 +209,10 @@ pub fn render_into(
     let done = AtomicUsize::new(0);
     let cancelled = AtomicBool::new(false);
     let t0 = Instant::now();
-    let results: Vec<Option<(Vec<PixelSums>, Counters, u64)>> = pool.install(|| {
+    // The strata per pixel that footprints are scaled for: the whole render's sample count.
+    let spp = opts.spp.unwrap_or(scene.sampler.spp).max(1);
+    type TileResult = (Vec<PixelSums>, Option<Vec<FootprintSums>>, Counters, u64);
+    let results: Vec<Option<TileResult>> = pool.install(|| {
         tiles
             .par_iter()
             .map(|t| {
@@ -188,11 +221,11 @@ pub fn render_into(
                     return None;
                 }
                 let mut c = Counters::default();
-                let sums = render_tile(scene, t, first, count, seed, &mut c);
+                let (sums, fsums) = render_tile(scene, t, first, count, spp, seed, &mut c);
                 let n = done.fetch_add(1, Ordering::Relaxed) + 1;
                 progress.update(n as f64 / tiles.len() as f64);
                 let samples = sums.len() as u64 * count as u64;
-                Some((sums, c, samples))
+                Some((sums, fsums, c, samples))
             })
             .collect()
     });
@@ -203,13 +236,20 @@ pub fn render_into(
         ..RenderStats::default()
     };
     for (t, r) in tiles.iter().zip(results) {
-        let Some((sums, c, n)) = r else { continue };
+        let Some((sums, fsums, c, n)) = r else { continue };
         stats.counters.merge(&c);
         stats.samples += n;
+        if fsums.is_some() {
+            film.enable_footprints();
+        }
         let mut k = 0;
         for y in t.y0..t.y1 {
             for x in t.x0..t.x1 {
-                film.pixels[(y * film.width + x) as usize].merge_from(&sums[k]);
+                let i = (y * film.width + x) as usize;
+                film.pixels[i].merge_from(&sums[k]);
+                if let (Some(f), Some(fs)) = (film.footprints.as_mut(), fsums.as_ref()) {
+                    f[i].merge_from(&fs[k]);
+                }
                 k += 1;
             }
         }

@@ -181,9 +181,28 @@ impl Default for FilmDesc {
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum IntegratorKind {
-    /// Unidirectional path tracing with next-event estimation and MIS.
+    /// Unidirectional path tracing with next-event estimation and MIS; textures are filtered
+    /// with ray differentials (Igehy 1999 through specular chains, pbrt-v4's camera-based
+    /// approximation after rough bounces): the paper's baseline.
     #[default]
     Pt,
+    /// Covariance path tracing: `pt` with the pixel filter's covariance carried along the path
+    /// and every lookup prefiltered over the predicted footprint (Belcour et al. 2017, §4).
+    Cpt,
+    /// Chosen from what the scene contains (DESIGN.md §6); the choice and its reason are in
+    /// the render statistics.
+    Auto,
+}
+
+impl IntegratorKind {
+    /// The name used in scene files and on command lines.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::Pt => "pt",
+            IntegratorKind::Cpt => "cpt",
+            IntegratorKind::Auto => "auto",
+        }
+    }
 }
 
 /// Integrator settings.
@@ -202,6 +221,15 @@ pub struct IntegratorDesc {
     /// Clamp on a sample's luminance (0 = off, the default: clamping biases).
     #[serde(default)]
     pub clamp: f32,
+    /// Prefilter texture lookups over the footprint (ray differentials for `pt`, the
+    /// covariance footprint for `cpt`). Off: point lookups; `cpt` still traces covariance and
+    /// writes the footprint passes (its cost alone is then measurable).
+    #[serde(default = "default_true")]
+    pub filter_textures: bool,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 impl Default for IntegratorDesc {
@@ -211,6 +239,7 @@ impl Default for IntegratorDesc {
             max_depth: default_max_depth(),
             rr_depth: default_rr_depth(),
             clamp: 0.0,
+            filter_textures: true,
         }
     }
 }

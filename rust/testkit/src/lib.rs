@@ -5,10 +5,12 @@
 //! - [`furnace`]: white-furnace energy estimates ∫ f |cos θ| dω of BSDFs.
 //! - [`special`]: the regularized incomplete gamma function behind χ² p-values.
 //! - [`scenes`]: builders of small scenes with known answers.
+//! - [`trace`]: small helpers for tests that trace paths by hand.
 //! - [`zstat`]: block z-tests of a render against an independent reference image.
 
 pub mod chi2;
 pub mod furnace;
 pub mod scenes;
 pub mod special;
+pub mod trace;
 pub mod zstat;

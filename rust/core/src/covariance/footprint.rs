@@ -16,6 +16,33 @@ pub const UV_MAX: f64 = 1e8;
 /// parameterization has derivatives `dpdu`, `dpdv` (world space). Degenerate mappings give a
 /// zero covariance (a point lookup), never NaN.
 pub fn uv_covariance(fp: &Sym2, f: &SurfaceFrame, dpdu: DVec3, dpdv: DVec3) -> Sym2 {
+    let g = uv_jacobian(f, dpdu, dpdv);
+    let s = [[fp.a, fp.b], [fp.b, fp.c]];
+    let mut out = [[0.0; 2]; 2];
+    for i in 0..2 {
+        for j in 0..2 {
+            let mut v = 0.0;
+            for k in 0..2 {
+                for l in 0..2 {
+                    v += g[i][k] * s[k][l] * g[j][l];
+                }
+            }
+            out[i][j] = if v.is_finite() { v.clamp(-UV_MAX, UV_MAX) } else { 0.0 };
+        }
+    }
+    Sym2 { a: out[0][0], b: 0.5 * (out[0][1] + out[1][0]), c: out[1][1] }
+}
+
+/// A tangent-plane offset (in `f`'s basis) as a uv offset, by the same least-squares map.
+pub fn uv_offset(dp: [f64; 2], f: &SurfaceFrame, dpdu: DVec3, dpdv: DVec3) -> [f64; 2] {
+    let g = uv_jacobian(f, dpdu, dpdv);
+    let c = |v: f64| if v.is_finite() { v.clamp(-UV_MAX, UV_MAX) } else { 0.0 };
+    [c(g[0][0] * dp[0] + g[0][1] * dp[1]), c(g[1][0] * dp[0] + g[1][1] * dp[1])]
+}
+
+/// G = (AᵀA)⁻¹Aᵀ with A = Tᵀ[∂p/∂u ∂p/∂v]: tangent-plane offsets → uv offsets (pbrt-v4's
+/// least squares; a singular A gives G = 0, a point lookup).
+pub fn uv_jacobian(f: &SurfaceFrame, dpdu: DVec3, dpdv: DVec3) -> [[f64; 2]; 2] {
     // A maps uv offsets to tangent-plane offsets.
     let a = [[f.t1.dot(dpdu), f.t1.dot(dpdv)], [f.t2.dot(dpdu), f.t2.dot(dpdv)]];
     // Least-squares inverse (AᵀA)⁻¹Aᵀ, which is A⁻¹ when A is invertible.
@@ -33,20 +60,7 @@ pub fn uv_covariance(fp: &Sym2, f: &SurfaceFrame, dpdu: DVec3, dpdv: DVec3) -> S
             g[i][j] = inv_ata[i][0] * a[j][0] + inv_ata[i][1] * a[j][1];
         }
     }
-    let s = [[fp.a, fp.b], [fp.b, fp.c]];
-    let mut out = [[0.0; 2]; 2];
-    for i in 0..2 {
-        for j in 0..2 {
-            let mut v = 0.0;
-            for k in 0..2 {
-                for l in 0..2 {
-                    v += g[i][k] * s[k][l] * g[j][l];
-                }
-            }
-            out[i][j] = if v.is_finite() { v.clamp(-UV_MAX, UV_MAX) } else { 0.0 };
-        }
-    }
-    Sym2 { a: out[0][0], b: 0.5 * (out[0][1] + out[1][0]), c: out[1][1] }
+    g
 }
 
 #[cfg(test)]

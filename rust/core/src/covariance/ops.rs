@@ -110,17 +110,7 @@ pub fn footprint(s_surf: &Sym4) -> Sym2 {
 /// with g = (ω_o·n) − η (ω_i·n) for propagation directions ω_i (incoming) and ω_o (outgoing),
 /// W = dn/dp the shape operator in (t₁, t₂), and η = η_i/η_t (1 for reflection).
 pub fn scatter(s_surf: &Sym4, g: f64, w: [[f64; 2]; 2], eta: f64) -> Sym4 {
-    let mut a = [[0.0; 4]; 4];
-    a[0][0] = 1.0;
-    a[1][1] = 1.0;
-    a[2][2] = eta;
-    a[3][3] = eta;
-    for i in 0..2 {
-        for j in 0..2 {
-            a[2 + i][j] = g * w[i][j];
-        }
-    }
-    clamp_entries(s_surf.congruence(&a))
+    clamp_entries(s_surf.congruence(&scatter_matrix(g, w, eta)))
 }
 
 /// Step 4: the BSDF lobe convolves the angular block: S_s[a, a] += S_lobe (P App. A in primal
@@ -145,6 +135,70 @@ pub fn ggx_lobe(alpha_x: f64, alpha_y: f64, g_h: f64) -> Sym2 {
 /// variance 1/4 per axis (THEORY.md §4.2).
 pub fn lambert_lobe() -> Sym2 {
     Sym2 { a: 0.25, b: 0.0, c: 0.25 }
+}
+
+/// Largest principal curvature magnitude (1/scene units) the shape operator may carry: sliver
+/// triangles with disagreeing vertex normals give absurd dn/dp (THEORY.md §10).
+pub const KAPPA_MAX: f64 = 1e6;
+
+/// The shape operator W = dn/dp in the tangent basis (t₁, t₂) of `f` (THEORY.md §2.4), from a
+/// parameterization's ∂p/∂u, ∂p/∂v and the unit normal's ∂n/∂u, ∂n/∂v: with A = Tᵀ[∂p/∂u ∂p/∂v]
+/// and B = Tᵀ[∂n/∂u ∂n/∂v], W = B A⁻¹, symmetrized, entries bounded by [`KAPPA_MAX`]. A
+/// degenerate parameterization or flat shading gives W = 0.
+pub fn shape_operator(f: &SurfaceFrame, dpdu: DVec3, dpdv: DVec3, dndu: DVec3, dndv: DVec3) -> [[f64; 2]; 2] {
+    if dndu == DVec3::ZERO && dndv == DVec3::ZERO {
+        return [[0.0; 2]; 2];
+    }
+    let a = [[f.t1.dot(dpdu), f.t1.dot(dpdv)], [f.t2.dot(dpdu), f.t2.dot(dpdv)]];
+    let b = [[f.t1.dot(dndu), f.t1.dot(dndv)], [f.t2.dot(dndu), f.t2.dot(dndv)]];
+    let ai = inv2(a);
+    let mut w = [[0.0; 2]; 2];
+    for i in 0..2 {
+        for j in 0..2 {
+            w[i][j] = b[i][0] * ai[0][j] + b[i][1] * ai[1][j];
+        }
+    }
+    let off = 0.5 * (w[0][1] + w[1][0]);
+    let c = |v: f64| if v.is_finite() { v.clamp(-KAPPA_MAX, KAPPA_MAX) } else { 0.0 };
+    [[c(w[0][0]), c(off)], [c(off), c(w[1][1])]]
+}
+
+/// R L Rᵀ for a 2×2 `r`: a lobe given in one tangent basis, seen in another (r[i][j] = tᵢ·t'ⱼ).
+pub fn rotate2(l: &Sym2, r: [[f64; 2]; 2]) -> Sym2 {
+    let m = [[l.a, l.b], [l.b, l.c]];
+    let mut t = [[0.0; 2]; 2];
+    for i in 0..2 {
+        for j in 0..2 {
+            t[i][j] = r[i][0] * m[0][j] + r[i][1] * m[1][j];
+        }
+    }
+    let e = |i: usize, j: usize| t[i][0] * r[j][0] + t[i][1] * r[j][1];
+    Sym2 { a: e(0, 0), b: 0.5 * (e(0, 1) + e(1, 0)), c: e(1, 1) }
+}
+
+/// M v for a 4×4 `m`: the same linear maps applied to one ray offset (a ray differential)
+/// instead of a covariance (Igehy 1999 is exactly this first-order transfer).
+pub fn mat_vec(m: &Mat4d, v: [f64; 4]) -> [f64; 4] {
+    let mut out = [0.0; 4];
+    for i in 0..4 {
+        out[i] = m[i][0] * v[0] + m[i][1] * v[1] + m[i][2] * v[2] + m[i][3] * v[3];
+    }
+    out
+}
+
+/// The deterministic scattering matrix of [`scatter`], for ray differentials.
+pub fn scatter_matrix(g: f64, w: [[f64; 2]; 2], eta: f64) -> Mat4d {
+    let mut a = [[0.0; 4]; 4];
+    a[0][0] = 1.0;
+    a[1][1] = 1.0;
+    a[2][2] = eta;
+    a[3][3] = eta;
+    for i in 0..2 {
+        for j in 0..2 {
+            a[2 + i][j] = g * w[i][j];
+        }
+    }
+    a
 }
 
 /// Bounds every variance by [`VAR_MAX`] without breaking positive semi-definiteness: row and

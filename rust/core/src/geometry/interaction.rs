@@ -23,6 +23,12 @@ pub struct SurfaceHit {
     pub dpdu: Vec3A,
     /// See `dpdu`.
     pub dpdv: Vec3A,
+    /// ∂n/∂u and ∂n/∂v of the unit interpolated shading normal in the same parameterization
+    /// as `dpdu`, `dpdv` (zero on flat-shaded triangles): the covariance tracer's shape operator
+    /// W = dn/dp and Igehy's specular differential transfer come from them.
+    pub dndu: Vec3A,
+    /// See `dndu`.
+    pub dndv: Vec3A,
     /// Index of the material in the scene's material table.
     pub material: u32,
     /// Index of the area light in the scene's light table, or `u32::MAX`.

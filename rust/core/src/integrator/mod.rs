@@ -2,8 +2,12 @@
 //! [`Sampler`](crate::sampler::Sampler) and per-thread counters, and returns one camera
 //! sample's [`SampleValue`](crate::film::SampleValue).
 
+pub mod footprint;
 pub mod kit;
 pub mod path;
+pub mod plan;
+
+pub use plan::{FootprintSource, Plan};
 
 /// Per-thread event counts, merged after rendering.
 #[derive(Clone, Copy, Debug, Default)]

@@ -3,8 +3,12 @@
 //!
 //! Depth counts path segments as Mitsuba does: `max_depth = 1` shows emitters only, 2 adds
 //! direct lighting, and so on.
+//!
+//! One loop serves `pt` and `cpt`: the [`Footprints`] tracker type parameter decides where the
+//! texture footprint at each vertex comes from (none, ray differentials, covariance tracing).
 
 use super::Counters;
+use super::footprint::Footprints;
 use super::kit::{emission_weight, russian_roulette, sample_direct};
 use crate::film::SampleValue;
 use crate::geometry::{Ray, spawn_ray};
@@ -15,8 +19,14 @@ use crate::texture::TexCtx;
 use covray_bsdf::Transport;
 use covray_math::Rgb;
 
-/// Radiance along camera ray `ray`, with the first-hit AOVs.
-pub fn li(scene: &Scene, mut ray: Ray, sampler: &mut Sampler, counters: &mut Counters) -> SampleValue {
+/// Radiance along camera ray `ray`, with the first-hit AOVs, texture footprints from `fpt`.
+pub fn li<F: Footprints>(
+    scene: &Scene,
+    mut ray: Ray,
+    fpt: &mut F,
+    sampler: &mut Sampler,
+    counters: &mut Counters,
+) -> SampleValue {
     let max_depth = scene.integrator.max_depth;
     let rr_depth = scene.integrator.rr_depth;
     let mut out = SampleValue::default();
@@ -28,6 +38,8 @@ pub fn li(scene: &Scene, mut ray: Ray, sampler: &mut Sampler, counters: &mut Cou
     let mut prev_pdf = 0.0f32;
     let mut prev_p = ray.o;
     let mut depth = 1u32;
+    let mut after_rough = false;
+    let mut indirect_done = false;
     counters.camera_rays += 1;
     loop {
         // --- Find the next vertex; add what escaping rays see ---
@@ -75,8 +87,31 @@ pub fn li(scene: &Scene, mut ray: Ray, sampler: &mut Sampler, counters: &mut Cou
             }
             hit.ng = -hit.ng;
             hit.ns = -hit.ns;
+            hit.dndu = -hit.dndu;
+            hit.dndv = -hit.dndv;
         }
-        let (bsdf, albedo) = mat.bsdf(&hit, &scene.textures, &TexCtx::point(hit.uv));
+        let ctx = if F::ACTIVE {
+            let first = depth == 1;
+            let indirect = after_rough && !indirect_done;
+            let vf = fpt.at_hit(ray.d, &hit);
+            let (ctx, rec) = scene.plan.lookup(vf.as_ref(), &hit, hit.material);
+            if rec.filtered {
+                out.fp.filtered += 1;
+            }
+            if first {
+                out.fp.first = rec.ellipse;
+                out.fp.texels_first = rec.texels.map(|t| [t[0], t[1]]);
+            }
+            if indirect {
+                indirect_done = true;
+                out.fp.indirect = rec.ellipse;
+                out.fp.texels_indirect = rec.texels.map(|t| t[0]);
+            }
+            ctx
+        } else {
+            TexCtx::point(hit.uv)
+        };
+        let (bsdf, albedo) = mat.bsdf(&hit, &scene.textures, &ctx);
         let non_specular = bsdf.flags().is_non_specular();
         if !albedo_done && non_specular {
             out.albedo = albedo;
@@ -95,6 +130,10 @@ pub fn li(scene: &Scene, mut ray: Ray, sampler: &mut Sampler, counters: &mut Cou
             break;
         };
         let bs = ws.local;
+        if F::ACTIVE {
+            fpt.scatter(&hit, &bsdf, ray.d, &ws);
+            after_rough |= !bs.is_specular();
+        }
         beta *= ws.weight();
         if !(beta.max_element() > 0.0) || !beta.is_finite() {
             break;

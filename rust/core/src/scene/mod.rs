@@ -34,6 +34,8 @@ pub struct SceneStats {
     pub area_lights: usize,
     /// Wall-clock seconds of `Scene::build`.
     pub build_seconds: f64,
+    /// Materials whose lookups can be prefiltered (they read a texture).
+    pub filterable_materials: usize,
 }
 
 /// An object-space mesh shared by several instances.
@@ -86,6 +88,8 @@ pub struct Scene {
     pub film: FilmDesc,
     /// Integrator settings.
     pub integrator: IntegratorDesc,
+    /// The resolved integrator and footprint source, with the reason (DESIGN.md §6).
+    pub plan: crate::integrator::Plan,
     /// Sampler settings.
     pub sampler: SamplerDesc,
     /// Build statistics.

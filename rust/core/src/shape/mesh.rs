@@ -40,31 +40,47 @@ pub fn surface_hit(m: &TriangleMesh, tri: u32, b1: f32, b2: f32, t: f32) -> Surf
     let cross = e1.cross(e2);
     let area2 = cross.length();
     let ng = cross / area2;
-    let (uv, dpdu, dpdv) = match &m.uv {
+    // The uv parameterization as a 2×2 map from barycentric steps (b1, b2) to uv steps; any
+    // per-vertex quantity q then has ∂q/∂u, ∂q/∂v = (Δq₁ d2.y − Δq₂ d1.y, Δq₂ d1.x − Δq₁ d2.x)/det.
+    let (uv, param) = match &m.uv {
         Some(uv) => {
             let (t0, t1, t2) = (uv[i0], uv[i1], uv[i2]);
             let uvh = b0 * t0 + b1 * t1 + b2 * t2;
             let d1 = t1 - t0;
             let d2 = t2 - t0;
             let det = d1.x * d2.y - d1.y * d2.x;
-            if det.abs() > 1e-20 {
-                let inv = 1.0 / det;
-                (uvh, (e1 * d2.y - e2 * d1.y) * inv, (e2 * d1.x - e1 * d2.x) * inv)
-            } else {
-                (uvh, Vec3A::ZERO, Vec3A::ZERO)
-            }
+            // A degenerate uv triangle (e.g. a mesh without uvs merged with one that has
+            // them) falls back to the barycentric parameterization, as pbrt-v4 picks an
+            // arbitrary one: geometry (curvature, tangents) still needs ∂p and ∂n.
+            (uvh, if det.abs() > 1e-20 { (d1, d2, 1.0 / det) } else { (Vec2::X, Vec2::Y, 1.0) })
         }
-        None => (Vec2::new(b1, b2), e1, e2),
+        None => (Vec2::new(b1, b2), (Vec2::X, Vec2::Y, 1.0)),
     };
+    let derivs = |q1: Vec3A, q2: Vec3A| -> (Vec3A, Vec3A) {
+        let (d1, d2, inv) = param;
+        ((q1 * d2.y - q2 * d1.y) * inv, (q2 * d1.x - q1 * d2.x) * inv)
+    };
+    let (dpdu, dpdv) = derivs(e1, e2);
     let mut ns = ng;
+    let (mut dndu, mut dndv) = (Vec3A::ZERO, Vec3A::ZERO);
     if let Some(n) = &m.n {
         let s = b0 * n[i0] + b1 * n[i1] + b2 * n[i2];
         let len2 = s.length_squared();
         if len2 > 1e-20 && len2.is_finite() {
-            ns = s / len2.sqrt();
+            let len = len2.sqrt();
+            ns = s / len;
+            // d(s/|s|) = (I − n̂n̂ᵀ) ds / |s|.
+            let (dsdu, dsdv) = derivs(n[i1] - n[i0], n[i2] - n[i0]);
+            dndu = (dsdu - ns * ns.dot(dsdu)) / len;
+            dndv = (dsdv - ns * ns.dot(dsdv)) / len;
             // Keep the shading normal on the geometric side (front face = winding).
             if ns.dot(ng) < 0.0 {
                 ns = -ns;
+                dndu = -dndu;
+                dndv = -dndv;
+            }
+            if !(dndu.is_finite() && dndv.is_finite()) {
+                (dndu, dndv) = (Vec3A::ZERO, Vec3A::ZERO);
             }
         }
     }
@@ -76,7 +92,7 @@ pub fn surface_hit(m: &TriangleMesh, tri: u32, b1: f32, b2: f32, t: f32) -> Surf
         }
         None => Vec3A::ZERO,
     };
-    SurfaceHit { p, p_err, t, ng, ns, tangent, uv, dpdu, dpdv, material: 0, light: u32::MAX }
+    SurfaceHit { p, p_err, t, ng, ns, tangent, uv, dpdu, dpdv, dndu, dndv, material: 0, light: u32::MAX }
 }
 
 /// Moves an object-space hit into world space, growing its error bound by the transform's
@@ -89,12 +105,21 @@ pub fn transform_hit(h: &mut SurfaceHit, world_from_object: &Mat4, normal_matrix
     let abs_err: Vec3A = abs_m.transform_vector3(h.p_err.into()).into();
     h.p_err = gamma(3) * abs_p + (1.0 + gamma(3)) * abs_err;
     h.p = p;
-    let nt = |v: Vec3A| -> Vec3A {
-        let w: Vec3A = normal_matrix.transform_vector3(v.into()).into();
-        w.normalize_or_zero()
-    };
-    h.ng = nt(h.ng);
-    h.ns = nt(h.ns);
+    h.ng = Vec3A::from(normal_matrix.transform_vector3(h.ng.into())).normalize_or_zero();
+    // The normal derivatives go through the unnormalized normal transform N' = M⁻ᵀ n, whose
+    // unit version has derivative (I − n̂'n̂'ᵀ) M⁻ᵀ dn / |M⁻ᵀ n|.
+    let ns_raw: Vec3A = normal_matrix.transform_vector3(h.ns.into()).into();
+    let len = ns_raw.length();
+    h.ns = if len > 0.0 { ns_raw / len } else { Vec3A::ZERO };
+    if h.dndu != Vec3A::ZERO || h.dndv != Vec3A::ZERO {
+        let dn = |d: Vec3A| -> Vec3A {
+            let w: Vec3A = normal_matrix.transform_vector3(d.into()).into();
+            let w = (w - h.ns * h.ns.dot(w)) / len;
+            if w.is_finite() { w } else { Vec3A::ZERO }
+        };
+        h.dndu = dn(h.dndu);
+        h.dndv = dn(h.dndv);
+    }
     let tv = |v: Vec3A| -> Vec3A { m.transform_vector3(v.into()).into() };
     h.dpdu = tv(h.dpdu);
     h.dpdv = tv(h.dpdv);

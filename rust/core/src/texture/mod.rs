@@ -6,6 +6,7 @@
 //! texture; `Nearest` and `Bilinear` ignore it.
 
 pub mod bench;
+mod checker;
 mod ewa;
 mod footprint;
 mod image;
@@ -80,9 +81,7 @@ impl Texture {
                 }
             }
             Texture::Checker { c0, c1, checks } => {
-                let c = (ctx.uv * *checks).floor();
-                let odd = (c.x as i64 + c.y as i64) & 1 == 1;
-                let v = if odd { *c1 } else { *c0 };
+                let v = checker::eval(*c0, *c1, *checks, ctx);
                 [v.x, v.y, v.z, 1.0]
             }
         }
@@ -93,5 +92,18 @@ impl Texture {
     pub fn eval_rgb(&self, ctx: &TexCtx) -> Rgb {
         let v = self.eval(ctx);
         Rgb::new(v[0], v[1], v[2])
+    }
+}
+
+impl Texture {
+    /// Texels (or checker squares) per uv unit along u and v, for reporting footprints in
+    /// texels (the `footprint_texels` pass).
+    pub fn texels_per_uv(&self) -> [f32; 2] {
+        match self {
+            Texture::Image(t) => {
+                [t.image.width as f32 * t.scale.x.abs(), t.image.height as f32 * t.scale.y.abs()]
+            }
+            Texture::Checker { checks, .. } => [checks.x.abs(), checks.y.abs()],
+        }
     }
 }

@@ -1,0 +1,280 @@
+//! Where an eye path's texture footprints come from.
+//!
+//! The path loop is written once ([`super::path`]) and asks a [`Footprints`] tracker two
+//! things: at each hit, the spatial footprint in the tangent plane (a primal 2×2 covariance,
+//! THEORY.md §6.2), and, after sampling, to follow the path through the scattering event.
+//! Three trackers exist, monomorphized so that the one not used costs nothing:
+//!
+//! - [`NoFootprint`]: point lookups (scenes with nothing to filter, or filtering switched off).
+//! - [`RayDifferentials`]: the paper's baseline (its `PT + ray diff.`). Camera differentials
+//!   scaled by max(1/8, 1/√spp) (pbrt-v4 `rayDiffScale`), transferred exactly through specular
+//!   reflection and refraction (Igehy 1999), and pbrt-v4's camera-based `Approximate_dp_dxy`
+//!   once the path has scattered off a rough surface.
+//! - [`CovarianceTracer`]: CPT (Belcour et al. 2017 §4, THEORY.md §3): the 4×4 primal
+//!   covariance carried through travel, projection, curvature, reflection/refraction and the
+//!   BSDF lobe, footprint read at every vertex before that vertex's own scattering.
+//!
+//! Differential vectors and covariances share one set of operators ([`crate::covariance::ops`]):
+//! a ray differential is a tangent vector of the same ray phase space, transformed by the same
+//! matrices (the first-order transfer that Igehy derived), and the Gaussian it stands for has
+//! covariance ¼ d dᵀ (one differential = 2σ, texture/footprint.rs).
+
+use crate::camera::Camera;
+use crate::covariance::ops::{
+    RayCov, SurfaceFrame, add_lobe, footprint, ggx_lobe, lambert_lobe, mat_vec, ray_frame, ray_to_surface,
+    rotate2, scatter, scatter_matrix, shape_operator, surface_to_ray,
+};
+use crate::geometry::SurfaceHit;
+use crate::material::Material;
+use covray_bsdf::{Bsdf, WorldSample};
+use covray_math::sym::{Sym2, Sym4};
+use covray_math::{DVec3, Vec2, Vec3A};
+
+/// The tangent frame a footprint is expressed in, and the footprint.
+#[derive(Clone, Copy, Debug)]
+pub struct VertexFootprint {
+    /// The hit's interpolated shading frame (t₁ = mesh tangent or ∂p/∂u).
+    pub frame: SurfaceFrame,
+    /// Primal spatial covariance in (t₁, t₂), scene units².
+    pub fp: Sym2,
+}
+
+/// A footprint tracker along one eye path (see the module documentation).
+pub trait Footprints {
+    /// True for trackers that produce footprints (and so the footprint passes).
+    const ACTIVE: bool;
+    /// The tracker for the camera sample at raster position `p` of a render with `spp` samples
+    /// per pixel, whose primary ray has unit direction `d`.
+    fn start(camera: &Camera, p: Vec2, d: Vec3A, spp: u32) -> Self;
+    /// The footprint at `hit`, reached by the unit direction `d` (propagation direction).
+    fn at_hit(&mut self, d: Vec3A, hit: &SurfaceHit) -> Option<VertexFootprint>;
+    /// Follows the path through the scattering event sampled at the last hit: from unit
+    /// propagation direction `d_in` to `ws.wi`, by `bsdf`.
+    fn scatter(&mut self, hit: &SurfaceHit, bsdf: &Bsdf, d_in: Vec3A, ws: &WorldSample);
+}
+
+#[inline]
+fn dv(v: Vec3A) -> DVec3 {
+    DVec3::new(v.x as f64, v.y as f64, v.z as f64)
+}
+
+/// The hit's interpolated shading frame in f64 (the frame materials build their BSDF in when
+/// no normal map perturbs it).
+#[inline]
+pub fn surface_frame(hit: &SurfaceHit) -> SurfaceFrame {
+    let f = Material::shading_frame(hit);
+    SurfaceFrame { t1: dv(f.s), t2: dv(f.t), n: dv(f.n) }
+}
+
+/// The deterministic part of a scattering event in the surface phase space (THEORY.md §3 step
+/// 3): g = (ω_o·n) − η(ω_i·n) with η = η_i/η_t (1 for reflection), and the shape operator.
+#[inline]
+fn deterministic(
+    hit: &SurfaceHit,
+    f: &SurfaceFrame,
+    d_in: DVec3,
+    ws: &WorldSample,
+) -> (f64, [[f64; 2]; 2], f64) {
+    let eta = if ws.local.is_transmission() && ws.local.eta > 0.0 { 1.0 / ws.local.eta as f64 } else { 1.0 };
+    let d_out = dv(ws.wi);
+    let g = d_out.dot(f.n) - eta * d_in.dot(f.n);
+    let w = shape_operator(f, dv(hit.dpdu), dv(hit.dpdv), dv(hit.dndu), dv(hit.dndv));
+    (g, w, eta)
+}
+
+/// The angular covariance (a-space, in `f`'s tangents) of the lobe that produced `ws`
+/// (THEORY.md §4.2): none for a delta lobe, I/4 for a diffuse one, g_h² α²/4 per GGX axis for
+/// a glossy one, with g_h = |(ω_o·h) − η(ω_i·h)| at the sampled half vector.
+fn lobe(bsdf: &Bsdf, f: &SurfaceFrame, d_in: Vec3A, ws: &WorldSample) -> Option<Sym2> {
+    let flags = ws.local.flags;
+    if flags.is_specular() {
+        return None;
+    }
+    if flags.is_diffuse() {
+        return Some(lambert_lobe());
+    }
+    let (ax, ay) = bsdf.bxdf.microfacet_alphas();
+    let wo = bsdf.frame.to_local(-d_in);
+    let wi = ws.local.wi;
+    let g_h = if flags.is_transmission() {
+        let eta = ws.local.eta.max(1e-6);
+        let h = (wo + wi * eta).normalize_or_zero();
+        (wi.dot(h) + wo.dot(h) / eta).abs()
+    } else {
+        let h = (wo + wi).normalize_or_zero();
+        2.0 * wo.dot(h).abs()
+    };
+    let l = ggx_lobe(ax as f64, ay as f64, g_h as f64);
+    // The BSDF's tangents may differ from the interpolated frame (normal maps): rotate.
+    let (t1, t2) = (dv(bsdf.frame.s), dv(bsdf.frame.t));
+    let r = [[f.t1.dot(t1), f.t1.dot(t2)], [f.t2.dot(t1), f.t2.dot(t2)]];
+    Some(rotate2(&l, r))
+}
+
+/// Point lookups everywhere; no work at all.
+pub struct NoFootprint;
+
+impl Footprints for NoFootprint {
+    const ACTIVE: bool = false;
+    #[inline(always)]
+    fn start(_: &Camera, _: Vec2, _: Vec3A, _: u32) -> Self {
+        NoFootprint
+    }
+    #[inline(always)]
+    fn at_hit(&mut self, _: Vec3A, _: &SurfaceHit) -> Option<VertexFootprint> {
+        None
+    }
+    #[inline(always)]
+    fn scatter(&mut self, _: &SurfaceHit, _: &Bsdf, _: Vec3A, _: &WorldSample) {}
+}
+
+/// pbrt-v4's differential scale for `spp` samples per pixel: max(1/8, 1/√spp).
+#[inline]
+pub fn differential_scale(spp: u32) -> f64 {
+    (1.0 / (spp.max(1) as f64).sqrt()).max(0.125)
+}
+
+/// Ray differentials: exact through specular chains, camera-approximated after rough bounces.
+pub struct RayDifferentials {
+    /// Offsets (x, y, u, v) of the two differential rays in `frame`, while exact.
+    exact: Option<([f64; 4], [f64; 4], [DVec3; 3])>,
+    /// The offsets mapped into the surface phase space at the last hit.
+    surf: ([f64; 4], [f64; 4]),
+    last_frame: SurfaceFrame,
+    origin: DVec3,
+    camera_pos: DVec3,
+    camera_right: DVec3,
+    min_angle: [f64; 2],
+}
+
+impl Footprints for RayDifferentials {
+    const ACTIVE: bool = true;
+
+    fn start(camera: &Camera, p: Vec2, d: Vec3A, spp: u32) -> Self {
+        let (frame, jx, jy) = camera.pixel_direction_derivatives(p);
+        let k = differential_scale(spp);
+        // The sample ray may be jittered off the frame's axis: re-centre on its direction.
+        let frame = if dv(d).dot(frame[2]) < 1.0 - 1e-9 { ray_frame(dv(d)) } else { frame };
+        let (right, _) = camera.right_up();
+        let a = camera.min_pixel_angle();
+        RayDifferentials {
+            exact: Some(([0.0, 0.0, k * jx[0], k * jx[1]], [0.0, 0.0, k * jy[0], k * jy[1]], frame)),
+            surf: ([0.0; 4], [0.0; 4]),
+            last_frame: SurfaceFrame { t1: DVec3::X, t2: DVec3::Y, n: DVec3::Z },
+            origin: dv(camera.position),
+            camera_pos: dv(camera.position),
+            camera_right: dv(right),
+            min_angle: [k * a[0], k * a[1]],
+        }
+    }
+
+    fn at_hit(&mut self, _: Vec3A, hit: &SurfaceHit) -> Option<VertexFootprint> {
+        let f = surface_frame(hit);
+        let p = dv(hit.p);
+        let t = (p - self.origin).length();
+        let (vx, vy, e) = match self.exact {
+            Some((dx, dy, e)) => (dx, dy, e),
+            None => {
+                // pbrt-v4 Approximate_dp_dxy: the camera's smallest differentials, as if the
+                // camera looked straight at the point.
+                let dir = p - self.camera_pos;
+                let dist = dir.length();
+                if !(dist > 0.0) {
+                    return None;
+                }
+                let z = dir / dist;
+                let ex = (self.camera_right - z * z.dot(self.camera_right)).normalize_or_zero();
+                let ex = if ex == DVec3::ZERO { ray_frame(z)[0] } else { ex };
+                let ey = z.cross(ex);
+                let (ax, ay) = (self.min_angle[0], self.min_angle[1]);
+                ([dist * ax, 0.0, ax, 0.0], [0.0, dist * ay, 0.0, ay], [ex, ey, z])
+            }
+        };
+        // Travel (exact mode only: the approximate offsets are already at the point).
+        let (vx, vy) = if self.exact.is_some() {
+            let tr = |v: [f64; 4]| [v[0] + t * v[2], v[1] + t * v[3], v[2], v[3]];
+            (tr(vx), tr(vy))
+        } else {
+            (vx, vy)
+        };
+        let m = ray_to_surface(&e, &f);
+        let (sx, sy) = (mat_vec(&m, vx), mat_vec(&m, vy));
+        self.surf = (sx, sy);
+        self.last_frame = f;
+        self.origin = p;
+        let fp = Sym2 {
+            a: 0.25 * (sx[0] * sx[0] + sy[0] * sy[0]),
+            b: 0.25 * (sx[0] * sx[1] + sy[0] * sy[1]),
+            c: 0.25 * (sx[1] * sx[1] + sy[1] * sy[1]),
+        };
+        fp.a.is_finite().then_some(VertexFootprint { frame: f, fp })
+    }
+
+    fn scatter(&mut self, hit: &SurfaceHit, _: &Bsdf, d_in: Vec3A, ws: &WorldSample) {
+        if !ws.local.is_specular() || self.exact.is_none() {
+            self.exact = None;
+            return;
+        }
+        let f = self.last_frame;
+        let (g, w, eta) = deterministic(hit, &f, dv(d_in), ws);
+        let a = scatter_matrix(g, w, eta);
+        let e = ray_frame(dv(ws.wi));
+        let back = surface_to_ray(&e, &f);
+        let (sx, sy) = self.surf;
+        let (vx, vy) = (mat_vec(&back, mat_vec(&a, sx)), mat_vec(&back, mat_vec(&a, sy)));
+        if vx.iter().chain(vy.iter()).all(|v| v.is_finite()) {
+            self.exact = Some((vx, vy, e));
+        } else {
+            self.exact = None;
+        }
+    }
+}
+
+/// CPT's eye covariance (THEORY.md §3).
+pub struct CovarianceTracer {
+    cov: RayCov,
+    /// The covariance in the surface phase space at the last hit, before its scattering.
+    surf: Sym4,
+    last_frame: SurfaceFrame,
+    origin: DVec3,
+}
+
+impl CovarianceTracer {
+    /// The covariance in the surface phase space at the last hit (before scattering).
+    pub fn surface_covariance(&self) -> &Sym4 {
+        &self.surf
+    }
+}
+
+impl Footprints for CovarianceTracer {
+    const ACTIVE: bool = true;
+
+    fn start(camera: &Camera, p: Vec2, _: Vec3A, spp: u32) -> Self {
+        CovarianceTracer {
+            cov: camera.ray_covariance(p, spp),
+            surf: Sym4::ZERO,
+            last_frame: SurfaceFrame { t1: DVec3::X, t2: DVec3::Y, n: DVec3::Z },
+            origin: dv(camera.position),
+        }
+    }
+
+    fn at_hit(&mut self, _: Vec3A, hit: &SurfaceHit) -> Option<VertexFootprint> {
+        let f = surface_frame(hit);
+        let p = dv(hit.p);
+        self.cov.travel((p - self.origin).length());
+        self.origin = p;
+        self.surf = self.cov.to_surface(&f);
+        self.last_frame = f;
+        Some(VertexFootprint { frame: f, fp: footprint(&self.surf) })
+    }
+
+    fn scatter(&mut self, hit: &SurfaceHit, bsdf: &Bsdf, d_in: Vec3A, ws: &WorldSample) {
+        let f = self.last_frame;
+        let (g, w, eta) = deterministic(hit, &f, dv(d_in), ws);
+        let mut s = scatter(&self.surf, g, w, eta);
+        if let Some(l) = lobe(bsdf, &f, d_in, ws) {
+            s = add_lobe(&s, &l);
+        }
+        self.cov = RayCov::from_surface(&s, &f, dv(ws.wi));
+    }
+}

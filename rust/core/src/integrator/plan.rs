@@ -1,0 +1,163 @@
+//! What an integrator does for a given scene, decided once at scene build (DESIGN.md §6), and
+//! the per-vertex decision of how to look textures up.
+
+use super::footprint::VertexFootprint;
+use crate::covariance::uv_covariance;
+use crate::geometry::SurfaceHit;
+use crate::material::Material;
+use crate::texture::{TexCtx, Texture, UvCovariance};
+use covray_math::DVec3;
+use covray_math::sym::Sym2;
+use covray_scene::{IntegratorDesc, IntegratorKind};
+
+/// Where texture footprints come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FootprintSource {
+    /// Point lookups.
+    None,
+    /// Ray differentials (`pt`).
+    RayDifferentials,
+    /// Covariance tracing (`cpt`).
+    Covariance,
+}
+
+/// Texel density of one material's textures.
+#[derive(Clone, Copy, Debug, Default)]
+struct MaterialTexels {
+    /// Texels per uv unit of the main texture (0 when untextured).
+    main: [f32; 2],
+    /// The largest texel density over all the material's textures.
+    max: [f32; 2],
+}
+
+/// The resolved integrator.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// The integrator that runs (`auto` resolved).
+    pub kind: IntegratorKind,
+    /// Where footprints come from.
+    pub source: FootprintSource,
+    /// Whether lookups use the footprint (else point lookups, footprints only reported).
+    pub filter: bool,
+    /// Why, in words, for the log and the statistics.
+    pub reason: String,
+    texels: Vec<MaterialTexels>,
+}
+
+/// What a vertex's lookup decision was, for the footprint passes.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LookupRecord {
+    /// (major σ, minor σ, angle) of the spatial footprint.
+    pub ellipse: Option<[f32; 3]>,
+    /// (log₂ 2σ_minor in main-texture texels, major/minor).
+    pub texels: Option<[f32; 2]>,
+    /// The lookup was prefiltered (its footprint covers more than a texel).
+    pub filtered: bool,
+}
+
+/// Anisotropy reported for a footprint of zero width.
+const ANISO_MAX: f64 = 1e4;
+/// log₂ texel footprint reported for a footprint of zero width.
+const LOD_MIN: f64 = -16.0;
+
+impl Plan {
+    /// Resolves `desc` against the scene's materials and textures.
+    pub fn new(desc: &IntegratorDesc, materials: &[Material], textures: &[Texture]) -> Plan {
+        let texels: Vec<MaterialTexels> = materials
+            .iter()
+            .map(|m| {
+                let ts = m.textures();
+                let mut t = MaterialTexels::default();
+                for (k, &i) in ts.iter().enumerate() {
+                    let d = textures[i as usize].texels_per_uv();
+                    if k == 0 {
+                        t.main = d;
+                    }
+                    t.max = [t.max[0].max(d[0]), t.max[1].max(d[1])];
+                }
+                t
+            })
+            .collect();
+        let n_filterable = materials.iter().filter(|m| m.is_filterable()).count();
+        let any = n_filterable > 0;
+        let (kind, source, reason) = match desc.kind {
+            IntegratorKind::Pt if any && desc.filter_textures => (
+                IntegratorKind::Pt,
+                FootprintSource::RayDifferentials,
+                format!("pt with ray differentials ({n_filterable} textured materials)"),
+            ),
+            IntegratorKind::Pt => (
+                IntegratorKind::Pt,
+                FootprintSource::None,
+                if any { "pt, texture filtering off".into() } else { "pt, nothing to filter".into() },
+            ),
+            IntegratorKind::Cpt if any => (
+                IntegratorKind::Cpt,
+                FootprintSource::Covariance,
+                format!("cpt: covariance footprints for {n_filterable} textured materials"),
+            ),
+            IntegratorKind::Cpt => (
+                IntegratorKind::Cpt,
+                FootprintSource::None,
+                "cpt without covariance work: no material reads a texture (costs what pt costs)".into(),
+            ),
+            IntegratorKind::Auto if any => (
+                IntegratorKind::Cpt,
+                FootprintSource::Covariance,
+                format!("auto chose cpt: {n_filterable} textured materials to prefilter"),
+            ),
+            IntegratorKind::Auto => (
+                IntegratorKind::Pt,
+                FootprintSource::None,
+                "auto chose pt: no material reads a texture".into(),
+            ),
+        };
+        let filter = desc.filter_textures && source != FootprintSource::None;
+        Plan { kind, source, filter, reason, texels }
+    }
+
+    /// The lookup context at `hit` for footprint `vf` (none: a point lookup), and what the
+    /// footprint passes record. A footprint narrower than a texel of the material's densest
+    /// texture gives a point lookup (DESIGN.md §6).
+    #[inline]
+    pub fn lookup(
+        &self,
+        vf: Option<&VertexFootprint>,
+        hit: &SurfaceHit,
+        material: u32,
+    ) -> (TexCtx, LookupRecord) {
+        let point = TexCtx::point(hit.uv);
+        let Some(vf) = vf else {
+            return (point, LookupRecord::default());
+        };
+        let (l0, l1, phi) = vf.fp.eigen();
+        let mut rec = LookupRecord {
+            ellipse: Some([l0.sqrt() as f32, l1.sqrt() as f32, phi as f32]),
+            texels: None,
+            filtered: false,
+        };
+        let t = self.texels.get(material as usize).copied().unwrap_or_default();
+        if t.max == [0.0, 0.0] {
+            return (point, rec);
+        }
+        let dv = |v: covray_math::Vec3A| DVec3::new(v.x as f64, v.y as f64, v.z as f64);
+        let uv = uv_covariance(&vf.fp, &vf.frame, dv(hit.dpdu), dv(hit.dpdv));
+        let in_texels = |d: [f32; 2]| {
+            let (a, b) = (d[0] as f64, d[1] as f64);
+            Sym2 { a: uv.a * a * a, b: uv.b * a * b, c: uv.c * b * b }.eigen()
+        };
+        let (m0, m1, _) = in_texels(t.main);
+        if t.main != [0.0, 0.0] {
+            let lod = (2.0 * m1.sqrt()).log2().max(LOD_MIN);
+            let aniso = if m1 > 0.0 { (m0 / m1).sqrt().min(ANISO_MAX) } else { ANISO_MAX };
+            rec.texels = Some([lod as f32, aniso as f32]);
+        }
+        // Densest texture: filter once its 2σ major axis covers a texel.
+        let (x0, _, _) = in_texels(t.max);
+        if !self.filter || !(4.0 * x0 >= 1.0) {
+            return (point, rec);
+        }
+        rec.filtered = true;
+        (TexCtx::with_covariance(hit.uv, UvCovariance { uu: uv.a, uv: uv.b, vv: uv.c }), rec)
+    }
+}
