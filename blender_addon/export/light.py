@@ -1,0 +1,119 @@
+"""Blender lights to SceneDesc lights, in Cycles' units (measured against Cycles 5.0):
+point and spot intensity I = P / 4π W/sr, area radiance L = P / (π A), sun irradiance = strength.
+
+Area lights become one-sided emissive meshes (a black surface emitting along the light's -Z);
+points, spots and suns become SceneDesc point, spot and distant lights.
+"""
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .context import ExportContext
+
+DISK_SEGMENTS = 64
+
+
+def _power(light: Any) -> np.ndarray:
+    """Colour x power x 2^exposure (x blackbody colour when temperature is on), linear RGB."""
+    color = np.array(light.color[:3], dtype=np.float64)
+    if getattr(light, "use_temperature", False):
+        color = color * np.array(light.temperature_color[:3])
+    return color * float(light.energy) * 2.0 ** float(getattr(light, "exposure", 0.0))
+
+
+def _axes(matrix: Any) -> tuple[list[float], list[float]]:
+    m = np.array(matrix, dtype=np.float64)
+    position = m[:3, 3]
+    direction = -m[:3, 2]
+    n = np.linalg.norm(direction)
+    direction = direction / n if n > 0 else np.array([0.0, 0.0, -1.0])
+    return [float(x) for x in position], [float(x) for x in direction]
+
+
+def area_outline(shape: str, size_x: float, size_y: float) -> np.ndarray:
+    """The light's outline in its local XY plane, clockwise seen from +Z (so the front face,
+    counter-clockwise, looks down -Z, where Blender's area lights emit)."""
+    if shape == "SQUARE":
+        size_y = size_x
+    if shape in {"SQUARE", "RECTANGLE"}:
+        hx, hy = 0.5 * size_x, 0.5 * size_y
+        return np.array([[-hx, -hy, 0], [-hx, hy, 0], [hx, hy, 0], [hx, -hy, 0]], dtype=np.float64)
+    if shape == "DISK":
+        size_y = size_x
+    t = -np.arange(DISK_SEGMENTS) * (2.0 * math.pi / DISK_SEGMENTS)
+    return np.stack([0.5 * size_x * np.cos(t), 0.5 * size_y * np.sin(t), np.zeros_like(t)], axis=1)
+
+
+def _area(ob: Any, light: Any, matrix: Any, ctx: ExportContext, where: str) -> None:
+    outline = area_outline(light.shape, light.size, light.size_y)
+    n = len(outline)
+    indices = np.array([[0, k, k + 1] for k in range(1, n - 1)], dtype=np.uint32)
+    m = np.array(matrix, dtype=np.float64)
+    world = outline @ m[:3, :3].T + m[:3, 3]
+    tri = world[indices]
+    area = 0.5 * float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum())
+    if area <= 0.0:
+        ctx.report.warn(where, "an area light of zero size is skipped")
+        return
+    if getattr(light, "spread", math.pi) < math.pi - 1e-4:
+        ctx.report.warn(where, "area light Spread is not supported (rendered at 180°)")
+    # Radiance from the polygon's own area keeps the light's total power exact (a 64-gon is
+    # 0.16% smaller than its ellipse).
+    normalize = getattr(light, "normalize", True)
+    radiance = _power(light) / (math.pi * (area if normalize else 1.0))
+    mesh = ctx.unique_name(f"light:{ob.name}")
+    ctx.meshes.append({"name": mesh, "positions": outline.astype(np.float32), "indices": indices.ravel()})
+    mat = ctx.unique_name(f"light:{ob.name}")
+    ctx.materials.append(
+        {
+            "name": mat,
+            "bsdf": {"type": "diffuse", "reflectance": 0.0},
+            "emission": ctx.color.rgb(list(radiance)),
+            "emission_two_sided": False,
+        }
+    )
+    ctx.instances.append(
+        {"name": ob.name, "mesh": mesh, "materials": [mat], "world_from_object": m.ravel().tolist()}
+    )
+
+
+def export_light(ob: Any, matrix: Any, ctx: ExportContext) -> None:
+    """Appends the light object ``ob`` placed at ``matrix`` to the description."""
+    light = ob.data
+    where = f"light '{ob.name}'"
+    if getattr(light, "use_nodes", False) and light.node_tree is not None:
+        ctx.report.warn(where, "light node trees are not supported (colour and power used)")
+    position, direction = _axes(matrix)
+    if light.type == "AREA":
+        _area(ob, light, matrix, ctx, where)
+        return
+    if light.type == "SUN":
+        irradiance = ctx.color.rgb(list(_power(light)))
+        if light.angle > math.radians(1.0):
+            ctx.report.warn(where, "sun Angle (soft shadows) is not supported (rendered as a delta sun)")
+        ctx.lights.append({"type": "distant", "direction": direction, "irradiance": irradiance})
+        return
+    intensity = ctx.color.rgb(list(_power(light) / (4.0 * math.pi)))
+    if light.shadow_soft_size > 0.0:
+        ctx.report.warn(where, "point and spot Radius is not supported (rendered as a point)")
+    if light.type == "POINT":
+        ctx.lights.append({"type": "point", "position": position, "intensity": intensity})
+    elif light.type == "SPOT":
+        half = 0.5 * float(light.spot_size)
+        cos_half = math.cos(half)
+        # Cycles smooths over cos θ in [cos_half, cos_half + (1 - cos_half) · blend].
+        inner = math.acos(min(1.0, cos_half + (1.0 - cos_half) * float(light.spot_blend)))
+        ctx.lights.append(
+            {
+                "type": "spot",
+                "position": position,
+                "direction": direction,
+                "intensity": intensity,
+                "cone_angle_deg": math.degrees(2.0 * half),
+                "cone_delta_deg": math.degrees(half - inner),
+            }
+        )
+    else:
+        ctx.report.warn(where, f"{light.type} lights are not supported (skipped)")

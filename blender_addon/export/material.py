@@ -1,0 +1,336 @@
+"""Blender materials (the Cycles node tree) to SceneDesc materials.
+
+What maps: Principled BSDF (base colour, metallic, roughness, IOR, Specular IOR Level,
+transmission, emission), Diffuse, Glossy (a Schlick conductor tinted by its colour), Glass,
+Refraction, Transparent (an index-matched dielectric), Emission, Holdout (black), and Mix or Add
+Shader where one side is emission or the factor is 0 or 1. Colour inputs may be constants,
+Image Texture or Checker Texture nodes; float inputs constants or one channel of an image.
+Everything else degrades to a stated approximation and is listed in the export report.
+"""
+
+from dataclasses import dataclass
+from typing import Any
+
+from .context import ExportContext
+from .nodes import constant_float, input_named, upstream, value
+from .textures import checker_texture, image_texture
+
+# SceneDesc has no normal-map or displacement fields yet: the fragments below are built (so the
+# tangent frame is exported and the mapping is tested) but not attached. Flip these when the
+# material fields land and name the field in `_attach_perturbation`.
+SCENEDESC_HAS_NORMAL_MAP = False
+SCENEDESC_HAS_DISPLACEMENT = False
+
+DEFAULT_GREY = [0.8, 0.8, 0.8]
+MAGENTA = [1.0, 0.0, 1.0]
+
+
+@dataclass
+class Shader:
+    """The result of mapping a shader node: a BSDF (None = black) and emission."""
+
+    bsdf: dict[str, Any] | None
+    emission: Any = None  # ColorInput
+    strength: float = 1.0
+
+
+def default_material(ctx: ExportContext) -> str:
+    """Blender's default surface (grey diffuse) for objects and slots without a material."""
+    key = "__default__"
+    name = ctx.material_names.get(key)
+    if name is None:
+        name = ctx.unique_name("default")
+        ctx.material_names[key] = name
+        ctx.materials.append({"name": name, "bsdf": {"type": "diffuse", "reflectance": DEFAULT_GREY}})
+    return name
+
+
+def black_material(ctx: ExportContext, key: str = "__black__") -> str:
+    """A black, non-emissive surface (holdouts on an opaque film)."""
+    name = ctx.material_names.get(key)
+    if name is None:
+        name = ctx.unique_name("holdout")
+        ctx.material_names[key] = name
+        ctx.materials.append({"name": name, "bsdf": {"type": "diffuse", "reflectance": 0.0}})
+    return name
+
+
+def export_material(mat: Any, ctx: ExportContext) -> str:
+    """The SceneDesc material name for ``mat`` (exported once per scene)."""
+    if mat is None:
+        return default_material(ctx)
+    key = mat.as_pointer()
+    name = ctx.material_names.get(key)
+    if name is not None:
+        return name
+    name = ctx.unique_name(mat.name_full)
+    ctx.material_names[key] = name
+    where = f"material '{mat.name_full}'"
+    tree = mat.node_tree if getattr(mat, "use_nodes", True) else None
+    out = tree.get_output_node("CYCLES") if tree is not None else None
+    if out is None:
+        shader = Shader({"type": "diffuse", "reflectance": ctx.color.rgb(mat.diffuse_color)})
+    else:
+        node, _ = upstream(out.inputs["Surface"])
+        shader = surface(node, ctx, where) if node is not None else Shader(None)
+        disp, _ = upstream(out.inputs["Displacement"])
+        if disp is not None:
+            _displacement(disp, mat, ctx, where)
+    desc: dict[str, Any] = {"name": name, "bsdf": shader.bsdf or {"type": "diffuse", "reflectance": 0.0}}
+    if shader.emission is not None and shader.strength > 0.0:
+        desc["emission"] = shader.emission
+        desc["emission_strength"] = shader.strength
+        desc["emission_two_sided"] = True  # Blender emits from both faces
+    ctx.materials.append(desc)
+    return name
+
+
+def surface(node: Any, ctx: ExportContext, where: str) -> Shader:
+    """Maps the shader node plugged into the material output's Surface."""
+    kind = node.bl_idname
+    mapper = _SHADERS.get(kind)
+    if mapper is not None:
+        return mapper(node, ctx, where)
+    if kind == "ShaderNodeMixShader":
+        return _mix(node, ctx, where)
+    if kind == "ShaderNodeAddShader":
+        return _add(node, ctx, where)
+    if kind == "ShaderNodeHoldout":
+        return Shader(None)
+    ctx.report.unsupported_node(where, node.name, kind, "grey diffuse used")
+    return Shader({"type": "diffuse", "reflectance": DEFAULT_GREY})
+
+
+def color_input(socket: Any, ctx: ExportContext, where: str) -> Any:
+    """A ColorInput for a colour socket: a constant or a texture."""
+    node, out = upstream(socket)
+    if node is None:
+        return ctx.color.rgb(value(socket))
+    kind = node.bl_idname
+    if kind == "ShaderNodeTexImage":
+        if out.identifier == "Alpha":
+            ctx.report.warn(f"{where}: node '{node.name}'", "image Alpha used as a colour is not supported")
+        name = image_texture(node, ctx, where)
+        return {"texture": name} if name else MAGENTA
+    if kind == "ShaderNodeTexChecker" and out.identifier == "Color":
+        return {"texture": checker_texture(node, ctx, where)}
+    if kind == "ShaderNodeRGB":
+        return ctx.color.rgb(value(out))
+    if kind == "ShaderNodeValue":
+        return [float(out.default_value)] * 3
+    ctx.report.unsupported_node(where, node.name, kind, "the socket's own value used")
+    return ctx.color.rgb(value(socket))
+
+
+def float_input(socket: Any, ctx: ExportContext, where: str) -> Any:
+    """A FloatInput for a float socket: a constant or one channel of an image texture."""
+    node, out = upstream(socket)
+    if node is None:
+        return float(socket.default_value)
+    channel = 0
+    if node.bl_idname == "ShaderNodeSeparateColor" and node.mode == "RGB":
+        channel = {"Red": 0, "Green": 1, "Blue": 2}.get(out.identifier, 0)
+        node, out = upstream(node.inputs[0])
+    if node is not None and node.bl_idname == "ShaderNodeTexImage":
+        if out.identifier == "Alpha":
+            channel = 3
+        name = image_texture(node, ctx, where)
+        if name is not None:
+            return {"texture": name, "channel": channel}
+    elif node is not None and node.bl_idname == "ShaderNodeValue":
+        return float(out.default_value)
+    elif node is not None:
+        ctx.report.unsupported_node(where, node.name, node.bl_idname, "the socket's own value used")
+    return float(socket.default_value)
+
+
+def normal_input(socket: Any, ctx: ExportContext, where: str) -> dict[str, Any] | None:
+    """The normal-map fragment for a BSDF's Normal socket (None if nothing is plugged in)."""
+    node, _ = upstream(socket) if socket is not None else (None, None)
+    if node is None:
+        return None
+    if node.bl_idname == "ShaderNodeBump":
+        ctx.report.warn(f"{where}: node '{node.name}'", "Bump is not supported yet (ignored)")
+        return None
+    if node.bl_idname != "ShaderNodeNormalMap":
+        ctx.report.unsupported_node(where, node.name, node.bl_idname, "ignored")
+        return None
+    if node.space != "TANGENT":
+        ctx.report.warn(f"{where}: node '{node.name}'", f"{node.space} normal maps are not supported")
+        return None
+    tex, _ = upstream(node.inputs["Color"])
+    if tex is None or tex.bl_idname != "ShaderNodeTexImage":
+        return None
+    if node.uv_map:
+        ctx.report.warn(f"{where}: node '{node.name}'", "normal maps use the active render UV map")
+    name = image_texture(tex, ctx, where)
+    if name is None:
+        return None
+    ctx.needs_tangents.add(where)
+    fragment = {"texture": name, "strength": float(node.inputs["Strength"].default_value)}
+    if not SCENEDESC_HAS_NORMAL_MAP:
+        ctx.report.warn(f"{where}: node '{node.name}'", "normal maps are not supported yet (ignored)")
+    return fragment
+
+
+def _attach_perturbation(bsdf_owner: dict[str, Any], normal_map: dict[str, Any] | None) -> None:
+    if normal_map is not None and SCENEDESC_HAS_NORMAL_MAP:
+        bsdf_owner["normal_map"] = normal_map
+
+
+def _displacement(node: Any, mat: Any, ctx: ExportContext, where: str) -> None:
+    if node.bl_idname != "ShaderNodeDisplacement" or not SCENEDESC_HAS_DISPLACEMENT:
+        ctx.report.warn(
+            f"{where}: node '{node.name}'",
+            f"displacement (method {mat.displacement_method}) is not supported yet (ignored)",
+        )
+
+
+def _principled(node: Any, ctx: ExportContext, where: str) -> Shader:
+    rep = ctx.report
+    base = color_input(node.inputs["Base Color"], ctx, where)
+    bsdf: dict[str, Any] = {
+        "type": "principled",
+        "base_color": base,
+        "metallic": float_input(node.inputs["Metallic"], ctx, where),
+        "roughness": float_input(node.inputs["Roughness"], ctx, where),
+        "ior": constant_float(node, "IOR", 1.5, where, rep),
+        "specular": constant_float(node, "Specular IOR Level", 0.5, where, rep),
+        "transmission": float_input(node.inputs["Transmission Weight"], ctx, where),
+    }
+    tint_socket = input_named(node, "Specular Tint")
+    tint = value(tint_socket) if tint_socket is not None else (1.0, 1.0, 1.0)
+    if isinstance(tint, tuple) and any(abs(t - 1.0) > 1e-3 for t in tint[:3]):
+        bsdf["specular_tint"] = 1.0 if isinstance(base, list) and _close(tint, base) else 0.0
+        if bsdf["specular_tint"] == 0.0:
+            rep.warn(where, "a coloured Specular Tint is approximated as white")
+    if node.distribution == "MULTI_GGX":
+        rep.warn(where, "Multiscatter GGX is rendered as single-scatter GGX (rough surfaces darker)")
+    for socket, label in (
+        ("Coat Weight", "Coat"),
+        ("Sheen Weight", "Sheen"),
+        ("Subsurface Weight", "Subsurface"),
+        ("Anisotropic", "Anisotropic"),
+        ("Thin Film Thickness", "Thin Film"),
+    ):
+        s = input_named(node, socket)
+        if s is not None and (upstream(s)[0] is not None or float(s.default_value) > 0.0):
+            rep.warn(where, f"Principled {label} is not supported yet (ignored)")
+    alpha = input_named(node, "Alpha")
+    if alpha is not None and (upstream(alpha)[0] is not None or alpha.default_value < 1.0):
+        rep.warn(where, "Alpha (transparency) is not supported (rendered opaque)")
+    _attach_perturbation(bsdf, normal_input(input_named(node, "Normal"), ctx, where))
+    emission = color_input(node.inputs["Emission Color"], ctx, where)
+    strength = constant_float(node, "Emission Strength", 0.0, where, rep)
+    if strength <= 0.0 or emission == [0.0, 0.0, 0.0]:
+        return Shader(bsdf)
+    return Shader(bsdf, emission, strength)
+
+
+def _close(a: Any, b: Any) -> bool:
+    return all(abs(float(x) - float(y)) < 1e-3 for x, y in zip(a[:3], b[:3], strict=False))
+
+
+def _diffuse(node: Any, ctx: ExportContext, where: str) -> Shader:
+    if upstream(node.inputs["Roughness"])[0] is not None or node.inputs["Roughness"].default_value > 0:
+        ctx.report.warn(where, "Diffuse roughness (Oren-Nayar) is rendered as Lambertian")
+    _attach_perturbation({}, normal_input(input_named(node, "Normal"), ctx, where))
+    return Shader({"type": "diffuse", "reflectance": color_input(node.inputs["Color"], ctx, where)})
+
+
+def _glossy(node: Any, ctx: ExportContext, where: str) -> Shader:
+    aniso = input_named(node, "Anisotropy")
+    anisotropy = float(aniso.default_value) if aniso is not None else 0.0
+    if anisotropy < 0.0:
+        ctx.report.warn(where, "negative anisotropy is rendered as isotropic")
+    if getattr(node, "distribution", "GGX") == "MULTI_GGX":
+        ctx.report.warn(where, "Multiscatter GGX is rendered as single-scatter GGX (rough surfaces darker)")
+    _attach_perturbation({}, normal_input(input_named(node, "Normal"), ctx, where))
+    return Shader(
+        {
+            "type": "conductor",
+            "roughness": float_input(node.inputs["Roughness"], ctx, where),
+            "anisotropy": min(max(anisotropy, 0.0), 0.99),
+            "fresnel": {"schlick": color_input(node.inputs["Color"], ctx, where)},
+        }
+    )
+
+
+def _glass(node: Any, ctx: ExportContext, where: str) -> Shader:
+    ior = constant_float(node, "IOR", 1.45, where, ctx.report)
+    return Shader(
+        {
+            "type": "dielectric",
+            "roughness": float_input(node.inputs["Roughness"], ctx, where),
+            "ior": ior,
+            "transmittance": color_input(node.inputs["Color"], ctx, where),
+        }
+    )
+
+
+def _transparent(node: Any, ctx: ExportContext, where: str) -> Shader:
+    ctx.report.warn(where, "Transparent BSDF is rendered as index-matched glass (shadows are dark)")
+    return Shader(
+        {
+            "type": "dielectric",
+            "ior": 1.0,
+            "transmittance": color_input(node.inputs["Color"], ctx, where),
+        }
+    )
+
+
+def _emission(node: Any, ctx: ExportContext, where: str) -> Shader:
+    strength = constant_float(node, "Strength", 1.0, where, ctx.report)
+    return Shader(None, color_input(node.inputs["Color"], ctx, where), strength)
+
+
+def _mix(node: Any, ctx: ExportContext, where: str) -> Shader:
+    fac_socket = node.inputs[0]
+    fac = float(fac_socket.default_value)
+    if upstream(fac_socket)[0] is not None:
+        ctx.report.warn(f"{where}: node '{node.name}'", "a linked Mix Shader factor is read as 0.5")
+        fac = 0.5
+    a_node, _ = upstream(node.inputs[1])
+    b_node, _ = upstream(node.inputs[2])
+    a = surface(a_node, ctx, where) if a_node is not None else Shader(None)
+    b = surface(b_node, ctx, where) if b_node is not None else Shader(None)
+    if fac <= 0.0:
+        return a
+    if fac >= 1.0:
+        return b
+    # One side only emits: keep the other side's BSDF, scale the emission by its weight.
+    if a.bsdf is None and a.emission is not None and b.emission is None:
+        return Shader(b.bsdf, a.emission, a.strength * (1.0 - fac))
+    if b.bsdf is None and b.emission is not None and a.emission is None:
+        return Shader(a.bsdf, b.emission, b.strength * fac)
+    ctx.report.warn(
+        f"{where}: node '{node.name}'", "a Mix Shader of two BSDFs is rendered as its stronger input"
+    )
+    return b if fac >= 0.5 else a
+
+
+def _add(node: Any, ctx: ExportContext, where: str) -> Shader:
+    a_node, _ = upstream(node.inputs[0])
+    b_node, _ = upstream(node.inputs[1])
+    a = surface(a_node, ctx, where) if a_node is not None else Shader(None)
+    b = surface(b_node, ctx, where) if b_node is not None else Shader(None)
+    if a.emission is None or b.emission is None:
+        bsdf = a.bsdf or b.bsdf
+        if a.bsdf is not None and b.bsdf is not None:
+            ctx.report.warn(f"{where}: node '{node.name}'", "an Add Shader of two BSDFs keeps the first")
+        em = a if a.emission is not None else b
+        return Shader(bsdf, em.emission, em.strength)
+    ctx.report.warn(f"{where}: node '{node.name}'", "an Add Shader of two emissions keeps the first")
+    return Shader(a.bsdf or b.bsdf, a.emission, a.strength)
+
+
+_SHADERS = {
+    "ShaderNodeBsdfPrincipled": _principled,
+    "ShaderNodeBsdfDiffuse": _diffuse,
+    "ShaderNodeBsdfAnisotropic": _glossy,  # the Glossy BSDF since Blender 4.0
+    "ShaderNodeBsdfGlossy": _glossy,
+    "ShaderNodeBsdfGlass": _glass,
+    "ShaderNodeBsdfRefraction": _glass,
+    "ShaderNodeBsdfTransparent": _transparent,
+    "ShaderNodeEmission": _emission,
+}

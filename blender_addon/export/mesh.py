@@ -1,0 +1,98 @@
+"""Evaluated Blender meshes to SceneDesc meshes (numpy ``foreach_get`` only).
+
+Blender stores normals, uvs and tangents per face corner; covray per vertex. Corners are
+merged into one vertex when they share the vertex and every exported attribute, so smooth
+regions stay shared and sharp edges, custom normals and uv seams split.
+"""
+
+from typing import Any
+
+import numpy as np
+
+from .context import ExportContext
+
+
+def _get(coll: Any, attr: str, n: int, dtype: Any) -> np.ndarray:
+    a = np.empty(n, dtype=dtype)
+    if n:
+        coll.foreach_get(attr, a)
+    return a
+
+
+def mesh_arrays(me: Any, with_tangents: bool) -> dict[str, Any] | None:
+    """Positions, indices, normals, uvs, tangents and face materials of a Blender mesh, or
+    None if it has no triangles."""
+    me.calc_loop_triangles()
+    nt, nl, nv = len(me.loop_triangles), len(me.loops), len(me.vertices)
+    if nt == 0:
+        return None
+    tri_loops = _get(me.loop_triangles, "loops", nt * 3, np.int32)
+    tri_mat = _get(me.loop_triangles, "material_index", nt, np.int32)
+    co = _get(me.vertices, "co", nv * 3, np.float32).reshape(nv, 3)
+    loop_vert = _get(me.loops, "vertex_index", nl, np.int32)
+
+    columns: list[np.ndarray] = []
+    names: list[tuple[str, int]] = []
+    domain = getattr(me, "normals_domain", "CORNER")
+    if domain == "POINT":
+        vn = _get(me.vertex_normals, "vector", nv * 3, np.float32).reshape(nv, 3)
+        columns.append(vn[loop_vert])
+        names.append(("normals", 3))
+    elif domain == "CORNER":
+        columns.append(_get(me.corner_normals, "vector", nl * 3, np.float32).reshape(nl, 3))
+        names.append(("normals", 3))
+    # domain FACE: flat shading, the geometric normal is exact: no normals exported
+
+    uv_layer = next((u for u in me.uv_layers if u.active_render), None) or me.uv_layers.active
+    if uv_layer is not None:
+        columns.append(_get(uv_layer.uv, "vector", nl * 2, np.float32).reshape(nl, 2))
+        names.append(("uvs", 2))
+        if with_tangents:
+            me.calc_tangents(uvmap=uv_layer.name)
+            tan = _get(me.loops, "tangent", nl * 3, np.float32).reshape(nl, 3)
+            sign = _get(me.loops, "bitangent_sign", nl, np.float32).reshape(nl, 1)
+            columns.append(np.concatenate([tan, sign], axis=1))
+            names.append(("tangents", 4))
+
+    out: dict[str, Any] = {}
+    if columns:
+        # One row per corner: the vertex index (bit-cast) and its attributes; equal rows merge.
+        rows = np.ascontiguousarray(np.concatenate([loop_vert.view(np.float32)[:, None], *columns], axis=1))
+        keys = rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel()
+        _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+        out["positions"] = co[loop_vert[first]]
+        col = 1
+        for name, width in names:
+            out[name] = rows[first, col : col + width]
+            col += width
+        out["indices"] = inverse.reshape(-1).astype(np.uint32)[tri_loops]
+    else:
+        out["positions"] = co
+        out["indices"] = loop_vert[tri_loops].astype(np.uint32)
+    slots = max(len(me.materials), 1)
+    if np.any(tri_mat != 0):
+        out["face_materials"] = np.clip(tri_mat, 0, slots - 1).astype(np.uint32)
+    return out
+
+
+def export_mesh(ob: Any, depsgraph: Any, key: Any, with_tangents: bool, ctx: ExportContext) -> str | None:
+    """The SceneDesc mesh name for the evaluated object ``ob`` (exported once per ``key``)."""
+    cache_key = (key, with_tangents)
+    if cache_key in ctx.mesh_names:
+        return ctx.mesh_names[cache_key]
+    try:
+        me = ob.to_mesh(preserve_all_data_layers=False, depsgraph=depsgraph)
+    except RuntimeError:
+        me = None
+    name = None
+    if me is not None:
+        try:
+            arrays = mesh_arrays(me, with_tangents)
+        finally:
+            ob.to_mesh_clear()
+        if arrays is not None:
+            base = ob.data.name if ob.data is not None else ob.name
+            name = ctx.unique_name(f"mesh:{base}")
+            ctx.meshes.append({"name": name, **arrays})
+    ctx.mesh_names[cache_key] = name
+    return name

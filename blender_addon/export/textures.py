@@ -1,0 +1,204 @@
+"""Image Texture, Checker Texture, Mapping and UV Map nodes to SceneDesc textures.
+
+Images are read through Blender (``Image.pixels``), so packed, generated and every file format
+Blender reads work alike; texels are sent inline, top row first. 8-bit colour images stay
+sRGB-encoded (the core decodes them before filtering); float images are linear in the working
+space and are converted to Rec.709; non-colour images are raw.
+"""
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .context import ExportContext
+from .nodes import upstream, value
+from .report import ExportError
+
+WRAP = {"REPEAT": "repeat", "EXTEND": "clamp", "MIRROR": "mirror", "CLIP": "clamp"}
+SRGB_NAMES = {"sRGB", "sRGB IEC61966-2.1"}
+LINEAR_NAMES = {"Linear Rec.709", "Linear", "Linear CIE-XYZ E", "Scene Linear"}
+
+
+def image_source(img: Any, ctx: ExportContext, where: str) -> tuple[dict[str, Any], str]:
+    """The inline source of ``img`` and its colour space (``srgb``, ``linear`` or ``raw``)."""
+    cs_name = img.colorspace_settings.name
+    key = (img.as_pointer(), cs_name)
+    cached = ctx.image_sources.get(key)
+    if cached is not None:
+        return cached
+    label = f"image '{img.name}'"
+    if img.source == "TILED":
+        ctx.report.warn(label, "UDIM tiles are not supported (only the first tile is rendered)")
+    elif img.source in {"SEQUENCE", "MOVIE"}:
+        ctx.report.warn(label, "image sequences and movies render their first frame")
+    w, h = img.size
+    if w * h == 0 or (not img.has_data and not _load(img)):
+        path = img.filepath_from_user() if img.filepath else "no file"
+        raise ExportError(f"{where}: {label} cannot be read ({path})")
+    ch = img.channels
+    px = np.empty(w * h * ch, dtype=np.float32)
+    img.pixels.foreach_get(px)
+    texels = np.ascontiguousarray(px.reshape(h, w, ch)[::-1])  # Blender stores the bottom row first
+    if ch == 2:  # grey + alpha
+        texels = np.ascontiguousarray(texels[..., :1])
+    if img.colorspace_settings.is_data:
+        space = "raw"
+    elif img.is_float:
+        space = "linear"
+        ctx.color.image(texels)
+    elif cs_name in SRGB_NAMES:
+        space = "srgb"
+    elif cs_name in LINEAR_NAMES:
+        space = "linear"
+    else:
+        ctx.report.warn(label, f"colour space '{cs_name}' is read as sRGB")
+        space = "srgb"
+    source = {"inline": {"width": w, "height": h, "channels": texels.shape[2], "data": texels}}
+    ctx.image_sources[key] = (source, space)
+    return source, space
+
+
+def srgb_to_linear(a: np.ndarray) -> np.ndarray:
+    """The sRGB EOTF on colour channels (alpha, a 4th channel, is left alone)."""
+    out = a.copy()
+    c = out[..., :3]
+    out[..., :3] = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return out
+
+
+def _load(img: Any) -> bool:
+    """Forces Blender to load the image's pixels; True if it has data afterwards."""
+    try:
+        _ = img.pixels[0]  # reading a texel loads the buffer
+    except (IndexError, RuntimeError):
+        return False
+    return bool(img.has_data) and img.size[0] * img.size[1] > 0
+
+
+def uv_transform(node: Any, ctx: ExportContext, where: str) -> tuple[list[float], list[float]]:
+    """uv scale and offset of the Mapping nodes between a texture node and the UV map."""
+    chain = []
+    src, out = upstream(node.inputs["Vector"])
+    while src is not None:
+        if src.bl_idname == "ShaderNodeMapping":
+            chain.append(src)
+            src, out = upstream(src.inputs["Vector"])
+            continue
+        if src.bl_idname == "ShaderNodeUVMap":
+            ctx.report.warn(where, "UV Map nodes use the active render UV map")
+        elif src.bl_idname == "ShaderNodeTexCoord" and out.identifier == "UV":
+            pass
+        elif src.bl_idname == "ShaderNodeTexCoord":
+            ctx.report.warn(where, f"texture coordinates '{out.name}' are not supported (UV used)")
+        else:
+            ctx.report.unsupported_node(where, src.name, src.bl_idname, "UV used as the texture vector")
+        break
+    scale, offset = np.ones(2), np.zeros(2)
+    for m in reversed(chain):  # the mapping nearest the UV map applies first
+        s = np.array(value(m.inputs["Scale"])[:2], dtype=np.float64)
+        loc_sock = m.inputs.get("Location")
+        loc = np.array(value(loc_sock)[:2], dtype=np.float64) if loc_sock is not None else np.zeros(2)
+        rot = value(m.inputs["Rotation"]) if m.inputs.get("Rotation") is not None else (0.0, 0.0, 0.0)
+        if any(abs(r) > 1e-6 for r in rot):
+            ctx.report.warn(f"{where}: node '{m.name}'", "Mapping rotation is not supported (ignored)")
+        if m.vector_type == "TEXTURE":
+            s, loc = 1.0 / np.where(s == 0, 1e-12, s), -loc / np.where(s == 0, 1e-12, s)
+        elif m.vector_type in {"VECTOR", "NORMAL"}:
+            loc = np.zeros(2)
+        scale, offset = s * scale, s * offset + loc
+    return [float(x) for x in scale], [float(x) for x in offset]
+
+
+def image_texture(node: Any, ctx: ExportContext, where: str) -> str | None:
+    """The texture name for an Image Texture node, or None (reported) when it has no image."""
+    img = node.image
+    if img is None:
+        ctx.report.warn(f"{where}: node '{node.name}'", "Image Texture without an image (magenta used)")
+        return None
+    if node.projection != "FLAT":
+        ctx.report.warn(f"{where}: node '{node.name}'", f"{node.projection} projection is rendered as FLAT")
+    if node.extension == "CLIP":
+        ctx.report.warn(f"{where}: node '{node.name}'", "CLIP extension is rendered as EXTEND")
+    scale, offset = uv_transform(node, ctx, where)
+    if node.interpolation == "Closest":
+        filt = "nearest"
+    else:
+        filt = "ewa" if ctx.options.filter_textures else "bilinear"
+    source, space = image_source(img, ctx, where)
+    key = ("image", img.as_pointer(), space, filt, node.extension, tuple(scale), tuple(offset))
+    name = ctx.texture_names.get(key)
+    if name is None:
+        name = ctx.unique_name(f"tex:{img.name}")
+        ctx.texture_names[key] = name
+        ctx.textures.append(
+            {
+                "type": "image",
+                "name": name,
+                "source": source,
+                "color_space": space,
+                "filter": filt,
+                "wrap": WRAP.get(node.extension, "repeat"),
+                "uv_scale": scale,
+                "uv_offset": offset,
+            }
+        )
+    return name
+
+
+def checker_texture(node: Any, ctx: ExportContext, where: str) -> str:
+    """A Checker Texture node (on UV coordinates) as a checker texture."""
+    vec, _ = upstream(node.inputs["Vector"])
+    if vec is None:
+        ctx.report.warn(f"{where}: node '{node.name}'", "Checker on Generated coordinates uses UV instead")
+    scale, offset = uv_transform(node, ctx, where)
+    checks = float(node.inputs["Scale"].default_value)
+    if upstream(node.inputs["Scale"])[0] is not None:
+        ctx.report.warn(f"{where}: node '{node.name}'", "a linked checker Scale is not supported")
+    if any(abs(o) > 1e-9 for o in offset):
+        ctx.report.warn(f"{where}: node '{node.name}'", "Mapping location on a checker is ignored")
+    c0 = ctx.color.rgb(value(node.inputs["Color1"]))
+    c1 = ctx.color.rgb(value(node.inputs["Color2"]))
+    checks_uv = [checks * scale[0], checks * scale[1]]
+    key = ("checker", tuple(c0), tuple(c1), tuple(checks_uv))
+    name = ctx.texture_names.get(key)
+    if name is None:
+        name = ctx.unique_name(f"checker:{node.name}")
+        ctx.texture_names[key] = name
+        ctx.textures.append(
+            {"type": "checker", "name": name, "color0": c0, "color1": c1, "checks": checks_uv}
+        )
+    return name
+
+
+def environment_texture(node: Any, ctx: ExportContext, where: str) -> tuple[str | None, float]:
+    """An Environment Texture node as a linear lat-long texture and its rotation about +Z."""
+    img = node.image
+    if img is None:
+        ctx.report.warn(f"{where}: node '{node.name}'", "Environment Texture without an image (black)")
+        return None, 0.0
+    if node.projection != "EQUIRECTANGULAR":
+        ctx.report.warn(f"{where}: node '{node.name}'", f"{node.projection} is rendered as equirectangular")
+    rotation = 0.0
+    src, _ = upstream(node.inputs["Vector"])
+    if src is not None and src.bl_idname == "ShaderNodeMapping":
+        rot = value(src.inputs["Rotation"])
+        rotation = math.degrees(rot[2])
+        if abs(rot[0]) > 1e-6 or abs(rot[1]) > 1e-6:
+            ctx.report.warn(where, "environment rotation about X or Y is not supported")
+    elif src is not None:
+        ctx.report.unsupported_node(where, src.name, src.bl_idname, "default direction used")
+    source, space = image_source(img, ctx, where)
+    if space == "srgb":  # the core wants a linear environment: decode here
+        inline = dict(source["inline"])
+        inline["data"] = srgb_to_linear(inline["data"])
+        source, space = {"inline": inline}, "linear"
+    key = ("env", img.as_pointer(), space)
+    name = ctx.texture_names.get(key)
+    if name is None:
+        name = ctx.unique_name(f"env:{img.name}")
+        ctx.texture_names[key] = name
+        ctx.textures.append(
+            {"type": "image", "name": name, "source": source, "color_space": space, "filter": "bilinear"}
+        )
+    return name, rotation

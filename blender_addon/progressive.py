@@ -1,0 +1,135 @@
+"""Progressive rendering in short native batches, independent of Blender.
+
+A frame of ``total`` samples per pixel is rendered as a sequence of :class:`covray.RenderSession`
+batches, each with its own seed, so every batch is an independent unbiased estimate and their
+sample-weighted mean is too. The first batch is one sample (a first image at once); later ones
+are sized to last about ``batch_seconds`` at the measured speed. Between batches the caller
+sees the running mean; while a batch runs the caller is polled for cancellation several times a
+second, and a cancelled batch is dropped (the image keeps the finished batches).
+
+The GIL is free while a batch renders: the session runs on a native thread and this loop only
+sleeps and polls.
+"""
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+POLL_SECONDS = 0.05
+BATCH_SECONDS = 1.0
+
+
+def batch_seed(seed: int, index: int) -> int:
+    """The seed of batch ``index`` of a frame with seed ``seed`` (distinct for every pair)."""
+    return (seed << 24) + index
+
+
+@dataclass
+class Accumulator:
+    """Sample-weighted running mean of the layers of finished batches."""
+
+    samples: int = 0
+    sums: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def add(self, layers: dict[str, np.ndarray], spp: int) -> None:
+        for name, a in layers.items():
+            if name == "variance":  # a per-sample statistic, not a mean: not merged here
+                continue
+            part = np.asarray(a, dtype=np.float64) * spp
+            if name in self.sums:
+                self.sums[name] += part
+            else:
+                self.sums[name] = part
+        self.samples += spp
+
+    def mean(self, name: str) -> np.ndarray | None:
+        s = self.sums.get(name)
+        if s is None or self.samples == 0:
+            return None
+        return (s / self.samples).astype(np.float32)
+
+    def names(self) -> list[str]:
+        return list(self.sums)
+
+
+@dataclass
+class Progress:
+    """What the caller is told while rendering."""
+
+    samples_done: int
+    samples_total: int
+    fraction: float
+    elapsed: float
+
+    @property
+    def remaining(self) -> float | None:
+        """Estimated seconds left, once something is done."""
+        if self.fraction <= 0.0:
+            return None
+        return self.elapsed * (1.0 - self.fraction) / self.fraction
+
+
+@dataclass
+class Outcome:
+    accumulator: Accumulator
+    cancelled: bool
+    seconds: float
+    batches: int
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+def render_progressive(
+    covray: Any,
+    scene: Any,
+    total: int,
+    seed: int = 0,
+    threads: int = 0,
+    should_stop: Callable[[], bool] = lambda: False,
+    on_progress: Callable[[Progress], None] = lambda p: None,
+    on_batch: Callable[[Accumulator, Progress], None] = lambda a, p: None,
+    batch_seconds: float = BATCH_SECONDS,
+    poll_seconds: float = POLL_SECONDS,
+) -> Outcome:
+    """Renders ``total`` spp of ``scene`` in batches; see the module docstring.
+
+    ``covray`` is the imported package (passed in so this module imports without it).
+    Raises whatever the core raises (``covray.RenderError``, ...); a cancelled render returns
+    normally with ``cancelled`` set.
+    """
+    acc = Accumulator()
+    t0 = time.perf_counter()
+    rate = None  # samples per pixel per second, measured on finished batches
+    stats: dict[str, Any] = {"rejected": 0, "samples": 0}
+    batches = 0
+
+    def progress(extra: float) -> Progress:
+        done = acc.samples + extra
+        return Progress(acc.samples, total, min(done / total, 1.0), time.perf_counter() - t0)
+
+    while acc.samples < total:
+        left = total - acc.samples
+        n = 1 if rate is None else int(max(1, min(left, rate * batch_seconds)))
+        session = covray.RenderSession(scene, spp=n, threads=threads, seed=batch_seed(seed, batches))
+        while not session.done:
+            if should_stop():
+                session.cancel()
+                session.wait()
+                return Outcome(acc, True, time.perf_counter() - t0, batches, stats)
+            on_progress(progress(n * session.poll()))
+            time.sleep(poll_seconds)
+        result = session.wait()
+        if result.stats["cancelled"]:  # cancelled from elsewhere: keep what is finished
+            return Outcome(acc, True, time.perf_counter() - t0, batches, stats)
+        acc.add(result.layers, n)
+        batches += 1
+        for k in ("rejected", "samples"):
+            stats[k] += int(result.stats.get(k, 0))
+        seconds = max(float(result.stats["seconds"]), 1e-3)
+        rate = n / seconds
+        p = progress(0)
+        on_progress(p)
+        on_batch(acc, p)
+    return Outcome(acc, False, time.perf_counter() - t0, batches, stats)
