@@ -1,5 +1,6 @@
 """The covray ``RenderEngine``: export, render in batches, stream passes to Blender."""
 
+import threading
 import time
 import traceback
 from typing import Any
@@ -20,6 +21,20 @@ def _format_seconds(s: float | None) -> str:
     return f"{s // 60:02d}:{s % 60:02d}" if s < 3600 else f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
 
 
+# The messages of the last render, in order: (kind, text). Kept for tools and tests; the user
+# sees them through RenderEngine.report.
+last_reports: list[tuple[str, str]] = []
+# The status lines of the last render (what update_stats showed).
+last_stats: list[str] = []
+_stop = threading.Event()
+
+
+def request_stop() -> None:
+    """Stops the running render as Esc does (for scripts and other threads; safe without the
+    GIL held by the render, which only sleeps and polls)."""
+    _stop.set()
+
+
 class CovrayRenderEngine(bpy.types.RenderEngine):
     """Final-frame rendering with covray (F12 and command-line renders)."""
 
@@ -38,12 +53,23 @@ class CovrayRenderEngine(bpy.types.RenderEngine):
             self.register_pass(scene, renderlayer, p.name, p.channels, p.chan_id, p.kind)
 
     # -- rendering -------------------------------------------------------------------
+    def _report(self, kind: str, message: str) -> None:
+        last_reports.append((kind, message))
+        self.report({kind}, message)
+
+    def _stats(self, text: str) -> None:
+        last_stats.append(text)
+        self.update_stats("", text)
+
     def render(self, depsgraph: Any) -> None:
+        last_reports.clear()
+        last_stats.clear()
+        _stop.clear()
         try:
             self._render(depsgraph)
         except Exception as e:  # a bug in the exporter must still reach the user, not a console
             traceback.print_exc()
-            self.report({"ERROR"}, f"covray: internal error: {type(e).__name__}: {e}")
+            self._report("ERROR", f"covray: internal error: {type(e).__name__}: {e}")
 
     def _render(self, depsgraph: Any) -> None:
         scene = depsgraph.scene
@@ -51,25 +77,33 @@ class CovrayRenderEngine(bpy.types.RenderEngine):
         try:
             import covray
         except ImportError as e:
-            self.report({"ERROR"}, f"covray: the covray package is not installed ({e})")
+            self._report("ERROR", f"covray: the covray package is not installed ({e})")
             return
-        self.update_stats("", "covray | Exporting scene")
+        self._stats("covray | Exporting scene")
         t0 = time.perf_counter()
         try:
             exported = export_scene(depsgraph, settings)
         except ExportError as e:
-            self.report({"ERROR"}, f"covray: {e}")
+            self._report("ERROR", f"covray: {e}")
             return
         for line in exported.report.summary():
-            self.report({"WARNING"}, f"covray: {line}")
-        self.update_stats("", "covray | Building scene")
+            self._report("WARNING", f"covray: {line}")
+        self._stats("covray | Building scene")
         try:
             built = covray.Scene.from_dict(exported.desc)
         except (covray.SceneError, covray.FileError, covray.RenderError, covray.InternalError) as e:
-            self.report({"ERROR"}, f"covray: {type(e).__name__}: {e}")
+            pointers = [p for p, _ in getattr(e, "errors", [])]
+            if "/integrator/type" in pointers:
+                self._report(
+                    "ERROR",
+                    f"covray: the '{settings.integrator}' integrator is not available in covray "
+                    f"{covray.__version__}: {e}",
+                )
+            else:
+                self._report("ERROR", f"covray: {type(e).__name__}: {e}")
             return
         for w in built.warnings:
-            self.report({"WARNING"}, f"covray: {w}")
+            self._report("WARNING", f"covray: {w}")
         export_seconds = time.perf_counter() - t0
         self._render_frame(covray, built, exported, depsgraph, export_seconds)
 
@@ -94,8 +128,7 @@ class CovrayRenderEngine(bpy.types.RenderEngine):
 
         def on_progress(p: Progress) -> None:
             self.update_progress(p.fraction)
-            self.update_stats(
-                "",
+            self._stats(
                 f"covray | Sample {p.samples_done}/{p.samples_total} | "
                 f"Time {_format_seconds(p.elapsed)} | Remaining {_format_seconds(p.remaining)}",
             )
@@ -112,22 +145,21 @@ class CovrayRenderEngine(bpy.types.RenderEngine):
                 total,
                 seed=int(exported.desc["sampler"]["seed"]),
                 threads=self._threads(scene),
-                should_stop=self.test_break,
+                should_stop=lambda: _stop.is_set() or self.test_break(),
                 on_progress=on_progress,
                 on_batch=on_batch,
             )
         except (covray.RenderError, covray.InternalError) as e:
-            self.report({"ERROR"}, f"covray: {type(e).__name__}: {e}")
+            self._report("ERROR", f"covray: {type(e).__name__}: {e}")
         finally:
             self.end_result(result)
         if outcome is None:
             return
         for missing in writer.missing:
-            self.report({"WARNING"}, f"covray: the {settings.integrator} integrator gives no {missing} pass")
+            self._report("WARNING", f"covray: the {settings.integrator} integrator gives no {missing} pass")
         state = "cancelled" if outcome.cancelled else "done"
         rejected = outcome.stats.get("rejected", 0)
-        self.update_stats(
-            "",
+        self._stats(
             f"covray | {state}: {outcome.accumulator.samples}/{total} samples in "
             f"{_format_seconds(outcome.seconds)} (export {t_export:.2f} s, {outcome.batches} batches"
             + (f", {rejected} samples rejected" if rejected else "")

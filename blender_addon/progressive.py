@@ -102,6 +102,7 @@ def render_progressive(
     acc = Accumulator()
     t0 = time.perf_counter()
     rate = None  # samples per pixel per second, measured on finished batches
+    last = 1
     stats: dict[str, Any] = {"rejected": 0, "samples": 0}
     batches = 0
 
@@ -111,7 +112,9 @@ def render_progressive(
 
     while acc.samples < total:
         left = total - acc.samples
-        n = 1 if rate is None else int(max(1, min(left, rate * batch_seconds)))
+        # One sample first (an image at once), then about batch_seconds per batch, growing at
+        # most fourfold so the first estimates of the speed (overhead-bound) do not overshoot.
+        n = 1 if rate is None else int(max(1, min(left, rate * batch_seconds, 4 * last)))
         session = covray.RenderSession(scene, spp=n, threads=threads, seed=batch_seed(seed, batches))
         while not session.done:
             if should_stop():
@@ -129,6 +132,7 @@ def render_progressive(
             stats[k] += int(result.stats.get(k, 0))
         seconds = max(float(result.stats["seconds"]), 1e-3)
         rate = n / seconds
+        last = n
         p = progress(0)
         on_progress(p)
         on_batch(acc, p)

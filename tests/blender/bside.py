@@ -1,0 +1,371 @@
+"""The Blender side of the tests: scene builders and one function per check, run inside
+headless Blender by ``_bootstrap.py``. Each check function takes the output folder (and
+keyword arguments) and returns a JSON-able dict for the pytest side to assert on.
+"""
+
+import math
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import blender_addon
+import bpy
+import numpy as np
+from blender_addon import engine as covray_engine
+from mathutils import Vector
+
+# -- scene building ---------------------------------------------------------------------
+
+
+def fresh_scene() -> None:
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    if not hasattr(bpy.types.Scene, "covray"):
+        blender_addon.register()
+
+
+def new_material(name: str) -> tuple[Any, Any, Any]:
+    mat = bpy.data.materials.new(name)
+    if mat.node_tree is None:  # Blender < 5 needs use_nodes
+        mat.use_nodes = True
+    nt = mat.node_tree
+    for n in list(nt.nodes):
+        if n.bl_idname != "ShaderNodeOutputMaterial":
+            nt.nodes.remove(n)
+    out = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeOutputMaterial")
+    return mat, nt, out
+
+
+def make_mesh(name: str, verts: Any, faces: Any, uvs: Any = None, mat: Any = None, link: bool = True) -> Any:
+    """An object from vertices, faces and per-vertex uvs (Blender convention, v=0 at the bottom)."""
+    me = bpy.data.meshes.new(name)
+    me.from_pydata([tuple(v) for v in verts], [], [tuple(f) for f in faces])
+    me.update()
+    if uvs is not None:
+        layer = me.uv_layers.new(name="UVMap")
+        lv = np.array([lp.vertex_index for lp in me.loops])
+        layer.uv.foreach_set("vector", np.asarray(uvs, dtype=np.float32)[lv].ravel())
+    if mat is not None:
+        me.materials.append(mat)
+    ob = bpy.data.objects.new(name, me)
+    if link:
+        bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def quad(name: str, size: float = 2.0, mat: Any = None, z: float = 0.0) -> Any:
+    h = size / 2
+    verts = [(-h, -h, z), (h, -h, z), (h, h, z), (-h, h, z)]
+    return make_mesh(name, verts, [(0, 1, 2, 3)], [(0, 0), (1, 0), (1, 1), (0, 1)], mat)
+
+
+def image_from_rows(name: str, rows: Any, float_buffer: bool = False, colorspace: str | None = None) -> Any:
+    """A generated image from an (H, W, 3|4) array whose row 0 is the TOP of the image."""
+    rows = np.asarray(rows, dtype=np.float32)
+    h, w = rows.shape[:2]
+    rgba = np.ones((h, w, 4), np.float32)
+    rgba[..., : rows.shape[2]] = rows
+    img = bpy.data.images.new(name, w, h, alpha=True, float_buffer=float_buffer)
+    if colorspace:
+        img.colorspace_settings.name = colorspace
+    img.pixels.foreach_set(rgba[::-1].ravel())  # Blender stores the bottom row first
+    img.pack()
+    return img
+
+
+def camera(location: Any, target: Any, fov_deg: float, name: str = "Camera", fit: str = "HORIZONTAL") -> Any:
+    cd = bpy.data.cameras.new(name)
+    cd.sensor_fit = fit
+    cd.lens_unit = "FOV"
+    cd.angle = math.radians(fov_deg)
+    cd.clip_start, cd.clip_end = 0.01, 100.0
+    cam = bpy.data.objects.new(name, cd)
+    bpy.context.scene.collection.objects.link(cam)
+    o, t = Vector(location), Vector(target)
+    cam.location = o
+    cam.rotation_mode = "QUATERNION"
+    cam.rotation_quaternion = (t - o).to_track_quat("-Z", "Y")
+    bpy.context.scene.camera = cam
+    return cam
+
+
+def world_color(rgb: Any, strength: float = 1.0) -> Any:
+    w = bpy.data.worlds.new("World")
+    if w.node_tree is None:
+        w.use_nodes = True
+    bg = next(n for n in w.node_tree.nodes if n.bl_idname == "ShaderNodeBackground")
+    bg.inputs["Color"].default_value = (*rgb, 1.0)
+    bg.inputs["Strength"].default_value = strength
+    bpy.context.scene.world = w
+    return w
+
+
+def area_light(
+    location: Any, size: float, energy: float, size_y: float | None = None, rot: Any = (0, 0, 0)
+) -> Any:
+    L = bpy.data.lights.new("Area", "AREA")
+    L.energy = energy
+    L.size = size
+    if size_y is not None:
+        L.shape = "RECTANGLE"
+        L.size_y = size_y
+    ob = bpy.data.objects.new("Area", L)
+    ob.location = location
+    ob.rotation_euler = rot
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def output(scene: Any, path: Path, multilayer: bool) -> None:
+    ims = scene.render.image_settings
+    if hasattr(ims, "media_type"):
+        ims.media_type = "MULTI_LAYER_IMAGE" if multilayer else "IMAGE"
+    ims.file_format = "OPEN_EXR_MULTILAYER" if multilayer else "OPEN_EXR"
+    ims.color_depth = "32"
+    ims.exr_codec = "ZIP"
+    if not multilayer:
+        ims.color_mode = "RGBA"
+    scene.render.filepath = str(path)
+    scene.render.use_file_extension = False
+
+
+def covray_setup(scene: Any, res: tuple[int, int], spp: int) -> None:
+    scene.render.engine = "COVRAY"
+    scene.render.resolution_x, scene.render.resolution_y = res
+    scene.render.resolution_percentage = 100
+    scene.covray.samples = spp
+
+
+def render(scene: Any) -> tuple[list[str], float]:
+    """Renders and writes the still; returns the error text (if the operator raised) and time."""
+    t = time.perf_counter()
+    try:
+        bpy.ops.render.render(write_still=True)
+        errors = []
+    except RuntimeError as e:
+        errors = [str(e)]
+    return errors, time.perf_counter() - t
+
+
+def textured_plane_material(name: str = "Checker", checks: int = 8, interpolation: str = "Closest") -> Any:
+    mat, nt, out = new_material(name)
+    ij = np.indices((checks, checks)).sum(0) % 2
+    rows = np.where(ij[..., None] == 1, [0.8, 0.7, 0.2], [0.1, 0.3, 0.6]).astype(np.float32)
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = image_from_rows(f"{name}.png", rows)
+    tex.interpolation = interpolation
+    d = nt.nodes.new("ShaderNodeBsdfDiffuse")
+    nt.links.new(tex.outputs["Color"], d.inputs["Color"])
+    nt.links.new(d.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def metal_material(name: str = "Metal", color: Any = (0.9, 0.6, 0.3), roughness: float = 0.35) -> Any:
+    mat, nt, out = new_material(name)
+    p = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    p.distribution = "GGX"
+    p.inputs["Base Color"].default_value = (*color, 1.0)
+    p.inputs["Metallic"].default_value = 1.0
+    p.inputs["Roughness"].default_value = roughness
+    nt.links.new(p.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def uv_sphere(name: str, radius: float, location: Any, mat: Any) -> Any:
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=radius, location=location, segments=48, ring_count=24)
+    ob = bpy.context.active_object
+    ob.name = name
+    bpy.ops.object.shade_smooth()
+    ob.data.materials.append(mat)
+    return ob
+
+
+def demo_scene(res: tuple[int, int] = (48, 36), spp: int = 16) -> Any:
+    """A textured diffuse floor, a rough metal sphere, an area light and a grey world."""
+    scene = bpy.context.scene
+    covray_setup(scene, res, spp)
+    quad("Floor", 6.0, textured_plane_material())
+    uv_sphere("Ball", 0.8, (0, 0, 0.8), metal_material())
+    area_light((1.0, -1.0, 4.0), 1.5, 300.0)
+    world_color((0.2, 0.25, 0.3))
+    camera((0, -5.5, 2.5), (0, 0, 0.6), 45.0)
+    return scene
+
+
+# -- checks: engine ---------------------------------------------------------------------
+
+
+def engine_registration(out: Path) -> dict[str, Any]:
+    scene = bpy.context.scene
+    engines = _engines()
+    scene.render.engine = "COVRAY"
+    res: dict[str, Any] = {
+        "engines": engines,
+        "selected": scene.render.engine,
+        "label": covray_engine.CovrayRenderEngine.bl_label,
+        "postprocess": covray_engine.CovrayRenderEngine.bl_use_postprocess,
+        "custom_nodes": covray_engine.CovrayRenderEngine.bl_use_shading_nodes_custom,
+        "settings": {
+            k: getattr(scene.covray, k)
+            for k in ("integrator", "samples", "max_bounces", "seed", "threads", "filter_textures")
+        },
+        "integrators": [e.identifier for e in scene.covray.bl_rna.properties["integrator"].enum_items],
+        "panels": sorted(
+            name
+            for name in dir(bpy.types)
+            if name.startswith("COVRAY_") and name.endswith(tuple("abcdefghijklmnopqrstuvwxyz"))
+        ),
+        "output_panel_compat": "COVRAY" in bpy.types.RENDER_PT_format.COMPAT_ENGINES,
+        "material_panel_compat": "COVRAY" in bpy.types.EEVEE_MATERIAL_PT_surface.COMPAT_ENGINES,
+    }
+    blender_addon.unregister()
+    res["after_unregister"] = {
+        "has_settings": hasattr(bpy.types.Scene, "covray"),
+        "engines": _engines(),
+        "can_select": _can_select("COVRAY"),
+        "output_panel_compat": "COVRAY" in bpy.types.RENDER_PT_format.COMPAT_ENGINES,
+    }
+    blender_addon.register()
+    scene.render.engine = "COVRAY"
+    res["reregistered"] = scene.render.engine == "COVRAY" and hasattr(scene, "covray")
+    return res
+
+
+def _engines() -> list[str]:
+    return [
+        c.bl_idname
+        for c in bpy.types.RenderEngine.__subclasses__()
+        if getattr(c, "is_registered", False) and hasattr(c, "bl_idname")
+    ]
+
+
+def _can_select(name: str) -> bool:
+    scene = bpy.context.scene
+    try:
+        scene.render.engine = name
+    except TypeError:
+        return False
+    return scene.render.engine == name
+
+
+def render_passes(out: Path, integrator: str = "pt") -> dict[str, Any]:
+    scene = demo_scene(spp=16)
+    scene.covray.integrator = integrator
+    vl = scene.view_layers[0]
+    vl.use_pass_z = True
+    vl.use_pass_normal = True
+    s = scene.covray
+    s.use_pass_denoising = True
+    for name in ("footprint0", "footprint1", "footprint_texels", "filtered_depth"):
+        setattr(s, f"use_pass_{name}", True)
+    path = out / "passes.exr"
+    output(scene, path, multilayer=True)
+    reports = _capture_reports()
+    errors, seconds = render(scene)
+    # The compositor's Render Layers node shows the registered passes.
+    node_outputs = _render_layer_outputs(scene)
+    return {
+        "path": str(path),
+        "errors": errors,
+        "seconds": seconds,
+        "reports": reports,
+        "node_outputs": node_outputs,
+    }
+
+
+def _render_layer_outputs(scene: Any) -> list[str]:
+    """The outputs of a Render Layers compositor node for this scene (Blender 5 node groups)."""
+    try:
+        tree = bpy.data.node_groups.new("Compositor", "CompositorNodeTree")
+        node = tree.nodes.new("CompositorNodeRLayers")
+        node.scene = scene
+        return [o.name for o in node.outputs if o.enabled]
+    except (RuntimeError, TypeError, AttributeError) as e:
+        return [f"unavailable: {e}"]
+
+
+def _capture_reports() -> list[tuple[str, str]]:
+    """The engine's messages of the last render (the list fills during the render)."""
+    return covray_engine.last_reports
+
+
+def progress(out: Path) -> dict[str, Any]:
+    scene = demo_scene(res=(64, 48), spp=96)
+    fractions: list[float] = []
+    batches: list[int] = []
+    orig_progressive = covray_engine.render_progressive
+
+    def progressive(*args: Any, **kw: Any) -> Any:
+        on_progress, on_batch = kw["on_progress"], kw["on_batch"]
+
+        def prog(p: Any) -> None:
+            fractions.append(p.fraction)
+            on_progress(p)
+
+        def batch(acc: Any, p: Any) -> None:
+            batches.append(acc.samples)
+            on_batch(acc, p)
+
+        kw.update(on_progress=prog, on_batch=batch, batch_seconds=0.25)
+        return orig_progressive(*args, **kw)
+
+    covray_engine.render_progressive = progressive
+    output(scene, out / "progress.exr", multilayer=False)
+    try:
+        errors, seconds = render(scene)
+    finally:
+        covray_engine.render_progressive = orig_progressive
+    stats = list(covray_engine.last_stats)
+    return {"fractions": fractions, "batches": batches, "stats": stats, "errors": errors, "seconds": seconds}
+
+
+def cancel(out: Path, after: float = 1.0) -> dict[str, Any]:
+    scene = demo_scene(res=(64, 48), spp=200000)
+    state: dict[str, float] = {}
+
+    def stop() -> None:  # what Esc does, from another thread (test_break is False headless)
+        state["cancelled_at"] = time.perf_counter()
+        covray_engine.request_stop()
+
+    timer = threading.Timer(after, stop)
+    output(scene, out / "cancel.exr", multilayer=False)
+    timer.start()
+    errors, seconds = render(scene)
+    returned = time.perf_counter()
+    timer.cancel()
+    res: dict[str, Any] = {
+        "errors": errors,
+        "render_seconds": seconds,
+        "cancel_to_return": returned - state.get("cancelled_at", returned),
+        "cancel_written": (out / "cancel.exr").exists(),
+    }
+    # Blender is still usable: edit the scene and render it again.
+    bpy.ops.mesh.primitive_cube_add(size=0.5, location=(1.5, 0, 0.25))
+    scene.covray.samples = 4
+    output(scene, out / "after.exr", multilayer=False)
+    errors2, seconds2 = render(scene)
+    res.update(after_errors=errors2, after_seconds=seconds2, after_written=(out / "after.exr").exists())
+    return res
+
+
+def errors(out: Path) -> dict[str, Any]:
+    res: dict[str, Any] = {}
+    scene = demo_scene(spp=2)
+    output(scene, out / "e.exr", multilayer=False)
+    scene.covray.integrator = "cbdpt"
+    res["integrator"] = render(scene)[0]
+    scene.covray.integrator = "pt"
+    # An unreadable texture.
+    mat, nt, out_node = new_material("Broken")
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    img = bpy.data.images.new("missing", 4, 4)
+    img.source = "FILE"
+    img.filepath = "/nonexistent/covray_missing.png"
+    tex.image = img
+    d = nt.nodes.new("ShaderNodeBsdfDiffuse")
+    nt.links.new(tex.outputs["Color"], d.inputs["Color"])
+    nt.links.new(d.outputs[0], out_node.inputs["Surface"])
+    broken = quad("BrokenQuad", 1.0, mat, z=0.01)
+    res["texture"] = render(scene)[0]
+    bpy.data.objects.remove(broken)
+    return res
