@@ -31,6 +31,7 @@ class ExportContext:
     image_sources: dict[Any, tuple[dict[str, Any], str]] = field(default_factory=dict)
     material_names: dict[Any, str] = field(default_factory=dict)
     mesh_names: dict[Any, str | None] = field(default_factory=dict)
+    mesh_digests: dict[str, str] = field(default_factory=dict)
     # materials that use a normal map need tangents on their meshes
     needs_tangents: set[str] = field(default_factory=set)
     _used_names: set[str] = field(default_factory=set)

@@ -5,6 +5,7 @@ merged into one vertex when they share the vertex and every exported attribute, 
 regions stay shared and sharp edges, custom normals and uv seams split.
 """
 
+import hashlib
 from typing import Any
 
 import numpy as np
@@ -75,6 +76,15 @@ def mesh_arrays(me: Any, with_tangents: bool) -> dict[str, Any] | None:
     return out
 
 
+def _digest(arrays: dict[str, Any]) -> str:
+    h = hashlib.blake2b(digest_size=20)
+    for key in sorted(arrays):
+        a = np.ascontiguousarray(arrays[key])
+        h.update(f"{key}:{a.dtype}:{a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
 def export_mesh(ob: Any, depsgraph: Any, key: Any, with_tangents: bool, ctx: ExportContext) -> str | None:
     """The SceneDesc mesh name for the evaluated object ``ob`` (exported once per ``key``)."""
     cache_key = (key, with_tangents)
@@ -91,8 +101,13 @@ def export_mesh(ob: Any, depsgraph: Any, key: Any, with_tangents: bool, ctx: Exp
         finally:
             ob.to_mesh_clear()
         if arrays is not None:
-            base = ob.data.name if ob.data is not None else ob.name
-            name = ctx.unique_name(f"mesh:{base}")
-            ctx.meshes.append({"name": name, **arrays})
+            # Geometry Nodes hand out a fresh copy of an instanced mesh: equal content, one mesh.
+            digest = _digest(arrays)
+            name = ctx.mesh_digests.get(digest)
+            if name is None:
+                base = ob.data.name if ob.data is not None else ob.name
+                name = ctx.unique_name(f"mesh:{base}")
+                ctx.mesh_digests[digest] = name
+                ctx.meshes.append({"name": name, **arrays})
     ctx.mesh_names[cache_key] = name
     return name

@@ -369,3 +369,267 @@ def errors(out: Path) -> dict[str, Any]:
     res["texture"] = render(scene)[0]
     bpy.data.objects.remove(broken)
     return res
+
+
+# -- checks: export ---------------------------------------------------------------------
+
+
+def _export() -> Any:
+    from blender_addon.export import export_scene
+
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    return export_scene(depsgraph, bpy.context.scene.covray)
+
+
+def _cube_mesh(name: str, mat: Any = None) -> Any:
+    verts = [(x, y, z) for z in (-0.5, 0.5) for y in (-0.5, 0.5) for x in (-0.5, 0.5)]
+    faces = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+    ob = make_mesh(name, verts, faces, mat=mat, link=False)
+    return ob
+
+
+def instancing(out: Path) -> dict[str, Any]:
+    scene = bpy.context.scene
+    covray_setup(scene, (16, 16), 1)
+    camera((0, -10, 3), (0, 0, 0), 40.0)
+    src_col = bpy.data.collections.new("Src")  # not linked to the scene: only instanced
+    a = _cube_mesh("A")
+    src_col.objects.link(a)
+    for k in range(3):  # collection instances
+        e = bpy.data.objects.new(f"Empty{k}", None)
+        e.instance_type = "COLLECTION"
+        e.instance_collection = src_col
+        e.location = (2.0 * k, 0.0, 0.0)
+        scene.collection.objects.link(e)
+    b = bpy.data.objects.new("B", a.data)  # a linked duplicate
+    b.location = (0.0, 3.0, 0.0)
+    b.rotation_euler = (0.3, 0.2, 0.1)
+    b.scale = (1.0, 2.0, 0.5)
+    scene.collection.objects.link(b)
+    # Geometry Nodes: 4 instances of A on the points of a line.
+    holder = make_mesh("Scatter", [(0, 0, 0)], [], link=True)
+    mod = holder.modifiers.new("GN", "NODES")
+    tree = bpy.data.node_groups.new("Scatter", "GeometryNodeTree")
+    tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    line = tree.nodes.new("GeometryNodeMeshLine")
+    line.inputs["Count"].default_value = 4
+    line.inputs["Offset"].default_value = (0.0, 0.0, 1.5)
+    info = tree.nodes.new("GeometryNodeObjectInfo")
+    info.inputs["Object"].default_value = a
+    iop = tree.nodes.new("GeometryNodeInstanceOnPoints")
+    gout = tree.nodes.new("NodeGroupOutput")
+    tree.links.new(line.outputs["Mesh"], iop.inputs["Points"])
+    tree.links.new(info.outputs["Geometry"], iop.inputs["Instance"])
+    tree.links.new(iop.outputs["Instances"], gout.inputs[0])
+    mod.node_group = tree
+    holder.location = (-3.0, 0.0, 0.0)
+    r = _export()
+    desc = r.desc
+    return {
+        "instances": [
+            {"name": i["name"], "mesh": i["mesh"], "m": i["world_from_object"]} for i in desc["instances"]
+        ],
+        "meshes": [m["name"] for m in desc["meshes"]],
+        "b_matrix": [v for row in b.matrix_world for v in row],
+        "report": r.report.summary(),
+    }
+
+
+def uv_orientation(out: Path) -> dict[str, Any]:
+    """A 2x2 texture (red top-left, green top-right, blue bottom-left, white bottom-right) on a
+    plane that fills a camera looking down at it (+Y up in the image)."""
+    scene = bpy.context.scene
+    covray_setup(scene, (32, 32), 4)
+    scene.covray.max_bounces = 0
+    mat, nt, out_node = new_material("Orient")
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    rows = [[[1, 0, 0], [0, 1, 0]], [[0, 0, 1], [1, 1, 1]]]
+    tex.image = image_from_rows("orient", rows, float_buffer=True)
+    tex.interpolation = "Closest"
+    em = nt.nodes.new("ShaderNodeEmission")
+    nt.links.new(tex.outputs["Color"], em.inputs["Color"])
+    nt.links.new(em.outputs[0], out_node.inputs["Surface"])
+    plane = quad("Plane", 2.0, mat)
+    d = 4.0
+    cam = camera((0, 0, d), (0, 0, 0), math.degrees(2 * math.atan(1.0 / d)))
+    cam.rotation_mode = "XYZ"
+    cam.rotation_euler = (0, 0, 0)  # looks down -Z with +Y up
+    exp = _export()
+    mesh = exp.desc["meshes"][0]
+    output(scene, out / "orient.exr", multilayer=False)
+    errors, _ = render(scene)
+    me = plane.data
+    uv = np.empty(len(me.loops) * 2, np.float32)
+    me.uv_layers.active.uv.foreach_get("vector", uv)
+    return {
+        "errors": errors,
+        "path": str(out / "orient.exr"),
+        "blender_uvs": sorted(map(tuple, uv.reshape(-1, 2).round(4).tolist())),
+        "exported_uvs": sorted(map(tuple, np.asarray(mesh["uvs"]).reshape(-1, 2).round(4).tolist())),
+        "texels_top_row": np.asarray(exp.desc["textures"][0]["source"]["inline"]["data"])[0].tolist(),
+    }
+
+
+def _normal_map_material(name: str) -> Any:
+    mat, nt, out = new_material(name)
+    p = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = image_from_rows(f"{name}_n", np.full((4, 4, 3), (0.5, 0.5, 1.0)), colorspace="Non-Color")
+    nm = nt.nodes.new("ShaderNodeNormalMap")
+    nt.links.new(tex.outputs["Color"], nm.inputs["Color"])
+    nt.links.new(nm.outputs["Normal"], p.inputs["Normal"])
+    nt.links.new(p.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def tangent_frame(out: Path) -> dict[str, Any]:
+    """Tangents of a normal-mapped plane with plain, mirrored (u -> 1-u) and rotated uvs."""
+    scene = bpy.context.scene
+    covray_setup(scene, (8, 8), 1)
+    camera((0, -6, 3), (0, 0, 0), 40.0)
+    mat = _normal_map_material("NM")
+    h = 1.0
+    verts = [(-h, -h, 0), (h, -h, 0), (h, h, 0), (-h, h, 0)]
+    base = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    variants = {
+        "plain": base,
+        "mirrored": [(1 - u, v) for u, v in base],
+        "rotated": [(v, 1 - u) for u, v in base],  # u grows along -y... see pytest side
+    }
+    for k, (name, uvs) in enumerate(variants.items()):
+        ob = make_mesh(name, verts, [(0, 1, 2, 3)], uvs, mat)
+        ob.location = (3.0 * k, 0, 0)
+    plain_no_nm = make_mesh("no_normal_map", verts, [(0, 1, 2, 3)], base, metal_material())
+    plain_no_nm.location = (0, 4, 0)
+    exp = _export()
+    meshes = {m["name"]: m for m in exp.desc["meshes"]}
+    res: dict[str, Any] = {"report": exp.report.summary()}
+    for inst in exp.desc["instances"]:
+        m = meshes[inst["mesh"]]
+        res[inst["name"]] = {
+            "positions": np.asarray(m["positions"]).reshape(-1, 3).tolist(),
+            "uvs": np.asarray(m["uvs"]).reshape(-1, 2).tolist(),
+            "normals": None if m.get("normals") is None else np.asarray(m["normals"]).reshape(-1, 3).tolist(),
+            "tangents": None
+            if m.get("tangents") is None
+            else np.asarray(m["tangents"]).reshape(-1, 4).tolist(),
+        }
+    return res
+
+
+def color_spaces(out: Path) -> dict[str, Any]:
+    scene = bpy.context.scene
+    covray_setup(scene, (8, 8), 1)
+    camera((0, -6, 3), (0, 0, 0), 40.0)
+    grad = np.linspace(0.0, 1.0, 4)[:, None, None] * np.ones((4, 2, 3))  # rows grow downwards
+    kinds = {
+        "byte_srgb": {"float_buffer": False, "colorspace": None},
+        "byte_noncolor": {"float_buffer": False, "colorspace": "Non-Color"},
+        "byte_linear": {"float_buffer": False, "colorspace": "Linear Rec.709"},
+        "float": {"float_buffer": True, "colorspace": None},
+    }
+    for k, (name, kw) in enumerate(kinds.items()):
+        mat, nt, o = new_material(name)
+        tex = nt.nodes.new("ShaderNodeTexImage")
+        tex.image = image_from_rows(name, grad, **kw)
+        d = nt.nodes.new("ShaderNodeBsdfDiffuse")
+        nt.links.new(tex.outputs["Color"], d.inputs["Color"])
+        nt.links.new(d.outputs[0], o.inputs["Surface"])
+        quad(f"q_{name}", 1.0, mat).location = (1.5 * k, 0, 0)
+    exp = _export()
+    res = {}
+    for t in exp.desc["textures"]:
+        data = np.asarray(t["source"]["inline"]["data"])
+        res[t["name"]] = {
+            "color_space": t["color_space"],
+            "filter": t["filter"],
+            "first_column": data[:, 0, 0].tolist(),
+            "channels": t["source"]["inline"]["channels"],
+        }
+    return res
+
+
+def unsupported_report(out: Path) -> dict[str, Any]:
+    scene = demo_scene(res=(24, 18), spp=4)
+    mat, nt, o = new_material("Fancy")
+    p = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    p.inputs["Base Color"].default_value = (0.2, 0.6, 0.3, 1.0)
+    p.inputs["Sheen Weight"].default_value = 0.5
+    p.inputs["Coat Weight"].default_value = 0.3
+    wave = nt.nodes.new("ShaderNodeTexWave")
+    nt.links.new(wave.outputs["Color"], p.inputs["Base Color"])
+    bump = nt.nodes.new("ShaderNodeBump")
+    nt.links.new(bump.outputs["Normal"], p.inputs["Normal"])
+    disp = nt.nodes.new("ShaderNodeDisplacement")
+    nt.links.new(disp.outputs[0], o.inputs["Displacement"])
+    nt.links.new(p.outputs[0], o.inputs["Surface"])
+    toon_mat, tnt, to = new_material("Toony")
+    toon = tnt.nodes.new("ShaderNodeBsdfToon")
+    tnt.links.new(toon.outputs[0], to.inputs["Surface"])
+    nm = _normal_map_material("Bumpy")
+    quad("FancyQuad", 1.0, mat, z=0.02).location = (-1.5, 0, 0)
+    quad("ToonQuad", 1.0, toon_mat, z=0.02).location = (1.5, 0, 0)
+    quad("NormalMapQuad", 1.0, nm, z=0.02).location = (0, -1.5, 0)
+    exp = _export()
+    mats = {m["name"]: m for m in exp.desc["materials"]}
+    output(scene, out / "unsupported.exr", multilayer=False)
+    errors, _ = render(scene)
+    return {
+        "summary": exp.report.summary(),
+        "fancy": mats["Fancy"],
+        "toony": mats["Toony"],
+        "engine_reports": list(covray_engine.last_reports),
+        "errors": errors,
+    }
+
+
+def lights_and_camera(out: Path) -> dict[str, Any]:
+    scene = bpy.context.scene
+    covray_setup(scene, (40, 30), 1)
+    cam = camera((0, -6, 3), (0, 0, 0), 50.0, fit="AUTO")
+    cam.data.shift_x, cam.data.shift_y = 0.1, -0.05
+    cam.data.dof.use_dof = True
+    cam.data.dof.focus_distance = 5.0
+    cam.data.dof.aperture_fstop = 2.0
+    cam.data.lens_unit = "MILLIMETERS"
+    cam.data.lens = 35.0
+    area_light((0, 0, 3), 0.5, 100.0, size_y=0.25)
+    pl = bpy.data.lights.new("P", "POINT")
+    pl.energy, pl.shadow_soft_size, pl.color = 100.0, 0.0, (1.0, 0.5, 0.25)
+    po = bpy.data.objects.new("P", pl)
+    po.location = (1, 2, 3)
+    scene.collection.objects.link(po)
+    sun = bpy.data.lights.new("S", "SUN")
+    sun.energy, sun.angle = 3.0, 0.0
+    so = bpy.data.objects.new("S", sun)
+    so.rotation_euler = (0.5, 0, 0)
+    scene.collection.objects.link(so)
+    sp = bpy.data.lights.new("Sp", "SPOT")
+    sp.energy, sp.shadow_soft_size, sp.spot_size, sp.spot_blend = 50.0, 0.0, math.radians(60), 0.2
+    spo = bpy.data.objects.new("Sp", sp)
+    spo.location = (0, 0, 4)
+    scene.collection.objects.link(spo)
+    world_color((0.1, 0.2, 0.3), 2.0)
+    scene.render.use_border = True
+    scene.render.border_min_x, scene.render.border_max_x = 0.25, 0.75
+    scene.render.border_min_y, scene.render.border_max_y = 0.0, 0.5
+    scene.render.use_crop_to_border = True
+    exp = _export()
+    d = exp.desc
+    area_mat = next(m for m in d["materials"] if m["name"].startswith("light:"))
+    area_mesh = next(m for m in d["meshes"] if m["name"].startswith("light:"))
+    output(scene, out / "crop.exr", multilayer=False)
+    errors, _ = render(scene)
+    return {
+        "camera": d["camera"],
+        "film": d["film"],
+        "lights": d["lights"],
+        "world": d["world"],
+        "area_material": area_mat,
+        "area_positions": np.asarray(area_mesh["positions"]).tolist(),
+        "area_indices": np.asarray(area_mesh["indices"]).tolist(),
+        "cam_matrix": [v for row in cam.matrix_world for v in row],
+        "sun_matrix": [v for row in so.matrix_world for v in row],
+        "errors": errors,
+        "crop_path": str(out / "crop.exr"),
+    }
