@@ -633,3 +633,86 @@ def lights_and_camera(out: Path) -> dict[str, Any]:
         "errors": errors,
         "crop_path": str(out / "crop.exr"),
     }
+
+
+# -- checks: against Cycles ---------------------------------------------------------------
+
+
+def _diffuse(grey: float) -> Any:
+    mat, nt, out = new_material("Grey")
+    d = nt.nodes.new("ShaderNodeBsdfDiffuse")
+    d.inputs["Color"].default_value = (grey, grey, grey, 1.0)
+    nt.links.new(d.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def _cycles_settings(scene: Any, bounces: int) -> None:
+    """Cycles set up to be unbiased and comparable (see /work/shared/peers: the defaults blur
+    glossy paths, clamp indirect light and use a wider filter)."""
+    c = scene.cycles
+    c.device = "CPU"
+    c.use_adaptive_sampling = False
+    c.use_denoising = False
+    c.max_bounces = c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = bounces
+    c.volume_bounces = 0
+    c.caustics_reflective = c.caustics_refractive = True
+    c.blur_glossy = 0.0
+    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+    c.light_sampling_threshold = 0.0
+    c.pixel_filter_type = "BOX"
+    c.filter_width = 1.0
+    c.use_animated_seed = False
+    scene.render.threads_mode = "FIXED"
+    scene.render.threads = 2
+
+
+def cycles_compare(
+    out: Path,
+    spp: int = 256,
+    res: tuple[int, int] = (48, 36),
+    bounces: int = 4,
+    light: float = 400.0,
+    world: float = 1.0,
+    textured: bool = True,
+    sphere: bool = True,
+    light_tilt_deg: float = 25.0,
+    light_size: float = 0.5,
+) -> dict[str, Any]:
+    """The same small scene rendered by Cycles and covray, two seeds each (for the noise)."""
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = res
+    scene.render.resolution_percentage = 100
+    scene.render.film_transparent = False
+    floor_mat = textured_plane_material(checks=8, interpolation="Closest") if textured else _diffuse(0.8)
+    floor = quad("Floor", 8.0, floor_mat)
+    floor.data.uv_layers.active.uv.foreach_set(
+        "vector", (np.array([(0, 0), (1, 0), (1, 1), (0, 1)], np.float32) * 2.0).ravel()
+    )  # two texture repeats over the floor
+    if sphere:
+        uv_sphere("Ball", 0.9, (0.3, 0.4, 0.9), metal_material(roughness=0.35))
+    area_light(
+        (-1.0, -2.5, 4.5), light_size, light, rot=(math.radians(light_tilt_deg), 0, 0)
+    )  # above the view
+    world_color((0.25, 0.3, 0.4), world)
+    camera((0, -6.0, 2.2), (0, 0.5, 0.5), 40.0)
+    _cycles_settings(scene, bounces)
+    s = scene.covray
+    s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, bounces, "BOX", 1.0
+    s.filter_textures = False  # Cycles samples textures bilinearly, unfiltered
+    s.threads = 2
+    files: dict[str, list[str]] = {"cycles": [], "covray": []}
+    seconds: dict[str, float] = {}
+    for engine in ("CYCLES", "COVRAY"):
+        scene.render.engine = engine
+        t = time.perf_counter()
+        for seed in (0, 1):
+            scene.cycles.samples, scene.cycles.seed = spp, seed
+            s.seed = seed
+            path = out / f"{engine.lower()}_{seed}.exr"
+            output(scene, path, multilayer=False)
+            errors, _ = render(scene)
+            if errors:
+                return {"errors": errors}
+            files[engine.lower()].append(str(path))
+        seconds[engine.lower()] = time.perf_counter() - t
+    return {"errors": [], "files": files, "seconds": seconds, "reports": list(covray_engine.last_reports)}
