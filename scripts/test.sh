@@ -27,3 +27,13 @@ cargo test --workspace --release
 step "python package (pip install . builds the abi3 wheel with maturin) and its tests"
 .venv/bin/python -m pip install -q --disable-pip-version-check .
 .venv/bin/python -m pytest -q tests/python
+
+step "Blender extension (.venv-blender: bpy 5.0.1 pins numpy<2, which needs OpenImageIO 3.0.x) and its tests"
+if [ ! -x .venv-blender/bin/python ]; then
+  python3 -m venv .venv-blender
+fi
+.venv-blender/bin/python -m pip install -q --disable-pip-version-check "bpy==5.0.1" "openimageio>=3.0,<3.1" "numpy<2" pytest
+rm -rf target/blender-wheel  # the wheel of the step above (cargo's cache makes this a repackaging)
+.venv/bin/python -m pip wheel -q --disable-pip-version-check --no-deps -w target/blender-wheel .
+.venv-blender/bin/python -m pip install -q --disable-pip-version-check --force-reinstall --no-deps target/blender-wheel/covray-*.whl
+.venv-blender/bin/python -m pytest -q tests/blender
