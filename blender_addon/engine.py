@@ -86,6 +86,10 @@ class CovrayRenderEngine(bpy.types.RenderEngine):
         except ExportError as e:
             self._report("ERROR", f"covray: {e}")
             return
+        if scene.render.film_transparent:
+            exported.report.warn(
+                "Film > Transparent", "the world stays in Combined's colour (alpha is the hit fraction)"
+            )
         for line in exported.report.summary():
             self._report("WARNING", f"covray: {line}")
         self._stats("covray | Building scene")
