@@ -5,7 +5,7 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, Po
 
 INTEGRATORS = (
     ("auto", "Auto", "Pick the cheapest integrator the scene needs"),
-    ("pt", "Path Tracing", "Unidirectional path tracing with next-event estimation (unfiltered)"),
+    ("pt", "Path Tracing", "Unidirectional path tracing; textures filtered with ray differentials"),
     ("cpt", "Covariance Path Tracing", "Path tracing with footprint-filtered textures"),
     ("bdpt", "Bidirectional", "Bidirectional path tracing (unfiltered)"),
     ("cbdpt", "Covariance Bidirectional", "Bidirectional path tracing with filtered textures"),
@@ -23,7 +23,7 @@ class CovraySceneSettings(bpy.types.PropertyGroup):
     integrator: EnumProperty(
         name="Integrator",
         items=INTEGRATORS,
-        default="pt",
+        default="auto",
         description="Light transport algorithm, passed to the core as the scene's integrator type",
     )
     samples: IntProperty(name="Samples", default=64, min=1, soft_max=4096, description="Samples per pixel")

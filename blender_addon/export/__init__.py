@@ -38,6 +38,7 @@ def _integrator(settings: Any) -> dict[str, Any]:
         "type": settings.integrator,
         "max_depth": int(settings.max_bounces) + 2,  # Cycles' bounces N = covray depth N + 2
         "clamp": float(settings.clamp),
+        "filter_textures": bool(settings.filter_textures),
     }
 
 

@@ -248,7 +248,7 @@ def _can_select(name: str) -> bool:
     return scene.render.engine == name
 
 
-def render_passes(out: Path, integrator: str = "pt") -> dict[str, Any]:
+def render_passes(out: Path, integrator: str = "cpt") -> dict[str, Any]:
     scene = demo_scene(spp=16)
     scene.covray.integrator = integrator
     vl = scene.view_layers[0]

@@ -72,10 +72,27 @@ def test_multilayer_exr_passes(run_blender):
     assert albedo.min() >= 0.0
     assert albedo.max() <= 1.0 + 1e-5
     assert albedo[-1].mean() > 0.1  # the textured floor
-    # pt writes no footprints: the passes exist, are zero, and the user is told.
-    for name in FOOTPRINT:
-        assert np.all(ch[f"{lay}.{name}.{'X'}"] == 0.0)
-        assert any(name in m for kind, m in r["reports"] if kind == "WARNING"), r["reports"]
+    # cpt's footprints: on the textured floor (bottom rows) the first-hit footprint is a
+    # positive ellipse (major >= minor), and most paths filtered at least one lookup there.
+    major, minor = ch[f"{lay}.footprint0.X"], ch[f"{lay}.footprint0.Y"]
+    floor = hit & (np.arange(hit.shape[0])[:, None] >= hit.shape[0] - 6)
+    assert np.all(major[floor] > 0.0), "no first-hit footprint on the floor"
+    assert np.all(minor[floor] <= major[floor] * (1 + 1e-5) + 1e-9)
+    # One pixel at 2.5..60 units with a ~40 degree field of view on 48 pixels spans about
+    # 0.04..1 unit; the 1-sigma footprint is of that order (grazing stretches the major axis).
+    assert 1e-3 < float(np.median(minor[floor])) < 1.0
+    # The texel footprint grows towards the horizon: far floor rows read coarser mip levels
+    # than the near ones.
+    lod0 = ch[f"{lay}.footprint_texels.X"]
+    on_floor = hit & (n[..., 2] > 0.999)
+    rows = [int(i) for i in np.flatnonzero(on_floor.sum(axis=1) >= 4)]
+    far, near = rows[0], rows[-1]
+    assert np.median(lod0[far][on_floor[far]]) > np.median(lod0[near][on_floor[near]]) + 1.0
+    # The 8-texel checker is coarser than the first-hit footprint at this resolution, so
+    # lookups are filtered only after bounces (wide indirect footprints): a small positive mean.
+    depth_f = ch[f"{lay}.filtered_depth.X"]
+    assert depth_f.min() >= 0.0
+    assert 0.0 < float(depth_f[hit].mean()) < 2.0
     outputs = r["node_outputs"]
     for name in ("Image", "Depth", "Normal", "Denoising Albedo", "footprint0", "filtered_depth"):
         assert name in outputs, outputs

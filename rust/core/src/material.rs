@@ -284,10 +284,4 @@ impl Material {
         }
         out
     }
-
-    /// True when some lookup of this material can change with the footprint, i.e. when
-    /// prefiltering has anything to do here (DESIGN.md §6).
-    pub fn is_filterable(&self) -> bool {
-        !self.textures().is_empty()
-    }
 }

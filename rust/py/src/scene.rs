@@ -60,7 +60,8 @@ impl Scene {
         self.inner.warnings.clone()
     }
 
-    /// Build statistics: triangles, instances, lights, textures, build time.
+    /// Build statistics: triangles, instances, lights, textures, build time, and the
+    /// integrator that will run with the reason it was chosen.
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = &self.inner.stats;
@@ -73,6 +74,9 @@ impl Scene {
         d.set_item("area_lights", s.area_lights)?;
         d.set_item("lights", self.inner.lights.len())?;
         d.set_item("build_seconds", s.build_seconds)?;
+        d.set_item("filterable_materials", s.filterable_materials)?;
+        d.set_item("integrator", self.inner.plan.kind.name())?;
+        d.set_item("integrator_reason", self.inner.plan.reason.as_str())?;
         Ok(d)
     }
 

@@ -26,7 +26,8 @@ pub enum FootprintSource {
 struct MaterialTexels {
     /// Texels per uv unit of the main texture (0 when untextured).
     main: [f32; 2],
-    /// The largest texel density over all the material's textures.
+    /// The largest texel density over the material's textures whose lookups use the
+    /// footprint (0 when none does).
     max: [f32; 2],
 }
 
@@ -41,6 +42,8 @@ pub struct Plan {
     pub filter: bool,
     /// Why, in words, for the log and the statistics.
     pub reason: String,
+    /// Materials that read a texture whose lookups use the footprint.
+    pub filterable_materials: usize,
     texels: Vec<MaterialTexels>,
 }
 
@@ -69,16 +72,20 @@ impl Plan {
                 let ts = m.textures();
                 let mut t = MaterialTexels::default();
                 for (k, &i) in ts.iter().enumerate() {
-                    let d = textures[i as usize].texels_per_uv();
+                    let tex = &textures[i as usize];
+                    let d = tex.texels_per_uv();
                     if k == 0 {
                         t.main = d;
                     }
-                    t.max = [t.max[0].max(d[0]), t.max[1].max(d[1])];
+                    if tex.uses_footprint() {
+                        t.max = [t.max[0].max(d[0]), t.max[1].max(d[1])];
+                    }
                 }
                 t
             })
             .collect();
-        let n_filterable = materials.iter().filter(|m| m.is_filterable()).count();
+        // Filterable: the material reads a texture whose lookups use the footprint.
+        let n_filterable = texels.iter().filter(|t| t.max != [0.0, 0.0]).count();
         let any = n_filterable > 0;
         let (kind, source, reason) = match desc.kind {
             IntegratorKind::Pt if any && desc.filter_textures => (
@@ -113,7 +120,7 @@ impl Plan {
             ),
         };
         let filter = desc.filter_textures && source != FootprintSource::None;
-        Plan { kind, source, filter, reason, texels }
+        Plan { kind, source, filter, reason, filterable_materials: n_filterable, texels }
     }
 
     /// The lookup context at `hit` for footprint `vf` (none: a point lookup), and what the

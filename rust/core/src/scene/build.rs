@@ -263,8 +263,8 @@ impl Scene {
         if lights.is_empty() {
             warnings.push("the scene has no lights: it renders black".into());
         }
-        stats.filterable_materials = materials.iter().filter(|m| m.is_filterable()).count();
         let plan = crate::integrator::Plan::new(&desc.integrator, &materials, &textures);
+        stats.filterable_materials = plan.filterable_materials;
         stats.build_seconds = t0.elapsed().as_secs_f64();
         Ok(Scene {
             plan,

@@ -96,6 +96,15 @@ impl Texture {
 }
 
 impl Texture {
+    /// True when lookups read the footprint (trilinear, EWA, the filtered checker); nearest
+    /// and bilinear lookups ignore it.
+    pub fn uses_footprint(&self) -> bool {
+        match self {
+            Texture::Image(t) => t.mip.is_some(),
+            Texture::Checker { .. } => true,
+        }
+    }
+
     /// Texels (or checker squares) per uv unit along u and v, for reporting footprints in
     /// texels (the `footprint_texels` pass).
     pub fn texels_per_uv(&self) -> [f32; 2] {
