@@ -4,12 +4,15 @@
 use crate::errors::{guarded, internal_error, output_error, run_caught};
 use crate::scene::c_order_vec;
 use covray_core::film::Layer;
-use covray_core::output::{write_exr, write_png_preview};
+use covray_core::output::{
+    DEFAULT_LAYER, ExrLayer, ExrOptions, MAX_CHANNELS, check_exr_layers, default_channels, write_exr,
+    write_exr_layers, write_png_preview,
+};
 use covray_core::render::RenderStats;
 use numpy::ndarray::Array3;
 use numpy::prelude::*;
 use numpy::{PyArray3, PyArrayDyn};
-use pyo3::exceptions::{PyKeyError, PyValueError};
+use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use std::path::PathBuf;
@@ -177,4 +180,135 @@ impl RenderResult {
             if self.stats.cancelled { ", cancelled" } else { "" }
         )
     }
+}
+
+/// The Python type name of `o`, for messages.
+fn py_type_name(o: &Bound<'_, PyAny>) -> String {
+    o.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into())
+}
+
+/// An image given to [`write_exr_images`]: its name, channel names and interleaved values.
+struct OwnedImage {
+    name: String,
+    channels: Vec<String>,
+    data: Vec<f32>,
+}
+
+/// Writes named images to one multi-layer OpenEXR file.
+///
+/// `images` maps a layer name to an array of shape `(height, width)` or `(height, width, C)`
+/// with C ≤ 4, row 0 at the top (any real dtype; stored as float32). Channel names come from
+/// `channels[name]`, else from the pass (`beauty` R G B A, `normal` X Y Z, `footprint0` major
+/// minor angle, …; docs/aovs.md), else `X`, `X Y`, `R G B`, `R G B A` by count. The layer
+/// named `default_layer` is written with bare channel names (`R G B A`), every other as
+/// `<layer>.<channel>`; `default_layer=None` prefixes them all. `metadata` (values turned into
+/// strings) goes into the header beside the per-layer colour space and units.
+#[pyfunction]
+#[pyo3(name = "write_exr", signature = (path, images, metadata = None, *, channels = None, default_layer = Some(DEFAULT_LAYER.to_string())))]
+pub fn write_exr_images(
+    py: Python<'_>,
+    path: PathBuf,
+    images: &Bound<'_, PyDict>,
+    metadata: Option<&Bound<'_, PyDict>>,
+    channels: Option<&Bound<'_, PyDict>>,
+    default_layer: Option<String>,
+) -> PyResult<()> {
+    guarded(|| {
+        if images.is_empty() {
+            return Err(PyValueError::new_err("write_exr: images is empty; give at least one layer"));
+        }
+        let np = py.import("numpy")?;
+        let float32 = np.getattr("float32")?;
+        let mut owned = Vec::with_capacity(images.len());
+        let mut size: Option<(usize, usize, String)> = None;
+        for (key, value) in images.iter() {
+            let name: String = key.extract().map_err(|_| {
+                PyTypeError::new_err(format!("image names are str, not {}", py_type_name(&key)))
+            })?;
+            let kw = PyDict::new(py);
+            kw.set_item("dtype", &float32)?;
+            let arr = np.getattr("asarray")?.call((&value,), Some(&kw)).map_err(|e| {
+                PyTypeError::new_err(format!("image {name}: not convertible to a float32 array: {e}"))
+            })?;
+            let arr = arr
+                .cast::<PyArrayDyn<f32>>()
+                .map_err(|e| PyTypeError::new_err(format!("image {name}: {e}")))?
+                .clone();
+            let shape = arr.shape().to_vec();
+            let (h, w, c) = match shape.as_slice() {
+                [h, w] => (*h, *w, 1),
+                [h, w, c] => (*h, *w, *c),
+                _ => {
+                    return Err(PyValueError::new_err(format!(
+                        "image {name} has shape {shape:?}; expected (height, width) or (height, width, channels)"
+                    )));
+                }
+            };
+            if c == 0 || c > MAX_CHANNELS {
+                return Err(PyValueError::new_err(format!(
+                    "image {name} has {c} channels; an EXR layer has 1 to {MAX_CHANNELS} (split it into several layers)"
+                )));
+            }
+            match &size {
+                Some((h0, w0, first)) if (*h0, *w0) != (h, w) => {
+                    return Err(PyValueError::new_err(format!(
+                        "image {name} is {w}x{h} but {first} is {w0}x{h0}; every layer of one file has the same size"
+                    )));
+                }
+                None => size = Some((h, w, name.clone())),
+                _ => {}
+            }
+            let names: Vec<String> = match channels.map(|d| d.get_item(&name)).transpose()?.flatten() {
+                Some(list) => list.extract().map_err(|_| {
+                    PyTypeError::new_err(format!("channels[{name:?}] must be a sequence of str"))
+                })?,
+                None => default_channels(&name, c)
+                    .ok_or_else(|| {
+                        PyValueError::new_err(format!(
+                            "image {name} has {c} channels, more than the pass has; name them with channels={{{name:?}: [...]}}"
+                        ))
+                    })?
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect(),
+            };
+            if names.len() != c {
+                return Err(PyValueError::new_err(format!(
+                    "image {name} has {c} channels but channels[{name:?}] names {}",
+                    names.len()
+                )));
+            }
+            let data = c_order_vec(&arr.readonly());
+            owned.push(OwnedImage { name, channels: names, data });
+        }
+        let mut meta = Vec::new();
+        if let Some(m) = metadata {
+            for (k, v) in m.iter() {
+                let k: String = k.extract().map_err(|_| {
+                    PyTypeError::new_err(format!("metadata keys are str, not {}", py_type_name(&k)))
+                })?;
+                meta.push((k, v.str()?.to_string()));
+            }
+        }
+        let (h, w) = size.map(|(h, w, _)| (h, w)).unwrap_or((0, 0));
+        let (w, h) = (
+            u32::try_from(w).map_err(|_| PyValueError::new_err("image too wide"))?,
+            u32::try_from(h).map_err(|_| PyValueError::new_err("image too tall"))?,
+        );
+        let layers: Vec<ExrLayer<'_>> = owned
+            .iter()
+            .map(|o| ExrLayer {
+                name: &o.name,
+                channels: o.channels.iter().map(String::as_str).collect(),
+                data: &o.data,
+            })
+            .collect();
+        let opts = ExrOptions { default_layer: default_layer.as_deref(), metadata: &meta };
+        check_exr_layers(w, h, &layers, &opts).map_err(PyValueError::new_err)?;
+        match py.detach(|| run_caught(|| write_exr_layers(&path, w, h, &layers, &opts))) {
+            Ok(Ok(())) => Ok(()),
+            Ok(Err(e)) => Err(output_error(py, &path, e.0)),
+            Err(panic) => Err(internal_error(&panic)),
+        }
+    })
 }

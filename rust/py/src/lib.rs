@@ -21,6 +21,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<session::RenderSession>()?;
     m.add_function(wrap_pyfunction!(scene::load_scene, m)?)?;
     m.add_function(wrap_pyfunction!(session::render, m)?)?;
+    m.add_function(wrap_pyfunction!(image::write_exr_images, m)?)?;
     m.add_function(wrap_pyfunction!(session::_test_panic, m)?)?;
     m.add("SceneError", py.get_type::<errors::SceneError>())?;
     m.add("FileError", py.get_type::<errors::FileError>())?;
