@@ -20,6 +20,10 @@ Building and rendering run without the GIL. :class:`RenderSession` renders in th
 (``poll()``, ``cancel()``, ``wait()``); :func:`render` is the blocking form, with an optional
 ``progress(fraction)`` callback called from the calling thread.
 
+:func:`write_exr` writes any dict of ``(H, W[, C])`` arrays as one multi-layer EXR (the layer
+names and header attributes of docs/aovs.md), e.g. a chosen subset of ``result.layers`` with the
+render settings as metadata.
+
 Errors: :class:`SceneError` (a ``ValueError``) lists every problem with its JSON pointer;
 :class:`FileError` (an ``OSError``) names the file; :class:`RenderError` means the renderer
 could not run with the options given; :class:`InternalError` is a bug (the core panicked).
@@ -36,6 +40,7 @@ from covray._native import (
     SceneError,
     load_scene,
     render,
+    write_exr,
 )
 
 __version__ = "0.1.0"
@@ -57,4 +62,5 @@ __all__ = [
     "__version__",
     "load_scene",
     "render",
+    "write_exr",
 ]

@@ -2,7 +2,7 @@
 # name, method and parameter here matches the compiled module.
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, TypeAlias, final
 
 import numpy as np
@@ -88,4 +88,12 @@ def render(
     seed: int | None = None,
     progress: Callable[[float], object] | None = None,
 ) -> RenderResult: ...
+def write_exr(
+    path: _Path,
+    images: dict[str, npt.ArrayLike],
+    metadata: dict[str, object] | None = None,
+    *,
+    channels: dict[str, Sequence[str]] | None = None,
+    default_layer: str | None = "beauty",
+) -> None: ...
 def _test_panic(kind: str) -> RenderSession | None: ...

@@ -1,0 +1,331 @@
+"""UsdLux lights as covray lights, emissive meshes and the world.
+
+Units follow the UsdLux spec ("Quantities and Units"): the emitted radiance is
+``intensity * 2^exposure * color * blackbody(colorTemperature)`` in nits, divided, when
+``normalize`` is on, by the light's world-space area (area lights) or by
+``pi sin^2(angle/2)`` (a distant light, whose intensity is then its illuminance in lux).
+
+- RectLight, DiskLight, CylinderLight and SphereLight (not treatAsPoint) are one-sided emissive
+  meshes: a rect or disk in the local XY plane emitting toward local -Z, a cylinder around local
+  X emitting outward (no caps), a sphere emitting outward. A RectLight's texture becomes the
+  emission texture.
+- SphereLight with treatAsPoint (or radius 0) is a point light of the sphere's radiant intensity
+  ``L pi r^2``; with a ShapingAPI cone it is a spot light.
+- DistantLight emits along its local -Z with irradiance ``L pi sin^2(angle/2)`` (``L`` when the
+  angle is 0, or when normalized); covray's distant light is a delta light.
+- DomeLight is the world: constant radiance, or a lat-long texture oriented as the spec says
+  (top pole +Y of the light's frame, image centre toward local +Z, longitude +pi/2 at +X).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from pxr import Sdf, UsdLux
+
+from covray.usd import _mesh
+from covray.usd._frame import StageFrame, decompose, row_major
+from covray.usd._material import CORE_FORMATS, _image_info, _read_with_oiio, blackbody_rgb
+from covray.usd._summary import Summary
+
+LIGHT_TYPES = frozenset(
+    {"RectLight", "DiskLight", "SphereLight", "DistantLight", "DomeLight", "DomeLight_1", "CylinderLight"}
+)
+_DISK_SEGMENTS = 64
+
+
+@dataclass
+class LightOutput:
+    """What the lights add to a SceneDesc."""
+
+    lights: list[dict[str, Any]] = field(default_factory=list)
+    meshes: list[dict[str, Any]] = field(default_factory=list)
+    materials: list[dict[str, Any]] = field(default_factory=list)
+    instances: list[dict[str, Any]] = field(default_factory=list)
+    textures: list[dict[str, Any]] = field(default_factory=list)
+    world: dict[str, Any] | None = None
+
+
+def _get(prim: Any, name: str, time: Any, default: Any) -> Any:
+    a = prim.GetAttribute(name)
+    if not a:
+        return default
+    v = a.Get(time)
+    return default if v is None else v
+
+
+def base_radiance(prim: Any, time: Any) -> np.ndarray:
+    """intensity * 2^exposure * color * colorTemperature, before normalisation."""
+    intensity = float(_get(prim, "inputs:intensity", time, 1.0))
+    exposure = float(_get(prim, "inputs:exposure", time, 0.0))
+    color = np.array(_get(prim, "inputs:color", time, (1.0, 1.0, 1.0)), dtype=np.float64)
+    if bool(_get(prim, "inputs:enableColorTemperature", time, False)):
+        color = color * np.array(blackbody_rgb(float(_get(prim, "inputs:colorTemperature", time, 6500.0))))
+    return intensity * 2.0**exposure * color
+
+
+def _emitter_material(name: str, radiance: np.ndarray, texture: str | None = None) -> dict[str, Any]:
+    emission: Any = [float(x) for x in radiance]
+    if texture is not None:
+        emission = {"texture": texture, "scale": [float(x) for x in radiance]}
+    return {
+        "name": name,
+        "bsdf": {"type": "diffuse", "reflectance": 0.0},
+        "emission": emission,
+        "emission_two_sided": False,
+    }
+
+
+def _area_scale(world: np.ndarray) -> tuple[float, float, float]:
+    _, _, s = decompose(world)
+    return float(s[0]), float(s[1]), float(s[2])
+
+
+def translate_light(
+    prim: Any, world: np.ndarray, frame: StageFrame, time: Any, summary: Summary, out: LightOutput
+) -> None:
+    """Adds the light at `prim` (stage world matrix `world`, column vectors) to `out`."""
+    t = str(prim.GetTypeName())
+    path = str(prim.GetPath())
+    L = base_radiance(prim, time)
+    normalize = bool(_get(prim, "inputs:normalize", time, False))
+    cw = frame.matrix(world)  # covray world-from-light, metres
+    if prim.GetRelationship("light:filters") and prim.GetRelationship("light:filters").GetTargets():
+        summary.unsupported("light filters (ignored)", path)
+    for api in ("ShadowAPI",):
+        if prim.HasAPI(getattr(UsdLux, api)) and not bool(_get(prim, "inputs:shadow:enable", time, True)):
+            summary.unsupported("lights with shadows disabled (shadows rendered)", path)
+    if prim.GetAttribute("inputs:shaping:ies:file") and _get(prim, "inputs:shaping:ies:file", time, None):
+        summary.unsupported("IES profiles (ignored)", path)
+    focus = float(_get(prim, "inputs:shaping:focus", time, 0.0))
+    if focus > 0:
+        summary.unsupported("shaping focus (ignored)", path)
+    cone = float(_get(prim, "inputs:shaping:cone:angle", time, 180.0))
+    if t in ("DomeLight", "DomeLight_1"):
+        _dome(prim, world, frame, time, summary, out, L, t)
+        return
+    if t == "DistantLight":
+        angle = float(_get(prim, "inputs:angle", time, 0.53))
+        th = min(max(math.radians(angle) / 2.0, 0.0), math.pi)
+        if th == 0.0:
+            e = L
+        else:
+            proj = math.pi * math.sin(th) ** 2 if th <= math.pi / 2 else math.pi * (2 - math.sin(th) ** 2)
+            e = L if normalize else L * proj
+            summary.unsupported(
+                "DistantLight angle (rendered as a delta light of the same irradiance)",
+                path,
+                f"{angle:g} deg",
+            )
+        d = cw[:3, :3] @ np.array([0.0, 0.0, -1.0])
+        out.lights.append({"type": "distant", "direction": _unit(d), "irradiance": [float(x) for x in e]})
+        return
+    sx, sy, sz = _area_scale(cw)
+    if t == "SphereLight":
+        r = float(_get(prim, "inputs:radius", time, 0.5))
+        point = bool(_get(prim, "treatAsPoint", time, False)) or r <= 0.0
+        rw = r * max(sx, sy, sz)
+        if point or cone < 180.0:
+            if not point:
+                summary.unsupported(
+                    "shaping cones on sphere lights with a radius (rendered as a spot light)", path
+                )
+            area = 4 * math.pi * rw * rw
+            L2 = L / area if normalize and area > 0 else L
+            intensity = L2 * math.pi * rw * rw if rw > 0 else L2
+            pos = [float(x) for x in cw[:3, 3]]
+            if cone < 180.0:
+                soft = min(max(float(_get(prim, "inputs:shaping:cone:softness", time, 0.0)), 0.0), 1.0)
+                axis = cw[:3, :3] @ np.array([0.0, 0.0, -1.0])
+                out.lights.append(
+                    {
+                        "type": "spot",
+                        "position": pos,
+                        "direction": _unit(axis),
+                        "intensity": [float(x) for x in intensity],
+                        "cone_angle_deg": 2.0 * cone,
+                        "cone_delta_deg": soft * cone,
+                    }
+                )
+            else:
+                out.lights.append(
+                    {"type": "point", "position": pos, "intensity": [float(x) for x in intensity]}
+                )
+            return
+        md, _ = _mesh._assemble([_mesh._sphere_part(r)], "Z"), None
+        area = _mesh_area(md, cw)
+        _emitter(path, md, cw, L / area if normalize else L, out)
+        return
+    if cone < 180.0:
+        summary.unsupported("shaping cones on area lights (ignored)", path)
+    if t == "RectLight":
+        w = float(_get(prim, "inputs:width", time, 1.0))
+        h = float(_get(prim, "inputs:height", time, 1.0))
+        p = np.array(
+            [[-w / 2, -h / 2, 0], [w / 2, -h / 2, 0], [w / 2, h / 2, 0], [-w / 2, h / 2, 0]], dtype=np.float32
+        )
+        # Front face toward -Z: clockwise seen from +Z.
+        idx = np.array([[0, 2, 1], [0, 3, 2]], dtype=np.uint32)
+        uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=np.float32)
+        md = _mesh.MeshData(p, idx, np.tile([0.0, 0.0, -1.0], (4, 1)).astype(np.float32), uv)
+        tex = _light_texture(prim, time, summary, out)
+        area = _mesh_area(md, cw)
+        _emitter(path, md, cw, L / area if normalize else L, out, tex)
+        return
+    if t == "DiskLight":
+        r = float(_get(prim, "inputs:radius", time, 0.5))
+        n = _DISK_SEGMENTS
+        # Polygon radius chosen so the polygon's area is the disk's.
+        rp = r * math.sqrt(2 * math.pi / (n * math.sin(2 * math.pi / n)))
+        ang = np.arange(n) * 2 * math.pi / n
+        ring = np.stack([rp * np.cos(ang), rp * np.sin(ang), np.zeros(n)], axis=1)
+        p = np.concatenate([[[0.0, 0.0, 0.0]], ring]).astype(np.float32)
+        k = np.arange(n)
+        idx = np.stack([np.zeros(n, dtype=np.int64), (k + 1) % n + 1, k + 1], axis=1).astype(np.uint32)
+        md = _mesh.MeshData(p, idx, np.tile([0.0, 0.0, -1.0], (n + 1, 1)).astype(np.float32))
+        area = _mesh_area(md, cw)
+        _emitter(path, md, cw, L / area if normalize else L, out)
+        return
+    if t == "CylinderLight":
+        r = float(_get(prim, "inputs:radius", time, 0.5))
+        length = float(_get(prim, "inputs:length", time, 1.0))
+        md = _mesh._assemble([_mesh._tube_part(r, r, -length / 2, length / 2)], "X")
+        area = _mesh_area(md, cw)
+        _emitter(path, md, cw, L / area if normalize else L, out)
+        return
+    summary.unsupported("light types covray does not know (ignored)", path, t)
+
+
+def _unit(v: np.ndarray) -> list[float]:
+    n = float(np.linalg.norm(v))
+    return [float(x) / n for x in v] if n > 0 else [0.0, 0.0, -1.0]
+
+
+def _mesh_area(md: _mesh.MeshData, cw: np.ndarray) -> float:
+    p = md.positions.astype(np.float64) @ cw[:3, :3].T
+    t = md.indices.astype(np.int64)
+    return float(
+        0.5 * np.linalg.norm(np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]]), axis=1).sum()
+    )
+
+
+def _emitter(
+    path: str, md: _mesh.MeshData, cw: np.ndarray, L: np.ndarray, out: LightOutput, texture: str | None = None
+) -> None:
+    name = f"{path}#light"
+    out.meshes.append(md.desc(name))
+    out.materials.append(_emitter_material(name, L, texture))
+    out.instances.append(
+        {"name": path, "mesh": name, "materials": [name], "world_from_object": row_major(cw)}
+    )
+
+
+def _light_texture(prim: Any, time: Any, summary: Summary, out: LightOutput) -> str | None:
+    asset = _get(prim, "inputs:texture:file", time, None)
+    if asset is None or not str(getattr(asset, "path", "")):
+        return None
+    path = str(asset.resolvedPath or "")
+    if not path:
+        summary.missing("missing textures (light rendered untextured)", prim.GetPath(), str(asset.path))
+        return None
+    name = f"{prim.GetPath()}#texture"
+    info = _image_info(path)
+    if info.get("error"):
+        summary.missing("unreadable textures (light rendered untextured)", prim.GetPath(), info["error"])
+        return None
+    out.textures.append(_image_texture(name, path, info, summary, prim.GetPath()))
+    return name
+
+
+def _image_texture(
+    name: str, path: str, info: dict[str, Any], summary: Summary, owner: Any
+) -> dict[str, Any]:
+    from pathlib import Path
+
+    cs = "linear" if info.get("float") else "srgb"
+    if Path(path).suffix.lower() in CORE_FORMATS:
+        source: Any = {"path": path}
+    else:
+        data = _read_with_oiio(path)
+        if data is None:
+            summary.missing("textures in formats only OpenImageIO reads, without OpenImageIO", owner, path)
+            data = np.zeros((1, 1, 3), np.float32)
+        source = {
+            "inline": {
+                "width": data.shape[1],
+                "height": data.shape[0],
+                "channels": data.shape[2],
+                "data": data,
+            }
+        }
+    return {
+        "type": "image",
+        "name": name,
+        "source": source,
+        "color_space": cs,
+        "filter": "bilinear",
+        "wrap": "repeat",
+    }
+
+
+# Maps a direction in the dome's frame (USD: +Y pole, image centre at +Z, +X at longitude pi/2)
+# to covray's environment frame (+Z pole, image centre at +X, u growing toward -Y).
+_USD_DOME_TO_COVRAY_ENV = np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]], dtype=np.float64)
+
+
+def _dome(
+    prim: Any,
+    world: np.ndarray,
+    frame: StageFrame,
+    time: Any,
+    summary: Summary,
+    out: LightOutput,
+    L: np.ndarray,
+    t: str,
+) -> None:
+    path = prim.GetPath()
+    if out.world is not None:
+        summary.unsupported("more than one DomeLight (the first used)", path)
+        return
+    asset = _get(prim, "inputs:texture:file", time, None)
+    if asset is None or not str(getattr(asset, "path", "")):
+        out.world = {"type": "constant", "radiance": [float(x) for x in L]}
+        return
+    file = str(asset.resolvedPath or "")
+    info = _image_info(file) if file else {"error": "not found"}
+    if not file or info.get("error"):
+        summary.missing("missing textures (dome rendered as its colour)", path, str(asset.path))
+        out.world = {"type": "constant", "radiance": [float(x) for x in L]}
+        return
+    fmt = str(_get(prim, "inputs:texture:format", time, "automatic"))
+    if fmt not in ("automatic", "latlong"):
+        summary.unsupported("dome texture formats other than latlong (read as latlong)", path, fmt)
+    if max(L) - min(L) > 1e-6 * max(max(L), 1e-30):
+        summary.unsupported("tinted textured domes (the tint's mean used)", path)
+    # Rotation: world (covray) direction -> dome frame -> covray env frame must be a turn about Z.
+    _, r, _ = decompose(frame.rotation @ world)
+    pole = np.eye(3)
+    if t == "DomeLight_1":
+        axis = str(_get(prim, "poleAxis", time, "scene"))
+        if axis == "Z" or (axis == "scene" and frame.up_axis == "Z"):
+            pole = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=np.float64)  # +90 deg about X
+    m = _USD_DOME_TO_COVRAY_ENV @ (r @ pole).T
+    if abs(m[2, 2] - 1.0) > 1e-4:
+        summary.unsupported("dome orientations whose pole is not covray's +Z (the turn about Z kept)", path)
+    rotation = -math.degrees(math.atan2(m[1, 0], m[0, 0]))
+    name = f"{path}#texture"
+    tex = _image_texture(name, file, info, summary, path)
+    tex["color_space"] = "linear" if info.get("float") else "srgb"
+    out.textures.append(tex)
+    out.world = {
+        "type": "environment",
+        "texture": name,
+        "strength": float(np.mean(L)),
+        "rotation_deg": rotation,
+    }
+
+
+__all__ = ["LIGHT_TYPES", "LightOutput", "Sdf", "translate_light"]

@@ -1,0 +1,514 @@
+"""UsdShade materials (UsdPreviewSurface networks) as covray materials and textures.
+
+A UsdPreviewSurface becomes covray's ``principled`` BSDF: diffuseColor -> base_color, metallic,
+roughness (covray's alpha = roughness^2, as UsdPreviewSurface), ior; emissiveColor -> emission.
+The specular workflow scales the dielectric F0 to specularColor's luminance; a surface whose
+specular reflectance is zero (specular workflow, specularColor 0, no clearcoat) is exactly
+Lambertian and becomes covray's ``diffuse`` BSDF.
+
+UsdUVTexture nodes become image textures (file, sourceColorSpace, wrapS/T, scale, fallback,
+the rgb/r/g/b/a outputs); a UsdTransform2d between the texture and its UsdPrimvarReader_float2
+becomes the texture's uv scale and offset. Texture files the core decodes itself (PNG, JPEG,
+TIFF, HDR, EXR) are passed by path; other formats are read with OpenImageIO into memory. UDIM
+paths (``<UDIM>``) are resolved to their tiles.
+
+Inputs covray's SceneDesc cannot express yet (opacity, clearcoat, normal and displacement maps,
+texture bias, rotated uv transforms) are listed in the warning summary with the material's
+path. Each has one hook (:meth:`Materials._extra_inputs`) where a new SceneDesc field is wired.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pxr import Sdf, UsdShade
+
+from covray.usd._summary import Summary
+
+# Formats covray-core decodes from a path (rust/core's image crate features).
+CORE_FORMATS = frozenset({".png", ".jpg", ".jpeg", ".tif", ".tiff", ".hdr", ".exr"})
+FLOAT_FORMATS = frozenset({".exr", ".hdr"})
+
+DEFAULT_MATERIAL = "covray:default"
+_MAX_DEPTH = 32
+
+
+def default_material(
+    name: str = DEFAULT_MATERIAL, color: tuple[float, float, float] = (0.18, 0.18, 0.18)
+) -> dict[str, Any]:
+    """UsdPreviewSurface's defaults (diffuseColor 0.18, roughness 0.5, ior 1.5)."""
+    return {
+        "name": name,
+        "bsdf": {"type": "principled", "base_color": list(color), "roughness": 0.5, "ior": 1.5},
+    }
+
+
+def _luminance(c: list[float]) -> float:
+    return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+
+
+@dataclass
+class TexRef:
+    """A texture lookup feeding a material input."""
+
+    name: str  # covray texture name
+    output: str  # rgb, r, g, b, a
+    scale: list[float]
+    bias: list[float]
+    fallback: list[float]
+    channels: int
+
+
+@dataclass
+class Materials:
+    """Translates and caches materials; collects the textures they use."""
+
+    stage: Any
+    time: Any
+    summary: Summary
+    purpose: str = "full"
+    materials: dict[str, dict[str, Any]] = field(default_factory=dict)
+    textures: dict[tuple[Any, ...], dict[str, Any]] = field(default_factory=dict)
+    uv_names: dict[str, str] = field(default_factory=dict)
+    _info: dict[str, Any] = field(default_factory=dict)
+
+    # ---- bindings ------------------------------------------------------------------------------
+
+    def bound(self, prim: Any) -> Any | None:
+        """The material bound to `prim` (binding strength, inheritance and purpose resolved)."""
+        api = UsdShade.MaterialBindingAPI(prim)
+        for purpose in (self.purpose, UsdShade.Tokens.allPurpose):
+            mat, _rel = api.ComputeBoundMaterial(purpose)
+            if mat:
+                return mat
+        return None
+
+    def name_for(self, prim: Any, material: Any | None, two_sided_emission: bool, display: Any) -> str:
+        """The covray material name for `material` on `prim`, translating it on first use."""
+        if material is None:
+            if display is not None:
+                c = tuple(round(float(x), 4) for x in display)
+                name = f"covray:displayColor({c[0]:g},{c[1]:g},{c[2]:g})"
+                if name not in self.materials:
+                    self.materials[name] = default_material(name, c)  # type: ignore[arg-type]
+                return name
+            if DEFAULT_MATERIAL not in self.materials:
+                self.materials[DEFAULT_MATERIAL] = default_material()
+            return DEFAULT_MATERIAL
+        name = str(material.GetPath())
+        if name not in self.materials:
+            self.materials[name] = self._translate(material, name, False)
+        if two_sided_emission and "emission" in self.materials[name]:
+            variant = name + "#double_sided"
+            if variant not in self.materials:
+                self.materials[variant] = {
+                    **self.materials[name],
+                    "name": variant,
+                    "emission_two_sided": True,
+                }
+            return variant
+        return name
+
+    def uv_name(self, material: Any | None) -> str:
+        """The primvar the material's textures read (UsdPrimvarReader_float2 varname), or st."""
+        if material is None:
+            return "st"
+        key = str(material.GetPath())
+        if key not in self.uv_names:
+            self.uv_names[key] = self._find_varname(material) or "st"
+        return self.uv_names[key]
+
+    # ---- network walking -----------------------------------------------------------------------
+
+    def _source(self, inp: Any, depth: int = 0) -> tuple[str, Any, str] | None:
+        """Follows `inp`'s connection: ("value", v, "") or ("shader", shader, output) or None."""
+        if depth > _MAX_DEPTH:
+            return None
+        sources, _invalid = inp.GetConnectedSources()
+        if not sources:
+            if inp.GetAttr().HasValue():
+                v = inp.Get(self.time)
+                if v is not None:
+                    return ("value", v, "")
+            return None
+        src = sources[0]
+        prim = src.source.GetPrim()
+        if prim.IsA(UsdShade.Shader):
+            return ("shader", UsdShade.Shader(prim), str(src.sourceName))
+        # A NodeGraph or Material interface input: follow it.
+        up = src.source.GetInput(src.sourceName)
+        if not up:
+            up_out = src.source.GetOutput(src.sourceName)
+            if up_out:
+                srcs, _ = up_out.GetConnectedSources()
+                if srcs and srcs[0].source.GetPrim().IsA(UsdShade.Shader):
+                    return ("shader", UsdShade.Shader(srcs[0].source.GetPrim()), str(srcs[0].sourceName))
+            return None
+        return self._source(up, depth + 1)
+
+    def _find_varname(self, material: Any) -> str | None:
+        for prim in _descendants(material.GetPrim()):
+            if not prim.IsA(UsdShade.Shader):
+                continue
+            sh = UsdShade.Shader(prim)
+            if str(sh.GetShaderId() or "").startswith("UsdPrimvarReader_float2"):
+                inp = sh.GetInput("varname")
+                src = self._source(inp) if inp else None
+                if src and src[0] == "value" and str(src[1]):
+                    return str(src[1])
+        return None
+
+    # ---- the surface ---------------------------------------------------------------------------
+
+    def _translate(self, material: Any, name: str, two_sided_emission: bool) -> dict[str, Any]:
+        path = material.GetPath()
+        shader = material.ComputeSurfaceSource("")[0]
+        if not shader:
+            self.summary.missing("materials without a surface shader (default material used)", path)
+            return default_material(name)
+        sid = str(shader.GetShaderId() or "")
+        if sid != "UsdPreviewSurface":
+            self.summary.missing(
+                "unknown surface shaders (default material used)", shader.GetPath(), sid or "no info:id"
+            )
+            return default_material(name)
+        return self._preview_surface(shader, name, two_sided_emission)
+
+    def _input(self, shader: Any, name: str) -> tuple[str, Any, str] | None:
+        inp = shader.GetInput(name)
+        return self._source(inp) if inp else None
+
+    def _color(self, shader: Any, name: str, default: list[float]) -> Any:
+        s = self._input(shader, name)
+        if s is None:
+            return list(default)
+        if s[0] == "value":
+            return [float(x) for x in s[1]]
+        tex = self._texture(s[1], s[2], shader.GetPath(), name)
+        if tex is None:
+            return list(default)
+        if isinstance(tex, list):
+            return tex[:3] if len(tex) >= 3 else [tex[0]] * 3
+        if tex.output != "rgb" and tex.channels > 1:
+            self.summary.unsupported(
+                "a colour input fed by one texture channel (the texture's rgb used)", shader.GetPath(), name
+            )
+        if any(abs(b) > 1e-6 for b in tex.bias[:3]):
+            self.summary.unsupported("UsdUVTexture bias on colour inputs (ignored)", shader.GetPath(), name)
+        k = "rgb"
+        scale = tex.scale[:3] if tex.output == k else [tex.scale[_CHANNEL.get(tex.output, 0)]] * 3
+        return {"texture": tex.name, "scale": scale}
+
+    def _float(self, shader: Any, name: str, default: float) -> Any:
+        s = self._input(shader, name)
+        if s is None:
+            return default
+        if s[0] == "value":
+            return float(s[1])
+        tex = self._texture(s[1], s[2], shader.GetPath(), name)
+        if tex is None:
+            return default
+        if isinstance(tex, list):
+            return float(tex[0])
+        ch = _CHANNEL.get(tex.output, 0)
+        if abs(tex.bias[ch]) > 1e-6:
+            self.summary.unsupported("UsdUVTexture bias on scalar inputs (ignored)", shader.GetPath(), name)
+        return {"texture": tex.name, "channel": ch, "scale": tex.scale[ch]}
+
+    def _is_set(self, shader: Any, name: str) -> tuple[str, Any, str] | None:
+        return self._input(shader, name)
+
+    def _preview_surface(self, sh: Any, name: str, two_sided_emission: bool) -> dict[str, Any]:
+        path = sh.GetPath()
+        base = self._color(sh, "diffuseColor", [0.18, 0.18, 0.18])
+        roughness = self._float(sh, "roughness", 0.5)
+        ior_src = self._input(sh, "ior")
+        ior = 1.5
+        if ior_src is not None:
+            if ior_src[0] == "value":
+                ior = float(ior_src[1])
+            else:
+                self.summary.unsupported("textured ior (the default 1.5 used)", path)
+        spec_src = self._input(sh, "useSpecularWorkflow")
+        spec_workflow = spec_src is not None and spec_src[0] == "value" and int(spec_src[1]) == 1
+        clearcoat = self._input(sh, "clearcoat")
+        has_clearcoat = clearcoat is not None and (clearcoat[0] != "value" or float(clearcoat[1]) > 0)
+        if has_clearcoat:
+            self.summary.unsupported("clearcoat (ignored)", path)
+        bsdf: dict[str, Any]
+        if spec_workflow:
+            sc = self._color(sh, "specularColor", [0.0, 0.0, 0.0])
+            if isinstance(sc, dict):
+                self.summary.unsupported("textured specularColor (its mean used: 0.04)", path)
+                f0 = 0.04
+            else:
+                f0 = _luminance(sc)
+                if max(sc) - min(sc) > 1e-3:
+                    self.summary.unsupported("coloured specularColor (its luminance used)", path)
+            if f0 <= 0.0 and not has_clearcoat:
+                bsdf = {"type": "diffuse", "reflectance": base}
+            else:
+                f0_ior = ((ior - 1.0) / (ior + 1.0)) ** 2
+                level = 0.5 * f0 / f0_ior if f0_ior > 0 else 0.5
+                bsdf = {
+                    "type": "principled",
+                    "base_color": base,
+                    "roughness": roughness,
+                    "ior": ior,
+                    "specular": level,
+                }
+        else:
+            bsdf = {
+                "type": "principled",
+                "base_color": base,
+                "metallic": self._float(sh, "metallic", 0.0),
+                "roughness": roughness,
+                "ior": ior,
+            }
+        mat: dict[str, Any] = {"name": name, "bsdf": bsdf}
+        emission = self._color(sh, "emissiveColor", [0.0, 0.0, 0.0])
+        if isinstance(emission, dict) or max(emission) > 0:
+            mat["emission"] = emission
+            mat["emission_two_sided"] = two_sided_emission
+        self._extra_inputs(sh, mat)
+        return mat
+
+    def _extra_inputs(self, sh: Any, mat: dict[str, Any]) -> None:
+        """Inputs SceneDesc has no field for yet. Wiring one in: translate it here into `mat`."""
+        path = sh.GetPath()
+        op = self._input(sh, "opacity")
+        if op is not None and (op[0] != "value" or float(op[1]) < 1.0):
+            self.summary.unsupported("opacity below 1 (rendered opaque)", path)
+        nm = self._input(sh, "normal")
+        if nm is not None and nm[0] == "shader":
+            # Normal maps: UsdUVTexture output, 8-bit files usually scale 2 / bias -1.
+            tex = self._texture(nm[1], nm[2], path, "normal", raw=True)
+            if tex is not None:
+                self.summary.unsupported("normal maps (not yet in SceneDesc; ignored)", path)
+        disp = self._input(sh, "displacement")
+        if disp is not None and (disp[0] != "value" or float(disp[1]) != 0.0):
+            self.summary.unsupported("displacement (not yet in SceneDesc; ignored)", path)
+
+    # ---- textures ------------------------------------------------------------------------------
+
+    def _texture(
+        self, shader: Any, output: str, owner: Any, input_name: str, raw: bool = False
+    ) -> TexRef | list[float] | None:
+        """A UsdUVTexture feeding an input, as a texture reference; its fallback (a list) when the
+        file cannot be used; None when the node is not a texture covray understands."""
+        sid = str(shader.GetShaderId() or "")
+        if sid != "UsdUVTexture":
+            self.summary.missing(
+                "unknown shader nodes feeding a material input (input's default used)",
+                shader.GetPath(),
+                f"{sid or 'no info:id'} -> {input_name}",
+            )
+            return None
+
+        def val(name: str, default: Any) -> Any:
+            s = self._input(shader, name)
+            return s[1] if s is not None and s[0] == "value" else default
+
+        scale = [float(x) for x in val("scale", (1.0, 1.0, 1.0, 1.0))]
+        bias = [float(x) for x in val("bias", (0.0, 0.0, 0.0, 0.0))]
+        fallback = [float(x) for x in val("fallback", (0.0, 0.0, 0.0, 1.0))]
+        files = self._resolve_file(shader)
+        if files is None:
+            return [fallback[_CHANNEL[output]]] * 3 if output in _CHANNEL else fallback[:3]
+        cs_token = str(val("sourceColorSpace", "auto"))
+        wrap_s, wrap_t = str(val("wrapS", "useMetadata")), str(val("wrapT", "useMetadata"))
+        wrap = _WRAP.get(wrap_s, "repeat")
+        if wrap_s != wrap_t:
+            self.summary.unsupported("different wrapS and wrapT (wrapS used for both)", shader.GetPath())
+        if "black" in (wrap_s, wrap_t):
+            self.summary.unsupported("wrap mode black (clamp used)", shader.GetPath())
+        uv_scale, uv_offset = self._uv_transform(shader)
+        file, info = files
+        color_space = _color_space(cs_token, info, raw)
+        key = (file, color_space, wrap, tuple(uv_scale), tuple(uv_offset))
+        tex = self.textures.get(key)
+        if tex is None:
+            tex = {
+                "type": "image",
+                "name": f"{shader.GetPath()}",
+                "source": self._source_for(file, info, shader.GetPath()),
+                "color_space": color_space,
+                "filter": "bilinear",
+                "wrap": wrap,
+                "uv_scale": uv_scale,
+                "uv_offset": uv_offset,
+            }
+            if any(t["name"] == tex["name"] for t in self.textures.values()):
+                tex["name"] = f"{shader.GetPath()}#{len(self.textures)}"
+            self.textures[key] = tex
+        if output not in ("rgb", *_CHANNEL):
+            self.summary.unsupported("unknown UsdUVTexture outputs (rgb used)", shader.GetPath(), output)
+            output = "rgb"
+        return TexRef(tex["name"], output, scale, bias, fallback, info.get("channels", 3))
+
+    def _uv_transform(self, tex: Any) -> tuple[list[float], list[float]]:
+        s = self._input(tex, "st")
+        scale, offset = [1.0, 1.0], [0.0, 0.0]
+        if s is None or s[0] != "shader":
+            return scale, offset
+        node, sid = s[1], str(s[1].GetShaderId() or "")
+        if sid == "UsdTransform2d":
+
+            def val(name: str, default: Any) -> Any:
+                v = self._input(node, name)
+                return v[1] if v is not None and v[0] == "value" else default
+
+            sc = [float(x) for x in val("scale", (1.0, 1.0))]
+            rot = float(val("rotation", 0.0))
+            tr = [float(x) for x in val("translation", (0.0, 0.0))]
+            if abs(rot) > 1e-6:
+                self.summary.unsupported("rotated UsdTransform2d (rotation ignored)", node.GetPath())
+            return sc, tr
+        if not sid.startswith("UsdPrimvarReader"):
+            self.summary.unsupported("st driven by an unknown node (mesh uvs used)", node.GetPath(), sid)
+        return scale, offset
+
+    def _resolve_file(self, shader: Any) -> tuple[str, dict[str, Any]] | None:
+        """The texture's file (UDIM tile 1001 for UDIM sets) and what OIIO says about it."""
+        inp = shader.GetInput("file")
+        src = self._source(inp) if inp else None
+        if src is None or src[0] != "value":
+            self.summary.missing("UsdUVTexture without a file (fallback used)", shader.GetPath())
+            return None
+        asset: Sdf.AssetPath = src[1]
+        raw = str(asset.path)
+        resolved = str(asset.resolvedPath or "")
+        if "<UDIM>" in raw:
+            tiles = _udim_tiles(inp.GetAttr(), raw)
+            if not tiles:
+                self.summary.missing("missing textures (fallback used)", shader.GetPath(), raw)
+                return None
+            if len(tiles) > 1:
+                self.summary.unsupported(
+                    "UDIM sets with more than one tile (tile 1001 used)",
+                    shader.GetPath(),
+                    f"{len(tiles)} tiles",
+                )
+            resolved = tiles.get(1001) or tiles[min(tiles)]
+        if not resolved or not os.path.isfile(resolved):
+            self.summary.missing("missing textures (fallback used)", shader.GetPath(), raw or "empty path")
+            return None
+        info = self._info.get(resolved)
+        if info is None:
+            info = self._info[resolved] = _image_info(resolved)
+        if info.get("error"):
+            self.summary.missing(
+                "unreadable textures (fallback used)", shader.GetPath(), f"{raw}: {info['error']}"
+            )
+            return None
+        return resolved, info
+
+    def _source_for(self, file: str, info: dict[str, Any], owner: Any) -> Any:
+        if Path(file).suffix.lower() in CORE_FORMATS:
+            return {"path": file}
+        data = _read_with_oiio(file)
+        if data is None:
+            self.summary.missing(
+                "textures in formats only OpenImageIO reads, without OpenImageIO", owner, file
+            )
+            return {"inline": {"width": 1, "height": 1, "channels": 1, "data": [0.0]}}
+        h, w, c = data.shape
+        return {"inline": {"width": w, "height": h, "channels": c, "data": data}}
+
+
+_CHANNEL = {"r": 0, "g": 1, "b": 2, "a": 3}
+_WRAP = {"repeat": "repeat", "mirror": "mirror", "clamp": "clamp", "black": "clamp", "useMetadata": "repeat"}
+
+
+def _color_space(token: str, info: dict[str, Any], raw: bool) -> str:
+    """UsdUVTexture sourceColorSpace as covray's: sRGB, raw, or auto (sRGB for 8-bit colour)."""
+    if raw or token == "raw":
+        return "raw" if not info.get("float") else "linear"
+    if token == "sRGB":
+        return "srgb"
+    if info.get("float"):
+        return "linear"
+    return "srgb" if info.get("channels", 3) >= 3 else "raw"
+
+
+def _descendants(prim: Any) -> list[Any]:
+    out, stack = [], [prim]
+    while stack:
+        p = stack.pop()
+        out.append(p)
+        stack.extend(reversed(list(p.GetChildren())))
+    return out
+
+
+def _udim_tiles(attr: Any, raw: str) -> dict[int, str]:
+    """UDIM tile number -> file for a `<UDIM>` path, relative to the layer that authored it."""
+    stack = attr.GetPropertyStack()
+    base = ""
+    if stack:
+        base = Sdf.ComputeAssetPathRelativeToLayer(stack[0].layer, raw)
+    folder = Path(base or raw).parent
+    pattern = re.compile(re.escape(Path(raw).name).replace(re.escape("<UDIM>"), r"(1\d\d\d)") + "$")
+    tiles: dict[int, str] = {}
+    if folder.is_dir():
+        for f in folder.iterdir():
+            m = pattern.match(f.name)
+            if m:
+                tiles[int(m.group(1))] = str(f)
+    return tiles
+
+
+def _image_info(path: str) -> dict[str, Any]:
+    """Channels and whether the file holds floats, from OpenImageIO when present."""
+    ext = Path(path).suffix.lower()
+    try:
+        import OpenImageIO as oiio
+    except ImportError:
+        return {"channels": 3, "float": ext in FLOAT_FORMATS}
+    inp = oiio.ImageInput.open(path)
+    if inp is None:
+        return {"error": oiio.geterror() or "cannot open"}
+    spec = inp.spec()
+    inp.close()
+    base = str(spec.format).lower()
+    return {"channels": int(spec.nchannels), "float": base in ("float", "half", "double"), "format": base}
+
+
+def _read_with_oiio(path: str) -> np.ndarray | None:
+    try:
+        import OpenImageIO as oiio
+    except ImportError:
+        return None
+    inp = oiio.ImageInput.open(path)
+    if inp is None:
+        return None
+    px = inp.read_image(format="float")
+    inp.close()
+    if px is None:
+        return None
+    a = np.asarray(px, dtype=np.float32)
+    if a.ndim == 2:
+        a = a[:, :, None]
+    if a.shape[2] == 2:
+        a = np.concatenate([a, a[:, :, :1]], axis=2)
+    elif a.shape[2] > 4:
+        a = a[:, :, :4]
+    return np.ascontiguousarray(a)
+
+
+def blackbody_rgb(kelvin: float) -> list[float]:
+    """UsdLux colorTemperature as linear Rec.709 RGB, normalised so 6500 K is white (the spec)."""
+    from pxr import UsdLux
+
+    c = UsdLux.BlackbodyTemperatureAsRgb(float(kelvin))
+    w = UsdLux.BlackbodyTemperatureAsRgb(6500.0)
+    return [float(c[i]) / float(w[i]) if float(w[i]) > 0 else 1.0 for i in range(3)]
+
+
+def finite(x: float) -> bool:
+    return math.isfinite(x)
