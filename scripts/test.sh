@@ -25,5 +25,5 @@ step "cargo test (release: the statistical suites render images)"
 cargo test --workspace --release
 
 step "python package (pip install . builds the abi3 wheel with maturin) and its tests"
-.venv/bin/python -m pip install -q --disable-pip-version-check .
+.venv/bin/python -m pip install -q --disable-pip-version-check ".[usd]"
 .venv/bin/python -m pytest -q tests/python

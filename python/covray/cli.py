@@ -10,7 +10,7 @@
 Conventions follow usdrecord and husk: ``#`` runs (``####``) or ``$F``/``$F4`` in the output
 name are the zero-padded frame number; the stage's RenderSettings apply first, then the flags.
 Exit codes: 0 success, 1 error (nothing trustworthy written), 2 rendered but with missing assets
-or invalid data (the summary says which prims), 130 cancelled with Ctrl-C.
+or invalid data (the summary says which prims), 130 cancelled with Ctrl-C (143 on SIGTERM).
 
 Progress is a bar on a terminal; otherwise plain lines and ``ALF_PROGRESS NN%`` (what render
 farm queues parse).
@@ -24,8 +24,10 @@ import json
 import math
 import os
 import re
+import signal
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +39,7 @@ EXIT_OK = 0
 EXIT_ERROR = 1
 EXIT_MISSING = 2
 EXIT_CANCELLED = 130
+EXIT_TERMINATED = 143
 
 # Pass names of DESIGN.md §4 / docs/aovs.md (some come only with the covariance integrators).
 KNOWN_AOVS = (
@@ -123,7 +126,7 @@ class Progress:
             n = pct * 30 // 100
             self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (30 - n)}] {pct:3d}%")
             self.stream.flush()
-        elif pct >= self.last + 10 or (pct == 100 and self.last != 100):
+        elif self.last < 0 or pct >= self.last + 10 or (pct == 100 and self.last != 100):
             self.stream.write(f"covray: {self.label}: {pct}%\nALF_PROGRESS {pct}%\n")
             self.stream.flush()
         self.last = pct
@@ -203,11 +206,15 @@ def _build_scene(desc: dict[str, Any], what: str) -> Any:
 def _render(scene: Any, args: argparse.Namespace, label: str) -> Any:
     session = covray.RenderSession(scene, spp=None, threads=args.threads or 0, seed=None)
     bar = Progress(sys.stderr, label, quiet=args.quiet)
+    bar.update(0.0)
     try:
-        while not session.done:
-            bar.update(session.poll())
-            time.sleep(0.05)
-        result = session.wait()
+        while True:
+            # wait() itself turns Ctrl-C into a cancel: it stops the render, then raises.
+            try:
+                result = session.wait(timeout=0.1)
+                break
+            except TimeoutError:
+                bar.update(session.poll())
     except KeyboardInterrupt:
         session.cancel()
         with contextlib.suppress(Exception):  # the render is being abandoned
@@ -452,7 +459,25 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM (a render farm stopping the job): cancelled like Ctrl-C, exit code 143."""
+
+
+def _install_signal_handlers() -> None:
+    """Ctrl-C and SIGTERM cancel the render. Installed explicitly: a process started from a
+    non-interactive shell in the background inherits SIGINT as ignored."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def term(_sig: int, _frame: object) -> None:
+        raise _Terminated
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, term)
+
+
 def main(argv: list[str] | None = None) -> int:
+    _install_signal_handlers()
     parser = _parser()
     try:
         args = parser.parse_args(argv)
@@ -468,9 +493,9 @@ def main(argv: list[str] | None = None) -> int:
     except CliError as e:
         print(f"covray: error: {e}", file=sys.stderr)
         return EXIT_ERROR
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
         print("\ncovray: cancelled", file=sys.stderr)
-        return EXIT_CANCELLED
+        return EXIT_TERMINATED if isinstance(e, _Terminated) else EXIT_CANCELLED
     except (covray.RenderError, covray.InternalError) as e:
         print(f"covray: error: {e}", file=sys.stderr)
         return EXIT_ERROR

@@ -97,7 +97,7 @@ def build(stage: Usd.Stage) -> None:
     world = UsdGeom.Xform.Define(stage, "/World")
     stage.SetDefaultPrim(world.GetPrim())
     floor = _checker_material(stage, "/World/Looks/floor", 40.0)
-    wall = _checker_material(stage, "/World/Looks/wall", 12.0)
+    wall = _checker_material(stage, "/World/Looks/wall", 4.0)
     glossy = _preview(stage, "/World/Looks/glossy", diffuseColor=Gf.Vec3f(0.6, 0.1, 0.08), roughness=0.15)
     metal = _preview(
         stage, "/World/Looks/metal", diffuseColor=Gf.Vec3f(0.9, 0.8, 0.6), metallic=1.0, roughness=0.25
