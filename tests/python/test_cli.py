@@ -198,3 +198,23 @@ def test_python_dash_m_and_console_script_agree():
     r = run("--version")
     assert r.returncode == 0
     assert r.stdout.startswith("covray ")
+
+
+def test_demo_stage_renders_footprint_passes_with_auto_and_cpt(tmp_path):
+    """The demo stage reads a checker texture (EWA): `auto` resolves to cpt, whose footprint
+    passes come out finite and ordered (major >= minor)."""
+    aovs = "beauty,footprint0,footprint_texels,filtered_depth"
+    out = tmp_path / "demo.exr"
+    r = run("render", REPO / "scenes" / "demo.usda", "--aov", aovs, "--res", 96, 64, "--spp", 2, "-o", out)
+    assert r.returncode in (0, 2), r.stderr
+    buf = oiio.ImageBuf(str(out))
+    names = list(buf.spec().channelnames)
+    px = buf.get_pixels(oiio.FLOAT)
+    for ch in ("footprint0.major", "footprint0.minor", "footprint_texels.lod0", "filtered_depth.X"):
+        assert ch in names, names
+    major = px[..., names.index("footprint0.major")]
+    minor = px[..., names.index("footprint0.minor")]
+    assert np.all(np.isfinite(px))
+    assert np.all(minor <= major * (1 + 1e-5) + 1e-12)
+    assert major.max() > 0.0
+    assert px[..., names.index("filtered_depth.X")].mean() > 0.0

@@ -339,7 +339,9 @@ class Materials:
                 "name": f"{shader.GetPath()}",
                 "source": self._source_for(file, info, shader.GetPath()),
                 "color_space": color_space,
-                "filter": "bilinear",
+                # EWA over a mip pyramid: lookups read the integrator's footprint (ray
+                # differentials for pt, covariance for cpt); point lookups stay bilinear.
+                "filter": "ewa",
                 "wrap": wrap,
                 "uv_scale": uv_scale,
                 "uv_offset": uv_offset,

@@ -370,8 +370,8 @@ def read_stage(
     }
     if lo.world is not None:
         desc["world"] = lo.world
-    if integrator is not None:
-        desc["integrator"] = {"type": integrator}
+    # A stage says nothing about light transport: `auto` picks from what it contains.
+    desc["integrator"] = {"type": integrator if integrator is not None else "auto"}
     sampler: dict[str, Any] = {}
     if spp is not None:
         sampler["spp"] = int(spp)
