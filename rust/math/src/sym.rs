@@ -5,6 +5,36 @@
 /// A 4×4 matrix, row-major, f64 (general, for congruence transforms).
 pub type Mat4d = [[f64; 4]; 4];
 
+/// A 2×2 matrix, row-major.
+pub type Mat2d = [[f64; 2]; 2];
+
+#[inline(always)]
+fn mul(a: &Mat2d, b: &Mat2d) -> Mat2d {
+    [
+        [a[0][0] * b[0][0] + a[0][1] * b[1][0], a[0][0] * b[0][1] + a[0][1] * b[1][1]],
+        [a[1][0] * b[0][0] + a[1][1] * b[1][0], a[1][0] * b[0][1] + a[1][1] * b[1][1]],
+    ]
+}
+
+/// A Bᵀ.
+#[inline(always)]
+fn mul_abt(a: &Mat2d, b: &Mat2d) -> Mat2d {
+    [
+        [a[0][0] * b[0][0] + a[0][1] * b[0][1], a[0][0] * b[1][0] + a[0][1] * b[1][1]],
+        [a[1][0] * b[0][0] + a[1][1] * b[0][1], a[1][0] * b[1][0] + a[1][1] * b[1][1]],
+    ]
+}
+
+#[inline(always)]
+fn add2(a: &Mat2d, b: &Mat2d) -> Mat2d {
+    [[a[0][0] + b[0][0], a[0][1] + b[0][1]], [a[1][0] + b[1][0], a[1][1] + b[1][1]]]
+}
+
+#[inline(always)]
+fn scale2(a: &Mat2d, k: f64) -> Mat2d {
+    [[a[0][0] * k, a[0][1] * k], [a[1][0] * k, a[1][1] * k]]
+}
+
 /// The 4×4 identity.
 pub const IDENTITY4: Mat4d =
     [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
@@ -31,6 +61,14 @@ impl Sym2 {
         let l1 = (half_tr - r).max(0.0);
         let phi = 0.5 * (2.0 * self.b).atan2(self.a - self.c);
         (l0, l1, phi)
+    }
+
+    /// The largest eigenvalue (clamped at 0), without the angle: cheaper than
+    /// [`Sym2::eigen`] where only the extent matters.
+    #[inline]
+    pub fn max_eigen(&self) -> f64 {
+        let half_diff = 0.5 * (self.a - self.c);
+        (0.5 * (self.a + self.c) + (half_diff * half_diff + self.b * self.b).sqrt()).max(0.0)
     }
 
     /// Determinant.
@@ -120,6 +158,82 @@ impl Sym4 {
         out
     }
 
+    /// The 2×2 blocks [[A, C], [Cᵀ, D]] of this matrix (A = rows/cols 0–1, D = 2–3).
+    #[inline]
+    pub fn blocks(&self) -> (Mat2d, Mat2d, Mat2d) {
+        let m = &self.m;
+        ([[m[0], m[1]], [m[1], m[4]]], [[m[2], m[3]], [m[5], m[6]]], [[m[7], m[8]], [m[8], m[9]]])
+    }
+
+    /// Assembles [[A, C], [Cᵀ, D]], symmetrizing A and D.
+    #[inline]
+    pub fn from_blocks(a: &Mat2d, c: &Mat2d, d: &Mat2d) -> Sym4 {
+        Sym4 {
+            m: [
+                a[0][0],
+                0.5 * (a[0][1] + a[1][0]),
+                c[0][0],
+                c[0][1],
+                a[1][1],
+                c[1][0],
+                c[1][1],
+                d[0][0],
+                0.5 * (d[0][1] + d[1][0]),
+                d[1][1],
+            ],
+        }
+    }
+
+    /// The congruence M S Mᵀ for a block-diagonal M = diag(P, Q): the same result as
+    /// [`Sym4::congruence`] at about a third of the cost (the surface projections are of this
+    /// form).
+    #[inline]
+    pub fn congruence_block_diag(&self, p: &Mat2d, q: &Mat2d) -> Sym4 {
+        let (a, c, d) = self.blocks();
+        Sym4::from_blocks(&mul_abt(&mul(p, &a), p), &mul_abt(&mul(p, &c), q), &mul_abt(&mul(q, &d), q))
+    }
+
+    /// The congruence M S Mᵀ for M = [[I, 0], [G, ηI]] (a shear of angles by positions and a
+    /// scale of angles: reflection, refraction and curvature at a surface).
+    #[inline]
+    pub fn congruence_shear_angles(&self, g: &Mat2d, eta: f64) -> Sym4 {
+        let (a, c, d) = self.blocks();
+        // C' = A Gᵀ + η C;  D' = G A Gᵀ + η (G C + Cᵀ Gᵀ) + η² D.
+        let agt = mul_abt(&a, g);
+        let c2 = add2(&agt, &scale2(&c, eta));
+        let gc = mul(g, &c);
+        let mut d2 = mul(g, &agt);
+        for i in 0..2 {
+            for j in 0..2 {
+                d2[i][j] += eta * (gc[i][j] + gc[j][i]) + eta * eta * d[i][j];
+            }
+        }
+        Sym4::from_blocks(&a, &c2, &d2)
+    }
+
+    /// The congruence for free-space travel M = [[I, tI], [0, I]]: A' = A + t(C + Cᵀ) + t²D,
+    /// C' = C + tD, D' = D.
+    #[inline]
+    pub fn congruence_travel(&self, t: f64) -> Sym4 {
+        let m = &self.m;
+        let (xx, xy, xu, xv, yy, yu, yv, uu, uv, vv) =
+            (m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8], m[9]);
+        Sym4 {
+            m: [
+                xx + 2.0 * t * xu + t * t * uu,
+                xy + t * (xv + yu) + t * t * uv,
+                xu + t * uu,
+                xv + t * uv,
+                yy + 2.0 * t * yv + t * t * vv,
+                yu + t * uv,
+                yv + t * vv,
+                uu,
+                uv,
+                vv,
+            ],
+        }
+    }
+
     /// Entry-wise sum.
     pub fn add(&self, o: &Sym4) -> Sym4 {
         let mut s = *self;
@@ -189,6 +303,11 @@ impl Sym4 {
     /// 1e-9 D, i.e. the rest is numerically zero. Stable for rank-deficient matrices, and cheap
     /// enough for every path vertex (no eigen-decomposition).
     pub fn is_psd(&self) -> bool {
+        // Fast path: an LDLᵀ without pivoting whose pivots are all comfortably positive proves
+        // definiteness (the usual case along a path); anything else takes the careful route.
+        if self.ldlt_positive() {
+            return true;
+        }
         let mut a = self.to_mat();
         if (0..4).any(|i| !(a[i][i] >= 0.0)) {
             return false;
@@ -217,6 +336,32 @@ impl Sym4 {
                     if left[i] && left[j] {
                         a[i][j] -= a[i][p] * a[p][j] / dp;
                     }
+                }
+            }
+        }
+        true
+    }
+
+    /// True when LDLᵀ without pivoting succeeds with every pivot above 1e-9 of the largest
+    /// diagonal entry (a sufficient condition for positive definiteness).
+    #[inline]
+    fn ldlt_positive(&self) -> bool {
+        let mut a = self.to_mat();
+        let scale = a[0][0].max(a[1][1]).max(a[2][2]).max(a[3][3]);
+        if !(scale > 0.0) || !scale.is_finite() {
+            return false;
+        }
+        let tol = 1e-9 * scale;
+        for k in 0..4 {
+            let d = a[k][k];
+            if !(d > tol) {
+                return false;
+            }
+            let inv = 1.0 / d;
+            for i in k + 1..4 {
+                let l = a[i][k] * inv;
+                for j in k + 1..=i {
+                    a[i][j] -= l * a[j][k];
                 }
             }
         }
@@ -254,6 +399,47 @@ mod tests {
             }
         }
         Sym4::diag([1.0; 4]).congruence(&g)
+    }
+
+    #[test]
+    fn structured_congruences_equal_the_general_one() {
+        let mut r = Pcg32::new(5, 9);
+        let mut rnd = || r.next_f32() as f64 * 2.0 - 1.0;
+        for _ in 0..200 {
+            let s = {
+                let mut g = [[0.0; 4]; 4];
+                for row in &mut g {
+                    for v in row.iter_mut() {
+                        *v = rnd();
+                    }
+                }
+                Sym4::diag([1.0; 4]).congruence(&g)
+            };
+            let p = [[rnd(), rnd()], [rnd(), rnd()]];
+            let q = [[rnd(), rnd()], [rnd(), rnd()]];
+            let (t, eta) = (rnd() * 3.0, rnd());
+            let mut bd = [[0.0; 4]; 4];
+            let mut sh = [[0.0; 4]; 4];
+            let mut tr = IDENTITY4;
+            for i in 0..2 {
+                for j in 0..2 {
+                    bd[i][j] = p[i][j];
+                    bd[2 + i][2 + j] = q[i][j];
+                    sh[2 + i][j] = p[i][j];
+                }
+                sh[i][i] = 1.0;
+                sh[2 + i][2 + i] = eta;
+                tr[i][2 + i] = t;
+            }
+            let close = |a: &Sym4, b: &Sym4| {
+                a.m.iter().zip(&b.m).all(|(x, y)| (x - y).abs() < 1e-12 * (1.0 + y.abs()))
+            };
+            assert!(close(&s.congruence_block_diag(&p, &q), &s.congruence(&bd)));
+            assert!(close(&s.congruence_shear_angles(&p, eta), &s.congruence(&sh)));
+            assert!(close(&s.congruence_travel(t), &s.congruence(&tr)));
+            let (a, c, d) = s.blocks();
+            assert_eq!(Sym4::from_blocks(&a, &c, &d), s);
+        }
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! The covariance operators, one function each (THEORY.md §3 steps 1–5, §4.2, §10).
 
 use covray_math::DVec3;
-use covray_math::sym::{Mat4d, Sym2, Sym4};
+use covray_math::sym::{Mat2d, Mat4d, Sym2, Sym4};
 
 /// |n·e_z| is clamped to at least this at grazing incidence (THEORY.md §10).
 pub const COS_MIN: f64 = 1e-3;
@@ -42,17 +42,36 @@ pub fn ray_frame(z: DVec3) -> [DVec3; 3] {
 
 /// D(e) = diag(J_pos, J_dir): ray coordinates (x, y, u, v) in frame `e` → surface phase space
 /// (p, a) (THEORY.md §3, "Jacobians from 3D vectors"); |det J_pos · det J_dir| = 1.
-pub fn ray_to_surface(e: &[DVec3; 3], f: &SurfaceFrame) -> Mat4d {
+pub fn ray_to_surface_blocks(e: &[DVec3; 3], f: &SurfaceFrame) -> (Mat2d, Mat2d) {
     let t = [f.t1, f.t2];
     let mut nz = f.n.dot(e[2]);
     if nz.abs() < COS_MIN {
         nz = COS_MIN.copysign(if nz == 0.0 { 1.0 } else { nz });
     }
+    let mut jp = [[0.0; 2]; 2];
+    let mut jd = [[0.0; 2]; 2];
+    for i in 0..2 {
+        let tz = t[i].dot(e[2]) / nz;
+        for j in 0..2 {
+            let tij = t[i].dot(e[j]);
+            jp[i][j] = tij - f.n.dot(e[j]) * tz;
+            jd[i][j] = tij;
+        }
+    }
+    (jp, jd)
+}
+
+/// [`ray_to_surface_blocks`] as one 4×4 matrix.
+pub fn ray_to_surface(e: &[DVec3; 3], f: &SurfaceFrame) -> Mat4d {
+    block_diag(ray_to_surface_blocks(e, f))
+}
+
+fn block_diag((p, q): (Mat2d, Mat2d)) -> Mat4d {
     let mut m = [[0.0; 4]; 4];
     for i in 0..2 {
         for j in 0..2 {
-            m[i][j] = t[i].dot(e[j]) - f.n.dot(e[j]) * t[i].dot(e[2]) / nz;
-            m[2 + i][2 + j] = t[i].dot(e[j]);
+            m[i][j] = p[i][j];
+            m[2 + i][2 + j] = q[i][j];
         }
     }
     m
@@ -64,38 +83,35 @@ fn inv2(a: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
     [[a[1][1] * inv, -a[0][1] * inv], [-a[1][0] * inv, a[0][0] * inv]]
 }
 
-/// D(e)⁻¹, by closed-form 2×2 block inverses.
+/// D(e)⁻¹ as its two diagonal blocks, by closed-form 2×2 inverses.
+pub fn surface_to_ray_blocks(e: &[DVec3; 3], f: &SurfaceFrame) -> (Mat2d, Mat2d) {
+    let (jp, jd) = ray_to_surface_blocks(e, f);
+    (inv2(jp), inv2(jd))
+}
+
+/// D(e)⁻¹ as one 4×4 matrix.
 pub fn surface_to_ray(e: &[DVec3; 3], f: &SurfaceFrame) -> Mat4d {
-    let d = ray_to_surface(e, f);
-    let jp = inv2([[d[0][0], d[0][1]], [d[1][0], d[1][1]]]);
-    let jd = inv2([[d[2][2], d[2][3]], [d[3][2], d[3][3]]]);
-    let mut m = [[0.0; 4]; 4];
-    for i in 0..2 {
-        for j in 0..2 {
-            m[i][j] = jp[i][j];
-            m[2 + i][2 + j] = jd[i][j];
-        }
-    }
-    m
+    block_diag(surface_to_ray_blocks(e, f))
 }
 
 impl RayCov {
     /// Free-space travel by `d` (P §4.2): x ← x + d u, so S ← T S Tᵀ with T = [[I, dI], [0, I]].
     pub fn travel(&mut self, d: f64) {
-        let t = [[1.0, 0.0, d, 0.0], [0.0, 1.0, 0.0, d], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
-        self.s = clamp_entries(self.s.congruence(&t));
+        self.s = clamp_entries(self.s.congruence_travel(d));
     }
 
     /// Step 1: the covariance in the surface phase space of frame `f`.
     pub fn to_surface(&self, f: &SurfaceFrame) -> Sym4 {
-        clamp_entries(self.s.congruence(&ray_to_surface(&self.frame, f)))
+        let (p, q) = ray_to_surface_blocks(&self.frame, f);
+        clamp_entries(self.s.congruence_block_diag(&p, &q))
     }
 
     /// Step 5: back to ray coordinates around the outgoing direction `wo` (unit, propagation
     /// direction). The transverse frame around `wo` is arbitrary; footprints do not depend on it.
     pub fn from_surface(s_surf: &Sym4, f: &SurfaceFrame, wo: DVec3) -> RayCov {
         let frame = ray_frame(wo);
-        let s = clamp_entries(s_surf.congruence(&surface_to_ray(&frame, f)));
+        let (p, q) = surface_to_ray_blocks(&frame, f);
+        let s = clamp_entries(s_surf.congruence_block_diag(&p, &q));
         let (s, _) = s.psd_repair();
         RayCov { s, frame }
     }
@@ -110,7 +126,8 @@ pub fn footprint(s_surf: &Sym4) -> Sym2 {
 /// with g = (ω_o·n) − η (ω_i·n) for propagation directions ω_i (incoming) and ω_o (outgoing),
 /// W = dn/dp the shape operator in (t₁, t₂), and η = η_i/η_t (1 for reflection).
 pub fn scatter(s_surf: &Sym4, g: f64, w: [[f64; 2]; 2], eta: f64) -> Sym4 {
-    clamp_entries(s_surf.congruence(&scatter_matrix(g, w, eta)))
+    let gw = [[g * w[0][0], g * w[0][1]], [g * w[1][0], g * w[1][1]]];
+    clamp_entries(s_surf.congruence_shear_angles(&gw, eta))
 }
 
 /// Step 4: the BSDF lobe convolves the angular block: S_s[a, a] += S_lobe (P App. A in primal
@@ -205,7 +222,23 @@ pub fn scatter_matrix(g: f64, w: [[f64; 2]; 2], eta: f64) -> Mat4d {
 /// column i are scaled by min(1, √(VAR_MAX/S_ii)), a congruence with a diagonal matrix
 /// (clamping entries one by one would not be). Non-finite entries (an upstream bug) are zeroed
 /// and the result repaired, so no NaN or overflow leaves an operator (THEORY.md §10).
+#[inline]
 fn clamp_entries(s: Sym4) -> Sym4 {
+    // Fast path (nearly always): finite, every variance in range.
+    let m = &s.m;
+    if m.iter().all(|v| v.is_finite())
+        && m[0] <= VAR_MAX
+        && m[4] <= VAR_MAX
+        && m[7] <= VAR_MAX
+        && m[9] <= VAR_MAX
+    {
+        return s;
+    }
+    clamp_entries_slow(s)
+}
+
+#[cold]
+fn clamp_entries_slow(s: Sym4) -> Sym4 {
     let mut s = s;
     if !s.is_finite() {
         for v in &mut s.m {

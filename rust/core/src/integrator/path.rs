@@ -94,18 +94,18 @@ pub fn li<F: Footprints>(
             let first = depth == 1;
             let indirect = after_rough && !indirect_done;
             let vf = fpt.at_hit(ray.d, &hit);
-            let (ctx, rec) = scene.plan.lookup(vf.as_ref(), &hit, hit.material);
-            if rec.filtered {
-                out.fp.filtered += 1;
-            }
-            if first {
-                out.fp.first = rec.ellipse;
-                out.fp.texels_first = rec.texels.map(|t| [t[0], t[1]]);
-            }
-            if indirect {
-                indirect_done = true;
-                out.fp.indirect = rec.ellipse;
-                out.fp.texels_indirect = rec.texels.map(|t| t[0]);
+            let (ctx, filtered) = scene.plan.lookup(vf.as_ref(), &hit, hit.material);
+            out.fp.filtered += filtered as u32;
+            if first || indirect {
+                let rec = scene.plan.record(vf.as_ref(), &hit, hit.material, filtered);
+                if first {
+                    out.fp.first = rec.ellipse;
+                    out.fp.texels_first = rec.texels;
+                } else {
+                    indirect_done = true;
+                    out.fp.indirect = rec.ellipse;
+                    out.fp.texels_indirect = rec.texels.map(|t| t[0]);
+                }
             }
             ctx
         } else {

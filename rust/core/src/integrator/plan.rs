@@ -123,48 +123,68 @@ impl Plan {
         Plan { kind, source, filter, reason, filterable_materials: n_filterable, texels }
     }
 
-    /// The lookup context at `hit` for footprint `vf` (none: a point lookup), and what the
-    /// footprint passes record. A footprint narrower than a texel of the material's densest
-    /// texture gives a point lookup (DESIGN.md §6).
+    /// The lookup context at `hit` for footprint `vf` (none: a point lookup), and whether the
+    /// lookup was prefiltered. A footprint narrower than a texel of the material's densest
+    /// footprint-reading texture gives a point lookup (DESIGN.md §6).
     #[inline]
-    pub fn lookup(
+    pub fn lookup(&self, vf: Option<&VertexFootprint>, hit: &SurfaceHit, material: u32) -> (TexCtx, bool) {
+        let point = TexCtx::point(hit.uv);
+        let Some(vf) = vf else {
+            return (point, false);
+        };
+        if !self.filter {
+            return (point, false);
+        }
+        let t = self.texels.get(material as usize).copied().unwrap_or_default();
+        if t.max == [0.0, 0.0] {
+            return (point, false);
+        }
+        let uv = uv_covariance(&vf.fp, &vf.frame, dv(hit.dpdu), dv(hit.dpdv));
+        // Densest texture: filter once the footprint's 2σ major axis covers a texel.
+        if !(4.0 * in_texels(&uv, t.max).max_eigen() >= 1.0) {
+            return (point, false);
+        }
+        (TexCtx::with_covariance(hit.uv, UvCovariance { uu: uv.a, uv: uv.b, vv: uv.c }), true)
+    }
+
+    /// What the footprint passes record at a vertex: the ellipse, and its size in texels of
+    /// the material's main texture (computed only at the vertices the passes report).
+    pub fn record(
         &self,
         vf: Option<&VertexFootprint>,
         hit: &SurfaceHit,
         material: u32,
-    ) -> (TexCtx, LookupRecord) {
-        let point = TexCtx::point(hit.uv);
+        filtered: bool,
+    ) -> LookupRecord {
         let Some(vf) = vf else {
-            return (point, LookupRecord::default());
+            return LookupRecord::default();
         };
         let (l0, l1, phi) = vf.fp.eigen();
         let mut rec = LookupRecord {
             ellipse: Some([l0.sqrt() as f32, l1.sqrt() as f32, phi as f32]),
             texels: None,
-            filtered: false,
+            filtered,
         };
         let t = self.texels.get(material as usize).copied().unwrap_or_default();
-        if t.max == [0.0, 0.0] {
-            return (point, rec);
-        }
-        let dv = |v: covray_math::Vec3A| DVec3::new(v.x as f64, v.y as f64, v.z as f64);
-        let uv = uv_covariance(&vf.fp, &vf.frame, dv(hit.dpdu), dv(hit.dpdv));
-        let in_texels = |d: [f32; 2]| {
-            let (a, b) = (d[0] as f64, d[1] as f64);
-            Sym2 { a: uv.a * a * a, b: uv.b * a * b, c: uv.c * b * b }.eigen()
-        };
-        let (m0, m1, _) = in_texels(t.main);
         if t.main != [0.0, 0.0] {
+            let uv = uv_covariance(&vf.fp, &vf.frame, dv(hit.dpdu), dv(hit.dpdv));
+            let (m0, m1, _) = in_texels(&uv, t.main).eigen();
             let lod = (2.0 * m1.sqrt()).log2().max(LOD_MIN);
             let aniso = if m1 > 0.0 { (m0 / m1).sqrt().min(ANISO_MAX) } else { ANISO_MAX };
             rec.texels = Some([lod as f32, aniso as f32]);
         }
-        // Densest texture: filter once its 2σ major axis covers a texel.
-        let (x0, _, _) = in_texels(t.max);
-        if !self.filter || !(4.0 * x0 >= 1.0) {
-            return (point, rec);
-        }
-        rec.filtered = true;
-        (TexCtx::with_covariance(hit.uv, UvCovariance { uu: uv.a, uv: uv.b, vv: uv.c }), rec)
+        rec
     }
+}
+
+#[inline]
+fn dv(v: covray_math::Vec3A) -> DVec3 {
+    DVec3::new(v.x as f64, v.y as f64, v.z as f64)
+}
+
+/// A uv covariance measured in texels of a texture with `d` texels per uv unit.
+#[inline]
+fn in_texels(uv: &Sym2, d: [f32; 2]) -> Sym2 {
+    let (a, b) = (d[0] as f64, d[1] as f64);
+    Sym2 { a: uv.a * a * a, b: uv.b * a * b, c: uv.c * b * b }
 }
