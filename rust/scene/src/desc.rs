@@ -486,7 +486,75 @@ pub struct MaterialDesc {
     /// Shade back faces like front faces (no effect on transmissive lobes).
     #[serde(default = "yes")]
     pub two_sided: bool,
+    /// A tangent-space normal map (absent = the interpolated normal is used as is).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal_map: Option<NormalMapDesc>,
+    /// A height map that displaces the geometry at scene build (absent = no displacement).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub displacement: Option<DisplacementDesc>,
 }
+
+/// A tangent-space normal map (docs/conventions.md, "Normal maps").
+///
+/// Texels are data: they are read raw whatever the texture's `color_space`, and a texel
+/// (r, g, b) is the tangent-space normal (2r − 1, 2g − 1, 2b − 1) in the frame (T, B, N) of
+/// the surface: T the mesh tangent (MikkTSpace when the mesh has none), B = w · N × T with w
+/// the bitangent sign, N the interpolated normal. Green is +B (OpenGL / Blender / USD);
+/// `flip_y` reads DirectX maps (green is −B). The texture's `filter` chooses the lookup:
+/// `nearest` and `bilinear` read the map at a point, `trilinear` and `ewa` filter its slope
+/// moments over the lookup footprint (LEAN) and widen the glossy lobes accordingly.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NormalMapDesc {
+    /// Image texture name.
+    pub texture: String,
+    /// Multiplier on the tangent-space slopes (n_x/n_z, n_y/n_z): 0 is flat, 1 the map as
+    /// authored, above 1 exaggerated.
+    #[serde(default = "one")]
+    pub strength: f32,
+    /// The map's green channel points along −B (DirectX convention).
+    #[serde(default)]
+    pub flip_y: bool,
+    /// How a footprint over the map becomes a lobe.
+    #[serde(default)]
+    pub filtering: NormalFiltering,
+}
+
+/// How a normal map is prefiltered (THEORY.md §8.2).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum NormalFiltering {
+    /// LEAN (Olano & Baker 2010): the five slope moments are mipped, so a footprint gives a
+    /// mean normal and an anisotropic slope covariance (five floats per texel).
+    #[default]
+    Lean,
+    /// Toksvig 2005: the unnormalized normals are mipped, and the shortening of their mean
+    /// gives an isotropic slope variance (three floats per texel; the cheap fallback).
+    Toksvig,
+}
+
+/// Displacement by a scalar height map along the interpolated normal, applied at scene build
+/// (docs/conventions.md, "Displacement"). The surface moves by (h − `midlevel`) · `scale`
+/// scene units (object space), h the texel value (channel 0, read raw), as Blender's
+/// Displacement node does.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DisplacementDesc {
+    /// Image texture name (the height map).
+    pub texture: String,
+    /// The height value that does not move the surface.
+    #[serde(default = "half")]
+    pub midlevel: f32,
+    /// Scene units per unit of height.
+    #[serde(default = "one")]
+    pub scale: f32,
+    /// Cap on the triangles of one displaced mesh after dicing (absent = 2²⁰ = 1048576).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_triangles: Option<u64>,
+}
+
+/// The triangle budget of a displaced mesh when [`DisplacementDesc::max_triangles`] is absent.
+pub const DEFAULT_DISPLACEMENT_TRIANGLES: u64 = 1 << 20;
 
 /// A triangle mesh in object space.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]

@@ -94,6 +94,28 @@ mod tests {
     }
 
     #[test]
+    fn surface_maps_are_optional_and_round_trip() {
+        let d = from_json_str(MINIMAL).unwrap();
+        assert!(d.materials[0].normal_map.is_none() && d.materials[0].displacement.is_none());
+        // Absent maps are not written, so older readers keep reading new files without them.
+        assert!(!to_json_string(&d).contains("normal_map"));
+        let with = MINIMAL.replace(
+            "\"reflectance\": 0.5}",
+            "\"reflectance\": 0.5}, \"normal_map\": {\"texture\": \"n\"}, \
+             \"displacement\": {\"texture\": \"h\", \"max_triangles\": 5000}",
+        );
+        let d = from_json_str(&with).unwrap();
+        let nm = d.materials[0].normal_map.as_ref().unwrap();
+        assert_eq!((nm.strength, nm.flip_y, nm.filtering), (1.0, false, crate::NormalFiltering::Lean));
+        let disp = d.materials[0].displacement.as_ref().unwrap();
+        assert_eq!((disp.midlevel, disp.scale, disp.max_triangles), (0.5, 1.0, Some(5000)));
+        assert_eq!(from_json_str(&to_json_string(&d)).unwrap(), d);
+        let typo = with.replace("\"texture\": \"n\"", "\"texture\": \"n\", \"strenght\": 2");
+        let err = from_json_str(&typo).unwrap_err().to_string();
+        assert!(err.contains("materials[0].normal_map") && err.contains("strenght"), "{err}");
+    }
+
+    #[test]
     fn unknown_field_is_reported_with_its_path() {
         let bad = MINIMAL.replace("\"reflectance\": 0.5", "\"reflectance\": 0.5, \"roughnes\": 1");
         let err = from_json_str(&bad).unwrap_err().to_string();

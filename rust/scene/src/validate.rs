@@ -95,7 +95,9 @@ pub fn validate(desc: &SceneDesc) -> Report {
     }
     let materials = unique_names(desc.materials.iter().map(|m| m.name.as_str()), "/materials", &mut r);
     for (i, m) in desc.materials.iter().enumerate() {
-        check_material(m, &format!("/materials/{i}"), &textures, &mut r);
+        let at = format!("/materials/{i}");
+        check_material(m, &at, &textures, &mut r);
+        check_surface_maps(m, &at, &desc.textures, &textures, &mut r);
     }
     let meshes = unique_names(desc.meshes.iter().map(|m| m.name.as_str()), "/meshes", &mut r);
     for (i, m) in desc.meshes.iter().enumerate() {
@@ -346,6 +348,62 @@ fn check_material(m: &MaterialDesc, at: &str, tex: &HashMap<&str, usize>, r: &mu
     }
 }
 
+/// The image texture a normal or height map names, or an error at `at`.
+fn check_map_texture(
+    material: &str,
+    what: &str,
+    texture: &str,
+    at: &str,
+    all: &[TextureDesc],
+    index: &HashMap<&str, usize>,
+    r: &mut Report,
+) {
+    match index.get(texture).map(|&i| &all[i]) {
+        None => r.error(at.into(), format!("material `{material}`: unknown {what} texture `{texture}`")),
+        Some(TextureDesc::Checker { .. }) => r.error(
+            at.into(),
+            format!("material `{material}`: {what} `{texture}` must be an image texture, not a checker"),
+        ),
+        Some(TextureDesc::Image { .. }) => {}
+    }
+}
+
+fn check_surface_maps(
+    m: &MaterialDesc,
+    at: &str,
+    all: &[TextureDesc],
+    index: &HashMap<&str, usize>,
+    r: &mut Report,
+) {
+    let name = &m.name;
+    if let Some(nm) = &m.normal_map {
+        let a = format!("{at}/normal_map");
+        check_map_texture(name, "normal map", &nm.texture, &format!("{a}/texture"), all, index, r);
+        if !(nm.strength >= 0.0 && nm.strength.is_finite()) {
+            r.error(
+                format!("{a}/strength"),
+                format!("material `{name}`: normal map strength {} must be finite and >= 0", nm.strength),
+            );
+        }
+    }
+    if let Some(d) = &m.displacement {
+        let a = format!("{at}/displacement");
+        check_map_texture(name, "displacement", &d.texture, &format!("{a}/texture"), all, index, r);
+        if !d.midlevel.is_finite() {
+            r.error(format!("{a}/midlevel"), format!("material `{name}`: midlevel must be finite"));
+        }
+        if !d.scale.is_finite() {
+            r.error(format!("{a}/scale"), format!("material `{name}`: displacement scale must be finite"));
+        }
+        if d.max_triangles == Some(0) {
+            r.error(
+                format!("{a}/max_triangles"),
+                format!("material `{name}`: max_triangles must be at least 1 (absent = the default budget)"),
+            );
+        }
+    }
+}
+
 fn check_ior(ior: f32, at: &str, r: &mut Report) {
     if !(ior > 0.0 && ior.is_finite()) {
         r.error(at.into(), format!("index of refraction {ior} must be finite and > 0"));
@@ -463,8 +521,20 @@ fn check_instance(
         r.error(format!("{at}/materials"), format!("instance `{label}`: needs at least one material"));
     }
     for (k, m) in inst.materials.iter().enumerate() {
-        if !materials.contains_key(m.as_str()) {
+        let Some(&mat) = materials.get(m.as_str()) else {
             r.error(format!("{at}/materials/{k}"), format!("instance `{label}`: unknown material `{m}`"));
+            continue;
+        };
+        let md = &desc.materials[mat];
+        if desc.meshes[mi].uvs.is_none() && (md.normal_map.is_some() || md.displacement.is_some()) {
+            r.warn(
+                format!("{at}/materials/{k}"),
+                format!(
+                    "instance `{label}`: material `{m}` has a normal or height map but mesh `{}` has no uvs; \
+                     the map is read at the triangles' barycentrics",
+                    inst.mesh
+                ),
+            );
         }
     }
     if let Some(fm) = &desc.meshes[mi].face_materials
@@ -606,6 +676,44 @@ mod tests {
         assert!(at.contains(&"/instances/0/world_from_object"), "{at:?}");
         assert!(at.contains(&"/materials/0/bsdf/roughness"), "{at:?}");
         assert!(at.contains(&"/camera/fov_deg"), "{at:?}");
+    }
+
+    #[test]
+    fn surface_maps_are_checked_with_pointers() {
+        let mut s = crate::from_json_str(
+            r#"{
+            "camera": {"fov_deg": 45},
+            "textures": [
+                {"type": "checker", "name": "chk", "color0": [0,0,0], "color1": [1,1,1], "checks": [2,2]},
+                {"type": "image", "name": "nm", "source": {"path": "n.png"}, "color_space": "raw"}
+            ],
+            "materials": [{"name": "m", "bsdf": {"type": "diffuse", "reflectance": 0.5},
+                "normal_map": {"texture": "nm", "strength": 0.5, "flip_y": true},
+                "displacement": {"texture": "nm", "scale": 0.1}}]
+        }"#,
+        )
+        .unwrap();
+        assert!(validate(&s).diagnostics.is_empty(), "{}", validate(&s));
+        let nm = s.materials[0].normal_map.as_mut().unwrap();
+        nm.texture = "chk".into();
+        nm.strength = f32::NAN;
+        let d = s.materials[0].displacement.as_mut().unwrap();
+        d.texture = "gone".into();
+        d.midlevel = f32::INFINITY;
+        d.max_triangles = Some(0);
+        let rep = validate(&s);
+        let at: Vec<&str> = rep.errors().map(|e| e.at.as_str()).collect();
+        for want in [
+            "/materials/0/normal_map/texture",
+            "/materials/0/normal_map/strength",
+            "/materials/0/displacement/texture",
+            "/materials/0/displacement/midlevel",
+            "/materials/0/displacement/max_triangles",
+        ] {
+            assert!(at.contains(&want), "{want} missing from {at:?}");
+        }
+        assert!(rep.errors().any(|e| e.message.contains("`m`") && e.message.contains("checker")), "{rep}");
+        assert!(rep.errors().any(|e| e.message.contains("unknown displacement texture `gone`")), "{rep}");
     }
 
     #[test]

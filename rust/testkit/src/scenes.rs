@@ -62,6 +62,8 @@ pub fn diffuse(name: &str, albedo: f32) -> MaterialDesc {
         emission_strength: 1.0,
         emission_two_sided: false,
         two_sided: true,
+        normal_map: None,
+        displacement: None,
     }
 }
 
