@@ -1,6 +1,7 @@
 //! Triangle meshes and the watertight ray-triangle test.
 
 pub mod mesh;
+pub mod tangents;
 pub mod triangle;
 
 pub use mesh::TriangleMesh;
