@@ -2,10 +2,41 @@
 //!
 //! Parameter conventions follow the scene description: α = roughness², anisotropy stretches α
 //! as α_u = α/√(1−0.9a), α_v = α√(1−0.9a) (the Disney/Blender mapping), colours linear.
+//!
+//! # Normal maps
+//!
+//! A normal map's lookup over the footprint gives tangent-space slope statistics (mean μ,
+//! covariance Σ_map; `texture::normal_map`). The material then
+//! 1. tilts the shading normal to the filtered mean normal normalize(μ_x T + μ_y B + N), with
+//!    B = w N × T and w the hit's bitangent sign; every lobe, diffuse included, uses it;
+//! 2. widens every GGX lobe by the slope covariance: the lobe's own slope covariance
+//!    diag(α_x², α_y²)/[`GGX_SLOPE_VAR_DIVISOR`] along the frame's tangents plus Σ_map is
+//!    diagonalized, the frame's tangent is turned to its major axis, and the widths become
+//!    α'ᵢ = √(K λᵢ). Because the BSDF's widths are the widened ones,
+//!    `Bxdf::microfacet_alphas` (which the covariance tracer reads) sees them too.
+//!
+//! The map from a GGX width to a slope variance, σ² = α²/K with K = [`GGX_SLOPE_VAR_DIVISOR`]
+//! = 2, is the Beckmann one (a Beckmann lobe of width α has slope variance α²/2 per axis,
+//! Walter et al. 2007 Eq. 25; THEORY.md §4.2), applied to GGX through α_GGX ≈ α_Beckmann
+//! (Walter et al. 2007 §5.2, where the two are fitted to the same data with nearly equal α;
+//! THEORY.md §8.3 step 2). GGX itself has no finite slope variance. THEORY §4.2's
+//! peak-curvature match (K = 4) keeps the lobe's peak but sends too much energy into GGX's
+//! tails: against supersampled references (`normal_map_filtering` suite) a smooth environment
+//! lobe is off by up to 16% with K = 2 and 50% with K = 4.
+//!
+//! Known limit: a widened GGX lobe has GGX's single-scattering energy loss at its wider width,
+//! which the supersampled mixture of narrow lobes does not; at footprints of many texels over a
+//! map of rms slope 0.3 the albedo drops by up to 14% (≤ 1% up to a texel). Compensating it
+//! needs an energy term in the BSDF models (e.g. Kulla & Conty 2017), outside this module.
+//!
+//! The Principled model has one isotropic width for all its lobes: there the widened width
+//! keeps the trace, α'² = α² + K (Σ_xx + Σ_yy)/2 (its anisotropy is lost until
+//! `PrincipledParams` takes two widths).
 
 use crate::geometry::SurfaceHit;
 use crate::light::Emission;
-use crate::texture::{TexCtx, Texture};
+use crate::shape::tangents::bitangent_sign;
+use crate::texture::{SlopeStats, TexCtx, Texture};
 use covray_bsdf::{
     Bsdf, Bxdf, Conductor, ConductorFresnel, Dielectric, Diffuse, Principled, PrincipledParams,
 };
@@ -101,6 +132,18 @@ pub enum MaterialKind {
     },
 }
 
+/// K in σ²_slope = α²/K, the slope variance a GGX width stands for (module docs).
+pub const GGX_SLOPE_VAR_DIVISOR: f32 = 2.0;
+
+/// A normal map as a material applies it.
+#[derive(Clone, Copy, Debug)]
+pub struct NormalMapSrc {
+    /// Index of a [`Texture::NormalMap`].
+    pub tex: u32,
+    /// Multiplier on the tangent-space slopes.
+    pub strength: f32,
+}
+
 /// A material ready for shading.
 #[derive(Clone, Debug)]
 pub struct Material {
@@ -114,6 +157,8 @@ pub struct Material {
     pub emission_two_sided: bool,
     /// Back faces shade like front faces (ignored by transmissive models).
     pub two_sided: bool,
+    /// Tangent-space normal map, if any.
+    pub normal_map: Option<NormalMapSrc>,
 }
 
 impl ColorSrc {
@@ -153,6 +198,50 @@ fn alphas(roughness: f32, anisotropy: f32) -> (f32, f32) {
     }
 }
 
+/// Widens GGX widths (`ax`, `ay`) along `frame`'s tangents by a slope covariance
+/// `[xx, xy, yy]` in the same axes: the total covariance is diagonalized and the frame turned
+/// to its major axis (module docs). Returns the frame and the new widths.
+#[inline]
+pub fn widen_lobe(frame: Frame, ax: f32, ay: f32, cov: [f32; 3]) -> (Frame, f32, f32) {
+    if cov == [0.0; 3] {
+        return (frame, ax, ay);
+    }
+    let k = GGX_SLOPE_VAR_DIVISOR;
+    let (a, b, c) = (ax * ax / k + cov[0], cov[1], ay * ay / k + cov[2]);
+    let mean = 0.5 * (a + c);
+    let r = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    let hi = mean + r;
+    let lo = if hi > 0.0 { ((a * c - b * b) / hi).clamp(0.0, hi) } else { 0.0 };
+    if !(hi.is_finite() && lo.is_finite()) {
+        return (frame, ax, ay);
+    }
+    let phi = 0.5 * (2.0 * b).atan2(a - c);
+    let (sin, cos) = phi.sin_cos();
+    let s = frame.s * cos + frame.t * sin;
+    let turned = Frame { s, t: frame.n.cross(s), n: frame.n };
+    (turned, (k * hi).sqrt(), (k * lo).sqrt())
+}
+
+impl NormalMapSrc {
+    /// The frame with the filtered mean normal and the slope covariance in its tangent axes.
+    #[inline]
+    fn apply(&self, hit: &SurfaceHit, textures: &[Texture], ctx: &TexCtx) -> (Frame, [f32; 3]) {
+        let base = Material::shading_frame(hit);
+        let Texture::NormalMap(map) = &textures[self.tex as usize] else {
+            return (base, [0.0; 3]);
+        };
+        let st: SlopeStats = map.stats(ctx).scaled(self.strength);
+        let w = bitangent_sign(base.n, base.s, hit.dpdv);
+        let n = base.s * st.mean.x + base.t * (w * st.mean.y) + base.n;
+        let n = n.normalize_or_zero();
+        if !n.is_finite() || n == Vec3A::ZERO {
+            return (base, [0.0; 3]);
+        }
+        let frame = Frame::from_z_and_tangent(n, base.s);
+        (frame, [st.cov[0], w * st.cov[1], st.cov[2]])
+    }
+}
+
 impl Material {
     /// True when the model can transmit light (so back faces are not mirrored to the front).
     pub fn is_transmissive(&self) -> bool {
@@ -180,6 +269,15 @@ impl Material {
     #[inline]
     pub fn bsdf(&self, hit: &SurfaceHit, textures: &[Texture], ctx: &TexCtx) -> (Bsdf, Rgb) {
         let ctx = *ctx;
+        let (mut frame, cov) = match &self.normal_map {
+            Some(nm) => nm.apply(hit, textures, &ctx),
+            None => (Self::shading_frame(hit), [0.0; 3]),
+        };
+        let mut widen = |ax: f32, ay: f32| {
+            let (f, ax, ay) = widen_lobe(frame, ax, ay, cov);
+            frame = f;
+            (ax, ay)
+        };
         let (bxdf, albedo): (Bxdf, Rgb) = match &self.kind {
             MaterialKind::Diffuse { reflectance } => {
                 let r = reflectance.eval(&ctx, textures);
@@ -187,6 +285,7 @@ impl Material {
             }
             MaterialKind::Conductor { roughness, anisotropy, fresnel } => {
                 let (ax, ay) = alphas(roughness.eval(&ctx, textures), *anisotropy);
+                let (ax, ay) = widen(ax, ay);
                 let (f, albedo) = match fresnel {
                     FresnelSrc::Schlick(f0) => {
                         let f0 = f0.eval(&ctx, textures);
@@ -201,8 +300,9 @@ impl Material {
             }
             MaterialKind::Dielectric { roughness, ior, transmittance } => {
                 let (a, _) = alphas(roughness.eval(&ctx, textures), 0.0);
+                let (ax, ay) = widen(a, a);
                 let t = transmittance.eval(&ctx, textures);
-                (Dielectric::new(a, a, *ior, t).into(), t)
+                (Dielectric::new(ax, ay, *ior, t).into(), t)
             }
             MaterialKind::Principled {
                 base_color,
@@ -215,6 +315,8 @@ impl Material {
             } => {
                 let base = base_color.eval(&ctx, textures);
                 let (a, _) = alphas(roughness.eval(&ctx, textures), 0.0);
+                // One isotropic width: keep the trace of the total slope covariance.
+                let a = (a * a + 0.5 * GGX_SLOPE_VAR_DIVISOR * (cov[0] + cov[2])).sqrt();
                 let p = Principled::new(PrincipledParams {
                     base_color: base,
                     metallic: metallic.eval(&ctx, textures),
@@ -227,6 +329,6 @@ impl Material {
                 (p.into(), base)
             }
         };
-        (Bsdf::new(Self::shading_frame(hit), hit.ng, bxdf), albedo)
+        (Bsdf::new(frame, hit.ng, bxdf), albedo)
     }
 }

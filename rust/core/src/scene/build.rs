@@ -161,9 +161,12 @@ impl Scene {
             return Err(BuildError::Invalid(report));
         }
         let mut warnings: Vec<String> = report.warnings().map(|w| w.to_string()).collect();
-        let (textures, tex_index, tex_warn) = convert::textures(desc);
+        let (mut textures, tex_index, tex_warn) = convert::textures(desc);
         warnings.extend(tex_warn);
-        let materials: Vec<_> = desc.materials.iter().map(|m| convert::material(m, &tex_index)).collect();
+        let (nmap_index, nmap_warn) = convert::normal_maps(desc, &mut textures);
+        warnings.extend(nmap_warn);
+        let materials: Vec<_> =
+            desc.materials.iter().map(|m| convert::material(m, &tex_index, &nmap_index)).collect();
         let mat_index: HashMap<&str, u32> =
             desc.materials.iter().enumerate().map(|(i, m)| (m.name.as_str(), i as u32)).collect();
         let mesh_index: HashMap<&str, usize> =
@@ -182,7 +185,25 @@ impl Scene {
         }
         let emissive = |k: usize| inst_mats[k].iter().any(|&m| materials[m as usize].emission.is_some());
         let is_shared = |k: usize| uses[mesh_index[desc.instances[k].mesh.as_str()]] > 1 && !emissive(k);
-        let meshes: Vec<(TriangleMesh, usize)> = desc.meshes.par_iter().map(mesh_from_desc).collect();
+        // Normal-mapped meshes without tangents get MikkTSpace-style ones (shape::tangents).
+        let mut wants_tangents = vec![false; desc.meshes.len()];
+        for (k, i) in desc.instances.iter().enumerate() {
+            if inst_mats[k].iter().any(|&m| materials[m as usize].normal_map.is_some()) {
+                wants_tangents[mesh_index[i.mesh.as_str()]] = true;
+            }
+        }
+        let meshes: Vec<(TriangleMesh, usize)> = desc
+            .meshes
+            .par_iter()
+            .zip(&wants_tangents)
+            .map(|(m, &wants)| {
+                let (mut mesh, dropped) = mesh_from_desc(m);
+                if wants && mesh.tangent.is_none() {
+                    crate::shape::tangents::generate_tangents(&mut mesh);
+                }
+                (mesh, dropped)
+            })
+            .collect();
         let mut stats = SceneStats {
             dropped_triangles: meshes.iter().map(|m| m.1).sum(),
             textures_loaded: textures.len(),

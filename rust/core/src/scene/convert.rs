@@ -3,12 +3,12 @@
 //! with a warning naming it, never a crash.
 
 use crate::light::Emission;
-use crate::material::{ColorSrc, FloatSrc, FresnelSrc, Material, MaterialKind};
-use crate::texture::{Image, ImageTexture, Texture};
+use crate::material::{ColorSrc, FloatSrc, FresnelSrc, Material, MaterialKind, NormalMapSrc};
+use crate::texture::{Image, ImageTexture, NormalMap, Texture};
 use covray_math::{Rgb, Vec2};
 use covray_scene::{
-    BsdfDesc, ColorInput, ConductorFresnel, FloatInput, ImageSource, MaterialDesc, SceneDesc, TextureDesc,
-    WorldDesc,
+    BsdfDesc, ColorInput, ConductorFresnel, FloatInput, ImageSource, MaterialDesc, NormalFiltering,
+    SceneDesc, TextureDesc, WorldDesc,
 };
 use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
@@ -129,6 +129,113 @@ pub fn textures(desc: &SceneDesc) -> (Vec<Texture>, HashMap<String, u32>, Vec<St
     (table, index, warnings)
 }
 
+/// Which normal-map pyramids the materials need: one per (texture, flip_y, filtering).
+pub type NormalMapKey = (String, bool, NormalFiltering);
+
+/// Reads a data texture (normal or height map) raw, whatever its `color_space`, with
+/// non-finite values **kept** (the normal-map and displacement readers replace them by their
+/// neutral value) and counted.
+pub fn load_raw(t: &TextureDesc) -> Result<(Image, usize), String> {
+    let img = match t {
+        TextureDesc::Image { source: ImageSource::Path(p), .. } => {
+            Image::read(Path::new(p)).map_err(|e| e.to_string())?.0
+        }
+        TextureDesc::Image { source: ImageSource::Inline { width, height, channels, data }, .. } => {
+            if *width == 0 || *height == 0 {
+                return Err("image has zero size".into());
+            }
+            Image { width: *width, height: *height, channels: *channels, data: data.clone() }
+        }
+        TextureDesc::Checker { .. } => return Err("a checker is not an image".into()),
+    };
+    let bad = img.data.iter().filter(|v| !v.is_finite()).count();
+    Ok((img, bad))
+}
+
+/// The loud fallback of a normal map that cannot be read: 8×8 texels alternately tilted 35°
+/// towards ±T and ±B, so the surface looks visibly faceted (as magenta marks a colour texture).
+pub fn missing_normal_map() -> Image {
+    let t = 35f32.to_radians();
+    let (s, c) = (0.5 * t.sin(), 0.5 + 0.5 * t.cos());
+    let data = (0..64)
+        .flat_map(|i| {
+            let (x, y) = (i % 8, i / 8);
+            match (x + y) % 4 {
+                0 => [0.5 + s, 0.5, c],
+                1 => [0.5, 0.5 + s, c],
+                2 => [0.5 - s, 0.5, c],
+                _ => [0.5, 0.5 - s, c],
+            }
+        })
+        .collect();
+    Image::from_linear(8, 8, 3, data).0
+}
+
+/// Builds the slope pyramids of every normal map some material uses and appends them to the
+/// texture table. Returns the key → index map and warnings naming the texture and material.
+pub fn normal_maps(desc: &SceneDesc, table: &mut Vec<Texture>) -> (HashMap<NormalMapKey, u32>, Vec<String>) {
+    let mut keys: Vec<(NormalMapKey, &str)> = Vec::new();
+    for m in &desc.materials {
+        if let Some(nm) = &m.normal_map {
+            let key = (nm.texture.clone(), nm.flip_y, nm.filtering);
+            if !keys.iter().any(|(k, _)| *k == key) {
+                keys.push((key, m.name.as_str()));
+            }
+        }
+    }
+    let by_name: HashMap<&str, (usize, &TextureDesc)> =
+        desc.textures.iter().enumerate().map(|(i, t)| (t.name(), (i, t))).collect();
+    let built: Vec<(NormalMap, Vec<String>)> = keys
+        .par_iter()
+        .map(|((name, flip_y, mode), material)| {
+            let mut warn = Vec::new();
+            let (i, t) = by_name[name.as_str()];
+            let at = format!("/textures/{i}");
+            let image = match load_raw(t) {
+                Ok((img, _)) if img.channels < 3 => {
+                    warn.push(format!(
+                        "{at}: normal map `{name}` (material `{material}`) has {} channel(s), needs 3 or 4; \
+                         rendering the faceted fallback",
+                        img.channels
+                    ));
+                    missing_normal_map()
+                }
+                Ok((img, bad)) => {
+                    if bad > 0 {
+                        warn.push(format!(
+                            "{at}: normal map `{name}` (material `{material}`) had {bad} NaN/Inf value(s); \
+                             those texels read as unperturbed"
+                        ));
+                    }
+                    img
+                }
+                Err(e) => {
+                    warn.push(format!(
+                        "{at}: normal map `{name}` (material `{material}`): {e}; rendering the faceted fallback"
+                    ));
+                    missing_normal_map()
+                }
+            };
+            let (filter, wrap, scale, offset) = match t {
+                TextureDesc::Image { filter, wrap, uv_scale, uv_offset, .. } => {
+                    (*filter, *wrap, Vec2::from(*uv_scale), Vec2::from(*uv_offset))
+                }
+                TextureDesc::Checker { .. } => unreachable!("validation rejects checker normal maps"),
+            };
+            let (map, _) = NormalMap::new(&image, *flip_y, *mode, filter, wrap, scale, offset);
+            (map, warn)
+        })
+        .collect();
+    let mut index = HashMap::new();
+    let mut warnings = Vec::new();
+    for ((key, _), (map, w)) in keys.into_iter().zip(built) {
+        index.insert(key, table.len() as u32);
+        table.push(Texture::NormalMap(map));
+        warnings.extend(w);
+    }
+    (index, warnings)
+}
+
 fn color(c: &ColorInput, tex: &HashMap<String, u32>) -> ColorSrc {
     match c {
         ColorInput::Grey(v) => ColorSrc::Const(Rgb::splat(*v)),
@@ -149,7 +256,11 @@ fn float(f: &FloatInput, tex: &HashMap<String, u32>) -> FloatSrc {
 }
 
 /// Converts one material description.
-pub fn material(m: &MaterialDesc, tex: &HashMap<String, u32>) -> Material {
+pub fn material(
+    m: &MaterialDesc,
+    tex: &HashMap<String, u32>,
+    nmaps: &HashMap<NormalMapKey, u32>,
+) -> Material {
     let kind = match &m.bsdf {
         BsdfDesc::Diffuse { reflectance } => MaterialKind::Diffuse { reflectance: color(reflectance, tex) },
         BsdfDesc::Conductor { roughness, anisotropy, fresnel } => MaterialKind::Conductor {
@@ -201,5 +312,9 @@ pub fn material(m: &MaterialDesc, tex: &HashMap<String, u32>) -> Material {
         emission,
         emission_two_sided: m.emission_two_sided,
         two_sided: m.two_sided,
+        normal_map: m.normal_map.as_ref().map(|nm| NormalMapSrc {
+            tex: nmaps[&(nm.texture.clone(), nm.flip_y, nm.filtering)],
+            strength: nm.strength,
+        }),
     }
 }

@@ -140,6 +140,61 @@ impl MipMap {
         std::array::from_fn(|k| va[k] + t * (vb[k] - va[k]))
     }
 
+    /// [`MipMap::ewa`] for the first `C` channels of images with any channel count (the
+    /// slope-moment pyramids of normal maps have five): the same footprint, clamps, levels and
+    /// weights, so every channel is filtered exactly as a colour channel would be.
+    pub fn ewa_n<const C: usize>(&self, st: Vec2, dst0: Vec2, dst1: Vec2, wrap: [WrapMode; 2]) -> [f32; C] {
+        let Some(s) = self.ewa_setup(dst0, dst1).filter(|_| st.is_finite()) else {
+            return self.level(0).bilinear_n::<C>(st, wrap);
+        };
+        let n = self.levels();
+        let l0 = s.lod.floor() as usize;
+        if l0 + 1 >= n {
+            return self.level(n - 1).texel_n::<C>(0, 0);
+        }
+        let t = (s.lod - l0 as f64) as f32;
+        let va = self.ewa_level_n::<C>(l0, st, &s, wrap);
+        if t == 0.0 {
+            return va;
+        }
+        let vb = self.ewa_level_n::<C>(l0 + 1, st, &s, wrap);
+        std::array::from_fn(|k| va[k] + t * (vb[k] - va[k]))
+    }
+
+    fn ewa_level_n<const C: usize>(&self, l: usize, st: Vec2, s: &Setup, wrap: [WrapMode; 2]) -> [f32; C] {
+        let img = self.level(l);
+        let (px, py, q, ey) = self.level_kernel(l, st, s);
+        let (sum, wsum) = gauss_sum_strided::<C>(img, px, py, q, ey, wrap, &GAUSS_LUT);
+        if !(wsum > 0.0) {
+            return img.bilinear_n::<C>(st, wrap);
+        }
+        sum.map(|v| v / wsum)
+    }
+
+    /// Level `l`'s kernel: the texel-space centre, the inverse covariance (with the level's
+    /// reconstruction term) and the half height of the ellipse's bounding box.
+    fn level_kernel(&self, l: usize, st: Vec2, s: &Setup) -> (f64, f64, [f64; 3], f64) {
+        let base = self.level(0);
+        let img = self.level(l);
+        let (w, h) = (img.width as f64, img.height as f64);
+        let sx = w / base.width as f64;
+        let sy = h / base.height as f64;
+        let (mut a, mut b, mut c) = (s.a * sx * sx, s.b * sx * sy, s.c * sy * sy);
+        let kx = (w / a.sqrt()).min(1.0);
+        let ky = (h / c.sqrt()).min(1.0);
+        a *= kx * kx;
+        b *= kx * ky;
+        c *= ky * ky;
+        a += (1.0 + sx * sx) / 12.0;
+        c += (1.0 + sy * sy) / 12.0;
+        let det = a * c - b * b;
+        let q = [c / det, -b / det, a / det];
+        let px = st.x as f64 * w - 0.5;
+        let py = (1.0 - st.y as f64) * h - 0.5;
+        let ey = EWA_RADIUS as f64 * c.sqrt();
+        (px, py, q, ey)
+    }
+
     /// The truncated Gaussian of the footprint, with level `l`'s reconstruction term, summed
     /// over level `l`'s texels.
     fn ewa_level(&self, l: usize, st: Vec2, s: &Setup, wrap: [WrapMode; 2]) -> [f32; 4] {
@@ -262,6 +317,59 @@ fn gauss_sum<const C: usize>(
     (sum, wsum)
 }
 
+/// [`gauss_sum`] over the first `C` channels of an image whose texels may have more.
+#[inline(always)]
+fn gauss_sum_strided<const C: usize>(
+    img: &super::Image,
+    px: f64,
+    py: f64,
+    q: [f64; 3],
+    ey: f64,
+    wrap: [WrapMode; 2],
+    lut: &[f32; LUT_SIZE],
+) -> ([f32; C], f32) {
+    let [qa, qb, qc] = q;
+    let inv_qa = 1.0 / qa;
+    let r2max = (EWA_RADIUS * EWA_RADIUS) as f64;
+    let to_bin = LUT_BINS as f32 / r2max as f32;
+    let (w, h) = (img.width, img.height);
+    let ch = img.channels as usize;
+    let stride = w as usize * ch;
+    let mut sum = [0.0f32; C];
+    let mut wsum = 0.0f32;
+    for y in ceil_i64(py - ey)..floor_i64(py + ey) + 1 {
+        let dy = y as f64 - py;
+        let disc = (qb * dy) * (qb * dy) - qa * (qc * dy * dy - r2max);
+        if !(disc > 0.0) {
+            continue;
+        }
+        let cx = px - qb * dy * inv_qa;
+        let half = disc.sqrt() * inv_qa;
+        let (xa, xb) = (ceil_i64(cx - half), floor_i64(cx + half));
+        if xa > xb {
+            continue;
+        }
+        let yi = if (0..h as i64).contains(&y) { y as usize } else { wrap_index(y, h, wrap[1]) as usize };
+        let row = &img.data[yi * stride..(yi + 1) * stride];
+        let dx = xa as f64 - px;
+        let mut r2 = (qa * dx * dx + 2.0 * qb * dx * dy + qc * dy * dy) as f32;
+        let mut dr2 = (qa * (2.0 * dx + 1.0) + 2.0 * qb * dy) as f32;
+        let ddr2 = (2.0 * qa) as f32;
+        for x in xa..xb + 1 {
+            let xi = if (0..w as i64).contains(&x) { x as usize } else { wrap_index(x, w, wrap[0]) as usize };
+            let t = &row[xi * ch..xi * ch + C];
+            let wt = lut[lut_index(r2 * to_bin)];
+            for k in 0..C {
+                sum[k] += wt * t[k];
+            }
+            wsum += wt;
+            r2 += dr2;
+            dr2 += ddr2;
+        }
+    }
+    (sum, wsum)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -277,6 +385,28 @@ mod tests {
         let lut = &*GAUSS_LUT;
         assert_eq!(lut[0], 1.0);
         assert!((lut[LUT_BINS] - (-4.5f32).exp()).abs() < 1e-7);
+    }
+
+    #[test]
+    fn ewa_n_matches_ewa_channel_for_channel() {
+        use super::super::Image;
+        use std::sync::Arc;
+        let mut rng = covray_math::rng::Pcg32::new(3, 4);
+        let data: Vec<f32> = (0..37 * 23 * 4).map(|_| rng.next_f32()).collect();
+        let m = MipMap::new(Arc::new(Image::from_linear(37, 23, 4, data).0));
+        for k in 0..50 {
+            let st = Vec2::new(rng.next_f32() * 2.0 - 0.5, rng.next_f32());
+            let d0 = Vec2::new(rng.next_f32() - 0.5, rng.next_f32() - 0.5) * (0.002 * k as f32);
+            let d1 = Vec2::new(-d0.y, d0.x) * rng.next_f32();
+            let wrap = [WrapMode::Repeat, WrapMode::Mirror];
+            let a = m.ewa(st, d0, d1, wrap);
+            let b = m.ewa_n::<4>(st, d0, d1, wrap);
+            let c = m.ewa_n::<2>(st, d0, d1, wrap);
+            for i in 0..4 {
+                assert!((a[i] - b[i]).abs() < 1e-5, "{k}: {a:?} {b:?}");
+            }
+            assert!((a[1] - c[1]).abs() < 1e-5);
+        }
     }
 
     #[test]

@@ -65,6 +65,15 @@ impl Image {
     /// decoded with `cs`; float files (EXR, HDR) are taken as linear unless `cs` is `Srgb`
     /// *and* the file is integer-valued.
     pub fn load(path: &Path, cs: ColorSpace) -> Result<(Image, usize), ImageError> {
+        let (img, is_float) = Image::read(path)?;
+        let cs = if is_float && cs == ColorSpace::Srgb { ColorSpace::Linear } else { cs };
+        Ok(Image::decode(img.width, img.height, img.channels, img.data, cs))
+    }
+
+    /// Reads a file's texels as stored (8- and 16-bit normalized to [0, 1], no decode, non-finite
+    /// values kept), for data maps whose readers treat bad texels themselves. Returns the image
+    /// and whether the file holds floats.
+    pub fn read(path: &Path) -> Result<(Image, bool), ImageError> {
         let err =
             |e: &dyn std::fmt::Display| ImageError(format!("cannot read image {}: {e}", path.display()));
         let img = ::image::ImageReader::open(path)
@@ -83,8 +92,7 @@ impl Image {
             3 => (3, img.to_rgb32f().into_raw()),
             _ => (4, img.to_rgba32f().into_raw()),
         };
-        let cs = if is_float && cs == ColorSpace::Srgb { ColorSpace::Linear } else { cs };
-        Ok(Image::decode(w, h, channels, data, cs))
+        Ok((Image { width: w, height: h, channels, data }, is_float))
     }
 
     /// Texel (x, y) as RGBA; single-channel images replicate, alpha defaults to 1.
@@ -131,6 +139,45 @@ impl Image {
         {
             let v = self.texel(x, y);
             for c in 0..4 {
+                out[c] += w[k] * v[c];
+            }
+        }
+        out
+    }
+
+    /// The first `C` channels of texel (x, y), for images of any channel count ≥ `C` (the
+    /// slope-moment images have five).
+    #[inline(always)]
+    pub fn texel_n<const C: usize>(&self, x: u32, y: u32) -> [f32; C] {
+        let i = (y as usize * self.width as usize + x as usize) * self.channels as usize;
+        std::array::from_fn(|k| self.data[i + k])
+    }
+
+    /// [`Image::nearest`] for the first `C` channels.
+    #[inline]
+    pub fn nearest_n<const C: usize>(&self, st: Vec2, wrap: [WrapMode; 2]) -> [f32; C] {
+        let t = self.to_texel_space(st);
+        let x = wrap_index(t.x.floor() as i64, self.width, wrap[0]);
+        let y = wrap_index(t.y.floor() as i64, self.height, wrap[1]);
+        self.texel_n(x, y)
+    }
+
+    /// [`Image::bilinear`] for the first `C` channels.
+    #[inline]
+    pub fn bilinear_n<const C: usize>(&self, st: Vec2, wrap: [WrapMode; 2]) -> [f32; C] {
+        let t = self.to_texel_space(st) - Vec2::splat(0.5);
+        let (fx, fy) = (t.x.floor(), t.y.floor());
+        let (dx, dy) = (t.x - fx, t.y - fy);
+        let (x0, y0) = (fx as i64, fy as i64);
+        let xs = [wrap_index(x0, self.width, wrap[0]), wrap_index(x0 + 1, self.width, wrap[0])];
+        let ys = [wrap_index(y0, self.height, wrap[1]), wrap_index(y0 + 1, self.height, wrap[1])];
+        let w = [(1.0 - dx) * (1.0 - dy), dx * (1.0 - dy), (1.0 - dx) * dy, dx * dy];
+        let mut out = [0.0f32; C];
+        for (k, &(x, y)) in
+            [(xs[0], ys[0]), (xs[1], ys[0]), (xs[0], ys[1]), (xs[1], ys[1])].iter().enumerate()
+        {
+            let v = self.texel_n::<C>(x, y);
+            for c in 0..C {
                 out[c] += w[k] * v[c];
             }
         }

@@ -90,6 +90,29 @@ impl MipMap {
     }
 }
 
+impl MipMap {
+    /// [`MipMap::trilinear`] for the first `C` channels of images with any channel count.
+    #[inline]
+    pub fn trilinear_n<const C: usize>(
+        &self,
+        st: Vec2,
+        dst0: Vec2,
+        dst1: Vec2,
+        wrap: [WrapMode; 2],
+    ) -> [f32; C] {
+        let lod = self.trilinear_lod(dst0, dst1);
+        let l0 = lod.floor();
+        let t = lod - l0;
+        let l0 = l0 as usize;
+        let a = self.levels[l0].bilinear_n::<C>(st, wrap);
+        if t == 0.0 || l0 + 1 >= self.levels.len() {
+            return a;
+        }
+        let b = self.levels[l0 + 1].bilinear_n::<C>(st, wrap);
+        std::array::from_fn(|c| a[c] + t * (b[c] - a[c]))
+    }
+}
+
 /// One input span of an output texel: the first input index and up to three weights.
 #[derive(Clone, Copy)]
 struct Taps {

@@ -10,11 +10,13 @@ mod ewa;
 mod footprint;
 mod image;
 mod mipmap;
+mod normal_map;
 
 pub use ewa::{EWA_BILINEAR_SIGMA, EWA_MAX_ANISOTROPY, EWA_MINOR_TEXELS, EWA_RADIUS};
 pub use footprint::{TexCtx, UvCovariance};
 pub use image::{Image, ImageError};
 pub use mipmap::{MipMap, downsample};
+pub use normal_map::{NZ_MIN, NormalMap, SlopeStats, slope_moments, texel_slope, toksvig};
 
 use covray_math::{Rgb, Vec2};
 use covray_scene::{TexFilter, WrapMode};
@@ -60,6 +62,9 @@ pub enum Texture {
         /// Squares per uv unit.
         checks: Vec2,
     },
+    /// A normal map's slope pyramid (materials read it with [`NormalMap::stats`]; `eval`
+    /// returns the filtered mean normal encoded as a colour, (n + 1)/2).
+    NormalMap(NormalMap),
 }
 
 impl Texture {
@@ -84,6 +89,10 @@ impl Texture {
                 let odd = (c.x as i64 + c.y as i64) & 1 == 1;
                 let v = if odd { *c1 } else { *c0 };
                 [v.x, v.y, v.z, 1.0]
+            }
+            Texture::NormalMap(m) => {
+                let n = m.stats(ctx).mean_normal();
+                [0.5 * (n.x + 1.0), 0.5 * (n.y + 1.0), 0.5 * (n.z + 1.0), 1.0]
             }
         }
     }
