@@ -144,6 +144,16 @@ pub struct NormalMapSrc {
     pub strength: f32,
 }
 
+/// The slopes of a height map below its mesh's dicing rate (`scene::displace`): a LEAN
+/// pyramid looked up over the diced cell convolved with the footprint, covariance only.
+#[derive(Clone, Copy, Debug)]
+pub struct SubDicingSrc {
+    /// Index of a [`Texture::NormalMap`] built from the height map's gradients.
+    pub tex: u32,
+    /// The diced cell as a uv covariance (a box of the cell's width: w²/12 per axis).
+    pub cell: crate::texture::UvCovariance,
+}
+
 /// A material ready for shading.
 #[derive(Clone, Debug)]
 pub struct Material {
@@ -159,6 +169,8 @@ pub struct Material {
     pub two_sided: bool,
     /// Tangent-space normal map, if any.
     pub normal_map: Option<NormalMapSrc>,
+    /// Height-map detail below the dicing rate of displaced geometry, if any.
+    pub sub_dicing: Option<SubDicingSrc>,
 }
 
 impl ColorSrc {
@@ -269,10 +281,25 @@ impl Material {
     #[inline]
     pub fn bsdf(&self, hit: &SurfaceHit, textures: &[Texture], ctx: &TexCtx) -> (Bsdf, Rgb) {
         let ctx = *ctx;
-        let (mut frame, cov) = match &self.normal_map {
+        let (mut frame, mut cov) = match &self.normal_map {
             Some(nm) => nm.apply(hit, textures, &ctx),
             None => (Self::shading_frame(hit), [0.0; 3]),
         };
+        if let Some(sd) = &self.sub_dicing
+            && let Texture::NormalMap(map) = &textures[sd.tex as usize]
+        {
+            // The geometry shows the mean slope of every diced cell; its spread inside the cell
+            // (and over the footprint) becomes lobe width. Expressed in the frame's tangents.
+            let f = ctx.covariance();
+            let sum = crate::texture::UvCovariance {
+                uu: f.uu + sd.cell.uu,
+                uv: f.uv + sd.cell.uv,
+                vv: f.vv + sd.cell.vv,
+            };
+            let st = map.stats(&TexCtx::with_covariance(ctx.uv, sum));
+            let w = bitangent_sign(frame.n, frame.s, hit.dpdv);
+            cov = [cov[0] + st.cov[0], cov[1] + w * st.cov[1], cov[2] + st.cov[2]];
+        }
         let mut widen = |ax: f32, ay: f32| {
             let (f, ax, ay) = widen_lobe(frame, ax, ay, cov);
             frame = f;

@@ -257,6 +257,7 @@ fn conductor(roughness: f32) -> Material {
         emission_two_sided: false,
         two_sided: true,
         normal_map: Some(NormalMapSrc { tex: 0, strength: 1.0 }),
+        sub_dicing: None,
     }
 }
 

@@ -1,6 +1,6 @@
 //! `Scene::build`: every precomputation, once, from a validated description.
 
-use super::{InstanceInfo, Scene, SceneStats, SharedMesh, convert};
+use super::{InstanceInfo, Scene, SceneStats, SharedMesh, convert, displace};
 use crate::accel::{Accel, AccelInstance, Blas};
 use crate::camera::{Camera, PixelFilter, mat4_from_row_major};
 use crate::light::{EnvMap, Light, LightSampler, SceneSphere};
@@ -165,7 +165,7 @@ impl Scene {
         warnings.extend(tex_warn);
         let (nmap_index, nmap_warn) = convert::normal_maps(desc, &mut textures);
         warnings.extend(nmap_warn);
-        let materials: Vec<_> =
+        let mut materials: Vec<_> =
             desc.materials.iter().map(|m| convert::material(m, &tex_index, &nmap_index)).collect();
         let mat_index: HashMap<&str, u32> =
             desc.materials.iter().enumerate().map(|(i, m)| (m.name.as_str(), i as u32)).collect();
@@ -183,8 +183,10 @@ impl Scene {
         for i in &desc.instances {
             uses[mesh_index[i.mesh.as_str()]] += 1;
         }
-        let emissive = |k: usize| inst_mats[k].iter().any(|&m| materials[m as usize].emission.is_some());
-        let is_shared = |k: usize| uses[mesh_index[desc.instances[k].mesh.as_str()]] > 1 && !emissive(k);
+        let emissive: Vec<bool> = (0..desc.instances.len())
+            .map(|k| inst_mats[k].iter().any(|&m| materials[m as usize].emission.is_some()))
+            .collect();
+        let is_shared = |k: usize| uses[mesh_index[desc.instances[k].mesh.as_str()]] > 1 && !emissive[k];
         // Normal-mapped meshes without tangents get MikkTSpace-style ones (shape::tangents).
         let mut wants_tangents = vec![false; desc.meshes.len()];
         for (k, i) in desc.instances.iter().enumerate() {
@@ -192,16 +194,77 @@ impl Scene {
                 wants_tangents[mesh_index[i.mesh.as_str()]] = true;
             }
         }
-        let meshes: Vec<(TriangleMesh, usize)> = desc
+        // Displacement: the height maps of the materials that have one, and per mesh the
+        // materials of the first instance that places it with a displaced material.
+        let t_disp = Instant::now();
+        let mut heights: HashMap<u32, displace::HeightMap> = HashMap::new();
+        for (mi, md) in desc.materials.iter().enumerate() {
+            let Some(d) = &md.displacement else { continue };
+            let Some(t) = desc.textures.iter().find(|t| t.name() == d.texture) else { continue };
+            match convert::load_raw(t) {
+                Ok((image, bad)) => {
+                    if bad > 0 {
+                        warnings.push(format!(
+                            "/materials/{mi}/displacement: height map `{}` (material `{}`) has {bad} NaN/Inf \
+                             texel value(s); they read as the midlevel",
+                            d.texture, md.name
+                        ));
+                    }
+                    let (wrap, uv_scale, uv_offset) = match t {
+                        covray_scene::TextureDesc::Image { wrap, uv_scale, uv_offset, .. } => {
+                            (*wrap, Vec2::from(*uv_scale), Vec2::from(*uv_offset))
+                        }
+                        covray_scene::TextureDesc::Checker { .. } => continue,
+                    };
+                    heights.insert(
+                        mi as u32,
+                        displace::HeightMap { image, wrap, uv_scale, uv_offset, midlevel: d.midlevel, scale: d.scale },
+                    );
+                }
+                Err(e) => warnings.push(format!(
+                    "/materials/{mi}/displacement: height map `{}` (material `{}`): {e}; the surface is not displaced",
+                    d.texture, md.name
+                )),
+            }
+        }
+        let mut disp_plan: Vec<Option<(usize, u64)>> = vec![None; desc.meshes.len()];
+        for (k, i) in desc.instances.iter().enumerate() {
+            let mi = mesh_index[i.mesh.as_str()];
+            let budget = inst_mats[k]
+                .iter()
+                .filter(|&&m| heights.contains_key(&m))
+                .filter_map(|&m| desc.materials[m as usize].displacement.as_ref())
+                .map(|d| d.max_triangles.unwrap_or(covray_scene::DEFAULT_DISPLACEMENT_TRIANGLES))
+                .min();
+            match (budget, disp_plan[mi]) {
+                (Some(b), None) => disp_plan[mi] = Some((k, b)),
+                (_, Some((first, _))) if inst_mats[first] != inst_mats[k] => warnings.push(format!(
+                    "/instances/{k}: mesh `{}` is displaced with the materials of /instances/{first}; \
+                     this instance's materials are not used for its displacement",
+                    i.mesh
+                )),
+                _ => {}
+            }
+        }
+        let meshes: Vec<(TriangleMesh, usize, Option<displace::DiceReport>)> = desc
             .meshes
             .par_iter()
             .zip(&wants_tangents)
-            .map(|(m, &wants)| {
+            .zip(&disp_plan)
+            .map(|((m, &wants), plan)| {
                 let (mut mesh, dropped) = mesh_from_desc(m);
+                let mut report = None;
+                if let Some((k, budget)) = plan {
+                    let maps: Vec<Option<&displace::HeightMap>> =
+                        inst_mats[*k].iter().map(|mat| heights.get(mat)).collect();
+                    let (diced, r) = displace::displace(&mesh, &maps, *budget);
+                    mesh = diced;
+                    report = Some(r);
+                }
                 if wants && mesh.tangent.is_none() {
                     crate::shape::tangents::generate_tangents(&mut mesh);
                 }
-                (mesh, dropped)
+                (mesh, dropped, report)
             })
             .collect();
         let mut stats = SceneStats {
@@ -209,6 +272,45 @@ impl Scene {
             textures_loaded: textures.len(),
             ..SceneStats::default()
         };
+        for (mi, (mesh, _, report)) in meshes.iter().enumerate() {
+            let Some(r) = report else { continue };
+            let name = &desc.meshes[mi].name;
+            stats.displaced_meshes += 1;
+            stats.displaced_triangles += r.triangles;
+            stats.displacement_bytes += mesh.p.len() * (16 + 16 + 8 + 16) + mesh.tris.len() * 16;
+            if r.folded > 0 {
+                warnings.push(format!(
+                    "mesh `{name}`: displacement folds {} of {} diced triangle(s) over (their normal turns \
+                     against the surface's): the displaced surface may self-intersect; lower the scale",
+                    r.folded, r.triangles
+                ));
+            }
+            // Sub-dicing detail becomes lobe width, for each displaced material of the mesh.
+            let (k, _) = disp_plan[mi].expect("reported meshes were planned");
+            if r.cell_texels <= 1.0 {
+                continue;
+            }
+            for &m in &inst_mats[k] {
+                let Some(h) = heights.get(&m) else { continue };
+                if materials[m as usize].sub_dicing.is_some() {
+                    continue;
+                }
+                let pyramid = displace::slope_pyramid(h, r.dpduv);
+                stats.displacement_bytes += pyramid.bytes();
+                let res = Vec2::new(h.image.width as f32, h.image.height as f32) * h.uv_scale.abs();
+                let wu = (r.cell_texels / res.x) as f64;
+                let wv = (r.cell_texels / res.y) as f64;
+                materials[m as usize].sub_dicing = Some(crate::material::SubDicingSrc {
+                    tex: textures.len() as u32,
+                    cell: crate::texture::UvCovariance { uu: wu * wu / 12.0, uv: 0.0, vv: wv * wv / 12.0 },
+                });
+                textures.push(Texture::NormalMap(pyramid));
+            }
+        }
+        stats.displacement_seconds =
+            if stats.displaced_meshes > 0 { t_disp.elapsed().as_secs_f64() } else { 0.0 };
+        stats.normal_map_bytes =
+            textures.iter().map(|t| if let Texture::NormalMap(m) = t { m.bytes() } else { 0 }).sum::<usize>();
 
         let mut world = TriangleMesh::default();
         let mut world_tri_material = Vec::new();

@@ -316,5 +316,6 @@ pub fn material(
             tex: nmaps[&(nm.texture.clone(), nm.flip_y, nm.filtering)],
             strength: nm.strength,
         }),
+        sub_dicing: None,
     }
 }

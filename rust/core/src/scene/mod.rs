@@ -3,6 +3,7 @@
 
 mod build;
 mod convert;
+pub mod displace;
 
 pub use build::BuildError;
 
@@ -34,6 +35,16 @@ pub struct SceneStats {
     pub area_lights: usize,
     /// Wall-clock seconds of `Scene::build`.
     pub build_seconds: f64,
+    /// Meshes diced and displaced at build.
+    pub displaced_meshes: usize,
+    /// Triangles those meshes have after dicing (each counted once).
+    pub displaced_triangles: usize,
+    /// Bytes of the displaced meshes' vertex and index arrays plus their slope pyramids.
+    pub displacement_bytes: usize,
+    /// Wall-clock seconds spent dicing and displacing (part of `build_seconds`).
+    pub displacement_seconds: f64,
+    /// Bytes of the normal-map slope pyramids.
+    pub normal_map_bytes: usize,
 }
 
 /// An object-space mesh shared by several instances.

@@ -22,6 +22,12 @@ use covray_math::{Rgb, Vec2};
 use covray_scene::{TexFilter, WrapMode};
 use std::sync::Arc;
 
+/// Texel index `i` wrapped into `0..n` by `wrap` (for readers of raw texels).
+#[inline]
+pub fn wrap_texel(i: i64, n: u32, wrap: WrapMode) -> u32 {
+    image::wrap_index(i, n, wrap)
+}
+
 /// An image placed in uv space.
 #[derive(Clone, Debug)]
 pub struct ImageTexture {

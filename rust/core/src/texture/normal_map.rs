@@ -144,6 +144,21 @@ impl NormalMap {
             bad = n.max(1);
             vec![Vec2::ZERO; (w * h) as usize]
         };
+        (NormalMap::from_slopes(w, h, &slopes, mode, filter, wrap, scale, offset), bad)
+    }
+
+    /// Builds the pyramid from per-texel tangent-space slopes (row-major, row 0 at the top;
+    /// `w × h` of them), e.g. a height map's gradients (`scene::displace`).
+    pub fn from_slopes(
+        w: u32,
+        h: u32,
+        slopes: &[Vec2],
+        mode: NormalFiltering,
+        filter: TexFilter,
+        wrap: WrapMode,
+        scale: Vec2,
+        offset: Vec2,
+    ) -> NormalMap {
         let (channels, data): (u32, Vec<f32>) = match mode {
             NormalFiltering::Lean => (5, slopes.iter().flat_map(|&p| slope_moments(p)).collect()),
             NormalFiltering::Toksvig => (
@@ -158,9 +173,7 @@ impl NormalMap {
             ),
         };
         let base = Image { width: w, height: h, channels, data };
-        let map =
-            NormalMap { mode, filter, wrap, scale, offset, pyramid: Arc::new(MipMap::new(Arc::new(base))) };
-        (map, bad)
+        NormalMap { mode, filter, wrap, scale, offset, pyramid: Arc::new(MipMap::new(Arc::new(base))) }
     }
 
     /// Bytes held by the pyramid's texels.
