@@ -622,3 +622,65 @@ fn bad_normal_maps_warn_name_the_texture_and_fall_back_visibly() {
     let _ = std::fs::remove_dir_all(&dir);
     let _ = BsdfDesc::Diffuse { reflectance: ColorInput::Grey(0.5) };
 }
+
+/// Release-mode timings (`cargo test --release -p covray-testkit --test normal_map_filtering
+/// -- --ignored --nocapture`): ns per slope-statistics lookup and per `Material::bsdf` with and
+/// without a normal map, on a 1024² map at random points.
+#[test]
+#[ignore]
+fn normal_map_timings() {
+    let size = 1024u32;
+    let mut rng = Pcg32::new(11, 12);
+    let data: Vec<f32> = (0..size * size)
+        .flat_map(|_| {
+            let n = Vec3A::new(rng.next_f32() - 0.5, rng.next_f32() - 0.5, 2.0).normalize();
+            [0.5 * (n.x + 1.0), 0.5 * (n.y + 1.0), 0.5 * (n.z + 1.0)]
+        })
+        .collect();
+    let img = Image::from_linear(size, size, 3, data).0;
+    let n = 200_000;
+    for sigma in [0.1f64, 1.0, 4.0] {
+        let pts: Vec<TexCtx> = (0..n)
+            .map(|_| {
+                let s = sigma / size as f64;
+                let cov = UvCovariance { uu: s * s, uv: 0.0, vv: 0.25 * s * s };
+                TexCtx::with_covariance(Vec2::new(rng.next_f32(), rng.next_f32()), cov)
+            })
+            .collect();
+        for (filter, mode) in [
+            (TexFilter::Bilinear, NormalFiltering::Lean),
+            (TexFilter::Trilinear, NormalFiltering::Lean),
+            (TexFilter::Ewa, NormalFiltering::Lean),
+            (TexFilter::Ewa, NormalFiltering::Toksvig),
+        ] {
+            let map = NormalMap::new(&img, false, mode, filter, WrapMode::Repeat, Vec2::ONE, Vec2::ZERO).0;
+            let textures = vec![Texture::NormalMap(map)];
+            let Texture::NormalMap(map) = &textures[0] else { unreachable!() };
+            let mut best = f64::INFINITY;
+            for _ in 0..3 {
+                let t = std::time::Instant::now();
+                let s: f32 = pts.iter().map(|c| map.stats(c).cov[0]).sum();
+                std::hint::black_box(s);
+                best = best.min(t.elapsed().as_nanos() as f64 / n as f64);
+            }
+            let mat = conductor(0.3);
+            let mut plain = conductor(0.3);
+            plain.normal_map = None;
+            let time_bsdf = |m: &Material| {
+                let mut best = f64::INFINITY;
+                for _ in 0..3 {
+                    let t = std::time::Instant::now();
+                    let s: f32 = pts.iter().map(|c| m.bsdf(&hit_at(c.uv), &textures, c).0.frame.n.x).sum();
+                    std::hint::black_box(s);
+                    best = best.min(t.elapsed().as_nanos() as f64 / n as f64);
+                }
+                best
+            };
+            println!(
+                "σ = {sigma:4.1} texels, {filter:?}/{mode:?}: lookup {best:6.1} ns, bsdf {:6.1} ns (without map {:5.1} ns)",
+                time_bsdf(&mat),
+                time_bsdf(&plain)
+            );
+        }
+    }
+}
