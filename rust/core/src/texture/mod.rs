@@ -11,15 +11,23 @@ mod ewa;
 mod footprint;
 mod image;
 mod mipmap;
+mod normal_map;
 
 pub use ewa::{EWA_BILINEAR_SIGMA, EWA_MAX_ANISOTROPY, EWA_MINOR_TEXELS, EWA_RADIUS};
 pub use footprint::{TexCtx, UvCovariance};
 pub use image::{Image, ImageError};
 pub use mipmap::{MipMap, downsample};
+pub use normal_map::{NZ_MIN, NormalMap, SlopeStats, slope_moments, texel_slope, toksvig};
 
 use covray_math::{Rgb, Vec2};
 use covray_scene::{TexFilter, WrapMode};
 use std::sync::Arc;
+
+/// Texel index `i` wrapped into `0..n` by `wrap` (for readers of raw texels).
+#[inline]
+pub fn wrap_texel(i: i64, n: u32, wrap: WrapMode) -> u32 {
+    image::wrap_index(i, n, wrap)
+}
 
 /// An image placed in uv space.
 #[derive(Clone, Debug)]
@@ -61,6 +69,9 @@ pub enum Texture {
         /// Squares per uv unit.
         checks: Vec2,
     },
+    /// A normal map's slope pyramid (materials read it with [`NormalMap::stats`]; `eval`
+    /// returns the filtered mean normal encoded as a colour, (n + 1)/2).
+    NormalMap(NormalMap),
 }
 
 impl Texture {
@@ -84,6 +95,10 @@ impl Texture {
                 let v = checker::eval(*c0, *c1, *checks, ctx);
                 [v.x, v.y, v.z, 1.0]
             }
+            Texture::NormalMap(m) => {
+                let n = m.stats(ctx).mean_normal();
+                [0.5 * (n.x + 1.0), 0.5 * (n.y + 1.0), 0.5 * (n.z + 1.0), 1.0]
+            }
         }
     }
 
@@ -102,6 +117,7 @@ impl Texture {
         match self {
             Texture::Image(t) => t.mip.is_some(),
             Texture::Checker { .. } => true,
+            Texture::NormalMap(m) => matches!(m.filter, TexFilter::Trilinear | TexFilter::Ewa),
         }
     }
 
@@ -113,6 +129,10 @@ impl Texture {
                 [t.image.width as f32 * t.scale.x.abs(), t.image.height as f32 * t.scale.y.abs()]
             }
             Texture::Checker { checks, .. } => [checks.x.abs(), checks.y.abs()],
+            Texture::NormalMap(m) => {
+                let b = m.pyramid.level(0);
+                [b.width as f32 * m.scale.x.abs(), b.height as f32 * m.scale.y.abs()]
+            }
         }
     }
 }
