@@ -12,6 +12,9 @@ options:
   --seed N            sampler seed (default: the scene's)
   --integrator NAME   pt, cpt or auto (default: the scene's)
   --no-filter         point texture lookups (cpt still traces and reports footprints)
+  --footprints PATH   also write a PNG of the beauty with predicted footprint ellipses
+                      (2-sigma) on a 6x4 grid of probe pixels: yellow first hit, green
+                      second vertex, magenta later
   --png PATH          also write an sRGB PNG preview of the beauty pass
   -q, --quiet         no progress or statistics
   -h, --help          this text
@@ -36,6 +39,7 @@ pub struct RenderArgs {
     pub quiet: bool,
     pub integrator: Option<covray_scene::IntegratorKind>,
     pub no_filter: bool,
+    pub footprints: Option<PathBuf>,
 }
 
 fn number<T: std::str::FromStr>(flag: &str, v: Option<&String>) -> Result<T, String> {
@@ -62,6 +66,7 @@ pub fn parse(argv: &[String]) -> Result<Command, String> {
         quiet: false,
         integrator: None,
         no_filter: false,
+        footprints: None,
     };
     let mut output = None;
     let mut it = argv[1..].iter();
@@ -80,6 +85,9 @@ pub fn parse(argv: &[String]) -> Result<Command, String> {
             "--png" => r.png = Some(PathBuf::from(it.next().ok_or("--png needs a path")?)),
             "-q" | "--quiet" => r.quiet = true,
             "--no-filter" => r.no_filter = true,
+            "--footprints" => {
+                r.footprints = Some(PathBuf::from(it.next().ok_or("--footprints needs a path")?))
+            }
             "--integrator" => {
                 use covray_scene::IntegratorKind as K;
                 let v = it.next().ok_or("--integrator needs a name")?;

@@ -66,7 +66,7 @@ fn run(a: &RenderArgs) -> Result<ExitCode, String> {
     let (film, stats) = render(&scene, &opts, &bar).map_err(|e| e.to_string())?;
     bar.finish();
     let layers = film.develop();
-    for out in std::iter::once(&a.output).chain(a.png.as_ref()) {
+    for out in std::iter::once(&a.output).chain(a.png.as_ref()).chain(a.footprints.as_ref()) {
         if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
         }
@@ -74,6 +74,12 @@ fn run(a: &RenderArgs) -> Result<ExitCode, String> {
     write_exr(&a.output, film.width, film.height, &layers).map_err(|e| e.to_string())?;
     if let Some(png) = &a.png {
         write_png_preview(png, film.width, film.height, &layers[0], 1.0).map_err(|e| e.to_string())?;
+    }
+    if let Some(path) = &a.footprints {
+        let mut beauty = layers[0].clone();
+        let spp = a.spp.unwrap_or(scene.sampler.spp);
+        covray_core::debug_view::draw_footprints(&scene, &mut beauty.data, beauty.channels.len(), spp, 6, 4);
+        write_png_preview(path, film.width, film.height, &beauty, 1.0).map_err(|e| e.to_string())?;
     }
     let c = &stats.counters;
     if !a.quiet {

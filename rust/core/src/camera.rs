@@ -95,6 +95,18 @@ impl Camera {
         cam
     }
 
+    /// The raster position of world point `p` (the inverse of the pinhole ray through it), or
+    /// `None` behind the camera.
+    pub fn raster_from_world(&self, p: Vec3A) -> Option<Vec2> {
+        let c = self.world_from_camera.inverse().transform_point3a(p);
+        if !(c.z < 0.0) {
+            return None;
+        }
+        let xy = Vec2::new(c.x, c.y) / -c.z;
+        let ndc = (xy - self.shift) / self.tan_half;
+        Some(Vec2::new((ndc.x + 1.0) * 0.5 * self.width, (1.0 - ndc.y) * 0.5 * self.height))
+    }
+
     /// The smallest per-pixel angle steps over the image (x, y), in radians.
     pub fn min_pixel_angle(&self) -> [f64; 2] {
         self.min_pixel_angle

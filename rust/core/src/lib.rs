@@ -15,6 +15,7 @@
 pub mod accel;
 pub mod camera;
 pub mod covariance;
+pub mod debug_view;
 pub mod film;
 pub mod geometry;
 pub mod integrator;
