@@ -8,9 +8,11 @@ Every number comes from one run on one machine, side by side:
 1. Overhead at equal spp (16): `cpt` with filtering off (covariance traced, footprints
    written, point lookups) against `pt` with ray differentials (the paper's "Cov. only / Alt."),
    and against `pt` with point lookups; `cpt` with filtering on as well.
-2. Equal time: `cpt` at 1 and 4 spp against `pt` with ray differentials given the same render
-   time (its spp chosen from its measured cost per sample), MSE against a converged unfiltered
-   reference (`pt`, point lookups, `--ref-spp`). The paper: 3.16x lower MSE at 1 spp (TWO PLANES).
+2. Equal time and equal error: spp sweeps of `cpt` (1-16) and of `pt` with ray differentials
+   (1-64), MSE against a converged unfiltered reference (`pt`, point lookups, `--ref-spp`);
+   pt's MSE at cpt's render time and pt's time to cpt's MSE by log-log interpolation (the 1/t
+   law beyond its sweep). The paper: 3.16x lower MSE at 1 spp (TWO PLANES), ~16x faster to
+   equal error (SNAILS).
 3. No over-blur (scene `smooth`, a texture band-limited far below the pixel rate): `cpt` and
    unfiltered `pt` at 256 spp have the same relMSE against the reference within noise.
 
@@ -20,6 +22,7 @@ Results go to bench/out/cpt.json and a markdown table on stdout; images to bench
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import sys
@@ -30,8 +33,9 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-import covray  # noqa: E402
 from cpt_scenes import SCENES  # noqa: E402
+
+import covray  # noqa: E402
 
 OUT = os.path.join(HERE, "out", "cpt")
 
@@ -60,7 +64,10 @@ def rel_mse(a: np.ndarray, ref: np.ndarray) -> float:
 
 def reference(name: str, spp: int, threads: int) -> np.ndarray:
     os.makedirs(OUT, exist_ok=True)
-    path = os.path.join(OUT, f"ref_{name}_{spp}.npy")
+    key = hashlib.sha1(
+        json.dumps(SCENES[name](integrator="pt", filter_textures=False, spp=spp), sort_keys=True).encode()
+    ).hexdigest()[:10]
+    path = os.path.join(OUT, f"ref_{name}_{spp}_{key}.npy")
     if os.path.exists(path):
         return np.load(path)
     print(f"[{name}] reference: pt, point lookups, {spp} spp ...", file=sys.stderr, flush=True)
@@ -97,35 +104,65 @@ def overhead(name: str, threads: int, spp: int = 16) -> dict:
     }
 
 
-def equal_time(name: str, ref: np.ndarray, threads: int, per_spp_pt: float) -> list[dict]:
+def sweep(name: str, ref: np.ndarray, threads: int, integrator: str, spps: list[int]) -> list[dict]:
+    """(spp, seconds, MSE) over an spp sweep, seeds 0 and 1 averaged."""
     f = SCENES[name]
+    pts = []
+    for spp in spps:
+        secs, errs = [], []
+        for seed in range(2):
+            res, t, _ = render(f, integrator, True, spp, threads, seed=seed)
+            secs.append(t)
+            errs.append(mse(rgb(res), ref))
+            if seed == 0 and spp in (1, 4, 16):
+                res.write_png(os.path.join(OUT, f"{name}_{integrator}_{spp}spp.png"))
+        pts.append({"spp": spp, "seconds": float(np.mean(secs)), "mse": float(np.mean(errs))})
+    return pts
+
+
+def mse_at_time(pts: list[dict], t: float) -> float:
+    """MSE of a sweep at render time t, log-log interpolated; below the first point the first
+    point's MSE (the sweep then had more time than t: conservative for the other side)."""
+    ts = np.log([p["seconds"] for p in pts])
+    es = np.log([p["mse"] for p in pts])
+    if np.log(t) <= ts[0]:
+        return float(np.exp(es[0]))
+    if np.log(t) >= ts[-1]:
+        return float(np.exp(es[-1] - (np.log(t) - ts[-1])))  # unbiased: MSE ∝ 1/t beyond
+    return float(np.exp(np.interp(np.log(t), ts, es)))
+
+
+def time_at_mse(pts: list[dict], e: float) -> float:
+    """Render time at which an (unbiased) sweep reaches MSE e: log-log interpolation, and the
+    1/t law beyond its last point."""
+    ts = np.log([p["seconds"] for p in pts])
+    es = np.log([p["mse"] for p in pts])
+    if np.log(e) >= es[0]:
+        return float(np.exp(ts[0]))
+    if np.log(e) <= es[-1]:
+        return float(np.exp(ts[-1] + (es[-1] - np.log(e))))
+    # es decreases with ts: interpolate on the reversed arrays.
+    return float(np.exp(np.interp(np.log(e), es[::-1], ts[::-1])))
+
+
+def equal_time(name: str, ref: np.ndarray, threads: int) -> dict:
+    c = sweep(name, ref, threads, "cpt", [1, 2, 4, 8, 16])
+    p = sweep(name, ref, threads, "pt", [1, 2, 4, 8, 16, 32, 64])
     rows = []
-    for spp in (1, 4):
-        errs_c, errs_p, times_c, times_p, spps_p = [], [], [], [], []
-        for seed in range(3):
-            res_c, secs_c, _ = render(f, "cpt", True, spp, threads, seed=seed)
-            spp_p = max(1, round(secs_c / per_spp_pt))
-            res_p, secs_p, _ = render(f, "pt", True, spp_p, threads, seed=seed)
-            errs_c.append(mse(rgb(res_c), ref))
-            errs_p.append(mse(rgb(res_p), ref))
-            times_c.append(secs_c)
-            times_p.append(secs_p)
-            spps_p.append(spp_p)
-            if seed == 0:
-                res_c.write_png(os.path.join(OUT, f"{name}_cpt_{spp}spp.png"))
-                res_p.write_png(os.path.join(OUT, f"{name}_pt_{spp_p}spp.png"))
+    for pc in c:
+        e_pt = mse_at_time(p, pc["seconds"])
         rows.append(
             {
-                "cpt_spp": spp,
-                "pt_spp": int(np.median(spps_p)),
-                "cpt_seconds": float(np.mean(times_c)),
-                "pt_seconds": float(np.mean(times_p)),
-                "cpt_mse": float(np.mean(errs_c)),
-                "pt_mse": float(np.mean(errs_p)),
-                "mse_ratio_pt_over_cpt": float(np.mean(errs_p) / np.mean(errs_c)),
+                "cpt_spp": pc["spp"],
+                "seconds": pc["seconds"],
+                "cpt_mse": pc["mse"],
+                "pt_mse_equal_time": e_pt,
+                "mse_ratio_pt_over_cpt": e_pt / pc["mse"],
+                "pt_seconds_equal_error": time_at_mse(p, pc["mse"]),
+                "speedup_equal_error": time_at_mse(p, pc["mse"]) / pc["seconds"],
             }
         )
-    return rows
+    return {"cpt": c, "pt": p, "rows": rows}
 
 
 def no_overblur(ref: np.ndarray, threads: int, spp: int = 256) -> dict:
@@ -146,7 +183,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--ref-spp", type=int, default=1024)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--scenes", default="two_planes,texture,smooth")
+    ap.add_argument("--scenes", default="two_planes,texture,snails,smooth")
     a = ap.parse_args()
     os.makedirs(OUT, exist_ok=True)
     results: dict = {"threads": a.threads, "ref_spp": a.ref_spp, "scenes": {}}
@@ -156,12 +193,13 @@ def main() -> None:
             results["scenes"][name] = {"no_overblur": no_overblur(ref, a.threads)}
             continue
         ov = overhead(name, a.threads)
-        per_spp_pt = ov["seconds"]["pt_raydiff"] / ov["spp"]
-        results["scenes"][name] = {"overhead": ov, "equal_time": equal_time(name, ref, a.threads, per_spp_pt)}
+        results["scenes"][name] = {"overhead": ov, "equal_time": equal_time(name, ref, a.threads)}
         print(f"[{name}] done", file=sys.stderr, flush=True)
     with open(os.path.join(HERE, "out", "cpt.json"), "w") as fh:
         json.dump(results, fh, indent=2)
-    print(f"| scene | cov-only / pt+raydiff | cov-only / pt | cpt / pt+raydiff | (16 spp, {a.threads} threads) |")
+    print(
+        f"| scene | cov-only / pt+raydiff | cov-only / pt | cpt / pt+raydiff | 16 spp, {a.threads} threads |"
+    )
     print("|---|---:|---:|---:|---|")
     for name, r in results["scenes"].items():
         if "overhead" in r:
@@ -171,13 +209,17 @@ def main() -> None:
                 f"{o['cpt_over_pt_raydiff']:.3f} | |"
             )
     print()
-    print("| scene | cpt spp | pt spp (equal time) | cpt MSE | pt+raydiff MSE | pt/cpt MSE |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print(
+        "| scene | cpt spp | time (s) | cpt MSE | pt+raydiff MSE, equal time | pt/cpt MSE "
+        "| pt time to cpt's MSE | speedup |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for name, r in results["scenes"].items():
-        for row in r.get("equal_time", []):
+        for row in r.get("equal_time", {}).get("rows", []):
             print(
-                f"| {name} | {row['cpt_spp']} | {row['pt_spp']} | {row['cpt_mse']:.3e} | "
-                f"{row['pt_mse']:.3e} | {row['mse_ratio_pt_over_cpt']:.2f} |"
+                f"| {name} | {row['cpt_spp']} | {row['seconds']:.3f} | {row['cpt_mse']:.3e} | "
+                f"{row['pt_mse_equal_time']:.3e} | {row['mse_ratio_pt_over_cpt']:.2f} | "
+                f"{row['pt_seconds_equal_error']:.2f} | {row['speedup_equal_error']:.1f} |"
             )
     if "smooth" in results["scenes"]:
         nb = results["scenes"]["smooth"]["no_overblur"]

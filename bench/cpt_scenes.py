@@ -4,6 +4,8 @@
   very glossy to mid-rough, seen at a grazing angle (the paper's TWO PLANES, Fig. 6).
 - ``texture``: a high-frequency textured floor seen directly and through rough metal spheres
   (the paper's TEXTURE).
+- ``snails``: normal-mapped glossy shells (dense bumps far below the pixel size) under an
+  environment map (the paper's SNAILS, Fig. 14).
 - ``smooth``: the TWO PLANES layout with a texture band-limited far below the pixel rate, for
   the no-over-blur check (filtered and unfiltered renders must converge to the same image).
 
@@ -16,7 +18,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from make_scenes import icosphere, quad
 
 RES = 256
@@ -39,17 +40,15 @@ def _base(origin, target, fov, integrator: str, filter_textures: bool, spp: int)
     }
 
 
-def _light(d: dict, center, half: float, radiance: float) -> None:
-    lx, ly, lz = center
-    h = half
-    d["materials"].append({"name": "light", "bsdf": {"type": "diffuse", "reflectance": 0.0}, "emission": [radiance] * 3})
-    d["meshes"].append(quad("light", [(lx - h, ly - h, lz), (lx - h, ly + h, lz), (lx + h, ly + h, lz), (lx + h, ly - h, lz)]))
-    d["instances"].append({"mesh": "light", "materials": ["light"]})
-
-
 def _floor_texture(kind: str) -> dict:
     if kind == "checker":
-        return {"type": "checker", "name": "floor_tex", "color0": [0.85, 0.85, 0.85], "color1": [0.03, 0.03, 0.03], "checks": [40, 40]}
+        return {
+            "type": "checker",
+            "name": "floor_tex",
+            "color0": [0.85, 0.85, 0.85],
+            "color1": [0.03, 0.03, 0.03],
+            "checks": [40, 40],
+        }
     if kind == "smooth":
         # A sinusoid of 3 periods over the floor: at most ~0.05 cycles per pixel.
         n = 256
@@ -70,37 +69,46 @@ def _floor_texture(kind: str) -> dict:
     }
 
 
-def two_planes(integrator: str = "cpt", filter_textures: bool = True, spp: int = 1, texture: str = "checker") -> dict:
+def two_planes(
+    integrator: str = "cpt", filter_textures: bool = True, spp: int = 1, texture: str = "checker"
+) -> dict:
     d = _base([0.0, -6.0, 2.0], [0.0, 1.0, 0.4], 40.0, integrator, filter_textures, spp)
     d["textures"].append(_floor_texture(texture))
     # The textured plane is the back wall; the glossy plane, seen at a grazing angle, is the
     # floor, in three strips from very glossy to mid-rough (the paper's Fig. 6 layout).
-    d["materials"].append({"name": "wall", "bsdf": {"type": "diffuse", "reflectance": {"texture": "floor_tex"}}})
+    d["materials"].append(
+        {"name": "wall", "bsdf": {"type": "diffuse", "reflectance": {"texture": "floor_tex"}}}
+    )
     d["meshes"].append(quad("wall", [(-4, 2, 0), (4, 2, 0), (4, 2, 6), (-4, 2, 6)]))
     d["instances"].append({"mesh": "wall", "materials": ["wall"]})
     for k, r in enumerate((0.03, 0.08, 0.15)):
         x0, x1 = -4.0 + 8.0 * k / 3, -4.0 + 8.0 * (k + 1) / 3
         name = f"strip{k}"
-        d["materials"].append({"name": name, "bsdf": {"type": "conductor", "roughness": r, "fresnel": {"schlick": 0.9}}})
+        d["materials"].append(
+            {"name": name, "bsdf": {"type": "conductor", "roughness": r, "fresnel": {"schlick": 0.9}}}
+        )
         d["meshes"].append(quad(name, [(x0, -7, 0), (x1, -7, 0), (x1, 2, 0), (x0, 2, 0)]))
         d["instances"].append({"mesh": name, "materials": [name]})
-    _light(d, (1.0, -0.5, 6.5), 1.0, 50.0)
+    d["world"] = {"type": "constant", "radiance": [1.0, 1.0, 1.0]}
     return d
 
 
 def texture(integrator: str = "cpt", filter_textures: bool = True, spp: int = 1) -> dict:
     d = _base([0.0, -4.0, 1.4], [0.0, 0.5, 0.5], 45.0, integrator, filter_textures, spp)
     d["textures"].append(_floor_texture("noise"))
-    d["materials"].append({"name": "floor", "bsdf": {"type": "diffuse", "reflectance": {"texture": "floor_tex"}}})
+    d["materials"].append(
+        {"name": "floor", "bsdf": {"type": "diffuse", "reflectance": {"texture": "floor_tex"}}}
+    )
     d["meshes"].append(quad("floor", [(-6, -6, 0), (6, -6, 0), (6, 6, 0), (-6, 6, 0)]))
     d["instances"].append({"mesh": "floor", "materials": ["floor"]})
     for k, (x, r) in enumerate(((-1.1, 0.15), (0.0, 0.25), (1.1, 0.35))):
         name = f"ball{k}"
-        d["materials"].append({"name": name, "bsdf": {"type": "conductor", "roughness": r, "fresnel": {"schlick": 0.9}}})
+        d["materials"].append(
+            {"name": name, "bsdf": {"type": "conductor", "roughness": r, "fresnel": {"schlick": 0.9}}}
+        )
         d["meshes"].append(icosphere(name, (x, 0.6, 0.5), 0.5, 5))
         d["instances"].append({"mesh": name, "materials": [name]})
-    _light(d, (0.0, -1.0, 5.0), 1.0, 30.0)
-    d["world"] = {"type": "constant", "radiance": [0.05, 0.05, 0.05]}
+    d["world"] = {"type": "constant", "radiance": [1.0, 1.0, 1.0]}
     return d
 
 
@@ -108,4 +116,91 @@ def smooth(integrator: str = "cpt", filter_textures: bool = True, spp: int = 1) 
     return two_planes(integrator, filter_textures, spp, texture="smooth")
 
 
-SCENES = {"two_planes": two_planes, "texture": texture, "smooth": smooth}
+def uv_sphere(
+    name: str, center, radius: float, n_theta: int = 96, n_phi: int = 192, uv_repeat: float = 1.0
+) -> dict:
+    """A UV sphere with normals and uvs (u around, v from the south pole up)."""
+    pos, nrm, uvs, idx = [], [], [], []
+    for i in range(n_theta + 1):
+        th = math.pi * i / n_theta
+        for j in range(n_phi + 1):
+            ph = 2 * math.pi * j / n_phi
+            n = (math.sin(th) * math.cos(ph), math.sin(th) * math.sin(ph), -math.cos(th))
+            pos += [center[k] + radius * n[k] for k in range(3)]
+            nrm += list(n)
+            uvs += [uv_repeat * j / n_phi, uv_repeat * 0.5 * i / n_theta]
+    w = n_phi + 1
+    for i in range(n_theta):
+        for j in range(n_phi):
+            a, b, c, e = i * w + j, i * w + j + 1, (i + 1) * w + j + 1, (i + 1) * w + j
+            if i > 0:  # (a, b) collapse at the south pole
+                idx += [a, b, c]
+            if i < n_theta - 1:  # (c, e) collapse at the north pole
+                idx += [a, c, e]
+    return {"name": name, "positions": pos, "normals": nrm, "uvs": uvs, "indices": idx}
+
+
+def _bumpy_normal_map(n: int = 512, freq: int = 24, amp: float = 0.35) -> dict:
+    """A tangent-space normal map of dense bumps (OpenGL convention), raw data."""
+    x = (np.arange(n) + 0.5) / n
+    u, v = np.meshgrid(x, x)
+    k = 2 * math.pi * freq
+    # h = amp/k (sin(k u) sin(k v)); slopes dh/du, dh/dv.
+    du = amp * np.cos(k * u) * np.sin(k * v)
+    dv = amp * np.sin(k * u) * np.cos(k * v)
+    nrm = np.stack([-du, -dv, np.ones_like(du)], axis=-1)
+    nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
+    data = (0.5 * (nrm + 1.0)).astype(np.float32)
+    return {
+        "type": "image",
+        "name": "bumps",
+        "source": {"inline": {"width": n, "height": n, "channels": 3, "data": data.ravel().tolist()}},
+        "color_space": "raw",
+        "filter": "ewa",
+        "wrap": "repeat",
+    }
+
+
+def _sky(n: int = 128) -> dict:
+    """A lat-long environment with a bright band and a few soft lobes (smooth, so its own
+    sampling noise stays small next to the normal map's)."""
+    h, w = n, 2 * n
+    th = (np.arange(h) + 0.5) / h * math.pi
+    ph = (np.arange(w) + 0.5) / w * 2 * math.pi
+    T, P = np.meshgrid(th, ph, indexing="ij")
+    sky = 0.4 + 1.2 * np.exp(-((T - 0.9) ** 2) / 0.05) * (0.6 + 0.4 * np.cos(P))
+    sky += 3.0 * np.exp(-((T - 0.6) ** 2 + (P - 2.0) ** 2) / 0.02)
+    rgb = np.stack([sky * 1.0, sky * 0.95, sky * 0.85], axis=-1).astype(np.float32)
+    return {
+        "type": "image",
+        "name": "sky",
+        "source": {"inline": {"width": w, "height": h, "channels": 3, "data": rgb.ravel().tolist()}},
+        "color_space": "linear",
+        "filter": "bilinear",
+        "wrap": "repeat",
+    }
+
+
+def snails(integrator: str = "cpt", filter_textures: bool = True, spp: int = 1) -> dict:
+    """SNAILS-like: normal-mapped glossy objects under an environment map (paper Fig. 14)."""
+    d = _base([0.0, -4.2, 1.2], [0.0, 0.0, 0.7], 35.0, integrator, filter_textures, spp)
+    d["textures"] += [_bumpy_normal_map(), _sky()]
+    for k, (x, r) in enumerate(((-0.75, 0.15), (0.75, 0.25))):
+        name = f"shell{k}"
+        d["materials"].append(
+            {
+                "name": name,
+                "bsdf": {"type": "conductor", "roughness": r, "fresnel": {"schlick": [0.95, 0.75, 0.45]}},
+                "normal_map": {"texture": "bumps", "strength": 1.0},
+            }
+        )
+        d["meshes"].append(uv_sphere(name, (x, 0.0, 0.7), 0.65, uv_repeat=8.0))
+        d["instances"].append({"mesh": name, "materials": [name]})
+    d["materials"].append({"name": "ground", "bsdf": {"type": "diffuse", "reflectance": 0.3}})
+    d["meshes"].append(quad("ground", [(-8, -8, 0), (8, -8, 0), (8, 8, 0), (-8, 8, 0)]))
+    d["instances"].append({"mesh": "ground", "materials": ["ground"]})
+    d["world"] = {"type": "environment", "texture": "sky", "strength": 1.0}
+    return d
+
+
+SCENES = {"two_planes": two_planes, "texture": texture, "smooth": smooth, "snails": snails}
