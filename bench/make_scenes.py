@@ -169,7 +169,7 @@ def demo():
             "fov_axis": "x",
         },
         "film": {"width": 480, "height": 270, "filter": {"type": "gaussian", "radius": 1.5, "sigma": 0.5}},
-        "integrator": {"type": "pt", "max_depth": 12, "rr_depth": 5},
+        "integrator": {"type": "auto", "max_depth": 12, "rr_depth": 5},
         "sampler": {"type": "sobol", "spp": 64, "seed": 0},
         "textures": [
             {

@@ -116,6 +116,8 @@ def test_bundled_demo_scene_loads():
     assert scene.stats["placed_triangles"] > 1000
     assert scene.stats["shared_instances"] == 3
     assert "covray.Scene 480x270" in repr(scene)
+    # The checkered floor is filterable, so `auto` resolves to covariance path tracing.
+    assert scene.stats["integrator"] == "cpt", scene.stats["integrator_reason"]
 
 
 def test_build_warnings_are_reported():
