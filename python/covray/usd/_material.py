@@ -12,9 +12,14 @@ becomes the texture's uv scale and offset. Texture files the core decodes itself
 TIFF, HDR, EXR) are passed by path; other formats are read with OpenImageIO into memory. UDIM
 paths (``<UDIM>``) are resolved to their tiles.
 
-Inputs covray's SceneDesc cannot express yet (opacity, clearcoat, normal and displacement maps,
-texture bias, rotated uv transforms) are listed in the warning summary with the material's
-path. Each has one hook (:meth:`Materials._extra_inputs`) where a new SceneDesc field is wired.
+``normal`` fed by a UsdUVTexture becomes the material's ``normal_map`` (the texture's scale and
+bias become strength and flip_y, or are baked into the texels when no strength says the same);
+``displacement`` fed by a UsdUVTexture becomes ``displacement`` (midlevel = -bias / scale,
+scale = scale, in stage units along the normal, object space). Both maps are data (never
+sRGB-decoded) and filtered with EWA (:meth:`Materials._extra_inputs`).
+
+Inputs covray's SceneDesc cannot express yet (opacity, clearcoat, texture bias on colour and
+scalar inputs, rotated uv transforms) are listed in the warning summary with the material's path.
 """
 
 from __future__ import annotations
@@ -280,20 +285,142 @@ class Materials:
         return mat
 
     def _extra_inputs(self, sh: Any, mat: dict[str, Any]) -> None:
-        """Inputs SceneDesc has no field for yet. Wiring one in: translate it here into `mat`."""
+        """Inputs beyond the BSDF: opacity (reported), the normal map and displacement."""
         path = sh.GetPath()
         op = self._input(sh, "opacity")
         if op is not None and (op[0] != "value" or float(op[1]) < 1.0):
             self.summary.unsupported("opacity below 1 (rendered opaque)", path)
         nm = self._input(sh, "normal")
         if nm is not None and nm[0] == "shader":
-            # Normal maps: UsdUVTexture output, 8-bit files usually scale 2 / bias -1.
-            tex = self._texture(nm[1], nm[2], path, "normal", raw=True)
-            if tex is not None:
-                self.summary.unsupported("normal maps (not yet in SceneDesc; ignored)", path)
+            normal_map = self._normal_map(nm[1], nm[2], path)
+            if normal_map is not None:
+                mat["normal_map"] = normal_map
+        elif nm is not None and nm[0] == "value":
+            n = [float(x) for x in nm[1]]
+            if max(abs(n[0]), abs(n[1])) > 1e-6 or n[2] <= 0.0:
+                self.summary.unsupported("a constant normal input other than (0, 0, 1) (ignored)", path)
         disp = self._input(sh, "displacement")
-        if disp is not None and (disp[0] != "value" or float(disp[1]) != 0.0):
-            self.summary.unsupported("displacement (not yet in SceneDesc; ignored)", path)
+        if disp is not None and disp[0] == "shader":
+            displacement = self._displacement_map(disp[1], disp[2], path)
+            if displacement is not None:
+                mat["displacement"] = displacement
+        elif disp is not None and float(disp[1]) != 0.0:
+            # A constant offset along the normal: a one-texel height map says exactly that.
+            mat["displacement"] = self._constant_height(path, float(disp[1]))
+
+    def _normal_map(self, shader: Any, output: str, owner: Any) -> dict[str, Any] | None:
+        """UsdPreviewSurface ``normal`` fed by a UsdUVTexture, as a SceneDesc ``normal_map``.
+
+        The texture gives n = scale · texel + bias per channel, a tangent-space normal (x along
+        +u, y along +v, USD's OpenGL convention). covray reads n = 2 · texel - 1 and scales the
+        slopes n_x/n_z, n_y/n_z by ``strength`` (``flip_y`` negates n_y), so scale (2k, ±2k, 2c)
+        with bias (-k, ∓k, -c) and c > 0 is exactly strength k/c (flip_y for the lower sign).
+        Any other scale/bias is baked into an in-memory copy of the map (exact, read with
+        OpenImageIO); without OpenImageIO it is reported and the map is read as scale 2 bias -1.
+        """
+        tex = self._texture(shader, output, owner, "normal", raw=True)
+        if tex is None or isinstance(tex, list):
+            return None  # unknown node or missing file: already in the summary, surface flat
+        if tex.output != "rgb" or tex.channels < 3:
+            self.summary.unsupported(
+                "normal maps from fewer than three texture channels (ignored)",
+                owner,
+                f"{shader.GetPath()}.outputs:{tex.output}",
+            )
+            return None
+        s, b = tex.scale[:3], tex.bias[:3]
+        affine = all(abs(b[i] + 0.5 * s[i]) <= 1e-6 * max(1.0, abs(s[i])) for i in range(3))
+        if affine and s[2] > 0.0 and s[0] >= 0.0 and abs(abs(s[1]) - s[0]) <= 1e-6 * max(1.0, s[0]):
+            out: dict[str, Any] = {"texture": tex.name, "strength": s[0] / s[2]}
+            if s[1] < 0.0 and s[0] > 0.0:
+                out["flip_y"] = True
+            return out
+        if s[2] * 1.0 + b[2] <= 0.0 and s[2] * 0.0 + b[2] <= 0.0:
+            self.summary.unsupported(
+                "normal maps whose z is never positive (ignored)", owner, f"scale {s}, bias {b}"
+            )
+            return None
+        texture = next(t for t in self.textures.values() if t["name"] == tex.name)
+        file = texture["source"].get("path")
+        data = _read_with_oiio(file) if file else _inline_array(texture["source"])
+        if data is None or data.shape[2] < 3:
+            self.summary.unsupported(
+                "normal-map scale/bias other than (2k, 2k, 2c) / (-k, -k, -c) without OpenImageIO "
+                "(read as scale 2, bias -1)",
+                owner,
+                f"scale {s}, bias {b}",
+            )
+            return {"texture": tex.name}
+        # covray decodes n = 2 t' - 1; choose t' = (scale t + bias + 1) / 2 so n is the stage's.
+        baked = (data[:, :, :3] * np.asarray(s, np.float32) + np.asarray(b, np.float32) + 1.0) * 0.5
+        name = f"{tex.name}#normal(scale={_fmt(s)},bias={_fmt(b)})"
+        key = ("baked-normal", name)
+        if key not in self.textures:
+            self.textures[key] = {
+                **texture,
+                "name": name,
+                "source": _inline_source(np.ascontiguousarray(baked, dtype=np.float32)),
+                "color_space": "linear",
+            }
+        return {"texture": name}
+
+    def _displacement_map(self, shader: Any, output: str, owner: Any) -> dict[str, Any] | None:
+        """UsdPreviewSurface ``displacement`` fed by a UsdUVTexture, as SceneDesc ``displacement``.
+
+        USD displaces along the normal by d = scale[c] · texel[c] + bias[c] stage units (object
+        space; the instance transform, metersPerUnit included, applies afterwards). covray moves
+        by (h - midlevel) · scale with h the map's first channel: so scale = scale[c] and
+        midlevel = -bias[c] / scale[c]. A channel other than the first, or a scale of 0 with a
+        bias (a constant offset), is baked into a one-channel in-memory map.
+        """
+        tex = self._texture(shader, output, owner, "displacement", raw=True)
+        if tex is None:
+            return None
+        if isinstance(tex, list):  # the file is missing: the fallback is a constant height
+            if abs(tex[0]) <= 0.0:
+                return None
+            return self._constant_height(owner, float(tex[0]))
+        ch = _CHANNEL.get(tex.output, 0)
+        if tex.output == "rgb":
+            self.summary.unsupported(
+                "displacement fed by a texture's rgb output (its r channel used)",
+                owner,
+                str(shader.GetPath()),
+            )
+        s, b = tex.scale[ch], tex.bias[ch]
+        if ch == 0 or tex.channels == 1:
+            if s == 0.0:
+                return self._constant_height(owner, b) if b != 0.0 else None
+            return {"texture": tex.name, "midlevel": -b / s, "scale": s}
+        texture = next(t for t in self.textures.values() if t["name"] == tex.name)
+        file = texture["source"].get("path")
+        data = _read_with_oiio(file) if file else _inline_array(texture["source"])
+        if data is None or data.shape[2] <= ch:
+            self.summary.unsupported(
+                "displacement from a channel other than r without OpenImageIO (r used)",
+                owner,
+                f"{shader.GetPath()}.outputs:{tex.output}",
+            )
+            return {"texture": tex.name, "midlevel": -b / s, "scale": s} if s != 0.0 else None
+        name = f"{tex.name}#{tex.output}"
+        key = ("channel", name)
+        if key not in self.textures:
+            self.textures[key] = {
+                **texture,
+                "name": name,
+                "source": _inline_source(np.ascontiguousarray(data[:, :, ch : ch + 1])),
+                "color_space": "linear",
+            }
+        if s == 0.0:
+            return self._constant_height(owner, b) if b != 0.0 else None
+        return {"texture": name, "midlevel": -b / s, "scale": s}
+
+    def _constant_height(self, owner: Any, height: float) -> dict[str, Any]:
+        name = f"{owner}#displacement"
+        key = ("constant-displacement", name)
+        if key not in self.textures:
+            self.textures[key] = _inline_texture(name, np.full((1, 1, 1), height, dtype=np.float32))
+        return {"texture": name, "midlevel": 0.0, "scale": 1.0}
 
     # ---- textures ------------------------------------------------------------------------------
 
@@ -437,6 +564,33 @@ def _color_space(token: str, info: dict[str, Any], raw: bool) -> str:
     if info.get("float"):
         return "linear"
     return "srgb" if info.get("channels", 3) >= 3 else "raw"
+
+
+def _fmt(v: list[float]) -> str:
+    return ",".join(f"{x:g}" for x in v)
+
+
+def _inline_source(a: np.ndarray) -> dict[str, Any]:
+    h, w, c = a.shape
+    return {"inline": {"width": w, "height": h, "channels": c, "data": a}}
+
+
+def _inline_array(source: dict[str, Any]) -> np.ndarray | None:
+    inl = source.get("inline")
+    if inl is None:
+        return None
+    a = np.asarray(inl["data"], dtype=np.float32)
+    return a.reshape(int(inl["height"]), int(inl["width"]), int(inl["channels"]))
+
+
+def _inline_texture(name: str, a: np.ndarray) -> dict[str, Any]:
+    return {
+        "type": "image",
+        "name": name,
+        "source": _inline_source(a),
+        "color_space": "linear",
+        "filter": "ewa",
+    }
 
 
 def _descendants(prim: Any) -> list[Any]:

@@ -4,8 +4,9 @@ Faces are fan-triangulated (what USD's own triangulation does for convex n-gons)
 dropped; ``orientation = "leftHanded"`` flips the winding so covray's front face (counter-
 clockwise, docs/conventions.md) is the stage's. Normals and ``primvars:st`` are read with every
 interpolation (constant, uniform, vertex, varying, faceVarying) and indexed primvars are
-flattened. When some attribute varies per face or per face-vertex the mesh is unrolled to one
-vertex per distinct (point, normal, uv) corner; otherwise the stage's points are used as they are.
+flattened; so are authored ``primvars:tangents`` (float4 xyz + bitangent sign, or float3). When
+some attribute varies per face or per face-vertex the mesh is unrolled to one vertex per distinct
+(point, normal, uv, tangent) corner; otherwise the stage's points are used as they are.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ class MeshData:
     normals: np.ndarray | None = None  # (V, 3) float32
     uvs: np.ndarray | None = None  # (V, 2) float32
     face_materials: np.ndarray | None = None  # (T,) uint32
+    tangents: np.ndarray | None = None  # (V, 4) float32, xyz + bitangent sign
 
     def desc(self, name: str) -> dict[str, Any]:
         d: dict[str, Any] = {"name": name, "positions": self.positions, "indices": self.indices}
@@ -40,6 +42,8 @@ class MeshData:
             d["uvs"] = self.uvs
         if self.face_materials is not None:
             d["face_materials"] = self.face_materials
+        if self.tangents is not None:
+            d["tangents"] = self.tangents
         return d
 
     @property
@@ -154,9 +158,10 @@ def read_mesh(prim: Any, time: Any, uv_name: str, summary: Summary) -> tuple[Mes
         if raw is not None and len(raw):
             normals = (np.asarray(raw, dtype=np.float32).reshape(-1, 3), str(mesh.GetNormalsInterpolation()))
     uv = _read_primvar(prim, uv_name, time, 2, summary) if uv_name else None
+    tangents = _read_tangents(prim, time, summary)
 
     attrs: list[tuple[str, np.ndarray, str]] = []
-    for label, item in (("normals", normals), ("uv", uv)):
+    for label, item in (("normals", normals), ("uv", uv), ("tangents", tangents)):
         if item is not None:
             attrs.append((label, item[0], item[1]))
     shared = all(
@@ -173,7 +178,13 @@ def read_mesh(prim: Any, time: Any, uv_name: str, summary: Summary) -> tuple[Mes
                 out[label] = vals[: len(points)]
             else:
                 summary.unsupported(f"{label} with the wrong element count (ignored)", path)
-        md = MeshData(positions, indices.astype(np.uint32), out.get("normals"), out.get("uv"))
+        md = MeshData(
+            positions,
+            indices.astype(np.uint32),
+            out.get("normals"),
+            out.get("uv"),
+            tangents=out.get("tangents"),
+        )
     else:
         used = np.unique(tri_corners)
         cols = [points[fvi_a[used]].astype(np.float32)]
@@ -194,7 +205,7 @@ def read_mesh(prim: Any, time: Any, uv_name: str, summary: Summary) -> tuple[Mes
         off = 3
         got: dict[str, np.ndarray] = {}
         for label in names[1:]:
-            w = 3 if label == "normals" else 2
+            w = _WIDTH[label]
             got[label] = verts[:, off : off + w]
             off += w
         md = MeshData(
@@ -202,6 +213,7 @@ def read_mesh(prim: Any, time: Any, uv_name: str, summary: Summary) -> tuple[Mes
             remap[tri_corners].astype(np.uint32),
             got.get("normals"),
             got.get("uv"),
+            tangents=got.get("tangents"),
         )
     if md.normals is not None:
         md.normals = np.ascontiguousarray(md.normals, dtype=np.float32)
@@ -214,11 +226,68 @@ def read_mesh(prim: Any, time: Any, uv_name: str, summary: Summary) -> tuple[Mes
         if not np.all(np.isfinite(md.uvs)):
             summary.unsupported("non-finite uvs (uvs ignored)", path)
             md.uvs = None
+    if md.tangents is not None:
+        md.tangents = np.ascontiguousarray(md.tangents, dtype=np.float32)
+        xyz = np.linalg.norm(md.tangents[:, :3], axis=1)
+        if not np.all(np.isfinite(md.tangents)) or np.any(xyz < 1e-12):
+            summary.unsupported("zero or non-finite tangents (computed at build instead)", path)
+            md.tangents = None
     scheme = mesh.GetSubdivisionSchemeAttr().Get(time)
     if md.normals is None and scheme not in (None, UsdGeom.Tokens.none):
         summary.unsupported("subdivision surfaces (rendered as the control cage, smooth normals)", path)
         md.normals = smooth_normals(md.positions, md.indices)
     return md, tri_face
+
+
+_WIDTH = {"normals": 3, "uv": 2, "tangents": 4}
+
+
+def _read_tangents(prim: Any, time: Any, summary: Summary) -> tuple[np.ndarray, str] | None:
+    """Authored ``primvars:tangents`` as (N, 4): float4 values are xyz + the bitangent sign (the
+    MikkTSpace layout); float3 values get w = sign(dot(N x T, B)) from ``primvars:bitangents``
+    when those are authored with the same layout, else w = +1. (covray takes the bitangent sign
+    at a hit from the triangle's uv orientation, so w only matters to other readers.)"""
+    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar("tangents")
+    if not pv or not pv.HasValue():
+        return None
+    raw = pv.Get(time)
+    shape = np.asarray(raw).shape if raw is not None else ()
+    width = int(shape[1]) if len(shape) == 2 else 0
+    if width not in (3, 4):
+        summary.unsupported(
+            "primvars:tangents that are not float3[] or float4[] (computed at build instead)",
+            prim.GetPath(),
+            str(pv.GetTypeName()),
+        )
+        return None
+    item = _read_primvar(prim, "tangents", time, width, summary)
+    if item is None:
+        return None
+    vals, interp = item
+    if width == 4:
+        vals = vals.copy()
+        vals[:, 3] = np.where(vals[:, 3] < 0.0, -1.0, 1.0)
+        return vals, interp
+    w = np.ones((len(vals), 1), dtype=np.float32)
+    bit = _read_primvar(prim, "bitangents", time, 3, summary)
+    normals = _read_primvar(prim, "normals", time, 3, summary)
+    if normals is None:
+        n_attr = UsdGeom.Mesh(prim).GetNormalsAttr()
+        raw = n_attr.Get(time) if n_attr.HasAuthoredValue() else None
+        if raw is not None and len(raw):
+            normals = (
+                np.asarray(raw, dtype=np.float32).reshape(-1, 3),
+                str(UsdGeom.Mesh(prim).GetNormalsInterpolation()),
+            )
+    if (
+        bit is not None
+        and normals is not None
+        and bit[1] == interp == normals[1]
+        and len(bit[0]) == len(vals) == len(normals[0])
+    ):
+        d = np.sum(np.cross(normals[0], vals) * bit[0], axis=1)
+        w[:, 0] = np.where(d < 0.0, -1.0, 1.0)
+    return np.concatenate([vals, w], axis=1), interp
 
 
 def smooth_normals(positions: np.ndarray, indices: np.ndarray) -> np.ndarray | None:
