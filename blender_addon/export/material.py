@@ -5,7 +5,11 @@ transmission, emission), Diffuse, Glossy (a Schlick conductor tinted by its colo
 Refraction, Transparent (an index-matched dielectric), Emission, Holdout (black), and Mix or Add
 Shader where one side is emission or the factor is 0 or 1. Colour inputs may be constants,
 Image Texture or Checker Texture nodes; float inputs constants or one channel of an image.
-Everything else degrades to a stated approximation and is listed in the export report.
+A tangent-space Normal Map node on a BSDF's Normal becomes the material's ``normal_map`` (the
+mesh then carries Blender's MikkTSpace tangents); the material output's Displacement, with
+method Displacement or Both, becomes ``displacement``. Everything else degrades to a stated
+approximation and is listed in the export report (a Bump node is dropped: the surface shades
+with the normal below it).
 """
 
 from dataclasses import dataclass
@@ -14,12 +18,6 @@ from typing import Any
 from .context import ExportContext
 from .nodes import constant_float, input_named, upstream, value
 from .textures import checker_texture, image_texture
-
-# SceneDesc has no normal-map or displacement fields yet: the fragments below are built (so the
-# tangent frame is exported and the mapping is tested) but not attached. Flip these when the
-# material fields land and name the field in `_attach_perturbation`.
-SCENEDESC_HAS_NORMAL_MAP = False
-SCENEDESC_HAS_DISPLACEMENT = False
 
 DEFAULT_GREY = [0.8, 0.8, 0.8]
 MAGENTA = [1.0, 0.0, 1.0]
@@ -32,6 +30,7 @@ class Shader:
     bsdf: dict[str, Any] | None
     emission: Any = None  # ColorInput
     strength: float = 1.0
+    normal_map: dict[str, Any] | None = None  # SceneDesc NormalMapDesc
 
 
 def default_material(ctx: ExportContext) -> str:
@@ -74,9 +73,14 @@ def export_material(mat: Any, ctx: ExportContext) -> str:
         node, _ = upstream(out.inputs["Surface"])
         shader = surface(node, ctx, where) if node is not None else Shader(None)
         disp, _ = upstream(out.inputs["Displacement"])
-        if disp is not None:
-            _displacement(disp, mat, ctx, where)
+        displacement = _displacement(disp, mat, ctx, where) if disp is not None else None
     desc: dict[str, Any] = {"name": name, "bsdf": shader.bsdf or {"type": "diffuse", "reflectance": 0.0}}
+    if out is not None:
+        if shader.normal_map is not None and shader.bsdf is not None:
+            desc["normal_map"] = shader.normal_map
+            ctx.needs_tangents.add(where)
+        if displacement is not None:
+            desc["displacement"] = displacement
     if shader.emission is not None and shader.strength > 0.0:
         desc["emission"] = shader.emission
         desc["emission_strength"] = shader.strength
@@ -145,45 +149,104 @@ def float_input(socket: Any, ctx: ExportContext, where: str) -> Any:
 
 
 def normal_input(socket: Any, ctx: ExportContext, where: str) -> dict[str, Any] | None:
-    """The normal-map fragment for a BSDF's Normal socket (None if nothing is plugged in)."""
+    """The SceneDesc ``normal_map`` for a BSDF's Normal socket (None if nothing usable is plugged
+    in). A tangent-space Normal Map node on an Image Texture maps exactly but for ``strength``
+    between 0 and 1 (covray scales slopes, Blender blends normals). A Bump node is dropped
+    (reported): the surface shades with whatever feeds the Bump's own Normal input."""
     node, _ = upstream(socket) if socket is not None else (None, None)
     if node is None:
         return None
     if node.bl_idname == "ShaderNodeBump":
-        ctx.report.warn(f"{where}: node '{node.name}'", "Bump is not supported yet (ignored)")
-        return None
+        ctx.report.warn(
+            f"{where}: node '{node.name}'",
+            "Bump is not supported (its height is dropped: the surface shades with the normal "
+            "under it; use a Normal Map or material displacement)",
+        )
+        return normal_input(input_named(node, "Normal"), ctx, where)
     if node.bl_idname != "ShaderNodeNormalMap":
         ctx.report.unsupported_node(where, node.name, node.bl_idname, "ignored")
         return None
+    label = f"{where}: node '{node.name}'"
     if node.space != "TANGENT":
-        ctx.report.warn(f"{where}: node '{node.name}'", f"{node.space} normal maps are not supported")
+        ctx.report.warn(label, f"{node.space} normal maps are not supported (ignored)")
         return None
     tex, _ = upstream(node.inputs["Color"])
     if tex is None or tex.bl_idname != "ShaderNodeTexImage":
+        if tex is not None:
+            ctx.report.unsupported_node(where, tex.name, tex.bl_idname, "normal map ignored")
         return None
     if node.uv_map:
-        ctx.report.warn(f"{where}: node '{node.name}'", "normal maps use the active render UV map")
+        ctx.report.warn(label, "normal maps use the active render UV map")
+    if tex.image is not None and not tex.image.colorspace_settings.is_data:
+        ctx.report.warn(
+            f"{where}: image '{tex.image.name}'",
+            "a normal map image should be Non-Color (its texels are read as data, not decoded)",
+        )
     name = image_texture(tex, ctx, where)
     if name is None:
         return None
-    ctx.needs_tangents.add(where)
-    fragment = {"texture": name, "strength": float(node.inputs["Strength"].default_value)}
-    if not SCENEDESC_HAS_NORMAL_MAP:
-        ctx.report.warn(f"{where}: node '{node.name}'", "normal maps are not supported yet (ignored)")
-    return fragment
+    strength_socket = node.inputs["Strength"]
+    if upstream(strength_socket)[0] is not None:
+        ctx.report.warn(label, "a linked Normal Map strength is read as its own value")
+    strength = max(float(strength_socket.default_value), 0.0)
+    return {"texture": name, "strength": strength}
 
 
-def _attach_perturbation(bsdf_owner: dict[str, Any], normal_map: dict[str, Any] | None) -> None:
-    if normal_map is not None and SCENEDESC_HAS_NORMAL_MAP:
-        bsdf_owner["normal_map"] = normal_map
-
-
-def _displacement(node: Any, mat: Any, ctx: ExportContext, where: str) -> None:
-    if node.bl_idname != "ShaderNodeDisplacement" or not SCENEDESC_HAS_DISPLACEMENT:
-        ctx.report.warn(
-            f"{where}: node '{node.name}'",
-            f"displacement (method {mat.displacement_method}) is not supported yet (ignored)",
+def _constant_height(ctx: ExportContext, height: float) -> str:
+    """A one-texel raw texture holding ``height`` (a constant displacement)."""
+    key = ("height", float(height))
+    name = ctx.texture_names.get(key)
+    if name is None:
+        name = ctx.unique_name("tex:constant_height")
+        ctx.texture_names[key] = name
+        ctx.textures.append(
+            {
+                "type": "image",
+                "name": name,
+                "source": {"inline": {"width": 1, "height": 1, "channels": 1, "data": [float(height)]}},
+                "color_space": "raw",
+                "filter": "bilinear",
+            }
         )
+    return name
+
+
+def _displacement(node: Any, mat: Any, ctx: ExportContext, where: str) -> dict[str, Any] | None:
+    """The material output's Displacement as a SceneDesc ``displacement``: a Displacement node
+    with method Displacement or Both moves the surface by (height - midlevel) * scale along the
+    normal, in object space, as Cycles does; the height is an image's first channel."""
+    method = getattr(mat, "displacement_method", None) or getattr(mat.cycles, "displacement_method", "BUMP")
+    label = f"{where}: node '{node.name}'"
+    if method == "BUMP":
+        ctx.report.warn(
+            label,
+            "displacement (method BUMP) is not supported (ignored: covray displaces geometry with "
+            "method Displacement or Both)",
+        )
+        return None
+    if node.bl_idname != "ShaderNodeDisplacement":
+        ctx.report.unsupported_node(where, node.name, node.bl_idname, "no displacement")
+        return None
+    if method == "BOTH":
+        ctx.report.warn(
+            where,
+            "displacement method Both: the geometry is displaced; detail finer than covray's dicing "
+            "widens the lobes (LEADR) instead of Cycles' bump",
+        )
+    if node.space != "OBJECT":
+        ctx.report.warn(label, f"{node.space} space displacement is applied in object space")
+    if upstream(node.inputs["Normal"])[0] is not None:
+        ctx.report.warn(label, "the Displacement node's Normal input is ignored (the mesh normal is used)")
+    midlevel = constant_float(node, "Midlevel", 0.5, where, ctx.report)
+    scale = constant_float(node, "Scale", 1.0, where, ctx.report)
+    height = float_input(node.inputs["Height"], ctx, where)
+    if isinstance(height, dict):
+        if height.get("channel", 0) != 0:
+            ctx.report.warn(label, "the height is read from the image's first channel")
+        return {"texture": height["texture"], "midlevel": midlevel, "scale": scale}
+    if abs((float(height) - midlevel) * scale) <= 0.0:
+        return None
+    return {"texture": _constant_height(ctx, float(height)), "midlevel": midlevel, "scale": scale}
 
 
 def _principled(node: Any, ctx: ExportContext, where: str) -> Shader:
@@ -219,12 +282,12 @@ def _principled(node: Any, ctx: ExportContext, where: str) -> Shader:
     alpha = input_named(node, "Alpha")
     if alpha is not None and (upstream(alpha)[0] is not None or alpha.default_value < 1.0):
         rep.warn(where, "Alpha (transparency) is not supported (rendered opaque)")
-    _attach_perturbation(bsdf, normal_input(input_named(node, "Normal"), ctx, where))
+    nm = normal_input(input_named(node, "Normal"), ctx, where)
     emission = color_input(node.inputs["Emission Color"], ctx, where)
     strength = constant_float(node, "Emission Strength", 0.0, where, rep)
     if strength <= 0.0 or emission == [0.0, 0.0, 0.0]:
-        return Shader(bsdf)
-    return Shader(bsdf, emission, strength)
+        return Shader(bsdf, normal_map=nm)
+    return Shader(bsdf, emission, strength, normal_map=nm)
 
 
 def _close(a: Any, b: Any) -> bool:
@@ -234,8 +297,10 @@ def _close(a: Any, b: Any) -> bool:
 def _diffuse(node: Any, ctx: ExportContext, where: str) -> Shader:
     if upstream(node.inputs["Roughness"])[0] is not None or node.inputs["Roughness"].default_value > 0:
         ctx.report.warn(where, "Diffuse roughness (Oren-Nayar) is rendered as Lambertian")
-    _attach_perturbation({}, normal_input(input_named(node, "Normal"), ctx, where))
-    return Shader({"type": "diffuse", "reflectance": color_input(node.inputs["Color"], ctx, where)})
+    nm = normal_input(input_named(node, "Normal"), ctx, where)
+    return Shader(
+        {"type": "diffuse", "reflectance": color_input(node.inputs["Color"], ctx, where)}, normal_map=nm
+    )
 
 
 def _glossy(node: Any, ctx: ExportContext, where: str) -> Shader:
@@ -245,26 +310,29 @@ def _glossy(node: Any, ctx: ExportContext, where: str) -> Shader:
         ctx.report.warn(where, "negative anisotropy is rendered as isotropic")
     if getattr(node, "distribution", "GGX") == "MULTI_GGX":
         ctx.report.warn(where, "Multiscatter GGX is rendered as single-scatter GGX (rough surfaces darker)")
-    _attach_perturbation({}, normal_input(input_named(node, "Normal"), ctx, where))
+    nm = normal_input(input_named(node, "Normal"), ctx, where)
     return Shader(
         {
             "type": "conductor",
             "roughness": float_input(node.inputs["Roughness"], ctx, where),
             "anisotropy": min(max(anisotropy, 0.0), 0.99),
             "fresnel": {"schlick": color_input(node.inputs["Color"], ctx, where)},
-        }
+        },
+        normal_map=nm,
     )
 
 
 def _glass(node: Any, ctx: ExportContext, where: str) -> Shader:
     ior = constant_float(node, "IOR", 1.45, where, ctx.report)
+    nm = normal_input(input_named(node, "Normal"), ctx, where)
     return Shader(
         {
             "type": "dielectric",
             "roughness": float_input(node.inputs["Roughness"], ctx, where),
             "ior": ior,
             "transmittance": color_input(node.inputs["Color"], ctx, where),
-        }
+        },
+        normal_map=nm,
     )
 
 
@@ -300,9 +368,9 @@ def _mix(node: Any, ctx: ExportContext, where: str) -> Shader:
         return b
     # One side only emits: keep the other side's BSDF, scale the emission by its weight.
     if a.bsdf is None and a.emission is not None and b.emission is None:
-        return Shader(b.bsdf, a.emission, a.strength * (1.0 - fac))
+        return Shader(b.bsdf, a.emission, a.strength * (1.0 - fac), b.normal_map)
     if b.bsdf is None and b.emission is not None and a.emission is None:
-        return Shader(a.bsdf, b.emission, b.strength * fac)
+        return Shader(a.bsdf, b.emission, b.strength * fac, a.normal_map)
     ctx.report.warn(
         f"{where}: node '{node.name}'", "a Mix Shader of two BSDFs is rendered as its stronger input"
     )
@@ -319,9 +387,11 @@ def _add(node: Any, ctx: ExportContext, where: str) -> Shader:
         if a.bsdf is not None and b.bsdf is not None:
             ctx.report.warn(f"{where}: node '{node.name}'", "an Add Shader of two BSDFs keeps the first")
         em = a if a.emission is not None else b
-        return Shader(bsdf, em.emission, em.strength)
+        return Shader(bsdf, em.emission, em.strength, a.normal_map if a.bsdf is not None else b.normal_map)
     ctx.report.warn(f"{where}: node '{node.name}'", "an Add Shader of two emissions keeps the first")
-    return Shader(a.bsdf or b.bsdf, a.emission, a.strength)
+    return Shader(
+        a.bsdf or b.bsdf, a.emission, a.strength, a.normal_map if a.bsdf is not None else b.normal_map
+    )
 
 
 _SHADERS = {

@@ -716,3 +716,250 @@ def cycles_compare(
             files[engine.lower()].append(str(path))
         seconds[engine.lower()] = time.perf_counter() - t
     return {"errors": [], "files": files, "seconds": seconds, "reports": list(covray_engine.last_reports)}
+
+
+# -- checks: normal maps, displacement, tangents ----------------------------------------
+
+
+def _tilted_normal_image(name: str, tilt_deg: float, azimuth_deg: float) -> Any:
+    """A Non-Color 4x4 normal map of one tangent-space normal tilted by `tilt_deg` toward the
+    azimuth (0 = +u, 90 = +v), 8-bit like a file would be."""
+    t, a = math.radians(tilt_deg), math.radians(azimuth_deg)
+    n = np.array([math.sin(t) * math.cos(a), math.sin(t) * math.sin(a), math.cos(t)])
+    texel = np.round((n + 1.0) * 0.5 * 255.0) / 255.0
+    return image_from_rows(name, np.tile(texel, (4, 4, 1)), colorspace="Non-Color")
+
+
+def _mapped_material(
+    name: str, image: Any, strength: float = 1.0, metal: bool = True, roughness: float = 0.35
+) -> Any:
+    mat, nt, out = new_material(name)
+    p = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    p.inputs["Base Color"].default_value = (0.9, 0.9, 0.9, 1.0)
+    p.inputs["Metallic"].default_value = 1.0 if metal else 0.0
+    p.inputs["Roughness"].default_value = roughness
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = image
+    nm = nt.nodes.new("ShaderNodeNormalMap")
+    nm.inputs["Strength"].default_value = strength
+    nt.links.new(tex.outputs["Color"], nm.inputs["Color"])
+    nt.links.new(nm.outputs["Normal"], p.inputs["Normal"])
+    nt.links.new(p.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def _sun(rot_y_deg: float, strength: float = 1.0) -> Any:
+    L = bpy.data.lights.new("Sun", "SUN")
+    L.energy = strength
+    L.angle = 0.0
+    ob = bpy.data.objects.new("Sun", L)
+    ob.rotation_euler = (0.0, math.radians(rot_y_deg), 0.0)
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def _top_down(height: float, half_width: float) -> Any:
+    cam = camera((0, 0, height), (0, 0, 0), math.degrees(2 * math.atan(half_width / height)))
+    cam.rotation_mode = "XYZ"
+    cam.rotation_euler = (0, 0, 0)  # looks down -Z with +Y up
+    return cam
+
+
+def _covray_render(desc: dict[str, Any], spp: int, seed: int = 1) -> dict[str, Any]:
+    import covray
+
+    r = covray.render(covray.Scene.from_dict(desc), spp=spp, seed=seed)
+    return {k: np.asarray(v) for k, v in r.layers.items()}
+
+
+def surface_maps_export(out: Path) -> dict[str, Any]:
+    """A normal-mapped Principled material (strength 0.7), one whose normal image is sRGB, a
+    displaced one (method Displacement: image height, midlevel 0.3, scale 0.2) and a Bump."""
+    scene = bpy.context.scene
+    covray_setup(scene, (8, 8), 1)
+    _top_down(4.0, 1.0)
+    nm = _mapped_material("NM", _tilted_normal_image("nm_img", 20.0, 0.0), strength=0.7)
+    srgb_img = _tilted_normal_image("srgb_img", 20.0, 0.0)
+    srgb_img.colorspace_settings.name = "sRGB"
+    srgb = _mapped_material("SRGB", srgb_img)
+    disp, nt, o = new_material("Disp")
+    disp.displacement_method = "DISPLACEMENT"
+    d = nt.nodes.new("ShaderNodeDisplacement")
+    d.inputs["Midlevel"].default_value = 0.3
+    d.inputs["Scale"].default_value = 0.2
+    h = nt.nodes.new("ShaderNodeTexImage")
+    h.image = image_from_rows("height", np.full((4, 4, 3), 0.8), float_buffer=True, colorspace="Non-Color")
+    nt.links.new(h.outputs["Color"], d.inputs["Height"])
+    nt.links.new(d.outputs[0], o.inputs["Displacement"])
+    diffuse = nt.nodes.new("ShaderNodeBsdfDiffuse")
+    nt.links.new(diffuse.outputs[0], o.inputs["Surface"])
+    bump_mat, bnt, bo = new_material("Bumpy")
+    p = bnt.nodes.new("ShaderNodeBsdfPrincipled")
+    bump = bnt.nodes.new("ShaderNodeBump")
+    under = bnt.nodes.new("ShaderNodeNormalMap")
+    t2 = bnt.nodes.new("ShaderNodeTexImage")
+    t2.image = _tilted_normal_image("under_img", 10.0, 90.0)
+    bnt.links.new(t2.outputs["Color"], under.inputs["Color"])
+    bnt.links.new(under.outputs["Normal"], bump.inputs["Normal"])
+    bnt.links.new(bump.outputs["Normal"], p.inputs["Normal"])
+    bnt.links.new(p.outputs[0], bo.inputs["Surface"])
+    for k, m in enumerate((nm, srgb, disp, bump_mat)):
+        quad(f"Q_{m.name}", 1.0, m).location = (1.5 * k, 0, 0)
+    plain = quad("Plain", 1.0, metal_material())
+    plain.location = (0, 3, 0)
+    exp = _export()
+    meshes = {m["name"]: m for m in exp.desc["meshes"]}
+    textures = {t["name"]: t for t in exp.desc["textures"]}
+    mats = {}
+    for m in exp.desc["materials"]:
+        m = dict(m)
+        for key in ("normal_map", "displacement"):
+            if key in m:
+                tex = textures[m[key]["texture"]]
+                m[key] = {**m[key], "tex_filter": tex["filter"], "tex_color_space": tex["color_space"]}
+                m[key]["first_texel"] = np.asarray(tex["source"]["inline"]["data"]).reshape(-1)[:3].tolist()
+        mats[m["name"]] = m
+    tangents = {i["name"]: meshes[i["mesh"]].get("tangents") is not None for i in exp.desc["instances"]}
+    import covray
+
+    covray.Scene.from_dict(exp.desc)  # the core accepts what was exported
+    return {"materials": mats, "tangents": tangents, "report": exp.report.summary()}
+
+
+def normal_map_render(out: Path) -> dict[str, Any]:
+    """Mean radiance of a metal plane seen from straight above under a sun 30 degrees above the
+    +X horizon, flat and with normal maps tilted 25 degrees toward +u (= +X) and -u."""
+    scene = bpy.context.scene
+    covray_setup(scene, (8, 8), 16)
+    _top_down(2.0, 0.2)
+    _sun(60.0)  # local -Z turned toward -X: light from +X, 30 degrees up
+    world_color((1.0, 1.0, 1.0), 0.001)
+    plane = quad("Plane", 20.0, _mapped_material("Flat", _tilted_normal_image("flat", 0.0, 0.0)))
+    res: dict[str, Any] = {}
+    for label, azimuth, tilt in (("flat", 0.0, 0.0), ("toward", 0.0, 25.0), ("away", 180.0, 25.0)):
+        plane.data.materials[0] = _mapped_material(label, _tilted_normal_image(label, tilt, azimuth))
+        exp = _export()
+        mat = next(m for m in exp.desc["materials"] if m["name"] == label)
+        res[label] = {
+            "radiance": float(_covray_render(exp.desc, 16)["beauty"][..., :3].mean()),
+            "has_normal_map": "normal_map" in mat,
+            "has_tangents": exp.desc["meshes"][0].get("tangents") is not None,
+        }
+    # The same through the render engine (Blender's render pipeline, EXR read back).
+    plane.data.materials[0] = _mapped_material("toward_engine", _tilted_normal_image("toward_e", 25.0, 0.0))
+    output(scene, out / "toward.exr", multilayer=False)
+    errors, _ = render(scene)
+    res["engine"] = {"errors": errors, "path": str(out / "toward.exr")}
+    return res
+
+
+def displacement_depth(out: Path) -> dict[str, Any]:
+    """A 2 m plane 2 m below a top-down camera, displaced by a constant height: the depth pass
+    moves by (height - midlevel) * scale."""
+    scene = bpy.context.scene
+    covray_setup(scene, (8, 8), 1)
+    _top_down(2.0, 0.3)
+    world_color((1.0, 1.0, 1.0), 1.0)
+    mat, nt, o = new_material("Disp")
+    mat.displacement_method = "BOTH"
+    d = nt.nodes.new("ShaderNodeDisplacement")
+    d.inputs["Midlevel"].default_value = 0.3
+    d.inputs["Scale"].default_value = 0.2
+    h = nt.nodes.new("ShaderNodeTexImage")
+    h.image = image_from_rows("height", np.full((4, 4, 3), 0.8), float_buffer=True, colorspace="Non-Color")
+    nt.links.new(h.outputs["Color"], d.inputs["Height"])
+    nt.links.new(d.outputs[0], o.inputs["Displacement"])
+    diffuse = nt.nodes.new("ShaderNodeBsdfDiffuse")
+    nt.links.new(diffuse.outputs[0], o.inputs["Surface"])
+    quad("Plane", 2.0, mat)
+    exp = _export()
+    depth = _covray_render(exp.desc, 1)["depth"]
+    mat.displacement_method = "BUMP"
+    exp_bump = _export()
+    depth_bump = _covray_render(exp_bump.desc, 1)["depth"]
+    return {
+        "displacement": next(m for m in exp.desc["materials"] if m["name"] == "Disp")["displacement"],
+        "depth": float(np.median(depth)),
+        "depth_bump": float(np.median(depth_bump)),
+        "report": exp.report.summary(),
+        "report_bump": exp_bump.report.summary(),
+    }
+
+
+def _mirrored_plane(name: str, mat: Any) -> Any:
+    """Two quads side by side; the right one's u runs backwards (a mirrored uv island)."""
+    verts = [(-1, -1, 0), (0, -1, 0), (0, 1, 0), (-1, 1, 0), (1, -1, 0), (1, 1, 0)]
+    faces = [(0, 1, 2, 3), (1, 4, 5, 2)]
+    me = bpy.data.meshes.new(name)
+    me.from_pydata(verts, [], faces)
+    me.update()
+    layer = me.uv_layers.new(name="UVMap")
+    corner_uv = {  # per face corner: the left quad u = 0..1, the right quad u = 1..0
+        (0, 0): (0, 0), (0, 1): (1, 0), (0, 2): (1, 1), (0, 3): (0, 1),
+        (1, 1): (1, 0), (1, 4): (0, 0), (1, 5): (0, 1), (1, 2): (1, 1),
+    }  # fmt: skip
+    uvs = []
+    for poly in me.polygons:
+        for li in poly.loop_indices:
+            uvs.extend(corner_uv[(poly.index, me.loops[li].vertex_index)])
+    layer.uv.foreach_set("vector", np.asarray(uvs, dtype=np.float32))
+    me.materials.append(mat)
+    ob = bpy.data.objects.new(name, me)
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def _sphere(name: str, mat: Any) -> Any:
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, radius=1.0, calc_uvs=True)
+    ob = bpy.context.active_object
+    ob.name = name
+    me = ob.data
+    me.polygons.foreach_set("use_smooth", np.ones(len(me.polygons), dtype=bool))
+    me.update()
+    me.materials.append(mat)
+    return ob
+
+
+def tangent_crosscheck(out: Path, shape: str, spp: int = 16, res: int = 48) -> dict[str, Any]:
+    """The same normal-mapped mesh rendered with Blender's exported MikkTSpace tangents and with
+    covray's build-time tangents (the `tangents` array removed), two seeds each, plus a control
+    with the exported tangents turned 90 degrees about the normal."""
+    scene = bpy.context.scene
+    covray_setup(scene, (res, res), spp)
+    mat = _mapped_material("NM", _tilted_normal_image("tilt", 30.0, 45.0), roughness=0.3)
+    if shape == "sphere":
+        _sphere("Sphere", mat)
+        cam = camera((0.0, -4.0, 1.0), (0, 0, 0), 36.0)
+    else:
+        _mirrored_plane("Mirrored", mat)
+        cam = _top_down(3.0, 1.1)
+    del cam
+    _sun(50.0, 2.0)
+    world_color((0.2, 0.3, 0.5), 1.0)
+    exp = _export()
+    desc = exp.desc
+    mesh = desc["meshes"][0]
+    t = np.asarray(mesh["tangents"], dtype=np.float32).reshape(-1, 4)
+    n = (
+        np.asarray(mesh["normals"], dtype=np.float32).reshape(-1, 3)
+        if mesh.get("normals") is not None
+        else None
+    )
+
+    def with_tangents(tangents: Any) -> dict[str, Any]:
+        m = {k: v for k, v in mesh.items() if k != "tangents"}
+        if tangents is not None:
+            m["tangents"] = tangents
+        return {**desc, "meshes": [m]}
+
+    if n is None:
+        n = np.tile(np.float32([0, 0, 1]), (len(t), 1))
+    turned = t.copy()
+    turned[:, :3] = np.cross(n, t[:, :3])  # 90 degrees about the normal
+    images = {}
+    for label, tangents in (("blender", t), ("covray", None), ("turned", turned)):
+        for seed in (1, 2):
+            images[f"{label}{seed}"] = _covray_render(with_tangents(tangents), spp, seed)["beauty"][..., :3]
+    np.savez(out / "crosscheck.npz", **images)
+    mirrored_w = sorted(set(np.round(t[:, 3]).tolist()))
+    return {"path": str(out / "crosscheck.npz"), "w_signs": mirrored_w, "vertices": len(t)}

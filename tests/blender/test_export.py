@@ -79,7 +79,7 @@ def test_normal_map_tangent_frame(run_blender):
             np.testing.assert_allclose(bitangent, dpdv, atol=1e-4, err_msg=f"{name}: bitangent sign")
     assert [row[3] for row in r["mirrored"]["tangents"]] == [-1.0] * len(r["mirrored"]["tangents"])
     assert r["no_normal_map"]["tangents"] is None  # tangents only where a normal map needs them
-    assert any("normal maps are not supported yet" in line for line in r["report"])
+    assert not any("normal map" in line for line in r["report"]), r["report"]
 
 
 def test_image_color_spaces(run_blender):
@@ -105,7 +105,6 @@ def test_unsupported_nodes_are_reported_and_approximated(run_blender):
         "Bump is not supported",
         "displacement (method BUMP) is not supported",
         "ShaderNodeBsdfToon is not supported",
-        "normal maps are not supported yet",
         "'Fancy'",
         "'Toony'",
     ):
@@ -115,6 +114,7 @@ def test_unsupported_nodes_are_reported_and_approximated(run_blender):
         r["fancy"]["bsdf"]["base_color"], [0.2, 0.6, 0.3]
     )
     assert r["toony"]["bsdf"] == {"type": "diffuse", "reflectance": [0.8, 0.8, 0.8]}
+    assert "normal map" not in text  # a Non-Color tangent-space Normal Map is supported
     assert r["errors"] == []
     warnings = [m for kind, m in r["engine_reports"] if kind == "WARNING"]
     assert any("ShaderNodeBsdfToon" in m for m in warnings), warnings
