@@ -180,11 +180,11 @@ def uv_sphere(name: str, radius: float, location: Any, mat: Any) -> Any:
     return ob
 
 
-def demo_scene(res: tuple[int, int] = (48, 36), spp: int = 16) -> Any:
+def demo_scene(res: tuple[int, int] = (48, 36), spp: int = 16, interpolation: str = "Closest") -> Any:
     """A textured diffuse floor, a rough metal sphere, an area light and a grey world."""
     scene = bpy.context.scene
     covray_setup(scene, res, spp)
-    quad("Floor", 6.0, textured_plane_material())
+    quad("Floor", 6.0, textured_plane_material(interpolation=interpolation))
     uv_sphere("Ball", 0.8, (0, 0, 0.8), metal_material())
     area_light((1.0, -1.0, 4.0), 1.5, 300.0)
     world_color((0.2, 0.25, 0.3))
@@ -249,7 +249,8 @@ def _can_select(name: str) -> bool:
 
 
 def render_passes(out: Path, integrator: str = "cpt") -> dict[str, Any]:
-    scene = demo_scene(spp=16)
+    # Linear interpolation exports an EWA texture: lookups read the footprint, so cpt runs.
+    scene = demo_scene(spp=16, interpolation="Linear")
     scene.covray.integrator = integrator
     vl = scene.view_layers[0]
     vl.use_pass_z = True

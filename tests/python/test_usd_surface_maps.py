@@ -209,11 +209,6 @@ def test_normal_map_tilted_toward_the_light_brightens_a_glossy_plane(tmp_path):
     assert away < 0.8 * flat, (flat, away)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="covray-core: next-event estimation weights by |wi . hit.ns| (integrator/kit.rs), not "
-    "the normal-mapped frame, so a Lambertian lobe ignores the normal map under delta lights",
-)
 def test_normal_map_tilted_toward_the_light_brightens_a_lambertian_plane(tmp_path):
     tilt = math.radians(20.0)
     flat = lit_plane_radiance(tmp_path, None, metal=False)

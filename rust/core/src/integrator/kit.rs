@@ -33,7 +33,9 @@ pub fn sample_direct(
     if !(ls.pdf > 0.0) || ls.li.max_element() <= 0.0 {
         return Rgb::ZERO;
     }
-    let f = bsdf.eval(wo, ls.wi, Transport::Radiance) * ls.wi.dot(hit.ns).abs();
+    // The cosine is taken against the normal the BSDF was built with (a normal map tilts it
+    // away from the interpolated `hit.ns`), as the BSDF-sampling weight takes it.
+    let f = bsdf.eval(wo, ls.wi, Transport::Radiance) * ls.wi.dot(bsdf.frame.n).abs();
     if f.max_element() <= 0.0 {
         return Rgb::ZERO;
     }
