@@ -2,9 +2,13 @@
 //! reflection f = F(wo·h) D(h) G2(wo, wi) / (4 |cos θo| |cos θi|) (Cook & Torrance 1982;
 //! Walter et al. 2007 Eq. 20) sampled with visible normals (Heitz 2018) and the reflection
 //! Jacobian 1/(4|wo·h|) (Walter et al. 2007 Eq. 14). Reflects on the side of `wo`.
+//!
+//! A lobe widened by normal-map filtering can be scaled by the constant widening
+//! compensation of [`crate::microfacet`] ([`Conductor::with_widening_compensation`]); the
+//! scale multiplies `f` only, so `pdf` and sampling are unchanged and f stays reciprocal.
 
 use crate::fresnel::{fr_conductor_rgb, fr_schlick};
-use crate::microfacet::{TrowbridgeReitz, half_vector};
+use crate::microfacet::{TrowbridgeReitz, WideningCompensation, half_vector};
 use crate::{BsdfSample, BxdfModel, LobeFlags, Transport};
 use covray_math::float::{COS_GRAZING, PDF_MIN};
 use covray_math::frame::reflect;
@@ -40,6 +44,8 @@ impl ConductorFresnel {
 pub struct Conductor {
     distrib: TrowbridgeReitz,
     fresnel: ConductorFresnel,
+    /// Widening compensation (1 unless requested).
+    energy: WideningCompensation,
 }
 
 impl Conductor {
@@ -51,7 +57,22 @@ impl Conductor {
             ConductorFresnel::Schlick(f0) => ConductorFresnel::Schlick(f0.max(Rgb::ZERO).min(Rgb::ONE)),
             c => c,
         };
-        Self { distrib: TrowbridgeReitz::new(alpha_x, alpha_y), fresnel }
+        Self { distrib: TrowbridgeReitz::new(alpha_x, alpha_y), fresnel, energy: WideningCompensation::NONE }
+    }
+
+    /// The same lobe, scaled so that it keeps the normal-incidence albedo of the narrower
+    /// lobe of widths (`narrow_x`, `narrow_y`) it was widened from (normal-map filtering;
+    /// [`crate::microfacet`] module docs). Equal widths leave the model unchanged.
+    #[inline]
+    pub fn with_widening_compensation(self, narrow_x: f32, narrow_y: f32) -> Self {
+        let narrow = TrowbridgeReitz::new(narrow_x, narrow_y);
+        Self { energy: WideningCompensation::new(&narrow, &self.distrib), ..self }
+    }
+
+    /// The widening compensation (none unless requested).
+    #[inline(always)]
+    pub fn energy_compensation(&self) -> WideningCompensation {
+        self.energy
     }
 
     /// The microfacet distribution.
@@ -87,7 +108,8 @@ impl BxdfModel for Conductor {
             return Rgb::ZERO;
         }
         let Some(wm) = half_vector(wo, wi) else { return Rgb::ZERO };
-        self.fresnel.eval(wo.dot(wm).abs()) * self.distrib.reflection_dg(wo, wi, wm)
+        self.fresnel.eval(wo.dot(wm).abs())
+            * (self.energy.factor(wo.z, wi.z) * self.distrib.reflection_dg(wo, wi, wm))
     }
 
     #[inline]
@@ -115,7 +137,8 @@ impl BxdfModel for Conductor {
         if !(pdf > PDF_MIN) {
             return None;
         }
-        let f = self.fresnel.eval(wo.dot(wm).abs()) * self.distrib.reflection_dg(wo, wi, wm);
+        let f = self.fresnel.eval(wo.dot(wm).abs())
+            * (self.energy.factor(wo.z, wi.z) * self.distrib.reflection_dg(wo, wi, wm));
         Some(BsdfSample { f, wi, pdf, flags: LobeFlags::GLOSSY_REFLECTION, eta: 1.0 })
     }
 

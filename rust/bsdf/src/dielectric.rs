@@ -14,9 +14,15 @@
 //!   `Transport::Radiance` divides transmission by η'² with η' = η(wi side)/η(wo side);
 //!   `Transport::Importance` (the adjoint) does not scale.
 //! - `transmittance` multiplies the transmitted part only.
+//! - A rough lobe widened by normal-map filtering can be scaled by the constant widening
+//!   compensation of [`crate::microfacet`] ([`Dielectric::with_widening_compensation`]),
+//!   reflection and transmission alike (both lose light to the wider lobe's masking and
+//!   tails). The factor comes from the conductor's F = 1 table; it multiplies `f` only, so
+//!   `pdf` and sampling are unchanged. The furnace suite checks that compensated glass stays
+//!   below 1.
 
 use crate::fresnel::fr_dielectric;
-use crate::microfacet::{TrowbridgeReitz, half_vector};
+use crate::microfacet::{TrowbridgeReitz, WideningCompensation, half_vector};
 use crate::{BsdfSample, BxdfModel, LobeFlags, Transport};
 use covray_math::float::{COS_GRAZING, PDF_MIN};
 use covray_math::frame::{reflect, refract};
@@ -28,6 +34,8 @@ pub struct Dielectric {
     distrib: TrowbridgeReitz,
     eta: f32,
     transmittance: Rgb,
+    /// Widening compensation of the rough lobes (1 unless requested).
+    energy: WideningCompensation,
 }
 
 /// η' = η(wi side)/η(wo side) for a transmission pair (wo.z and wi.z of opposite sign).
@@ -46,7 +54,26 @@ impl Dielectric {
             distrib: TrowbridgeReitz::new(alpha_x, alpha_y),
             eta,
             transmittance: transmittance.max(Rgb::ZERO).min(Rgb::ONE),
+            energy: WideningCompensation::NONE,
         }
+    }
+
+    /// The same interface, its rough lobes scaled so that they keep the normal-incidence
+    /// albedo of the narrower lobe (`narrow_x`, `narrow_y`) they were widened from
+    /// ([`crate::microfacet`] module docs). Equal widths, or a smooth result, change nothing.
+    #[inline]
+    pub fn with_widening_compensation(self, narrow_x: f32, narrow_y: f32) -> Self {
+        if self.is_smooth() {
+            return self;
+        }
+        let narrow = TrowbridgeReitz::new(narrow_x, narrow_y);
+        Self { energy: WideningCompensation::new(&narrow, &self.distrib), ..self }
+    }
+
+    /// The widening compensation (none unless requested).
+    #[inline(always)]
+    pub fn energy_compensation(&self) -> WideningCompensation {
+        self.energy
     }
 
     /// Interior index of refraction.
@@ -104,7 +131,8 @@ impl Dielectric {
     fn eval_transmission(&self, wo: Vec3A, wi: Vec3A, h: Vec3A, etap: f32, t: f32, mode: Transport) -> Rgb {
         let denom = Self::denom(wo, wi, h, etap);
         let dot = (wi.dot(h) * wo.dot(h)).abs();
-        let mut f = self.distrib.d(h) * self.distrib.g(wo, wi) * t * dot / (denom * (wi.z * wo.z).abs());
+        let mut f = self.energy.factor(wo.z, wi.z) * self.distrib.d(h) * self.distrib.g(wo, wi) * t * dot
+            / (denom * (wi.z * wo.z).abs());
         if mode == Transport::Radiance {
             f /= etap * etap;
         }
@@ -160,7 +188,7 @@ impl BxdfModel for Dielectric {
         let Some((h, etap)) = self.half(wo, wi) else { return Rgb::ZERO };
         let f = fr_dielectric(wo.dot(h), self.eta);
         if wo.z * wi.z > 0.0 {
-            Rgb::splat(f * self.distrib.reflection_dg(wo, wi, h))
+            Rgb::splat(self.energy.factor(wo.z, wi.z) * f * self.distrib.reflection_dg(wo, wi, h))
         } else {
             self.eval_transmission(wo, wi, h, etap, 1.0 - f, mode)
         }
@@ -187,7 +215,7 @@ impl BxdfModel for Dielectric {
             if !(pdf > PDF_MIN) {
                 return None;
             }
-            let f = Rgb::splat(r * self.distrib.reflection_dg(wo, wi, h));
+            let f = Rgb::splat(self.energy.factor(wo.z, wi.z) * r * self.distrib.reflection_dg(wo, wi, h));
             return Some(BsdfSample { f, wi, pdf, flags: LobeFlags::GLOSSY_REFLECTION, eta: 1.0 });
         }
         let (wi, etap) = refract(wo, h, self.eta)?;

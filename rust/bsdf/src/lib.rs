@@ -34,7 +34,7 @@ mod world;
 pub use conductor::{Conductor, ConductorFresnel};
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
-pub use microfacet::TrowbridgeReitz;
+pub use microfacet::{TrowbridgeReitz, WideningCompensation};
 pub use principled::{Principled, PrincipledParams};
 pub use world::{Bsdf, WorldSample};
 

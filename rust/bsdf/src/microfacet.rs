@@ -9,9 +9,54 @@
 //!   (Heitz 2014 Eq. 99), used for reflection and refraction alike.
 //! - Visible normals: D_w(h) = G1(w) max(0, w·h) D(h) / cos θ_w (Heitz 2014 Eq. 38), sampled
 //!   with Heitz 2018, "Sampling the GGX Distribution of Visible Normals", JCGT 7(4), §2–3.
+//!
+//! # Widening compensation
+//!
+//! A filtered normal map (LEAN, Olano & Baker 2010) replaces a mixture of narrow lobes around
+//! tilted normals by one GGX lobe of larger width. GGX's single-scattering albedo
+//! E(wo) = ∫ F D G2 / (4 |cos θo| |cos θi|) |cos θi| dωi (with F = 1) drops with the width:
+//! at normal incidence from 0.99 for α = 0.09 to 0.86 for α ≈ (0.37, 0.28), mostly because
+//! GGX's heavy tails reflect ~10% of the light below the horizon, which a mixture of narrow
+//! lobes whose normals tilt by ~18° does not. [`WideningCompensation`] is built on the constant
+//!
+//! ```text
+//! c = E₁(α_narrow) / E₁(α_wide),   E₁(α) = E(wo = +z; α, F = 1),
+//! ```
+//!
+//! by which a model multiplies its widened microfacet lobe, so that the lobe keeps the narrow
+//! lobe's albedo at normal incidence. Why this and not the alternatives (measured against
+//! supersampled normal maps in `testkit/tests/normal_map_filtering.rs`):
+//! - Kulla & Conty 2017 ("Revisiting Physically Based Shading at Imageworks", SIGGRAPH course
+//!   notes, §"Energy compensation") add a multiple-scattering lobe with albedo 1 − E(μo; α).
+//!   Full compensation of the wide lobe would also brighten unfiltered rough metal (and break
+//!   agreement with the Mitsuba/Cycles peers); compensating only the widening, i.e. restoring
+//!   E(μo; α_narrow) − E(μo; α_wide) at every μo, over-restores at grazing incidence: the
+//!   supersampled mixture also loses light there (its tilted normals reflect below the
+//!   geometric horizon), and the restored albedo is 6.6% too high at θo = 60°.
+//! - A direction-independent factor keeps the wide lobe's own angular fall-off, which mimics
+//!   that grazing loss: within 1.5% of the mixture at θo = 0°, 35° and 60° for footprints
+//!   up to 14 texels. Being a constant it is **reciprocal** (f(wo, wi) = f(wi, wo) still
+//!   holds) and leaves sampling and `pdf` untouched.
+//! - A constant alone could create energy: GGX's E(μ) is *not* largest at normal incidence
+//!   (α = 0.3: E₁ = 0.88 but E(μ = 0.05) = 0.93, visible normals at grazing incidence face
+//!   the viewer and rarely reflect below the horizon). So the factor of a pair is
+//!   c' = min(c, 1/E_b(μo), 1/E_b(μi)), with E_b(μ) = E₁(αx, αy) · maxₖ E(μ; αₖ)/E(1; αₖ) an
+//!   upper bound of the wide lobe's albedo built from the isotropic curves of its two widths
+//!   (E at grazing incidence is not monotone in α, so neither width alone bounds it).
+//!   It is symmetric in (wo, wi), so the lobe stays reciprocal, and its albedo is at most
+//!   E(μo)/E(μo) = 1 from every direction; it departs from c only near grazing incidence.
+//!
+//! E₁ is tabulated over (αx, αy) ∈ [0, [`COMPENSATION_ALPHA_MAX`]]² and E(μ; α) over
+//! α ∈ [0, α_max] × μ ∈ [0, 1], on grids that are dense at small α and at grazing μ
+//! (x_k = x_max (k/(N−1))², interpolated bilinearly in √x), computed at first use by quadrature
+//! over this module's own visible-normal sampler (the weight of a visible normal is G2/G1(wo);
+//! the radial sample number is warped towards the tail). These are Kulla & Conty's E(μ)
+//! tables; their E_avg is not needed. Widths beyond the table's range use its edge.
 
 use covray_math::float::ALPHA_SPECULAR;
+use covray_math::frame::reflect;
 use covray_math::{PI, Vec2, Vec3A};
+use std::sync::OnceLock;
 
 /// Below this α (both axes) a lobe is treated as a delta mirror / refractor by its callers.
 pub const SMOOTH_ALPHA: f32 = 1e-3;
@@ -140,6 +185,170 @@ impl TrowbridgeReitz {
     }
 }
 
+/// The largest GGX width the widening-compensation tables cover (larger widths use the edge).
+pub const COMPENSATION_ALPHA_MAX: f32 = 2.0;
+/// Grid points per axis of the tables (widths and cosines).
+const TAB_N: usize = 33;
+/// Quadrature points per axis of one table entry.
+const TAB_Q: usize = 64;
+
+/// The k-th grid value x_max (k/(N−1))² (widths: dense at small α; cosines: dense at grazing).
+#[inline]
+fn grid(k: usize, max: f32) -> f32 {
+    let t = k as f32 / (TAB_N - 1) as f32;
+    max * t * t
+}
+
+/// Index and fraction of `x` ∈ [0, max] on [`grid`] (interpolation in √x).
+#[inline]
+fn grid_coord(x: f32, max: f32) -> (usize, f32) {
+    let x = if x > 0.0 { x.min(max) } else { 0.0 };
+    let g = (x / max).sqrt() * (TAB_N - 1) as f32;
+    let k = (g.floor() as usize).min(TAB_N - 2);
+    (k, g - k as f32)
+}
+
+/// E(wo) with F = 1 of one distribution: quadrature over its visible normals, the radial
+/// sample number warped as u = 1 − (1 − t)² so that the tail (normals that reflect below the
+/// horizon, at u → 1) is resolved. The weight of a visible normal is G2 / G1(wo).
+fn albedo_quadrature(d: &TrowbridgeReitz, wo: Vec3A) -> f32 {
+    let mut sum = 0.0f64;
+    let g1 = d.g1(wo) as f64;
+    for i in 0..TAB_Q {
+        let t = (i as f32 + 0.5) / TAB_Q as f32;
+        let ux = 1.0 - (1.0 - t) * (1.0 - t);
+        let w = 2.0 * (1.0 - t) as f64;
+        for j in 0..TAB_Q {
+            let wm = d.sample_visible(wo, Vec2::new(ux, (j as f32 + 0.5) / TAB_Q as f32));
+            let wi = reflect(wo, wm);
+            if wi.z > 0.0 {
+                sum += w * d.g(wo, wi) as f64 / g1;
+            }
+        }
+    }
+    (sum / (TAB_Q * TAB_Q) as f64) as f32
+}
+
+/// E₁ over the (αx, αy) grid (row-major), built once.
+fn e1_table() -> &'static [f32] {
+    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = vec![0.0f32; TAB_N * TAB_N];
+        for i in 0..TAB_N {
+            for j in i..TAB_N {
+                let d =
+                    TrowbridgeReitz::new(grid(i, COMPENSATION_ALPHA_MAX), grid(j, COMPENSATION_ALPHA_MAX));
+                let e = albedo_quadrature(&d, Vec3A::Z);
+                t[i * TAB_N + j] = e;
+                t[j * TAB_N + i] = e;
+            }
+        }
+        t
+    })
+}
+
+/// E(μ; α) of isotropic GGX over the (α, μ) grid (row-major, α along rows), built once.
+fn e_table() -> &'static [f32] {
+    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = vec![0.0f32; TAB_N * TAB_N];
+        for i in 0..TAB_N {
+            let d = TrowbridgeReitz::isotropic(grid(i, COMPENSATION_ALPHA_MAX));
+            for j in 0..TAB_N {
+                let mu = grid(j, 1.0).max(1e-3);
+                let wo = Vec3A::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+                t[i * TAB_N + j] = albedo_quadrature(&d, wo);
+            }
+        }
+        t
+    })
+}
+
+/// Bilinear lookup in a [`TAB_N`]² table at grid coordinates (i, fx), (j, fy).
+#[inline]
+fn bilinear(t: &[f32], (i, fx): (usize, f32), (j, fy): (usize, f32)) -> f32 {
+    let at = |i: usize, j: usize| t[i * TAB_N + j];
+    let lo = at(i, j) + (at(i + 1, j) - at(i, j)) * fx;
+    let hi = at(i, j + 1) + (at(i + 1, j + 1) - at(i, j + 1)) * fx;
+    lo + (hi - lo) * fy
+}
+
+/// GGX's single-scattering albedo at normal incidence with F = 1, E₁(αx, αy), from the table
+/// (module docs; E₁ is symmetric in its two widths).
+#[inline]
+pub fn normal_incidence_albedo(alpha_x: f32, alpha_y: f32) -> f32 {
+    let m = COMPENSATION_ALPHA_MAX;
+    bilinear(e1_table(), grid_coord(alpha_x, m), grid_coord(alpha_y, m))
+}
+
+/// Isotropic GGX's single-scattering albedo E(μ; α) with F = 1 at |cos θo| = `mu`, from the
+/// table (module docs).
+#[inline]
+pub fn directional_albedo(mu: f32, alpha: f32) -> f32 {
+    bilinear(e_table(), grid_coord(alpha, COMPENSATION_ALPHA_MAX), grid_coord(mu.abs(), 1.0))
+}
+
+/// The widening compensation of a microfacet lobe (module docs): the constant
+/// c = E₁(narrow)/E₁(wide), bounded per pair so that no direction gains energy.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WideningCompensation {
+    c: f32,
+    /// The wide lobe's widths and E₁: the bound of its albedo is
+    /// E₁ · max over the two widths of E(μ; αₖ)/E(1; αₖ) (module docs).
+    ax: f32,
+    ay: f32,
+    e1: f32,
+}
+
+impl WideningCompensation {
+    /// No compensation (factor 1 everywhere).
+    pub const NONE: Self = Self { c: 1.0, ax: 0.0, ay: 0.0, e1: 1.0 };
+
+    /// The compensation of a lobe widened from `narrow` to `wide` (none when the widths are
+    /// equal or the lobe was not widened).
+    #[inline]
+    pub fn new(narrow: &TrowbridgeReitz, wide: &TrowbridgeReitz) -> Self {
+        if narrow == wide {
+            return Self::NONE;
+        }
+        let e_n = normal_incidence_albedo(narrow.alpha_x(), narrow.alpha_y());
+        let e_w = normal_incidence_albedo(wide.alpha_x(), wide.alpha_y());
+        let c = e_n / e_w;
+        if !(c.is_finite() && c > 1.0) {
+            return Self::NONE;
+        }
+        Self { c, ax: wide.alpha_x(), ay: wide.alpha_y(), e1: e_w }
+    }
+
+    /// The constant c (1 when none).
+    #[inline(always)]
+    pub fn constant(&self) -> f32 {
+        self.c
+    }
+
+    /// An upper bound of the wide lobe's albedo E(μ) with F = 1: its E₁ times the larger of
+    /// the two isotropic shape ratios E(μ; αₖ)/E(1; αₖ) (module docs; checked against direct
+    /// quadrature of anisotropic lobes by the unit tests).
+    #[inline]
+    pub fn albedo_bound(&self, mu: f32) -> f32 {
+        let ratio = |a: f32| directional_albedo(mu, a) / directional_albedo(1.0, a);
+        self.e1 * ratio(self.ax).max(ratio(self.ay))
+    }
+
+    /// The factor for a pair: min(c, 1/E_b(|cos θo|), 1/E_b(|cos θi|)) with E_b the
+    /// [`WideningCompensation::albedo_bound`]; symmetric in the two directions (so the scaled
+    /// BSDF stays reciprocal), and such that the scaled lobe's albedo is at most 1 from every
+    /// direction.
+    #[inline]
+    pub fn factor(&self, cos_o: f32, cos_i: f32) -> f32 {
+        if self.c == 1.0 {
+            return 1.0;
+        }
+        let e = self.albedo_bound(cos_o).max(self.albedo_bound(cos_i));
+        if e > 0.0 { self.c.min(1.0 / e) } else { self.c }
+    }
+}
+
 /// The reflection half vector normalize(wo + wi), turned into the upper hemisphere; `None`
 /// when wo and wi are opposite.
 #[inline]
@@ -216,6 +425,91 @@ mod tests {
         assert!(TrowbridgeReitz::isotropic(0.0).alpha_x() >= ALPHA_SPECULAR);
         assert!(TrowbridgeReitz::isotropic(5e-4).effectively_smooth());
         assert!(!TrowbridgeReitz::new(5e-4, 0.1).effectively_smooth());
+    }
+
+    /// E(wo) with F = 1 by plain midpoint quadrature over visible normals, n² points.
+    fn albedo(d: &TrowbridgeReitz, wo: Vec3A, n: usize) -> f32 {
+        let mut sum = 0.0f64;
+        for i in 0..n {
+            for j in 0..n {
+                let u = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+                let wm = d.sample_visible(wo, u);
+                let wi = reflect(wo, wm);
+                if wi.z > 0.0 {
+                    sum += (d.g(wo, wi) / d.g1(wo)) as f64;
+                }
+            }
+        }
+        (sum / (n * n) as f64) as f32
+    }
+
+    fn at(cos: f32, phi: f32) -> Vec3A {
+        let s = (1.0 - cos * cos).sqrt();
+        Vec3A::new(s * phi.cos(), s * phi.sin(), cos)
+    }
+
+    #[test]
+    fn albedo_tables_match_direct_quadrature() {
+        // Grid points, points between them, anisotropic pairs.
+        for (ax, ay) in
+            [(0.0, 0.0), (0.09, 0.09), (0.3, 0.3), (0.37, 0.28), (0.8, 0.1), (1.0, 1.0), (1.7, 0.5)]
+        {
+            let want = albedo(&TrowbridgeReitz::new(ax, ay), Vec3A::Z, 512);
+            let got = normal_incidence_albedo(ax, ay);
+            assert!((got - want).abs() < 2e-3, "E1({ax}, {ay}) = {got}, quadrature {want}");
+            assert!((normal_incidence_albedo(ay, ax) - got).abs() < 1e-6, "symmetric");
+        }
+        assert!(normal_incidence_albedo(1e-4, 1e-4) > 0.999);
+        for a in [0.05f32, 0.2, 0.37, 0.7, 1.3] {
+            let d = TrowbridgeReitz::isotropic(a);
+            for cos in [1.0f32, 0.83, 0.5, 0.21, 0.06] {
+                let (got, want) = (directional_albedo(cos, a), albedo(&d, at(cos, 0.4), 512));
+                assert!((got - want).abs() < 3e-3, "E({cos}; {a}) = {got}, quadrature {want}");
+            }
+            assert!((directional_albedo(1.0, a) - normal_incidence_albedo(a, a)).abs() < 1e-3);
+        }
+    }
+
+    #[test]
+    fn the_bound_width_bounds_an_anisotropic_lobe() {
+        // E_b(μ) ≥ E(μ, φ; αx, αy): the premise of the per-pair bound.
+        for (ax, ay) in [(0.37, 0.28), (0.8, 0.2), (0.3, 0.1), (0.5, 0.5)] {
+            let d = TrowbridgeReitz::new(ax, ay);
+            let comp = WideningCompensation::new(&TrowbridgeReitz::isotropic(0.01), &d);
+            for cos in [1.0f32, 0.7, 0.3, 0.08, 0.02] {
+                for phi in [0.0f32, 0.8, 1.6] {
+                    let e = albedo(&d, at(cos, phi), 256);
+                    let b = comp.albedo_bound(cos);
+                    assert!(e <= b + 3e-3, "({ax}, {ay}) cos {cos} φ {phi}: {e} > {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn widening_compensation_restores_the_narrow_albedo() {
+        let n = TrowbridgeReitz::isotropic(0.09);
+        assert_eq!(WideningCompensation::new(&n, &n), WideningCompensation::NONE);
+        assert_eq!(WideningCompensation::NONE.factor(0.3, 0.9), 1.0);
+        let w = TrowbridgeReitz::new(0.37, 0.28);
+        let comp = WideningCompensation::new(&n, &w);
+        let c = comp.constant();
+        let (e_n, e_w) = (albedo(&n, Vec3A::Z, 512), albedo(&w, Vec3A::Z, 512));
+        assert!((c * e_w - e_n).abs() < 3e-3, "c {c}: {} vs {e_n}", c * e_w);
+        assert!(c > 1.1 && c < 1.2, "{c}");
+        assert_eq!(comp.factor(1.0, 1.0), c, "at normal incidence the factor is the constant");
+        assert!(comp.factor(0.5, 0.9) > 0.97 * c, "away from grazing it is close to it");
+        assert_eq!(comp.factor(0.4, 0.05), comp.factor(0.05, 0.4), "symmetric");
+        // Near grazing the bound takes over: c' E(μ) ≤ 1.
+        for cos in [0.3f32, 0.1, 0.03, 0.01] {
+            let f = comp.factor(cos, 1.0);
+            assert!(f * comp.albedo_bound(cos) <= 1.0 + 1e-6 && f <= c, "{cos}: {f}");
+        }
+        // A smooth lobe widened: the narrow albedo is 1.
+        let c = WideningCompensation::new(&TrowbridgeReitz::isotropic(0.0), &w).constant();
+        assert!((c * e_w - 1.0).abs() < 3e-3);
+        // Never darkens.
+        assert_eq!(WideningCompensation::new(&w, &n), WideningCompensation::NONE);
     }
 
     #[test]

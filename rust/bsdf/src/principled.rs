@@ -29,10 +29,15 @@
 //! A sampled rough direction returns the full f and the mixture pdf Σ p_k pdf_k. When α is
 //! effectively smooth the metal, specular and glass lobes are deltas; the three mirror deltas
 //! coincide and are returned as one mirror sample whose probability is the sum of theirs.
+//!
+//! A lobe widened by normal-map filtering ([`Principled::with_widening_compensation`])
+//! scales its metal, specular and glass lobes by the constant widening compensation of
+//! [`crate::microfacet`]; the diffuse base is not a microfacet lobe and keeps its value. The
+//! lobe probabilities are unchanged (they are estimates), so is the pdf.
 
 use crate::dielectric::Dielectric;
 use crate::fresnel::{eta_from_f0, f0_from_eta, fr_dielectric, fr_schlick};
-use crate::microfacet::{TrowbridgeReitz, half_vector};
+use crate::microfacet::{TrowbridgeReitz, WideningCompensation, half_vector};
 use crate::{BsdfSample, BxdfModel, LobeFlags, Transport};
 use covray_math::float::{COS_GRAZING, PDF_MIN};
 use covray_math::frame::reflect;
@@ -84,6 +89,9 @@ pub struct Principled {
     w_metal: f32,
     w_glass: f32,
     w_layer: f32,
+    /// Widening compensation of the reflection lobes (the glass's transmission carries its own,
+    /// equal, copy).
+    energy: WideningCompensation,
 }
 
 /// Lobe-selection probabilities at one `wo`.
@@ -114,7 +122,30 @@ impl Principled {
             w_metal: m,
             w_glass: (1.0 - m) * t,
             w_layer: (1.0 - m) * (1.0 - t),
+            energy: WideningCompensation::NONE,
         }
+    }
+
+    /// The same model, its microfacet lobes scaled so that they keep the normal-incidence
+    /// albedo of the narrower isotropic lobe of width `narrow_alpha` they were widened from
+    /// ([`crate::microfacet`] module docs). An equal width changes nothing.
+    #[inline]
+    pub fn with_widening_compensation(self, narrow_alpha: f32) -> Self {
+        if self.smooth() {
+            return self;
+        }
+        let narrow = TrowbridgeReitz::isotropic(narrow_alpha);
+        Self {
+            energy: WideningCompensation::new(&narrow, &self.distrib),
+            glass: self.glass.with_widening_compensation(narrow_alpha, narrow_alpha),
+            ..self
+        }
+    }
+
+    /// The widening compensation (none unless requested).
+    #[inline(always)]
+    pub fn energy_compensation(&self) -> WideningCompensation {
+        self.energy
     }
 
     /// The GGX widths of the specular, metal and glass lobes (they share one roughness).
@@ -276,7 +307,7 @@ impl BxdfModel for Principled {
         let fresnel = self.w_metal * fr_schlick(self.base, c)
             + self.tint * (self.w_layer * fr_dielectric(c, self.eta_spec))
             + Rgb::splat(self.w_glass * fr_dielectric(wo.dot(wm), self.glass.eta()));
-        diff + fresnel * self.distrib.reflection_dg(wo, wi, wm)
+        diff + fresnel * (self.energy.factor(wo.z, wi.z) * self.distrib.reflection_dg(wo, wi, wm))
     }
 
     #[inline]

@@ -311,8 +311,8 @@ impl Material {
                 (Diffuse::new(r).into(), r)
             }
             MaterialKind::Conductor { roughness, anisotropy, fresnel } => {
-                let (ax, ay) = alphas(roughness.eval(&ctx, textures), *anisotropy);
-                let (ax, ay) = widen(ax, ay);
+                let (ax0, ay0) = alphas(roughness.eval(&ctx, textures), *anisotropy);
+                let (ax, ay) = widen(ax0, ay0);
                 let (f, albedo) = match fresnel {
                     FresnelSrc::Schlick(f0) => {
                         let f0 = f0.eval(&ctx, textures);
@@ -323,13 +323,13 @@ impl Material {
                         (ConductorFresnel::Complex { eta: *eta, k: *k }, f0)
                     }
                 };
-                (Conductor::new(ax, ay, f).into(), albedo)
+                (Conductor::new(ax, ay, f).with_widening_compensation(ax0, ay0).into(), albedo)
             }
             MaterialKind::Dielectric { roughness, ior, transmittance } => {
                 let (a, _) = alphas(roughness.eval(&ctx, textures), 0.0);
                 let (ax, ay) = widen(a, a);
                 let t = transmittance.eval(&ctx, textures);
-                (Dielectric::new(ax, ay, *ior, t).into(), t)
+                (Dielectric::new(ax, ay, *ior, t).with_widening_compensation(a, a).into(), t)
             }
             MaterialKind::Principled {
                 base_color,
@@ -341,9 +341,9 @@ impl Material {
                 transmission,
             } => {
                 let base = base_color.eval(&ctx, textures);
-                let (a, _) = alphas(roughness.eval(&ctx, textures), 0.0);
+                let (a0, _) = alphas(roughness.eval(&ctx, textures), 0.0);
                 // One isotropic width: keep the trace of the total slope covariance.
-                let a = (a * a + 0.5 * GGX_SLOPE_VAR_DIVISOR * (cov[0] + cov[2])).sqrt();
+                let a = (a0 * a0 + 0.5 * GGX_SLOPE_VAR_DIVISOR * (cov[0] + cov[2])).sqrt();
                 let p = Principled::new(PrincipledParams {
                     base_color: base,
                     metallic: metallic.eval(&ctx, textures),
@@ -352,7 +352,8 @@ impl Material {
                     specular: *specular,
                     specular_tint: *specular_tint,
                     transmission: transmission.eval(&ctx, textures),
-                });
+                })
+                .with_widening_compensation(a0);
                 (p.into(), base)
             }
         };

@@ -29,16 +29,20 @@
 //! lobe from one EWA lookup) is compared with the mean of 256 BSDFs at point lookups, at points
 //! drawn (stratified) from the footprint's own Gaussian: the supersampled pixel. Footprints from
 //! 0.1 to 14 texels (σ), three incidence angles (0°, 35°, 60°), rms slope 0.32. Measured:
-//! - albedo within 1.1% of the reference for footprints up to a texel (3% required);
-//! - at σ ≥ 2 texels the widened GGX lobe (α' up to 0.37) loses up to 14% (16% allowed): that is
-//!   GGX's own single-scattering (Smith masking) loss at the wider width, which the mixture of
-//!   narrow lobes does not have; divided by the albedo of flat lobes of the same widths the
-//!   error is ≤ 6.6% (8% allowed), the rest being the reference's tilted normals at 60°.
-//!   Closing that gap needs an energy-compensation term in the BSDF (not in this crate's reach);
+//! - albedo within 1.8% of the reference at every footprint (0.5% up to a texel; 5% required
+//!   at every footprint, 3% up to a texel). The widened lobe carries covray-bsdf's widening
+//!   compensation (`microfacet` module docs): without it a wide GGX lobe (α' up to 0.37) loses
+//!   up to 14% to its heavy tails and masking, which the mixture of narrow lobes does not;
+//!   that uncompensated lobe is a control that must fail (> 10%). Relative to flat lobes of
+//!   the same widths (both compensated) the error is ≤ 6.4% (8% allowed): the reference's tilted
+//!   normals at 60° lose light below the horizon that flat lobes keep;
 //! - the reflectance of a smooth environment lobe e^{20(wi·d − 1)} around the geometric mirror
-//!   direction d, which sees the lobe's spread and tilt: within 16% (20% allowed). Controls that
-//!   must fail: the unwidened lobe (mean normal only; off by 290%) and THEORY §4.2's
-//!   peak-curvature GGX↔slope map K = 4 (off by 50%).
+//!   direction d, which sees the lobe's spread and tilt: within 34% (40% allowed). This is the
+//!   lobe *shape*: with the GGX↔slope map K = 2 (core/src/material.rs) the widened GGX lobe is
+//!   too peaked at normal incidence, and the restored energy, spread over the lobe by a
+//!   constant factor, makes the peak brighter (16% before the compensation, while the albedo
+//!   was 14% low). Controls that must fail: the unwidened lobe (mean normal only; off by 290%)
+//!   and THEORY §4.2's peak-curvature GGX↔slope map K = 4 (off by 50%).
 
 use covray_bsdf::{Bsdf, Bxdf, Conductor, ConductorFresnel, Transport};
 use covray_core::geometry::SurfaceHit;
@@ -319,9 +323,10 @@ fn normal_mapped_conductor_keeps_its_energy_at_every_footprint() {
         Bsdf::new(
             covray_math::frame::Frame::from_z(Vec3A::Z),
             Vec3A::Z,
-            Conductor::new(ax, ay, fresnel()).into(),
+            Conductor::new(ax, ay, fresnel()).with_widening_compensation(base_alpha, base_alpha).into(),
         )
     };
+    let mut worst_uncomp = 0.0f64;
     for (fi, cov) in footprints().iter().enumerate().step_by(2) {
         let uv = Vec2::new(rng.next_f32(), rng.next_f32());
         let ctx = TexCtx::with_covariance(uv, *cov);
@@ -334,6 +339,8 @@ fn normal_mapped_conductor_keeps_its_energy_at_every_footprint() {
         let (ax, ay) = filtered.bxdf.microfacet_alphas();
         let k4 = |a: f32| (base_alpha * base_alpha + 2.0 * (a * a - base_alpha * base_alpha)).sqrt();
         let k4 = Bsdf { bxdf: Conductor::new(k4(ax), k4(ay), fresnel()).into(), ..filtered };
+        // Control: the widened lobe without its widening compensation.
+        let uncomp = Bsdf { bxdf: Conductor::new(ax, ay, fresnel()).into(), ..filtered };
         for (wi, &wo) in wos.iter().enumerate() {
             let seed = (fi * 10 + wi) as u64;
             let (fa, fe) = energy(&filtered, wo, seed);
@@ -349,6 +356,7 @@ fn normal_mapped_conductor_keeps_its_energy_at_every_footprint() {
             let (ua, ue) = energy(&unwidened, wo, seed);
             let (_, ke) = energy(&k4, wo, seed);
             let rel = |x: f64, r: f64| (x - r).abs() / r;
+            worst_uncomp = worst_uncomp.max(rel(energy(&uncomp, wo, seed).0, ra));
             worst_raw = worst_raw.max(rel(fa, ra));
             if cov.uu.max(cov.vv).sqrt() * (RES as f64) <= 1.0 {
                 worst_small = worst_small.max(rel(fa, ra));
@@ -367,12 +375,13 @@ fn normal_mapped_conductor_keeps_its_energy_at_every_footprint() {
     }
     println!(
         "worst relative error: albedo {worst_raw:.4} raw ({worst_small:.4} for σ <= 1 texel), {worst_a:.4} relative to flat lobes of the same widths; \
-         env lobe {worst_e:.4}; controls: unwidened {worst_flat:.3}, K=4 {worst_k4:.3}"
+         env lobe {worst_e:.4}; controls: unwidened {worst_flat:.3}, K=4 {worst_k4:.3}, uncompensated albedo {worst_uncomp:.4}"
     );
     assert!(worst_small < 0.03, "albedo off by {worst_small} at footprints of at most a texel");
+    assert!(worst_raw < 0.05, "albedo off by {worst_raw} at some footprint");
     assert!(worst_a < 0.08, "albedo relative to flat lobes off by {worst_a}");
-    assert!(worst_raw < 0.16, "raw albedo off by {worst_raw} (GGX's own loss at the widened width)");
-    assert!(worst_e < 0.2, "environment-lobe reflectance off by {worst_e}");
+    assert!(worst_uncomp > 0.1, "the uncompensated control should fail: {worst_uncomp}");
+    assert!(worst_e < 0.4, "environment-lobe reflectance off by {worst_e}");
     assert!(worst_flat > 0.5, "the unwidened control should fail: {worst_flat}");
     assert!(worst_k4 > 0.3, "the K = 4 control should fail: {worst_k4}");
 }
