@@ -14,12 +14,12 @@
 //!   `Transport::Radiance` divides transmission by η'² with η' = η(wi side)/η(wo side);
 //!   `Transport::Importance` (the adjoint) does not scale.
 //! - `transmittance` multiplies the transmitted part only.
-//! - A rough lobe widened by normal-map filtering can be scaled by the constant widening
-//!   compensation of [`crate::microfacet`] ([`Dielectric::with_widening_compensation`]),
-//!   reflection and transmission alike (both lose light to the wider lobe's masking and
-//!   tails). The factor comes from the conductor's F = 1 table; it multiplies `f` only, so
-//!   `pdf` and sampling are unchanged. The furnace suite checks that compensated glass stays
-//!   below 1.
+//! - Widening compensation ([`Dielectric::with_widening_compensation`]) is **not applied**
+//!   yet: the conductor's F = 1 table of [`crate::microfacet`] overestimates the loss of a
+//!   rough interface (reflection + transmission): scaled by it, glass widened from smooth to
+//!   α = (0.37, 0.28) reaches an albedo of 1.16 at normal incidence. It needs E(μ; α, η) tables
+//!   of the interface itself (Kulla & Conty 2017 tabulate them per η); until then the widened
+//!   glass keeps GGX's single-scattering loss.
 
 use crate::fresnel::fr_dielectric;
 use crate::microfacet::{TrowbridgeReitz, WideningCompensation, half_vector};
@@ -58,16 +58,14 @@ impl Dielectric {
         }
     }
 
-    /// The same interface, its rough lobes scaled so that they keep the normal-incidence
-    /// albedo of the narrower lobe (`narrow_x`, `narrow_y`) they were widened from
-    /// ([`crate::microfacet`] module docs). Equal widths, or a smooth result, change nothing.
+    /// The interface with the widening compensation for a lobe widened from (`narrow_x`,
+    /// `narrow_y`): currently the unchanged interface (module docs: the F = 1 conductor table
+    /// would create energy).
     #[inline]
     pub fn with_widening_compensation(self, narrow_x: f32, narrow_y: f32) -> Self {
-        if self.is_smooth() {
-            return self;
-        }
-        let narrow = TrowbridgeReitz::new(narrow_x, narrow_y);
-        Self { energy: WideningCompensation::new(&narrow, &self.distrib), ..self }
+        // Not applied (module docs); the widths are taken so that callers need not change.
+        let _ = (narrow_x, narrow_y);
+        self
     }
 
     /// The widening compensation (none unless requested).

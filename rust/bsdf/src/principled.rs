@@ -31,9 +31,10 @@
 //! coincide and are returned as one mirror sample whose probability is the sum of theirs.
 //!
 //! A lobe widened by normal-map filtering ([`Principled::with_widening_compensation`])
-//! scales its metal, specular and glass lobes by the constant widening compensation of
-//! [`crate::microfacet`]; the diffuse base is not a microfacet lobe and keeps its value. The
-//! lobe probabilities are unchanged (they are estimates), so is the pdf.
+//! scales its metal and specular lobes by the widening compensation of [`crate::microfacet`];
+//! the diffuse base is not a microfacet lobe and keeps its value, and the glass lobes are not
+//! compensated (see [`crate::dielectric`]). The lobe probabilities are unchanged (they are
+//! estimates), so is the pdf.
 
 use crate::dielectric::Dielectric;
 use crate::fresnel::{eta_from_f0, f0_from_eta, fr_dielectric, fr_schlick};
@@ -89,8 +90,7 @@ pub struct Principled {
     w_metal: f32,
     w_glass: f32,
     w_layer: f32,
-    /// Widening compensation of the reflection lobes (the glass's transmission carries its own,
-    /// equal, copy).
+    /// Widening compensation of the metal and specular lobes.
     energy: WideningCompensation,
 }
 
@@ -135,11 +135,7 @@ impl Principled {
             return self;
         }
         let narrow = TrowbridgeReitz::isotropic(narrow_alpha);
-        Self {
-            energy: WideningCompensation::new(&narrow, &self.distrib),
-            glass: self.glass.with_widening_compensation(narrow_alpha, narrow_alpha),
-            ..self
-        }
+        Self { energy: WideningCompensation::new(&narrow, &self.distrib), ..self }
     }
 
     /// The widening compensation (none unless requested).
@@ -304,10 +300,11 @@ impl BxdfModel for Principled {
         }
         let Some(wm) = half_vector(wo, wi) else { return diff };
         let c = wo.dot(wm).abs();
-        let fresnel = self.w_metal * fr_schlick(self.base, c)
-            + self.tint * (self.w_layer * fr_dielectric(c, self.eta_spec))
-            + Rgb::splat(self.w_glass * fr_dielectric(wo.dot(wm), self.glass.eta()));
-        diff + fresnel * (self.energy.factor(wo.z, wi.z) * self.distrib.reflection_dg(wo, wi, wm))
+        let compensated = (self.w_metal * fr_schlick(self.base, c)
+            + self.tint * (self.w_layer * fr_dielectric(c, self.eta_spec)))
+            * self.energy.factor(wo.z, wi.z);
+        let fresnel = compensated + Rgb::splat(self.w_glass * fr_dielectric(wo.dot(wm), self.glass.eta()));
+        diff + fresnel * self.distrib.reflection_dg(wo, wi, wm)
     }
 
     #[inline]

@@ -334,3 +334,49 @@ fn reciprocity() {
         assert!(n_refl > 1000 && (n_trans > 1000) == (*eta != 1.0 && !name.contains("opaque")), "{name}");
     }
 }
+
+/// Widening compensation (covray-bsdf `microfacet` docs): a white conductor widened from
+/// α = 0.09 to (0.37, 0.28) gets back the narrow lobe's albedo at normal incidence, no
+/// compensated model (conductor, principled) exceeds albedo 1 at any incidence, grazing
+/// included, and glass (not compensated: the F = 1 table would create energy) is unchanged.
+#[test]
+fn widening_compensation_restores_albedo_without_creating_energy() {
+    let white = ConductorFresnel::Schlick(Rgb::ONE);
+    let narrow = Conductor::new(0.09, 0.09, white);
+    let wide = Conductor::new(0.37, 0.28, white);
+    let comp = wide.with_widening_compensation(0.09, 0.09);
+    let e_n = albedo_sampled(&narrow, wo(1.0), Transport::Radiance, 128, 3).total().y;
+    let e_w = albedo_sampled(&wide, wo(1.0), Transport::Radiance, 128, 3).total().y;
+    let e_c = albedo_sampled(&comp, wo(1.0), Transport::Radiance, 128, 3).total().y;
+    assert!(e_w < e_n - 0.1, "the wide lobe loses energy: {e_w} vs {e_n}");
+    assert!((e_c - e_n).abs() < 5e-3, "compensated {e_c} vs narrow {e_n}");
+    let glass = Dielectric::new(0.37, 0.28, 1.5, Rgb::ONE).with_widening_compensation(0.0, 0.0);
+    let pr = Principled::new(PrincipledParams { base_color: Rgb::ONE, alpha: 0.4, ..Default::default() })
+        .with_widening_compensation(0.09);
+    let metal = Principled::new(PrincipledParams {
+        base_color: Rgb::ONE,
+        metallic: 1.0,
+        alpha: 0.4,
+        ..Default::default()
+    })
+    .with_widening_compensation(0.09);
+    assert_eq!(glass, Dielectric::new(0.37, 0.28, 1.5, Rgb::ONE));
+    assert!(pr.energy_compensation().constant() > 1.05);
+    let mut worst = 0.0f32;
+    for c in [1.0f32, 0.7, 0.4, 0.15, 0.05, 0.02, -0.3, -0.8] {
+        let mut check = |name: &str, s: covray_testkit::furnace::Albedo| {
+            let e = s.total().max_element();
+            worst = worst.max(e);
+            assert!(e <= 1.0 + 4.0 * s.std_err.max_element() + 1e-3, "{name} cos {c}: albedo {e}");
+        };
+        check("glass", albedo_sampled(&glass, wo(c), Transport::Importance, 128, 5));
+        if c > 0.0 {
+            check("conductor", albedo_sampled(&comp, wo(c), Transport::Radiance, 128, 4));
+            check("principled", albedo_sampled(&pr, wo(c), Transport::Radiance, 128, 6));
+            check("principled metal", albedo_sampled(&metal, wo(c), Transport::Radiance, 128, 7));
+        }
+    }
+    eprintln!(
+        "widening compensation: narrow {e_n:.4}, wide {e_w:.4}, compensated {e_c:.4}; largest albedo {worst:.4}"
+    );
+}
