@@ -34,7 +34,7 @@
 //!   supersampled mixture also loses light there (its tilted normals reflect below the
 //!   geometric horizon), and the restored albedo is 6.6% too high at θo = 60°.
 //! - A direction-independent factor keeps the wide lobe's own angular fall-off, which mimics
-//!   that grazing loss: within 1.5% of the mixture at θo = 0°, 35° and 60° for footprints
+//!   that grazing loss: within 1.8% of the mixture at θo = 0°, 35° and 60° for footprints
 //!   up to 14 texels. Being a constant it is **reciprocal** (f(wo, wi) = f(wi, wo) still
 //!   holds) and leaves sampling and `pdf` untouched.
 //! - A constant alone could create energy: GGX's E(μ) is *not* largest at normal incidence
