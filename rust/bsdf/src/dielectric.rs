@@ -14,9 +14,15 @@
 //!   `Transport::Radiance` divides transmission by η'² with η' = η(wi side)/η(wo side);
 //!   `Transport::Importance` (the adjoint) does not scale.
 //! - `transmittance` multiplies the transmitted part only.
+//! - Widening compensation ([`Dielectric::with_widening_compensation`]) is **not applied**
+//!   yet: the conductor's F = 1 table of [`crate::microfacet`] overestimates the loss of a
+//!   rough interface (reflection + transmission): scaled by it, glass widened from smooth to
+//!   α = (0.37, 0.28) reaches an albedo of 1.16 at normal incidence. It needs E(μ; α, η) tables
+//!   of the interface itself (Kulla & Conty 2017 tabulate them per η); until then the widened
+//!   glass keeps GGX's single-scattering loss.
 
 use crate::fresnel::fr_dielectric;
-use crate::microfacet::{TrowbridgeReitz, half_vector};
+use crate::microfacet::{TrowbridgeReitz, WideningCompensation, half_vector};
 use crate::{BsdfSample, BxdfModel, LobeFlags, Transport};
 use covray_math::float::{COS_GRAZING, PDF_MIN};
 use covray_math::frame::{reflect, refract};
@@ -28,6 +34,8 @@ pub struct Dielectric {
     distrib: TrowbridgeReitz,
     eta: f32,
     transmittance: Rgb,
+    /// Widening compensation of the rough lobes (1 unless requested).
+    energy: WideningCompensation,
 }
 
 /// η' = η(wi side)/η(wo side) for a transmission pair (wo.z and wi.z of opposite sign).
@@ -46,7 +54,24 @@ impl Dielectric {
             distrib: TrowbridgeReitz::new(alpha_x, alpha_y),
             eta,
             transmittance: transmittance.max(Rgb::ZERO).min(Rgb::ONE),
+            energy: WideningCompensation::NONE,
         }
+    }
+
+    /// The interface with the widening compensation for a lobe widened from (`narrow_x`,
+    /// `narrow_y`): currently the unchanged interface (module docs: the F = 1 conductor table
+    /// would create energy).
+    #[inline]
+    pub fn with_widening_compensation(self, narrow_x: f32, narrow_y: f32) -> Self {
+        // Not applied (module docs); the widths are taken so that callers need not change.
+        let _ = (narrow_x, narrow_y);
+        self
+    }
+
+    /// The widening compensation (none unless requested).
+    #[inline(always)]
+    pub fn energy_compensation(&self) -> WideningCompensation {
+        self.energy
     }
 
     /// Interior index of refraction.
@@ -104,7 +129,8 @@ impl Dielectric {
     fn eval_transmission(&self, wo: Vec3A, wi: Vec3A, h: Vec3A, etap: f32, t: f32, mode: Transport) -> Rgb {
         let denom = Self::denom(wo, wi, h, etap);
         let dot = (wi.dot(h) * wo.dot(h)).abs();
-        let mut f = self.distrib.d(h) * self.distrib.g(wo, wi) * t * dot / (denom * (wi.z * wo.z).abs());
+        let mut f = self.energy.factor(wo.z, wi.z) * self.distrib.d(h) * self.distrib.g(wo, wi) * t * dot
+            / (denom * (wi.z * wo.z).abs());
         if mode == Transport::Radiance {
             f /= etap * etap;
         }
@@ -160,7 +186,7 @@ impl BxdfModel for Dielectric {
         let Some((h, etap)) = self.half(wo, wi) else { return Rgb::ZERO };
         let f = fr_dielectric(wo.dot(h), self.eta);
         if wo.z * wi.z > 0.0 {
-            Rgb::splat(f * self.distrib.reflection_dg(wo, wi, h))
+            Rgb::splat(self.energy.factor(wo.z, wi.z) * f * self.distrib.reflection_dg(wo, wi, h))
         } else {
             self.eval_transmission(wo, wi, h, etap, 1.0 - f, mode)
         }
@@ -187,7 +213,7 @@ impl BxdfModel for Dielectric {
             if !(pdf > PDF_MIN) {
                 return None;
             }
-            let f = Rgb::splat(r * self.distrib.reflection_dg(wo, wi, h));
+            let f = Rgb::splat(self.energy.factor(wo.z, wi.z) * r * self.distrib.reflection_dg(wo, wi, h));
             return Some(BsdfSample { f, wi, pdf, flags: LobeFlags::GLOSSY_REFLECTION, eta: 1.0 });
         }
         let (wi, etap) = refract(wo, h, self.eta)?;
