@@ -24,10 +24,12 @@
 //! tails: against supersampled references (`normal_map_filtering` suite) a smooth environment
 //! lobe is off by up to 16% with K = 2 and 50% with K = 4.
 //!
-//! Known limit: a widened GGX lobe has GGX's single-scattering energy loss at its wider width,
-//! which the supersampled mixture of narrow lobes does not; at footprints of many texels over a
-//! map of rms slope 0.3 the albedo drops by up to 14% (≤ 1% up to a texel). Compensating it
-//! needs an energy term in the BSDF models (e.g. Kulla & Conty 2017), outside this module.
+//! Energy: a widened GGX lobe loses more light (to its tails below the horizon and to
+//! masking) than the supersampled mixture of narrow lobes it stands for; the conductor and
+//! principled models are given the pre-widening widths and scale the widened lobe back
+//! (`covray_bsdf::microfacet`'s widening compensation), which keeps the filtered albedo within
+//! 2% of the supersampled one at every footprint size (the `normal_map_filtering` suite).
+//! Glass lobes are not compensated yet (that needs η-dependent albedo tables).
 //!
 //! The Principled model has one isotropic width for all its lobes: there the widened width
 //! keeps the trace, α'² = α² + K (Σ_xx + Σ_yy)/2 (its anisotropy is lost until
