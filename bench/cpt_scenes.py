@@ -89,8 +89,19 @@ def two_planes(
         )
         d["meshes"].append(quad(name, [(x0, -7, 0), (x1, -7, 0), (x1, 2, 0), (x0, 2, 0)]))
         d["instances"].append({"mesh": name, "materials": [name]})
-    d["world"] = {"type": "constant", "radiance": [1.0, 1.0, 1.0]}
+    _sun(d, (0.15, 0.6, -0.8))
     return d
+
+
+def _sun(d: dict, direction, irradiance: float = 3.0) -> None:
+    """A distant light, no environment, and paths of one glossy bounce onto the directly lit
+    texture (max depth 3): shading is then deterministic per point, so the noise left is where
+    paths land on the texture, the quantity prefiltering acts on (as in the paper's TWO PLANES
+    and TEXTURE figures). Longer paths add diffuse-glossy-delta caustic fireflies that no
+    texture filter touches and that would swamp the comparison."""
+    d["lights"] = [{"type": "distant", "direction": list(direction), "irradiance": [irradiance] * 3}]
+    d["world"] = {"type": "none"}
+    d["integrator"]["max_depth"] = 3
 
 
 def texture(integrator: str = "cpt", filter_textures: bool = True, spp: int = 1) -> dict:
@@ -108,7 +119,7 @@ def texture(integrator: str = "cpt", filter_textures: bool = True, spp: int = 1)
         )
         d["meshes"].append(icosphere(name, (x, 0.6, 0.5), 0.5, 5))
         d["instances"].append({"mesh": name, "materials": [name]})
-    d["world"] = {"type": "constant", "radiance": [1.0, 1.0, 1.0]}
+    _sun(d, (0.3, 0.5, -0.8))
     return d
 
 
@@ -199,7 +210,8 @@ def snails(integrator: str = "cpt", filter_textures: bool = True, spp: int = 1) 
     d["materials"].append({"name": "ground", "bsdf": {"type": "diffuse", "reflectance": 0.3}})
     d["meshes"].append(quad("ground", [(-8, -8, 0), (8, -8, 0), (8, 8, 0), (-8, 8, 0)]))
     d["instances"].append({"mesh": "ground", "materials": ["ground"]})
-    d["world"] = {"type": "environment", "texture": "sky", "strength": 1.0}
+    d["world"] = {"type": "environment", "texture": "sky", "strength": 0.25}
+    d["lights"] = [{"type": "distant", "direction": [0.4, 0.6, -0.7], "irradiance": [3.0] * 3}]
     return d
 
 

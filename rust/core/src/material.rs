@@ -414,7 +414,8 @@ impl Material {
                 push(transmission.texture());
             }
         }
-        // The normal map reads the footprint too (LEAN moments, texture/normal_map.rs).
+        // Emission, the normal map and sub-dicing slopes read the footprint too.
+        push(self.emission.as_ref().and_then(|e| e.texture()));
         push(self.normal_map.as_ref().map(|n| n.tex));
         push(self.sub_dicing.as_ref().map(|n| n.tex));
         out

@@ -49,7 +49,8 @@ pub trait Footprints {
     /// The footprint at `hit`, reached by the unit direction `d` (propagation direction).
     fn at_hit(&mut self, d: Vec3A, hit: &SurfaceHit) -> Option<VertexFootprint>;
     /// Follows the path through the scattering event sampled at the last hit: from unit
-    /// propagation direction `d_in` to `ws.wi`, by `bsdf`.
+    /// propagation direction `d_in` to `ws.wi`, by `bsdf` (the hit's normal may since have
+    /// been flipped to the side of the ray; the tracker keeps what it took at `at_hit`).
     fn scatter(&mut self, hit: &SurfaceHit, bsdf: &Bsdf, d_in: Vec3A, ws: &WorldSample);
 }
 
@@ -68,18 +69,25 @@ pub fn surface_frame(hit: &SurfaceHit) -> SurfaceFrame {
 
 /// The deterministic part of a scattering event in the surface phase space (THEORY.md §3 step
 /// 3): g = (ω_o·n) − η(ω_i·n) with η = η_i/η_t (1 for reflection), and the shape operator.
+/// `w` is the shape operator taken with the frame `f` at the hit (both from the same normal,
+/// so g·W does not depend on which way the normal points).
 #[inline]
 fn deterministic(
-    hit: &SurfaceHit,
     f: &SurfaceFrame,
+    w: [[f64; 2]; 2],
     d_in: DVec3,
     ws: &WorldSample,
 ) -> (f64, [[f64; 2]; 2], f64) {
     let eta = if ws.local.is_transmission() && ws.local.eta > 0.0 { 1.0 / ws.local.eta as f64 } else { 1.0 };
     let d_out = dv(ws.wi);
     let g = d_out.dot(f.n) - eta * d_in.dot(f.n);
-    let w = shape_operator(f, dv(hit.dpdu), dv(hit.dpdv), dv(hit.dndu), dv(hit.dndv));
     (g, w, eta)
+}
+
+/// The hit's shape operator in frame `f` (built from the same normal).
+#[inline]
+fn hit_shape(hit: &SurfaceHit, f: &SurfaceFrame) -> [[f64; 2]; 2] {
+    shape_operator(f, dv(hit.dpdu), dv(hit.dpdv), dv(hit.dndu), dv(hit.dndv))
 }
 
 /// The angular covariance (a-space, in `f`'s tangents) of the lobe that produced `ws`
@@ -141,6 +149,7 @@ pub struct RayDifferentials {
     /// The offsets mapped into the surface phase space at the last hit.
     surf: ([f64; 4], [f64; 4]),
     last_frame: SurfaceFrame,
+    last_w: [[f64; 2]; 2],
     origin: DVec3,
     camera_pos: DVec3,
     camera_right: DVec3,
@@ -161,6 +170,7 @@ impl Footprints for RayDifferentials {
             exact: Some(([0.0, 0.0, k * jx[0], k * jx[1]], [0.0, 0.0, k * jy[0], k * jy[1]], frame)),
             surf: ([0.0; 4], [0.0; 4]),
             last_frame: SurfaceFrame { t1: DVec3::X, t2: DVec3::Y, n: DVec3::Z },
+            last_w: [[0.0; 2]; 2],
             origin: dv(camera.position),
             camera_pos: dv(camera.position),
             camera_right: dv(right),
@@ -201,6 +211,7 @@ impl Footprints for RayDifferentials {
         let (sx, sy) = (mat_vec(&m, vx), mat_vec(&m, vy));
         self.surf = (sx, sy);
         self.last_frame = f;
+        self.last_w = hit_shape(hit, &f);
         self.origin = p;
         let fp = Sym2 {
             a: 0.25 * (sx[0] * sx[0] + sy[0] * sy[0]),
@@ -210,13 +221,13 @@ impl Footprints for RayDifferentials {
         fp.a.is_finite().then_some(VertexFootprint { frame: f, fp })
     }
 
-    fn scatter(&mut self, hit: &SurfaceHit, _: &Bsdf, d_in: Vec3A, ws: &WorldSample) {
+    fn scatter(&mut self, _: &SurfaceHit, _: &Bsdf, d_in: Vec3A, ws: &WorldSample) {
         if !ws.local.is_specular() || self.exact.is_none() {
             self.exact = None;
             return;
         }
         let f = self.last_frame;
-        let (g, w, eta) = deterministic(hit, &f, dv(d_in), ws);
+        let (g, w, eta) = deterministic(&f, self.last_w, dv(d_in), ws);
         let a = scatter_matrix(g, w, eta);
         let e = ray_frame(dv(ws.wi));
         let back = surface_to_ray(&e, &f);
@@ -231,11 +242,22 @@ impl Footprints for RayDifferentials {
 }
 
 /// CPT's eye covariance (THEORY.md §3).
+///
+/// Lobes are scaled by the sample count: with N stratified samples per pixel, each sample
+/// stands for one N-th of the lobe's domain, as it stands for one N-th of the pixel (the
+/// covariance form of pbrt's 1/√spp differential scaling, which THEORY.md §5.1 applies at the
+/// sensor; the paper scales only there). Without it, lookups after a rough bounce stay blurred
+/// by the whole lobe however many samples are taken, and a filtered render converges to a
+/// doubly blurred image instead of the unfiltered one; with it, CPT is consistent (the
+/// `no over-blur` benchmark) and unchanged at one sample per pixel, where it matters most.
 pub struct CovarianceTracer {
     cov: RayCov,
+    /// 1/spp: the lobe share of one sample.
+    lobe_scale: f64,
     /// The covariance in the surface phase space at the last hit, before its scattering.
     surf: Sym4,
     last_frame: SurfaceFrame,
+    last_w: [[f64; 2]; 2],
     origin: DVec3,
 }
 
@@ -252,8 +274,10 @@ impl Footprints for CovarianceTracer {
     fn start(camera: &Camera, p: Vec2, _: Vec3A, spp: u32) -> Self {
         CovarianceTracer {
             cov: camera.ray_covariance(p, spp),
+            lobe_scale: 1.0 / spp.max(1) as f64,
             surf: Sym4::ZERO,
             last_frame: SurfaceFrame { t1: DVec3::X, t2: DVec3::Y, n: DVec3::Z },
+            last_w: [[0.0; 2]; 2],
             origin: dv(camera.position),
         }
     }
@@ -265,15 +289,17 @@ impl Footprints for CovarianceTracer {
         self.origin = p;
         self.surf = self.cov.to_surface(&f);
         self.last_frame = f;
+        self.last_w = hit_shape(hit, &f);
         Some(VertexFootprint { frame: f, fp: footprint(&self.surf) })
     }
 
-    fn scatter(&mut self, hit: &SurfaceHit, bsdf: &Bsdf, d_in: Vec3A, ws: &WorldSample) {
+    fn scatter(&mut self, _: &SurfaceHit, bsdf: &Bsdf, d_in: Vec3A, ws: &WorldSample) {
         let f = self.last_frame;
-        let (g, w, eta) = deterministic(hit, &f, dv(d_in), ws);
+        let (g, w, eta) = deterministic(&f, self.last_w, dv(d_in), ws);
         let mut s = scatter(&self.surf, g, w, eta);
         if let Some(l) = lobe(bsdf, &f, d_in, ws) {
-            s = add_lobe(&s, &l);
+            let k = self.lobe_scale;
+            s = add_lobe(&s, &Sym2 { a: l.a * k, b: l.b * k, c: l.c * k });
         }
         self.cov = RayCov::from_surface(&s, &f, dv(ws.wi));
     }

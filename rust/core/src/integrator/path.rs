@@ -63,10 +63,33 @@ pub fn li<F: Footprints>(
             out.alpha = 1.0;
         }
 
+        // --- The footprint at this vertex (before any lookup, emission included) ---
+        let ctx = if F::ACTIVE {
+            let first = depth == 1;
+            let indirect = after_rough && !indirect_done;
+            let vf = fpt.at_hit(ray.d, &hit);
+            let (ctx, filtered) = scene.plan.lookup(vf.as_ref(), &hit, hit.material);
+            out.fp.filtered += filtered as u32;
+            if first || indirect {
+                let rec = scene.plan.record(vf.as_ref(), &hit, hit.material, filtered);
+                if first {
+                    out.fp.first = rec.ellipse;
+                    out.fp.texels_first = rec.texels;
+                } else {
+                    indirect_done = true;
+                    out.fp.indirect = rec.ellipse;
+                    out.fp.texels_indirect = rec.texels.map(|t| t[0]);
+                }
+            }
+            ctx
+        } else {
+            TexCtx::point(hit.uv)
+        };
+
         // --- Emission at the hit, weighted against light sampling ---
         if hit.is_emitter() {
             let light = &scene.lights[hit.light as usize];
-            let le = light.le_area(wo, hit.uv, &scene.textures);
+            let le = light.le_area(wo, &ctx, &scene.textures);
             if le.max_element() > 0.0 {
                 let pdf_light =
                     scene.light_sampler.pmf(hit.light as usize) * light.pdf_li(prev_p, -wo, hit.p);
@@ -90,27 +113,6 @@ pub fn li<F: Footprints>(
             hit.dndu = -hit.dndu;
             hit.dndv = -hit.dndv;
         }
-        let ctx = if F::ACTIVE {
-            let first = depth == 1;
-            let indirect = after_rough && !indirect_done;
-            let vf = fpt.at_hit(ray.d, &hit);
-            let (ctx, filtered) = scene.plan.lookup(vf.as_ref(), &hit, hit.material);
-            out.fp.filtered += filtered as u32;
-            if first || indirect {
-                let rec = scene.plan.record(vf.as_ref(), &hit, hit.material, filtered);
-                if first {
-                    out.fp.first = rec.ellipse;
-                    out.fp.texels_first = rec.texels;
-                } else {
-                    indirect_done = true;
-                    out.fp.indirect = rec.ellipse;
-                    out.fp.texels_indirect = rec.texels.map(|t| t[0]);
-                }
-            }
-            ctx
-        } else {
-            TexCtx::point(hit.uv)
-        };
         let (bsdf, albedo) = mat.bsdf(&hit, &scene.textures, &ctx);
         let non_specular = bsdf.flags().is_non_specular();
         if !albedo_done && non_specular {

@@ -32,9 +32,24 @@ impl Emission {
     /// Radiance at `uv`.
     #[inline]
     pub fn eval(&self, uv: Vec2, textures: &[Texture]) -> Rgb {
+        self.eval_ctx(&TexCtx::point(uv), textures)
+    }
+
+    /// Radiance looked up over the footprint in `ctx` (what a camera path that reaches the
+    /// emitter sees, prefiltered like any other texture).
+    #[inline]
+    pub fn eval_ctx(&self, ctx: &TexCtx, textures: &[Texture]) -> Rgb {
         match self {
             Emission::Const(c) => *c,
-            Emission::Texture { tex, scale } => textures[*tex as usize].eval_rgb(&TexCtx::point(uv)) * *scale,
+            Emission::Texture { tex, scale } => textures[*tex as usize].eval_rgb(ctx) * *scale,
+        }
+    }
+
+    /// The texture the emission reads, if any.
+    pub fn texture(&self) -> Option<u32> {
+        match self {
+            Emission::Const(_) => None,
+            Emission::Texture { tex, .. } => Some(*tex),
         }
     }
 }
@@ -277,10 +292,10 @@ impl Light {
 
     /// Radiance leaving an area light towards `wo` (unit, pointing away from the surface) at `uv`.
     #[inline]
-    pub fn le_area(&self, wo: Vec3A, uv: Vec2, textures: &[Texture]) -> Rgb {
+    pub fn le_area(&self, wo: Vec3A, ctx: &TexCtx, textures: &[Texture]) -> Rgb {
         match self {
             Light::Area { n, emission, two_sided, .. } if *two_sided || n.dot(wo) > 0.0 => {
-                emission.eval(uv, textures)
+                emission.eval_ctx(ctx, textures)
             }
             _ => Rgb::ZERO,
         }
