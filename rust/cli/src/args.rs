@@ -10,7 +10,7 @@ options:
   --spp N             samples per pixel (default: the scene's)
   --threads N         worker threads (default: all cores)
   --seed N            sampler seed (default: the scene's)
-  --integrator NAME   pt, cpt or auto (default: the scene's)
+  --integrator NAME   pt, cpt, bdpt or auto (default: the scene's)
   --no-filter         point texture lookups (cpt still traces and reports footprints)
   --png PATH          also write an sRGB PNG preview of the beauty pass
   -q, --quiet         no progress or statistics
@@ -86,8 +86,9 @@ pub fn parse(argv: &[String]) -> Result<Command, String> {
                 r.integrator = Some(match v.as_str() {
                     "pt" => K::Pt,
                     "cpt" => K::Cpt,
+                    "bdpt" => K::Bdpt,
                     "auto" => K::Auto,
-                    o => return Err(format!("--integrator: `{o}` is not one of pt, cpt, auto")),
+                    o => return Err(format!("--integrator: `{o}` is not one of pt, cpt, bdpt, auto")),
                 });
             }
             s if s.starts_with('-') => return Err(format!("unknown option `{s}`")),

@@ -163,6 +163,23 @@ pub struct Film {
     pub pixels: Vec<PixelSums>,
     /// Row-major footprint sums, present when the integrator tracks footprints.
     pub footprints: Option<Vec<FootprintSums>>,
+    /// Light-tracing splats (bidirectional integrators): row-major Σ of filter-weighted
+    /// contributions that light subpaths deposited on the image, and how many light subpaths
+    /// were traced. They merge by addition, exactly like [`PixelSums`].
+    pub splats: Option<SplatSums>,
+}
+
+/// The splat buffer of bidirectional integrators (light tracing to the camera, the t = 1
+/// strategy): each light subpath adds its contribution, weighted by the normalized pixel
+/// filter, to every pixel whose filter covers the raster point it reached. A pixel then
+/// develops to `sums/w + splats · (W·H) / light_paths`; with one light subpath per camera
+/// sample over the whole image that is `sums/w + splats/spp`.
+#[derive(Clone, Debug)]
+pub struct SplatSums {
+    /// Row-major Σ filter · contribution.
+    pub l: Vec<[f64; 3]>,
+    /// Light subpaths traced (over the whole render, every pixel's samples).
+    pub light_paths: u64,
 }
 
 /// A developed image: named layers of float channels, row-major, row 0 at the top.
@@ -184,6 +201,46 @@ impl Film {
             height,
             pixels: vec![PixelSums::default(); (width * height) as usize],
             footprints: None,
+            splats: None,
+        }
+    }
+
+    /// Makes room for light-tracing splats (once; idempotent).
+    pub fn enable_splats(&mut self) {
+        if self.splats.is_none() {
+            self.splats = Some(SplatSums { l: vec![[0.0; 3]; self.pixels.len()], light_paths: 0 });
+        }
+    }
+
+    /// Deposits light-tracing contribution `l` that reached raster point `p` into every pixel
+    /// whose filter covers it, weighted by the normalized filter (∫ f = 1 over the raster
+    /// plane) centred on the pixel. Pixels outside `window` ([x0, y0, x1, y1]) are skipped.
+    pub fn splat(
+        &mut self,
+        p: covray_math::Vec2,
+        l: Rgb,
+        filter: &crate::camera::PixelFilter,
+        window: [u32; 4],
+    ) {
+        self.enable_splats();
+        let r = filter.radius();
+        let x0 = ((p.x - 0.5 - r).ceil().max(window[0] as f32)) as i64;
+        let x1 = ((p.x - 0.5 + r).floor().min(window[2] as f32 - 1.0)) as i64;
+        let y0 = ((p.y - 0.5 - r).ceil().max(window[1] as f32)) as i64;
+        let y1 = ((p.y - 0.5 + r).floor().min(window[3] as f32 - 1.0)) as i64;
+        let Some(sp) = self.splats.as_mut() else { return };
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let dx = p.x - (x as f32 + 0.5);
+                let dy = p.y - (y as f32 + 0.5);
+                let f = filter_value(filter, dx, dy);
+                if f > 0.0 {
+                    let px = &mut sp.l[(y as u32 * self.width + x as u32) as usize];
+                    for c in 0..3 {
+                        px[c] += (f * l[c]) as f64;
+                    }
+                }
+            }
         }
     }
 
@@ -199,6 +256,17 @@ impl Film {
         assert_eq!((self.width, self.height), (other.width, other.height), "film sizes differ");
         for (a, b) in self.pixels.iter_mut().zip(&other.pixels) {
             a.merge_from(b);
+        }
+        if let Some(os) = &other.splats {
+            self.enable_splats();
+            if let Some(sp) = &mut self.splats {
+                for (a, b) in sp.l.iter_mut().zip(&os.l) {
+                    for c in 0..3 {
+                        a[c] += b[c];
+                    }
+                }
+                sp.light_paths += os.light_paths;
+            }
         }
         if let Some(of) = &other.footprints {
             self.enable_footprints();
@@ -218,11 +286,19 @@ impl Film {
         let mut normal = Vec::with_capacity(n * 3);
         let mut depth = Vec::with_capacity(n);
         let mut variance = Vec::with_capacity(n * 3);
-        for p in &self.pixels {
+        // Splats develop per light subpath: W·H / light_paths is 1/spp for a full frame.
+        let splat_scale = match &self.splats {
+            Some(sp) if sp.light_paths > 0 => {
+                (self.width as f64 * self.height as f64) / sp.light_paths as f64
+            }
+            _ => 0.0,
+        };
+        for (i, p) in self.pixels.iter().enumerate() {
             let inv = if p.w > 0.0 { 1.0 / p.w } else { 0.0 };
+            let splat = self.splats.as_ref().map_or([0.0; 3], |sp| sp.l[i]);
             for c in 0..3 {
                 let mean = p.l[c] * inv;
-                beauty.push(mean as f32);
+                beauty.push((mean + splat[c] * splat_scale) as f32);
                 albedo.push((p.albedo[c] * inv) as f32);
                 normal.push((p.normal[c] * inv) as f32);
                 // Unbiased sample variance of L (weighted; exact for unit weights).
@@ -247,6 +323,33 @@ impl Film {
             layers.extend(develop_footprints(f));
         }
         layers
+    }
+}
+
+/// The pixel filter normalized to unit integral over the raster plane, at offset (dx, dy)
+/// from a pixel centre: the weight a splat gets, matching what importance-sampled camera
+/// samples estimate (`PixelFilter::sample` weights by the same normalized f over its pdf).
+pub fn filter_value(filter: &crate::camera::PixelFilter, dx: f32, dy: f32) -> f32 {
+    use crate::camera::PixelFilter;
+    match filter {
+        PixelFilter::Box { radius } => {
+            if dx.abs() <= *radius && dy.abs() <= *radius {
+                1.0 / (4.0 * radius * radius)
+            } else {
+                0.0
+            }
+        }
+        PixelFilter::Gaussian { radius, sigma, dist } => {
+            if dx.abs() > *radius || dy.abs() > *radius {
+                return 0.0;
+            }
+            let g = |x: f32| {
+                let e = |x: f32| (-(x * x) / (2.0 * sigma * sigma)).exp();
+                (e(x) - e(*radius)).max(0.0)
+            };
+            let norm = (2.0 * *radius * dist.integral() as f32).powi(2);
+            g(dx) * g(dy) / norm
+        }
     }
 }
 

@@ -7,11 +7,13 @@
 //! reaches the film: it is replaced by zero and counted.
 
 use crate::film::{Film, FootprintSums, PixelSums, SampleValue};
+use crate::integrator::bdpt::{self, lens::CameraModel};
 use crate::integrator::footprint::{CovarianceTracer, Footprints, NoFootprint, RayDifferentials};
 use crate::integrator::{Counters, FootprintSource, path};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
-use covray_math::Vec2;
+use covray_math::{Rgb, Vec2};
+use covray_scene::IntegratorKind;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
@@ -179,6 +181,65 @@ fn render_tile_with<F: Footprints>(
     (sums, F::ACTIVE.then_some(fsums))
 }
 
+/// Light-tracing splats of one tile: (raster position, radiance).
+type Splats = Vec<(Vec2, Rgb)>;
+
+/// Samples per pass of a bidirectional render: splats cross tiles, so each pass's splats
+/// are merged in tile order before the next (deterministic, and memory bounded by a pass).
+const BIDIR_PASS: u32 = 8;
+
+/// [`render_tile`] for `bdpt`: camera strategies into the tile's sums, light tracing into
+/// splats for the film.
+#[allow(clippy::too_many_arguments)]
+fn render_tile_bdpt(
+    scene: &Scene,
+    cam: &CameraModel,
+    t: &Tile,
+    first: u32,
+    count: u32,
+    seed: u64,
+    c: &mut Counters,
+    splats: &mut Splats,
+) -> Vec<PixelSums> {
+    let n = ((t.x1 - t.x0) * (t.y1 - t.y0)) as usize;
+    let mut sums = vec![PixelSums::default(); n];
+    let kind = scene.sampler.kind;
+    let clamp = scene.integrator.clamp;
+    let mut scratch = bdpt::Scratch::default();
+    let mut own = Vec::new();
+    let mut k = 0;
+    for py in t.y0..t.y1 {
+        for px in t.x0..t.x1 {
+            let acc = &mut sums[k];
+            k += 1;
+            for index in first..first + count {
+                let mut sampler = Sampler::new(kind, seed, px, py, index);
+                let (offset, weight) = scene.filter.sample(sampler.get_2d());
+                let u_lens = sampler.get_2d();
+                let p = Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset;
+                let ray = scene.camera.generate_ray(p, u_lens);
+                own.clear();
+                let mut v: SampleValue = bdpt::li(scene, cam, ray, &mut sampler, c, &mut scratch, &mut own);
+                let bad = |l: Rgb| !(l.is_finite() && l.min_element() >= 0.0);
+                if bad(v.l) || own.iter().any(|(_, l)| bad(*l)) {
+                    // The whole sample is rejected, light-tracing part included.
+                    c.rejected += 1;
+                    v.l = Rgb::ZERO;
+                    own.clear();
+                } else if clamp > 0.0 {
+                    let lum = covray_math::spectrum::luminance(v.l);
+                    if lum > clamp {
+                        v.l *= clamp / lum;
+                    }
+                }
+                acc.add(&v, weight);
+                splats.extend_from_slice(&own);
+            }
+        }
+    }
+    sums
+}
+
 /// Renders the scene into a new film.
 pub fn render(
     scene: &Scene,
@@ -200,6 +261,9 @@ pub fn render_into(
     opts: &RenderOptions,
     progress: &dyn Progress,
 ) -> Result<RenderStats, RenderError> {
+    if scene.plan.kind == IntegratorKind::Bdpt {
+        return render_into_bidir(scene, film, first, count, opts, progress);
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
         .build()
@@ -254,5 +318,81 @@ pub fn render_into(
             }
         }
     }
+    Ok(stats)
+}
+
+/// [`render_into`] for the bidirectional integrators: passes of [`BIDIR_PASS`] samples, each
+/// merged (pixel sums and splats, in tile order) before the next.
+fn render_into_bidir(
+    scene: &Scene,
+    film: &mut Film,
+    first: u32,
+    count: u32,
+    opts: &RenderOptions,
+    progress: &dyn Progress,
+) -> Result<RenderStats, RenderError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .map_err(|e| RenderError(format!("cannot start {} render threads: {e}", opts.threads)))?;
+    let seed = opts.seed.unwrap_or(scene.sampler.seed);
+    let tiles = tiles(scene);
+    let cam = CameraModel::new(&scene.camera, &scene.film, scene.filter.radius());
+    let window = scene.film.crop.unwrap_or([0, 0, scene.film.width, scene.film.height]);
+    let passes = count.div_ceil(BIDIR_PASS).max(1);
+    let total = tiles.len() * passes as usize;
+    let done = AtomicUsize::new(0);
+    let cancelled = AtomicBool::new(false);
+    let t0 = Instant::now();
+    let mut stats = RenderStats { threads: pool.current_num_threads(), ..RenderStats::default() };
+    film.enable_splats();
+    type TileResult = (Vec<PixelSums>, Splats, Counters, u64);
+    let mut start = first;
+    while start < first + count {
+        let n_pass = BIDIR_PASS.min(first + count - start);
+        let results: Vec<Option<TileResult>> = pool.install(|| {
+            tiles
+                .par_iter()
+                .map(|t| {
+                    if cancelled.load(Ordering::Relaxed) || progress.cancelled() {
+                        cancelled.store(true, Ordering::Relaxed);
+                        return None;
+                    }
+                    let mut c = Counters::default();
+                    let mut splats = Vec::new();
+                    let sums = render_tile_bdpt(scene, &cam, t, start, n_pass, seed, &mut c, &mut splats);
+                    let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    progress.update(n as f64 / total as f64);
+                    let samples = sums.len() as u64 * n_pass as u64;
+                    Some((sums, splats, c, samples))
+                })
+                .collect()
+        });
+        for (t, r) in tiles.iter().zip(results) {
+            let Some((sums, splats, c, n)) = r else { continue };
+            stats.counters.merge(&c);
+            stats.samples += n;
+            let mut k = 0;
+            for y in t.y0..t.y1 {
+                for x in t.x0..t.x1 {
+                    let i = (y * film.width + x) as usize;
+                    film.pixels[i].merge_from(&sums[k]);
+                    k += 1;
+                }
+            }
+            for (p, l) in splats {
+                film.splat(p, l, &scene.filter, window);
+            }
+            if let Some(sp) = film.splats.as_mut() {
+                sp.light_paths += n;
+            }
+        }
+        if cancelled.load(Ordering::Relaxed) {
+            break;
+        }
+        start += n_pass;
+    }
+    stats.seconds = t0.elapsed().as_secs_f64();
+    stats.cancelled = cancelled.load(Ordering::Relaxed);
     Ok(stats)
 }

@@ -189,6 +189,10 @@ pub enum IntegratorKind {
     /// Covariance path tracing: `pt` with the pixel filter's covariance carried along the path
     /// and every lookup prefiltered over the predicted footprint (Belcour et al. 2017, §4).
     Cpt,
+    /// Bidirectional path tracing (Veach 1997 ch. 10): light and camera subpaths joined by
+    /// every connection strategy, light tracing to the camera included, weighted by the power
+    /// heuristic. Point texture lookups.
+    Bdpt,
     /// Chosen from what the scene contains (DESIGN.md §6); the choice and its reason are in
     /// the render statistics.
     Auto,
@@ -200,6 +204,7 @@ impl IntegratorKind {
         match self {
             IntegratorKind::Pt => "pt",
             IntegratorKind::Cpt => "cpt",
+            IntegratorKind::Bdpt => "bdpt",
             IntegratorKind::Auto => "auto",
         }
     }

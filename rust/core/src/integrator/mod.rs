@@ -2,6 +2,7 @@
 //! [`Sampler`](crate::sampler::Sampler) and per-thread counters, and returns one camera
 //! sample's [`SampleValue`](crate::film::SampleValue).
 
+pub mod bdpt;
 pub mod footprint;
 pub mod kit;
 pub mod path;

@@ -108,6 +108,15 @@ impl Plan {
                 FootprintSource::None,
                 "cpt without covariance work: no material reads a texture (costs what pt costs)".into(),
             ),
+            IntegratorKind::Bdpt => (
+                IntegratorKind::Bdpt,
+                FootprintSource::None,
+                if any {
+                    format!("bdpt with point lookups ({n_filterable} textured materials are not prefiltered)")
+                } else {
+                    "bdpt, nothing to filter".into()
+                },
+            ),
             IntegratorKind::Auto if any => (
                 IntegratorKind::Cpt,
                 FootprintSource::Covariance,
