@@ -47,7 +47,7 @@ def _floor_texture(kind: str) -> dict:
             "name": "floor_tex",
             "color0": [0.85, 0.85, 0.85],
             "color1": [0.03, 0.03, 0.03],
-            "checks": [40, 40],
+            "checks": [320, 320],
         }
     if kind == "smooth":
         # A sinusoid of 3 periods over the floor: at most ~0.05 cycles per pixel.
@@ -76,9 +76,7 @@ def two_planes(
     d["textures"].append(_floor_texture(texture))
     # The textured plane is the back wall; the glossy plane, seen at a grazing angle, is the
     # floor, in three strips from very glossy to mid-rough (the paper's Fig. 6 layout).
-    d["materials"].append(
-        {"name": "wall", "bsdf": {"type": "diffuse", "reflectance": {"texture": "floor_tex"}}}
-    )
+    d["materials"].append(_self_lit("wall"))
     d["meshes"].append(quad("wall", [(-4, 2, 0), (4, 2, 0), (4, 2, 6), (-4, 2, 6)]))
     d["instances"].append({"mesh": "wall", "materials": ["wall"]})
     for k, r in enumerate((0.03, 0.08, 0.15)):
@@ -89,27 +87,33 @@ def two_planes(
         )
         d["meshes"].append(quad(name, [(x0, -7, 0), (x1, -7, 0), (x1, 2, 0), (x0, 2, 0)]))
         d["instances"].append({"mesh": name, "materials": [name]})
-    _sun(d, (0.15, 0.6, -0.8))
+    _self_lit_only(d)
     return d
 
 
-def _sun(d: dict, direction, irradiance: float = 3.0) -> None:
-    """A distant light, no environment, and paths of one glossy bounce onto the directly lit
-    texture (max depth 3): shading is then deterministic per point, so the noise left is where
-    paths land on the texture, the quantity prefiltering acts on (as in the paper's TWO PLANES
-    and TEXTURE figures). Longer paths add diffuse-glossy-delta caustic fireflies that no
-    texture filter touches and that would swamp the comparison."""
-    d["lights"] = [{"type": "distant", "direction": list(direction), "irradiance": [irradiance] * 3}]
+def _self_lit(name: str) -> dict:
+    """The textured plane emits its texture (black otherwise): what a pixel sees through a
+    glossy bounce is then exactly the texture under the lobe, with no lighting noise, the
+    quantity prefiltering acts on (the paper's TWO PLANES and TEXTURE figures isolate it the
+    same way, with directly visible and reflected textures)."""
+    return {
+        "name": name,
+        "bsdf": {"type": "diffuse", "reflectance": 0.0},
+        "emission": {"texture": "floor_tex"},
+        "emission_two_sided": True,
+    }
+
+
+def _self_lit_only(d: dict) -> None:
+    """No other light; paths of one bounce onto the self-lit texture (max depth 2)."""
     d["world"] = {"type": "none"}
-    d["integrator"]["max_depth"] = 3
+    d["integrator"]["max_depth"] = 2
 
 
 def texture(integrator: str = "cpt", filter_textures: bool = True, spp: int = 1) -> dict:
     d = _base([0.0, -4.0, 1.4], [0.0, 0.5, 0.5], 45.0, integrator, filter_textures, spp)
     d["textures"].append(_floor_texture("noise"))
-    d["materials"].append(
-        {"name": "floor", "bsdf": {"type": "diffuse", "reflectance": {"texture": "floor_tex"}}}
-    )
+    d["materials"].append(_self_lit("floor"))
     d["meshes"].append(quad("floor", [(-6, -6, 0), (6, -6, 0), (6, 6, 0), (-6, 6, 0)]))
     d["instances"].append({"mesh": "floor", "materials": ["floor"]})
     for k, (x, r) in enumerate(((-1.1, 0.15), (0.0, 0.25), (1.1, 0.35))):
@@ -119,7 +123,7 @@ def texture(integrator: str = "cpt", filter_textures: bool = True, spp: int = 1)
         )
         d["meshes"].append(icosphere(name, (x, 0.6, 0.5), 0.5, 5))
         d["instances"].append({"mesh": name, "materials": [name]})
-    _sun(d, (0.3, 0.5, -0.8))
+    _self_lit_only(d)
     return d
 
 
