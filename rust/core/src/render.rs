@@ -35,7 +35,8 @@ pub struct RenderOptions {
 pub trait Progress: Sync {
     /// Fraction done in [0, 1]; called after every tile.
     fn update(&self, _fraction: f64) {}
-    /// Polled before every tile: return true to stop early.
+    /// Polled before every tile and every pixel: return true to stop early (a tile cut short
+    /// contributes nothing, so a cancelled film holds whole tiles only).
     fn cancelled(&self) -> bool {
         false
     }
@@ -111,7 +112,12 @@ fn tiles(scene: &Scene) -> Vec<Tile> {
     out
 }
 
-/// Renders samples `[first, first + count)` of every pixel of one tile.
+/// A tile's sums, or `None` when the render was cancelled while it ran.
+type TileSums = Option<(Vec<PixelSums>, Option<Vec<FootprintSums>>)>;
+
+/// Renders samples `[first, first + count)` of every pixel of one tile; `stop` is polled
+/// before each pixel, so a cancel takes effect within one pixel's samples, not a whole tile's.
+#[allow(clippy::too_many_arguments)]
 fn render_tile(
     scene: &Scene,
     t: &Tile,
@@ -120,19 +126,21 @@ fn render_tile(
     spp: u32,
     seed: u64,
     c: &mut Counters,
-) -> (Vec<PixelSums>, Option<Vec<FootprintSums>>) {
+    stop: &dyn Fn() -> bool,
+) -> TileSums {
     match scene.plan.source {
-        FootprintSource::None => render_tile_with::<NoFootprint>(scene, t, first, count, spp, seed, c),
+        FootprintSource::None => render_tile_with::<NoFootprint>(scene, t, first, count, spp, seed, c, stop),
         FootprintSource::RayDifferentials => {
-            render_tile_with::<RayDifferentials>(scene, t, first, count, spp, seed, c)
+            render_tile_with::<RayDifferentials>(scene, t, first, count, spp, seed, c, stop)
         }
         FootprintSource::Covariance => {
-            render_tile_with::<CovarianceTracer>(scene, t, first, count, spp, seed, c)
+            render_tile_with::<CovarianceTracer>(scene, t, first, count, spp, seed, c, stop)
         }
     }
 }
 
 /// [`render_tile`] for one footprint tracker (monomorphized: trackers not used cost nothing).
+#[allow(clippy::too_many_arguments)]
 fn render_tile_with<F: Footprints>(
     scene: &Scene,
     t: &Tile,
@@ -141,7 +149,8 @@ fn render_tile_with<F: Footprints>(
     spp: u32,
     seed: u64,
     c: &mut Counters,
-) -> (Vec<PixelSums>, Option<Vec<FootprintSums>>) {
+    stop: &dyn Fn() -> bool,
+) -> TileSums {
     let n = ((t.x1 - t.x0) * (t.y1 - t.y0)) as usize;
     let mut sums = vec![PixelSums::default(); n];
     let mut fsums = if F::ACTIVE { vec![FootprintSums::default(); n] } else { Vec::new() };
@@ -150,6 +159,9 @@ fn render_tile_with<F: Footprints>(
     let mut k = 0;
     for py in t.y0..t.y1 {
         for px in t.x0..t.x1 {
+            if stop() {
+                return None;
+            }
             let acc = &mut sums[k];
             let mut facc = fsums.get_mut(k);
             k += 1;
@@ -178,7 +190,7 @@ fn render_tile_with<F: Footprints>(
             }
         }
     }
-    (sums, F::ACTIVE.then_some(fsums))
+    Some((sums, F::ACTIVE.then_some(fsums)))
 }
 
 /// Light-tracing splats of one tile: (raster position, radiance).
@@ -285,7 +297,12 @@ pub fn render_into(
                     return None;
                 }
                 let mut c = Counters::default();
-                let (sums, fsums) = render_tile(scene, t, first, count, spp, seed, &mut c);
+                let stop = || cancelled.load(Ordering::Relaxed) || progress.cancelled();
+                let Some((sums, fsums)) = render_tile(scene, t, first, count, spp, seed, &mut c, &stop)
+                else {
+                    cancelled.store(true, Ordering::Relaxed);
+                    return None;
+                };
                 let n = done.fetch_add(1, Ordering::Relaxed) + 1;
                 progress.update(n as f64 / tiles.len() as f64);
                 let samples = sums.len() as u64 * count as u64;

@@ -80,6 +80,35 @@ fn cancellation_stops_before_rendering() {
     assert!(t.elapsed().as_secs_f64() < 1.0);
 }
 
+/// Cancels once polled `after` times.
+struct CancelAfter {
+    polls: std::sync::atomic::AtomicUsize,
+    after: usize,
+}
+
+impl covray_core::render::Progress for CancelAfter {
+    fn cancelled(&self) -> bool {
+        self.polls.fetch_add(1, Ordering::Relaxed) >= self.after
+    }
+}
+
+#[test]
+fn cancellation_takes_effect_inside_a_tile() {
+    // One 16x16 tile at 10^6 spp would take minutes; a cancel after a few pixels must return
+    // at once (the flag is polled before every pixel, not only between tiles).
+    let mut d = small_scene();
+    d.film.width = 16;
+    d.film.height = 16;
+    let scene = Scene::build(&d).unwrap();
+    let p = CancelAfter { polls: Default::default(), after: 4 };
+    let t = std::time::Instant::now();
+    let (_, stats) =
+        render(&scene, &RenderOptions { spp: Some(1_000_000), threads: 1, seed: None }, &p).unwrap();
+    assert!(stats.cancelled);
+    assert_eq!(stats.samples, 0, "a cancelled tile contributes nothing");
+    assert!(t.elapsed().as_secs_f64() < 30.0, "took {:?}", t.elapsed());
+}
+
 #[test]
 fn infinite_radiance_never_reaches_the_film() {
     // An emitter bright enough to overflow f32 once multiplied along a path.
