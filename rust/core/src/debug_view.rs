@@ -40,10 +40,7 @@ pub fn probe(scene: &Scene, raster: Vec2, spp: u32, max_vertices: usize) -> Vec<
         let d = ray.d.normalize();
         let entering = d.dot(hit.ng) < 0.0;
         if !entering {
-            hit.ng = -hit.ng;
-            hit.ns = -hit.ns;
-            hit.dndu = -hit.dndu;
-            hit.dndv = -hit.dndv;
+            hit.flip();
         }
         let Some(vf) = tracker.at_hit(d, &hit) else { break };
         out.push(ProbeVertex { p: hit.p, frame: vf.frame, fp: vf.fp });

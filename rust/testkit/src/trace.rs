@@ -12,10 +12,7 @@ pub fn dv(v: Vec3A) -> DVec3 {
 /// integrators shade two-sided surfaces (normals and their derivatives flipped together).
 pub fn facing(mut hit: SurfaceHit, d: Vec3A) -> SurfaceHit {
     if d.dot(hit.ng) > 0.0 {
-        hit.ng = -hit.ng;
-        hit.ns = -hit.ns;
-        hit.dndu = -hit.dndu;
-        hit.dndv = -hit.dndv;
+        hit.flip();
     }
     hit
 }

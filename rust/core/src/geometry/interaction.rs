@@ -36,6 +36,16 @@ pub struct SurfaceHit {
 }
 
 impl SurfaceHit {
+    /// Turns the hit to the other side: both normals and the normal derivatives together, so
+    /// the shape operator keeps its meaning relative to the normal.
+    #[inline]
+    pub fn flip(&mut self) {
+        self.ng = -self.ng;
+        self.ns = -self.ns;
+        self.dndu = -self.dndu;
+        self.dndv = -self.dndv;
+    }
+
     /// True when the hit triangle emits light.
     #[inline(always)]
     pub fn is_emitter(&self) -> bool {

@@ -108,10 +108,7 @@ pub fn li<F: Footprints>(
                 // themselves mirror such directions, so the choice is made here).
                 break;
             }
-            hit.ng = -hit.ng;
-            hit.ns = -hit.ns;
-            hit.dndu = -hit.dndu;
-            hit.dndv = -hit.dndv;
+            hit.flip();
         }
         let (bsdf, albedo) = mat.bsdf(&hit, &scene.textures, &ctx);
         let non_specular = bsdf.flags().is_non_specular();

@@ -316,8 +316,9 @@ fn far_point(p: Vec3A, wi: Vec3A, sphere: &SceneSphere) -> Vec3A {
     p + wi * (2.0 * sphere.radius + (p - sphere.center).length())
 }
 
+/// Hermite smoothstep from 0 at `a` to 1 at `b` (the spot light's falloff; a step when a = b).
 #[inline]
-fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
+pub(crate) fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
     if a == b {
         return if x < a { 0.0 } else { 1.0 };
     }

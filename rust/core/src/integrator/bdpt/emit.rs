@@ -36,15 +36,6 @@ pub struct EmissionSample {
     pub uv: Vec2,
 }
 
-#[inline]
-fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
-    if a == b {
-        return if x < a { 0.0 } else { 1.0 };
-    }
-    let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
-}
-
 fn disk_origin(sphere: &SceneSphere, to_light: Vec3A, u: Vec2) -> Vec3A {
     let f = Frame::from_z(to_light);
     let d = square_to_disk_concentric(u) * sphere.radius;
@@ -102,7 +93,7 @@ pub fn sample_le(
         }),
         Light::Spot { p, frame, intensity, cos_start, cos_end } => {
             let local = square_to_uniform_cone(u_dir, *cos_end);
-            let fall = smoothstep(*cos_end, *cos_start, local.z);
+            let fall = crate::light::smoothstep(*cos_end, *cos_start, local.z);
             Some(EmissionSample {
                 p: *p,
                 dir: frame.from_local(local),

@@ -507,10 +507,7 @@ fn random_walk(
         let mut black = false;
         if !mat.is_transmissive() && wo.dot(hit.ng) < 0.0 {
             if mat.two_sided {
-                hit.ng = -hit.ng;
-                hit.ns = -hit.ns;
-                hit.dndu = -hit.dndu;
-                hit.dndv = -hit.dndv;
+                hit.flip();
             } else {
                 black = true;
             }
