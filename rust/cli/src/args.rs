@@ -95,8 +95,9 @@ pub fn parse(argv: &[String]) -> Result<Command, String> {
                     "pt" => K::Pt,
                     "cpt" => K::Cpt,
                     "bdpt" => K::Bdpt,
+                    "cbdpt" => K::Cbdpt,
                     "auto" => K::Auto,
-                    o => return Err(format!("--integrator: `{o}` is not one of pt, cpt, bdpt, auto")),
+                    o => return Err(format!("--integrator: `{o}` is not one of pt, cpt, bdpt, cbdpt, auto")),
                 });
             }
             s if s.starts_with('-') => return Err(format!("unknown option `{s}`")),

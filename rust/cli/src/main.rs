@@ -94,6 +94,9 @@ fn run(a: &RenderArgs) -> Result<ExitCode, String> {
             c.shadow_rays,
             c.rejected
         );
+        if c.refiltered > 0 {
+            eprintln!("covray: {} connection ends re-filtered with the merged footprint", c.refiltered);
+        }
         eprintln!("covray: wrote {}", a.output.display());
     }
     Ok(if scene.warnings.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(2) })

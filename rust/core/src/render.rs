@@ -7,7 +7,8 @@
 //! reaches the film: it is replaced by zero and counted.
 
 use crate::film::{Film, FootprintSums, PixelSums, SampleValue};
-use crate::integrator::bdpt::{self, lens::CameraModel};
+use crate::integrator::bdpt::cov::{NoCov, SubpathTracer};
+use crate::integrator::bdpt::{self, StartCov, lens::CameraModel};
 use crate::integrator::footprint::{CovarianceTracer, Footprints, NoFootprint, RayDifferentials};
 use crate::integrator::{Counters, FootprintSource, path};
 use crate::sampler::Sampler;
@@ -200,21 +201,24 @@ type Splats = Vec<(Vec2, Rgb)>;
 /// are merged in tile order before the next (deterministic, and memory bounded by a pass).
 const BIDIR_PASS: u32 = 8;
 
-/// [`render_tile`] for `bdpt`: camera strategies into the tile's sums, light tracing into
-/// splats for the film.
+/// [`render_tile`] for `bdpt` (`T` = [`NoCov`]) and `cbdpt` (`T` = [`SubpathTracer`]):
+/// camera strategies into the tile's sums (and footprint sums), light tracing into splats for
+/// the film.
 #[allow(clippy::too_many_arguments)]
-fn render_tile_bdpt(
+fn render_tile_bdpt<T: StartCov>(
     scene: &Scene,
     cam: &CameraModel,
     t: &Tile,
     first: u32,
     count: u32,
+    spp: u32,
     seed: u64,
     c: &mut Counters,
     splats: &mut Splats,
-) -> Vec<PixelSums> {
+) -> (Vec<PixelSums>, Option<Vec<FootprintSums>>) {
     let n = ((t.x1 - t.x0) * (t.y1 - t.y0)) as usize;
     let mut sums = vec![PixelSums::default(); n];
+    let mut fsums = if T::ACTIVE { vec![FootprintSums::default(); n] } else { Vec::new() };
     let kind = scene.sampler.kind;
     let clamp = scene.integrator.clamp;
     let mut scratch = bdpt::Scratch::default();
@@ -223,6 +227,7 @@ fn render_tile_bdpt(
     for py in t.y0..t.y1 {
         for px in t.x0..t.x1 {
             let acc = &mut sums[k];
+            let mut facc = fsums.get_mut(k);
             k += 1;
             for index in first..first + count {
                 let mut sampler = Sampler::new(kind, seed, px, py, index);
@@ -231,7 +236,8 @@ fn render_tile_bdpt(
                 let p = Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset;
                 let ray = scene.camera.generate_ray(p, u_lens);
                 own.clear();
-                let mut v: SampleValue = bdpt::li(scene, cam, ray, &mut sampler, c, &mut scratch, &mut own);
+                let mut v: SampleValue =
+                    bdpt::li_with::<T>(scene, cam, ray, p, spp, &mut sampler, c, &mut scratch, &mut own);
                 let bad = |l: Rgb| !(l.is_finite() && l.min_element() >= 0.0);
                 if bad(v.l) || own.iter().any(|(_, l)| bad(*l)) {
                     // The whole sample is rejected, light-tracing part included.
@@ -245,11 +251,14 @@ fn render_tile_bdpt(
                     }
                 }
                 acc.add(&v, weight);
+                if let Some(f) = facc.as_deref_mut() {
+                    f.add(&v.fp, weight);
+                }
                 splats.extend_from_slice(&own);
             }
         }
     }
-    sums
+    (sums, T::ACTIVE.then_some(fsums))
 }
 
 /// Renders the scene into a new film.
@@ -273,8 +282,13 @@ pub fn render_into(
     opts: &RenderOptions,
     progress: &dyn Progress,
 ) -> Result<RenderStats, RenderError> {
-    if scene.plan.kind == IntegratorKind::Bdpt {
-        return render_into_bidir(scene, film, first, count, opts, progress);
+    if matches!(scene.plan.kind, IntegratorKind::Bdpt | IntegratorKind::Cbdpt) {
+        return match scene.plan.source {
+            FootprintSource::Covariance => {
+                render_into_bidir::<SubpathTracer>(scene, film, first, count, opts, progress)
+            }
+            _ => render_into_bidir::<NoCov>(scene, film, first, count, opts, progress),
+        };
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
@@ -340,7 +354,7 @@ pub fn render_into(
 
 /// [`render_into`] for the bidirectional integrators: passes of [`BIDIR_PASS`] samples, each
 /// merged (pixel sums and splats, in tile order) before the next.
-fn render_into_bidir(
+fn render_into_bidir<T: StartCov>(
     scene: &Scene,
     film: &mut Film,
     first: u32,
@@ -363,7 +377,8 @@ fn render_into_bidir(
     let t0 = Instant::now();
     let mut stats = RenderStats { threads: pool.current_num_threads(), ..RenderStats::default() };
     film.enable_splats();
-    type TileResult = (Vec<PixelSums>, Splats, Counters, u64);
+    let spp = opts.spp.unwrap_or(scene.sampler.spp).max(1);
+    type TileResult = (Vec<PixelSums>, Option<Vec<FootprintSums>>, Splats, Counters, u64);
     let mut start = first;
     while start < first + count {
         let n_pass = BIDIR_PASS.min(first + count - start);
@@ -377,23 +392,30 @@ fn render_into_bidir(
                     }
                     let mut c = Counters::default();
                     let mut splats = Vec::new();
-                    let sums = render_tile_bdpt(scene, &cam, t, start, n_pass, seed, &mut c, &mut splats);
+                    let (sums, fsums) =
+                        render_tile_bdpt::<T>(scene, &cam, t, start, n_pass, spp, seed, &mut c, &mut splats);
                     let n = done.fetch_add(1, Ordering::Relaxed) + 1;
                     progress.update(n as f64 / total as f64);
                     let samples = sums.len() as u64 * n_pass as u64;
-                    Some((sums, splats, c, samples))
+                    Some((sums, fsums, splats, c, samples))
                 })
                 .collect()
         });
         for (t, r) in tiles.iter().zip(results) {
-            let Some((sums, splats, c, n)) = r else { continue };
+            let Some((sums, fsums, splats, c, n)) = r else { continue };
             stats.counters.merge(&c);
             stats.samples += n;
+            if fsums.is_some() {
+                film.enable_footprints();
+            }
             let mut k = 0;
             for y in t.y0..t.y1 {
                 for x in t.x0..t.x1 {
                     let i = (y * film.width + x) as usize;
                     film.pixels[i].merge_from(&sums[k]);
+                    if let (Some(f), Some(fs)) = (film.footprints.as_mut(), fsums.as_ref()) {
+                        f[i].merge_from(&fs[k]);
+                    }
                     k += 1;
                 }
             }

@@ -87,6 +87,7 @@ pub fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, 
     d.set_item("extension_rays", s.counters.extension_rays)?;
     d.set_item("shadow_rays", s.counters.shadow_rays)?;
     d.set_item("rejected", s.counters.rejected)?;
+    d.set_item("refiltered_connections", s.counters.refiltered)?;
     Ok(d)
 }
 
@@ -115,7 +116,7 @@ impl RenderResult {
     }
 
     /// Sampling time and counts: `seconds`, `samples`, `samples_per_second`, `threads`,
-    /// `cancelled`, `camera_rays`, `extension_rays`, `shadow_rays`, `rejected`.
+    /// `cancelled`, `camera_rays`, `extension_rays`, `shadow_rays`, `rejected`, `refiltered_connections` (cbdpt).
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         stats_dict(py, &self.stats)

@@ -193,6 +193,10 @@ pub enum IntegratorKind {
     /// every connection strategy, light tracing to the camera included, weighted by the power
     /// heuristic. Point texture lookups.
     Bdpt,
+    /// Covariance bidirectional path tracing (Belcour et al. 2017, §5–6): `bdpt` with
+    /// covariance carried along both subpaths and the two ends of every connection
+    /// prefiltered over the merged eye/light footprint (the paper's Eq. 14).
+    Cbdpt,
     /// Chosen from what the scene contains (DESIGN.md §6); the choice and its reason are in
     /// the render statistics.
     Auto,
@@ -205,6 +209,7 @@ impl IntegratorKind {
             IntegratorKind::Pt => "pt",
             IntegratorKind::Cpt => "cpt",
             IntegratorKind::Bdpt => "bdpt",
+            IntegratorKind::Cbdpt => "cbdpt",
             IntegratorKind::Auto => "auto",
         }
     }
@@ -231,6 +236,26 @@ pub struct IntegratorDesc {
     /// writes the footprint passes (its cost alone is then measurable).
     #[serde(default = "default_true")]
     pub filter_textures: bool,
+    /// Which footprint `cbdpt` filters the two ends of a connection with (the variants of the
+    /// paper's Fig. 9; anything but the default is for comparisons).
+    #[serde(default)]
+    pub connection_footprint: ConnectionFootprint,
+}
+
+/// The footprint at the two vertices a bidirectional connection joins (Belcour et al. 2017,
+/// Fig. 9 and §5.4).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ConnectionFootprint {
+    /// The restricted sum of the eye and the light covariance (Eq. 14): the eye footprint
+    /// intersected with the light footprint conditioned on the next light vertex.
+    #[default]
+    Merged,
+    /// The eye footprint alone at both ends (the paper's "simple extension").
+    Eye,
+    /// No re-filtering: each end keeps the footprint of its own subpath (the naive
+    /// connection that over-blurs light vertices).
+    OneSided,
 }
 
 fn default_true() -> bool {
@@ -245,6 +270,7 @@ impl Default for IntegratorDesc {
             rr_depth: default_rr_depth(),
             clamp: 0.0,
             filter_textures: true,
+            connection_footprint: ConnectionFootprint::Merged,
         }
     }
 }

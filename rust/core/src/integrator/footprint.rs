@@ -119,6 +119,73 @@ fn lobe(bsdf: &Bsdf, f: &SurfaceFrame, d_in: Vec3A, ws: &WorldSample) -> Option<
     Some(rotate2(&l, r))
 }
 
+/// The angular covariance of the lobe scattering from `d_in` (propagation direction) to the
+/// unsampled direction `wi` (a bidirectional connection): the GGX lobe when the BSDF has one
+/// (the narrower constraint of a mixture), the Lambertian one otherwise, none for delta lobes.
+pub fn lobe_towards(bsdf: &Bsdf, f: &SurfaceFrame, d_in: Vec3A, wi: Vec3A) -> Option<Sym2> {
+    let flags = bsdf.flags();
+    if !flags.is_non_specular() {
+        return None;
+    }
+    if !flags.is_glossy() {
+        return Some(lambert_lobe());
+    }
+    let (ax, ay) = bsdf.bxdf.microfacet_alphas();
+    let wo = bsdf.frame.to_local(-d_in);
+    let wi = bsdf.frame.to_local(wi);
+    let g_h = if wo.z * wi.z < 0.0 {
+        let eta = match &bsdf.bxdf {
+            covray_bsdf::Bxdf::Dielectric(d) => d.eta(),
+            _ => 1.5,
+        };
+        let etap = if wo.z > 0.0 { eta } else { 1.0 / eta };
+        let h = (wo + wi * etap).normalize_or_zero();
+        (wi.dot(h) + wo.dot(h) / etap).abs()
+    } else {
+        let h = (wo + wi).normalize_or_zero();
+        2.0 * wo.dot(h).abs()
+    };
+    let l = ggx_lobe(ax as f64, ay as f64, g_h as f64);
+    let (t1, t2) = (dv(bsdf.frame.s), dv(bsdf.frame.t));
+    let r = [[f.t1.dot(t1), f.t1.dot(t2)], [f.t2.dot(t1), f.t2.dot(t2)]];
+    Some(rotate2(&l, r))
+}
+
+/// The covariance `surf` (surface phase space at a vertex with frame `f` and shape operator
+/// `w`, before scattering) carried through the vertex's BSDF from propagation direction `d_in`
+/// to `d_out` (unit), as a ray covariance around `d_out`: THEORY.md §3 steps 3–5 for a
+/// direction a connection chose rather than one the BSDF sampled. `lobe_scale` as in
+/// [`CovarianceTracer`].
+pub fn scatter_towards(
+    surf: &Sym4,
+    f: &SurfaceFrame,
+    w: [[f64; 2]; 2],
+    bsdf: &Bsdf,
+    d_in: Vec3A,
+    d_out: Vec3A,
+    lobe_scale: f64,
+) -> RayCov {
+    let (din, dout) = (dv(d_in), dv(d_out));
+    let transmit = din.dot(f.n) * dout.dot(f.n) > 0.0;
+    let eta = if transmit {
+        let eta = match &bsdf.bxdf {
+            covray_bsdf::Bxdf::Dielectric(d) => d.eta() as f64,
+            _ => 1.0,
+        };
+        // η = η_i/η_t: entering when travelling against the normal.
+        if din.dot(f.n) < 0.0 { 1.0 / eta } else { eta }
+    } else {
+        1.0
+    };
+    let g = dout.dot(f.n) - eta * din.dot(f.n);
+    let mut s = scatter(surf, g, w, eta);
+    if let Some(l) = lobe_towards(bsdf, f, d_in, d_out) {
+        let k = lobe_scale;
+        s = add_lobe(&s, &Sym2 { a: l.a * k, b: l.b * k, c: l.c * k });
+    }
+    RayCov::from_surface(&s, f, dout)
+}
+
 /// Point lookups everywhere; no work at all.
 pub struct NoFootprint;
 
@@ -262,9 +329,43 @@ pub struct CovarianceTracer {
 }
 
 impl CovarianceTracer {
+    /// A tracer for a ray leaving `origin` with covariance `cov` (a light subpath's emitter,
+    /// or a camera ray whose covariance was built elsewhere).
+    pub fn from_ray(cov: RayCov, origin: DVec3, lobe_scale: f64) -> CovarianceTracer {
+        CovarianceTracer {
+            cov,
+            lobe_scale,
+            surf: Sym4::ZERO,
+            last_frame: SurfaceFrame { t1: DVec3::X, t2: DVec3::Y, n: DVec3::Z },
+            last_w: [[0.0; 2]; 2],
+            origin,
+        }
+    }
+
     /// The covariance in the surface phase space at the last hit (before scattering).
     pub fn surface_covariance(&self) -> &Sym4 {
         &self.surf
+    }
+
+    /// The ray covariance: after [`Footprints::scatter`], around the scattered ray at the
+    /// last hit, not yet travelled.
+    pub fn ray_covariance(&self) -> &RayCov {
+        &self.cov
+    }
+
+    /// The frame and shape operator taken at the last hit.
+    pub fn last_surface(&self) -> (SurfaceFrame, [[f64; 2]; 2]) {
+        (self.last_frame, self.last_w)
+    }
+
+    /// The point the ray covariance is centred on before travel (the last hit, or the origin).
+    pub fn origin(&self) -> DVec3 {
+        self.origin
+    }
+
+    /// 1/spp.
+    pub fn lobe_scale(&self) -> f64 {
+        self.lobe_scale
     }
 }
 
@@ -294,6 +395,13 @@ impl Footprints for CovarianceTracer {
     }
 
     fn scatter(&mut self, _: &SurfaceHit, bsdf: &Bsdf, d_in: Vec3A, ws: &WorldSample) {
+        self.follow(bsdf, d_in, ws);
+    }
+}
+
+impl CovarianceTracer {
+    /// [`Footprints::scatter`]: the tracer needs only what it took at the last hit.
+    pub fn follow(&mut self, bsdf: &Bsdf, d_in: Vec3A, ws: &WorldSample) {
         let f = self.last_frame;
         let (g, w, eta) = deterministic(&f, self.last_w, dv(d_in), ws);
         let mut s = scatter(&self.surf, g, w, eta);

@@ -21,6 +21,8 @@ pub struct Counters {
     pub shadow_rays: u64,
     /// Samples whose radiance was NaN, infinite or negative and was rejected.
     pub rejected: u64,
+    /// Connection ends `cbdpt` re-filtered with a footprint other than their own.
+    pub refiltered: u64,
 }
 
 impl Counters {
@@ -30,5 +32,6 @@ impl Counters {
         self.extension_rays += o.extension_rays;
         self.shadow_rays += o.shadow_rays;
         self.rejected += o.rejected;
+        self.refiltered += o.refiltered;
     }
 }

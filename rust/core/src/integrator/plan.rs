@@ -4,7 +4,8 @@
 use super::footprint::VertexFootprint;
 use crate::covariance::uv_covariance;
 use crate::geometry::SurfaceHit;
-use crate::material::Material;
+use crate::light::Light;
+use crate::material::{FloatSrc, Material, MaterialKind};
 use crate::texture::{TexCtx, Texture, UvCovariance};
 use covray_math::DVec3;
 use covray_math::sym::Sym2;
@@ -17,8 +18,41 @@ pub enum FootprintSource {
     None,
     /// Ray differentials (`pt`).
     RayDifferentials,
-    /// Covariance tracing (`cpt`).
+    /// Covariance tracing (`cpt`, and both subpaths of `cbdpt`).
     Covariance,
+}
+
+/// Artist roughness under which a lobe counts as near-specular for `auto` (α < 0.09): such
+/// lobes focus small emitters into caustics that eye paths find only by chance.
+const NEAR_SPECULAR_ROUGHNESS: f32 = 0.3;
+
+/// True when `m` can focus light: a mirror-like metal, a clear glass, or a principled
+/// material whose metal or glass part is near-specular.
+fn focuses(m: &Material) -> bool {
+    let sharp = |r: &FloatSrc| matches!(r, FloatSrc::Const(v) if *v < NEAR_SPECULAR_ROUGHNESS);
+    match &m.kind {
+        MaterialKind::Diffuse { .. } => false,
+        MaterialKind::Conductor { roughness, .. } | MaterialKind::Dielectric { roughness, .. } => {
+            sharp(roughness)
+        }
+        MaterialKind::Principled { roughness, metallic, transmission, .. } => {
+            sharp(roughness) && (metallic.maybe_nonzero() || transmission.maybe_nonzero())
+        }
+    }
+}
+
+/// Why the light side samples some of the scene's paths better than eye paths can
+/// (DESIGN.md §6): a point-like emitter (point or spot light) and a surface that focuses it.
+/// `None` when eye paths with next-event estimation find every light.
+pub fn light_side_paths(materials: &[Material], lights: &[Light]) -> Option<String> {
+    let small = lights.iter().filter(|l| matches!(l, Light::Point { .. } | Light::Spot { .. })).count();
+    let focusing: Vec<&str> = materials.iter().filter(|m| focuses(m)).map(|m| m.name.as_str()).collect();
+    if small == 0 || focusing.is_empty() {
+        return None;
+    }
+    let names = focusing.iter().take(3).map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ");
+    let more = if focusing.len() > 3 { format!(" and {} more", focusing.len() - 3) } else { String::new() };
+    Some(format!("{small} point-like light(s) focused by near-specular {names}{more}"))
 }
 
 /// Texel density of one material's textures.
@@ -64,8 +98,14 @@ const ANISO_MAX: f64 = 1e4;
 const LOD_MIN: f64 = -16.0;
 
 impl Plan {
-    /// Resolves `desc` against the scene's materials and textures.
-    pub fn new(desc: &IntegratorDesc, materials: &[Material], textures: &[Texture]) -> Plan {
+    /// Resolves `desc` against the scene's materials and textures; `caustics` is
+    /// [`light_side_paths`] of the scene (what makes `auto` pick a bidirectional integrator).
+    pub fn new(
+        desc: &IntegratorDesc,
+        materials: &[Material],
+        textures: &[Texture],
+        caustics: Option<&str>,
+    ) -> Plan {
         let texels: Vec<MaterialTexels> = materials
             .iter()
             .map(|m| {
@@ -117,6 +157,34 @@ impl Plan {
                     "bdpt, nothing to filter".into()
                 },
             ),
+            IntegratorKind::Cbdpt if any => (
+                IntegratorKind::Cbdpt,
+                FootprintSource::Covariance,
+                format!(
+                    "cbdpt: covariance on both subpaths, merged at connections, for {n_filterable} textured materials"
+                ),
+            ),
+            IntegratorKind::Cbdpt => (
+                IntegratorKind::Bdpt,
+                FootprintSource::None,
+                "cbdpt ran as bdpt: no material reads a texture, so there is no covariance work to do".into(),
+            ),
+            IntegratorKind::Auto if caustics.is_some() && any => (
+                IntegratorKind::Cbdpt,
+                FootprintSource::Covariance,
+                format!(
+                    "auto chose cbdpt: {} (light paths only the light side samples well); {n_filterable} textured materials to prefilter",
+                    caustics.unwrap_or_default()
+                ),
+            ),
+            IntegratorKind::Auto if caustics.is_some() => (
+                IntegratorKind::Bdpt,
+                FootprintSource::None,
+                format!(
+                    "auto chose bdpt: {} (light paths only the light side samples well); nothing to prefilter",
+                    caustics.unwrap_or_default()
+                ),
+            ),
             IntegratorKind::Auto if any => (
                 IntegratorKind::Cpt,
                 FootprintSource::Covariance,
@@ -130,6 +198,13 @@ impl Plan {
         };
         let filter = desc.filter_textures && source != FootprintSource::None;
         Plan { kind, source, filter, reason, filterable_materials: n_filterable, texels }
+    }
+
+    /// True when lookups of `material` can use a footprint (filtering on, and the material
+    /// reads a footprint-aware texture).
+    #[inline]
+    pub fn filters(&self, material: u32) -> bool {
+        self.filter && self.texels.get(material as usize).is_some_and(|t| t.max != [0.0, 0.0])
     }
 
     /// The lookup context at `hit` for footprint `vf` (none: a point lookup), and whether the

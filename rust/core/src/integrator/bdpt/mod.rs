@@ -14,23 +14,31 @@
 //! hands the path to [`mis::power_weight`]. Light subpaths use `Transport::Importance`: the
 //! shading-normal adjoint and the η² radiance scaling of refraction are applied by the BSDF
 //! (`covray_bsdf::Bsdf` and the dielectric models) according to that mode, and nowhere here.
-//! Lookups are point lookups (no footprints). The camera end is never hit by a light subpath
-//! (t = 0 is not a strategy), so a thin lens is only reached by light tracing.
+//! `bdpt` looks textures up at points. `cbdpt` (the same code with a [`cov::SubpathCov`]
+//! tracker, monomorphized) carries covariance along both subpaths, filters each vertex with its
+//! own subpath's footprint while walking, and re-filters the two ends of every connection with
+//! the merged footprint ([`merge`], the paper's Eq. 14). The camera end is never hit by a
+//! light subpath (t = 0 is not a strategy), so a thin lens is only reached by light tracing.
 
+pub mod cov;
 pub mod emit;
 pub mod lens;
+pub mod merge;
 pub mod mis;
 
 use super::Counters;
+use crate::camera::Camera;
 use crate::film::SampleValue;
 use crate::geometry::{Ray, SurfaceHit, offset_ray_origin, spawn_ray};
 use crate::light::Light;
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use crate::texture::TexCtx;
+use cov::{CovVertex, NoCov, SubpathCov};
 use covray_bsdf::{Bsdf, Transport};
 use covray_math::float::{SHADOW_RAY_SHORTEN, gamma};
 use covray_math::{Rgb, Vec2, Vec3A};
+use covray_scene::ConnectionFootprint;
 use lens::CameraModel;
 use mis::MisVertex;
 
@@ -73,7 +81,8 @@ pub struct Vertex {
     pub light: u32,
     /// Surface texture coordinates (emission lookups).
     pub uv: Vec2,
-    /// The BSDF (surfaces that scatter).
+    /// The BSDF with point lookups (surfaces that scatter): what `bdpt` evaluates, and what
+    /// every MIS density comes from in both integrators (see [`mis_weight`]).
     pub bsdf: Option<Bsdf>,
     /// Throughput of the subpath up to and including this vertex's arrival.
     pub beta: Rgb,
@@ -345,7 +354,22 @@ fn visible_infinite(scene: &Scene, a: &Vertex, to_light: Vec3A, counters: &mut C
     !scene.occluded(&spawn_ray(a.p, a.p_err, a.ng, to_light))
 }
 
-/// Strategy (s, t) for the traced subpaths.
+/// What `cbdpt` needs at a connection: the subpaths' covariance records (aligned with the
+/// vertices; `None` off surfaces) and the settings.
+pub struct ConnCov<'a> {
+    /// Records of the light subpath.
+    pub light: &'a [Option<CovVertex>],
+    /// Records of the camera subpath.
+    pub camera: &'a [Option<CovVertex>],
+    /// Which footprint the ends are filtered with.
+    pub mode: ConnectionFootprint,
+    /// Samples per pixel (the sensor covariance of light tracing).
+    pub spp: u32,
+    /// 1/spp (lobe and emitter shares).
+    pub lobe_scale: f64,
+}
+
+/// Strategy (s, t) for the traced subpaths (`bdpt`).
 #[allow(clippy::too_many_arguments)]
 pub fn connect(
     scene: &Scene,
@@ -358,6 +382,38 @@ pub fn connect(
     counters: &mut Counters,
     scratch: &mut Vec<MisVertex>,
 ) -> Option<Connection> {
+    connect_with(scene, cam, light, camera, None, s, t, sampler, counters, scratch)
+}
+
+/// The eye footprint at light vertex `y` for `mode`, merged with y's conditional light
+/// footprint when the mode merges.
+fn light_end_footprint(
+    mode: ConnectionFootprint,
+    eye: Option<covray_math::sym::Sym2>,
+    ry: &CovVertex,
+) -> Option<covray_math::sym::Sym2> {
+    match mode {
+        ConnectionFootprint::OneSided => None,
+        ConnectionFootprint::Eye => eye,
+        ConnectionFootprint::Merged => eye.map(|e| merge::merge(&e, &ry.cond).unwrap_or(e)),
+    }
+}
+
+/// Strategy (s, t); with `cv`, the two ends re-filtered as `cv.mode` says (`cbdpt`).
+#[allow(clippy::too_many_arguments)]
+pub fn connect_with(
+    scene: &Scene,
+    cam: &CameraModel,
+    light: &[Vertex],
+    camera: &[Vertex],
+    cv: Option<&ConnCov>,
+    s: usize,
+    t: usize,
+    sampler: &mut Sampler,
+    counters: &mut Counters,
+    scratch: &mut Vec<MisVertex>,
+) -> Option<Connection> {
+    let merged = cv.is_some_and(|c| c.mode == ConnectionFootprint::Merged);
     let mut sampled = None;
     let mut raster = None;
     if t > 1 && s != 0 && camera[t - 1].kind == VertexKind::Infinite {
@@ -373,7 +429,16 @@ pub fn connect(
         }
         let ls = cam.sample_wi(qs.p, sampler.get_2d())?;
         let v = Vertex::camera(ls.p_lens, Rgb::splat(ls.weight));
-        let l = qs.beta * qs.f(&v, Transport::Importance) * ls.weight * Vertex::cos(qs.ns, ls.dir);
+        let f = match cv.and_then(|c| c.light[s - 1].as_ref().map(|r| (c, r))) {
+            Some((c, ry)) => {
+                let eye = merge::camera_at_light(scene, ls.raster, ls.p_lens, ry, c.spp);
+                let fp = light_end_footprint(c.mode, Some(eye), ry);
+                counters.refiltered += fp.is_some() as u64;
+                merge::f_with(scene, qs, ry, fp, &v, Transport::Importance)
+            }
+            None => qs.f(&v, Transport::Importance),
+        };
+        let l = qs.beta * f * ls.weight * Vertex::cos(qs.ns, ls.dir);
         if !(l.max_element() > 0.0) {
             return None;
         }
@@ -405,7 +470,19 @@ pub fn connect(
             Vertex { p: ls.p_light, ng, light: index as u32, ..Vertex::blank(VertexKind::Light, beta) }
         };
         v.pdf_fwd = pdf_light_origin(scene, &v);
-        let l = pt.beta * pt.f(&v, Transport::Radiance) * beta * Vertex::cos(pt.ns, ls.wi);
+        let f = match cv.and_then(|c| c.camera[t - 1].as_ref().map(|r| (c, r))) {
+            Some((c, rx)) => {
+                let fp = if merged && !ls.infinite {
+                    merge::merge(&rx.fp, &merge::emitter_at_eye(scene, pt, rx, &v, c.lobe_scale))
+                } else {
+                    None
+                };
+                counters.refiltered += fp.is_some() as u64;
+                merge::f_with(scene, pt, rx, fp, &v, Transport::Radiance)
+            }
+            None => pt.f(&v, Transport::Radiance),
+        };
+        let l = pt.beta * f * beta * Vertex::cos(pt.ns, ls.wi);
         if !(l.max_element() > 0.0) {
             return None;
         }
@@ -431,7 +508,32 @@ pub fn connect(
         }
         let w = d / d2.sqrt();
         let g = Vertex::cos(qs.ns, w) * Vertex::cos(pt.ns, w) / d2;
-        let l = qs.beta * qs.f(pt, Transport::Importance) * pt.f(qs, Transport::Radiance) * pt.beta * g;
+        let recs = cv.and_then(|c| match (c.light[s - 1].as_ref(), c.camera[t - 1].as_ref()) {
+            (Some(ry), Some(rx)) => Some((c, ry, rx)),
+            _ => None,
+        });
+        let (fq, fp) = match recs {
+            Some((c, ry, rx)) => {
+                let eye_y = if c.mode == ConnectionFootprint::OneSided {
+                    None
+                } else {
+                    merge::eye_at_light(pt, rx, qs, ry, c.lobe_scale)
+                };
+                let fp_y = light_end_footprint(c.mode, eye_y, ry);
+                let fp_x = if merged {
+                    merge::merge(&rx.fp, &merge::light_at_eye(pt, rx, qs, ry, c.lobe_scale))
+                } else {
+                    None
+                };
+                counters.refiltered += fp_y.is_some() as u64 + fp_x.is_some() as u64;
+                (
+                    merge::f_with(scene, qs, ry, fp_y, pt, Transport::Importance),
+                    merge::f_with(scene, pt, rx, fp_x, qs, Transport::Radiance),
+                )
+            }
+            None => (qs.f(pt, Transport::Importance), pt.f(qs, Transport::Radiance)),
+        };
+        let l = qs.beta * fq * fp * pt.beta * g;
         if !(l.max_element() > 0.0) || !visible(scene, qs, pt, counters) {
             return None;
         }
@@ -446,9 +548,11 @@ pub fn connect(
 
 /// Extends `path` (whose last vertex is the subpath's origin) by up to `max_new` vertices
 /// from `ray`, `pdf_dir` being the density of `ray`'s direction at the origin and `beta` the
-/// throughput it carries. Records the first-hit AOVs into `out` when given.
+/// throughput it carries. Records the first-hit AOVs into `out` when given. With an active
+/// tracker `trk`, each vertex is filtered with its subpath's footprint and its record pushed
+/// onto `covs` (aligned with `path`).
 #[allow(clippy::too_many_arguments)]
-fn random_walk(
+fn random_walk<T: SubpathCov>(
     scene: &Scene,
     mut ray: Ray,
     mut beta: Rgb,
@@ -456,6 +560,8 @@ fn random_walk(
     mode: Transport,
     max_new: usize,
     path: &mut Vec<Vertex>,
+    trk: &mut T,
+    covs: &mut Vec<Option<CovVertex>>,
     sampler: &mut Sampler,
     counters: &mut Counters,
     mut out: Option<&mut SampleValue>,
@@ -468,6 +574,8 @@ fn random_walk(
     let mut scale = Rgb::ONE;
     let mut eta_scale = 1.0f32;
     let mut albedo_done = false;
+    let mut after_rough = false;
+    let mut indirect_done = false;
     let mut added = 0usize;
     loop {
         let prev = path.len() - 1;
@@ -480,6 +588,9 @@ fn random_walk(
                 };
                 v.pdf_fwd = pdf_dir;
                 path.push(v);
+                if T::ACTIVE {
+                    covs.push(None);
+                }
             }
             if let Some(o) = out.as_deref_mut()
                 && !albedo_done
@@ -503,6 +614,29 @@ fn random_walk(
             o.depth = scene.camera.view_depth(hit.p);
             o.alpha = 1.0;
         }
+        // The subpath's own footprint, before the hit is flipped (as in `cpt`).
+        let (ctx, filtered) = if T::ACTIVE {
+            let vf = trk.at_hit(&hit);
+            let (ctx, filtered) = scene.plan.lookup(vf.as_ref(), &hit, hit.material);
+            if let Some(o) = out.as_deref_mut() {
+                o.fp.filtered += filtered as u32;
+                let indirect = after_rough && !indirect_done;
+                if added == 0 || indirect {
+                    let rec = scene.plan.record(vf.as_ref(), &hit, hit.material, filtered);
+                    if added == 0 {
+                        o.fp.first = rec.ellipse;
+                        o.fp.texels_first = rec.texels;
+                    } else {
+                        indirect_done = true;
+                        o.fp.indirect = rec.ellipse;
+                        o.fp.texels_indirect = rec.texels.map(|t| t[0]);
+                    }
+                }
+            }
+            (ctx, filtered)
+        } else {
+            (TexCtx::point(hit.uv), false)
+        };
         let mat = &scene.materials[hit.material as usize];
         let mut black = false;
         if !mat.is_transmissive() && wo.dot(hit.ng) < 0.0 {
@@ -512,19 +646,24 @@ fn random_walk(
                 black = true;
             }
         }
-        let (bsdf, albedo) = if black {
-            (None, Rgb::ZERO)
+        // `bsdf`: point lookups (MIS densities); `own`: filtered with the own footprint.
+        let (bsdf, own, albedo) = if black {
+            (None, None, Rgb::ZERO)
         } else {
-            let (b, a) = mat.bsdf(&hit, &scene.textures, &TexCtx::point(hit.uv));
-            (Some(b), a)
+            let (b, a) = mat.bsdf(&hit, &scene.textures, &ctx);
+            let p = if filtered { mat.bsdf(&hit, &scene.textures, &TexCtx::point(hit.uv)).0 } else { b };
+            (Some(p), Some(b), a)
         };
         let mut v = Vertex::surface(&hit, wo, beta, bsdf);
         v.pdf_fwd = convert(pdf_dir, &path[prev], &v);
         path.push(v);
+        if T::ACTIVE {
+            covs.push(Some(trk.record(&hit, own, filtered)));
+        }
         added += 1;
         if let Some(o) = out.as_deref_mut()
             && !albedo_done
-            && bsdf.is_some_and(|b| b.flags().is_non_specular())
+            && own.is_some_and(|b| b.flags().is_non_specular())
         {
             o.albedo = albedo;
             albedo_done = true;
@@ -532,14 +671,25 @@ fn random_walk(
         if added >= max_new {
             break;
         }
-        let Some(b) = bsdf else { break };
+        let (Some(b), Some(bp)) = (own, bsdf) else { break };
         let uc = sampler.get_1d();
         let u = sampler.get_2d();
         let Some(ws) = b.sample(wo, uc, u, mode) else { break };
         counters.extension_rays += 1;
         let cur = path.len() - 1;
         let spec = ws.local.is_specular();
-        let (fwd, back) = if spec { (0.0, 0.0) } else { (ws.local.pdf, b.pdf(ws.wi, wo, rev)) };
+        // The densities MIS sees are the point-lookup BSDF's, whichever BSDF sampled.
+        let (fwd, back) = if spec {
+            (0.0, 0.0)
+        } else if filtered {
+            (bp.pdf(wo, ws.wi, mode), bp.pdf(ws.wi, wo, rev))
+        } else {
+            (ws.local.pdf, b.pdf(ws.wi, wo, rev))
+        };
+        if T::ACTIVE {
+            trk.scatter(&b, -wo, &ws);
+            after_rough |= !spec;
+        }
         let wgt = ws.weight();
         beta *= wgt;
         scale *= wgt;
@@ -569,6 +719,36 @@ fn random_walk(
     }
 }
 
+/// How a subpath tracker starts (the camera's pixel covariance, an emitter's profile).
+pub trait StartCov: SubpathCov + Sized {
+    /// The camera subpath of the sample at raster `p` with primary direction `d`.
+    fn for_camera(camera: &Camera, p: Vec2, d: Vec3A, spp: u32) -> Self;
+    /// The light subpath leaving `light` at `origin` in direction `dir`.
+    fn for_light(scene: &Scene, light: &Light, origin: Vec3A, dir: Vec3A, spp: u32) -> Self;
+}
+
+impl StartCov for NoCov {
+    #[inline(always)]
+    fn for_camera(_: &Camera, _: Vec2, _: Vec3A, _: u32) -> Self {
+        NoCov
+    }
+    #[inline(always)]
+    fn for_light(_: &Scene, _: &Light, _: Vec3A, _: Vec3A, _: u32) -> Self {
+        NoCov
+    }
+}
+
+impl StartCov for cov::SubpathTracer {
+    fn for_camera(camera: &Camera, p: Vec2, d: Vec3A, spp: u32) -> Self {
+        cov::SubpathTracer::camera(camera, p, d, spp)
+    }
+    fn for_light(scene: &Scene, light: &Light, origin: Vec3A, dir: Vec3A, spp: u32) -> Self {
+        let r = scene.sphere.radius;
+        let c = cov::emitter_covariance(light, dir, r, 1.0 / spp.max(1) as f64);
+        cov::SubpathTracer::light(c, origin, dir, r, spp)
+    }
+}
+
 /// Traces the camera subpath from `ray` into `camera` (cleared first).
 pub fn camera_subpath(
     scene: &Scene,
@@ -579,11 +759,32 @@ pub fn camera_subpath(
     counters: &mut Counters,
     out: Option<&mut SampleValue>,
 ) {
+    let mut covs = Vec::new();
+    camera_subpath_with(scene, cam, ray, camera, &mut NoCov, &mut covs, sampler, counters, out);
+}
+
+/// [`camera_subpath`] with tracker `trk` and its records in `covs` (cleared first).
+#[allow(clippy::too_many_arguments)]
+pub fn camera_subpath_with<T: SubpathCov>(
+    scene: &Scene,
+    cam: &CameraModel,
+    ray: Ray,
+    camera: &mut Vec<Vertex>,
+    trk: &mut T,
+    covs: &mut Vec<Option<CovVertex>>,
+    sampler: &mut Sampler,
+    counters: &mut Counters,
+    out: Option<&mut SampleValue>,
+) {
     camera.clear();
+    covs.clear();
     let max_depth = scene.integrator.max_depth as usize;
     let lens = cam.lens_point(&ray);
     let d = ray.d.normalize();
     camera.push(Vertex::camera(lens, Rgb::ONE));
+    if T::ACTIVE {
+        covs.push(None);
+    }
     counters.camera_rays += 1;
     let pdf_dir = cam.pdf_dir(lens, d);
     random_walk(
@@ -594,6 +795,8 @@ pub fn camera_subpath(
         Transport::Radiance,
         max_depth,
         camera,
+        trk,
+        covs,
         sampler,
         counters,
         out,
@@ -602,7 +805,22 @@ pub fn camera_subpath(
 
 /// Traces a light subpath into `light` (cleared first).
 pub fn light_subpath(scene: &Scene, light: &mut Vec<Vertex>, sampler: &mut Sampler, counters: &mut Counters) {
+    let mut covs = Vec::new();
+    light_subpath_with::<NoCov>(scene, light, &mut covs, 1, sampler, counters);
+}
+
+/// [`light_subpath`] with a tracker of type `T` started at the emitter, its records in `covs`
+/// (cleared first); `spp` as for the camera.
+pub fn light_subpath_with<T: StartCov>(
+    scene: &Scene,
+    light: &mut Vec<Vertex>,
+    covs: &mut Vec<Option<CovVertex>>,
+    spp: u32,
+    sampler: &mut Sampler,
+    counters: &mut Counters,
+) {
     light.clear();
+    covs.clear();
     let max_depth = scene.integrator.max_depth as usize;
     let u_light = sampler.get_1d();
     let u_pos = sampler.get_2d();
@@ -637,6 +855,10 @@ pub fn light_subpath(scene: &Scene, light: &mut Vec<Vertex>, sampler: &mut Sampl
     v.pdf_fwd = pdf_light_origin(scene, &v);
     v.beta = es.le / (pmf * es.pdf_pos);
     light.push(v);
+    let mut trk = T::for_light(scene, l, es.p, es.dir, spp);
+    if T::ACTIVE {
+        covs.push(None);
+    }
     let beta = es.le * (cos / (pmf * es.pdf_pos * es.pdf_dir));
     // From a light at infinity the next vertex's density is the disk's position density.
     let pdf_next = if l.is_infinite() { es.pdf_pos } else { es.pdf_dir };
@@ -648,22 +870,26 @@ pub fn light_subpath(scene: &Scene, light: &mut Vec<Vertex>, sampler: &mut Sampl
         Transport::Importance,
         max_depth - 1,
         light,
+        &mut trk,
+        covs,
         sampler,
         counters,
         None,
     );
 }
 
-/// Per-thread buffers of the bidirectional integrator.
+/// Per-thread buffers of the bidirectional integrators.
 #[derive(Default)]
 pub struct Scratch {
     light: Vec<Vertex>,
     camera: Vec<Vertex>,
+    light_cov: Vec<Option<CovVertex>>,
+    camera_cov: Vec<Option<CovVertex>>,
     mis: Vec<MisVertex>,
 }
 
-/// One camera sample: the camera strategies' radiance (and AOVs) in the returned value, the
-/// light-tracing contributions pushed onto `splats` as (raster position, radiance).
+/// One camera sample of `bdpt`: the camera strategies' radiance (and AOVs) in the returned
+/// value, the light-tracing contributions pushed onto `splats` as (raster position, radiance).
 pub fn li(
     scene: &Scene,
     cam: &CameraModel,
@@ -673,10 +899,36 @@ pub fn li(
     scratch: &mut Scratch,
     splats: &mut Vec<(Vec2, Rgb)>,
 ) -> SampleValue {
+    li_with::<NoCov>(scene, cam, ray, Vec2::ZERO, 1, sampler, counters, scratch, splats)
+}
+
+/// One camera sample at raster position `p` of a render with `spp` samples per pixel, for
+/// tracker type `T` ([`NoCov`]: `bdpt`; [`cov::SubpathTracer`]: `cbdpt`).
+#[allow(clippy::too_many_arguments)]
+pub fn li_with<T: StartCov>(
+    scene: &Scene,
+    cam: &CameraModel,
+    ray: Ray,
+    p: Vec2,
+    spp: u32,
+    sampler: &mut Sampler,
+    counters: &mut Counters,
+    scratch: &mut Scratch,
+    splats: &mut Vec<(Vec2, Rgb)>,
+) -> SampleValue {
     let mut out = SampleValue::default();
-    let Scratch { light, camera, mis } = scratch;
-    camera_subpath(scene, cam, ray, camera, sampler, counters, Some(&mut out));
-    light_subpath(scene, light, sampler, counters);
+    let Scratch { light, camera, light_cov, camera_cov, mis } = scratch;
+    let mut trk = T::for_camera(&scene.camera, p, ray.d.normalize(), spp);
+    camera_subpath_with(scene, cam, ray, camera, &mut trk, camera_cov, sampler, counters, Some(&mut out));
+    light_subpath_with::<T>(scene, light, light_cov, spp, sampler, counters);
+    let cc = ConnCov {
+        light: light_cov,
+        camera: camera_cov,
+        mode: scene.integrator.connection_footprint,
+        spp,
+        lobe_scale: 1.0 / spp.max(1) as f64,
+    };
+    let cv = T::ACTIVE.then_some(&cc);
     let max_depth = scene.integrator.max_depth as usize;
     let mut l = Rgb::ZERO;
     for t in 1..=camera.len() {
@@ -684,7 +936,9 @@ pub fn li(
             if s + t < 2 || (s == 1 && t == 1) || s + t - 1 > max_depth {
                 continue;
             }
-            let Some(c) = connect(scene, cam, light, camera, s, t, sampler, counters, mis) else { continue };
+            let Some(c) = connect_with(scene, cam, light, camera, cv, s, t, sampler, counters, mis) else {
+                continue;
+            };
             let v = c.l * c.w;
             match c.raster {
                 Some(p) => splats.push((p, v)),
