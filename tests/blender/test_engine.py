@@ -125,8 +125,8 @@ def test_cancel_returns_promptly_and_blender_stays_usable(run_blender):
 
 def test_errors_reach_the_user(run_blender):
     r = run_blender("errors")
-    assert len(r["integrator"]) == 1
-    assert "'cbdpt' integrator is not available" in r["integrator"][0]
+    # cbdpt renders (it used to be refused with a message): no error for a supported choice.
+    assert r["integrator"] == [], r["integrator"]
     assert len(r["texture"]) == 1
     assert "covray_missing.png" in r["texture"][0]
     assert "cannot be read" in r["texture"][0]
