@@ -136,7 +136,8 @@ fn caustic_focused_on_the_vertex_gives_a_caustic_sized_footprint() {
             continue;
         }
         let rec = covs[2].as_ref().unwrap();
-        let (l0, l1, _) = rec.cond.eigen();
+        let cond = rec.cond();
+        let (l0, l1, _) = cond.eigen();
         if found == 0 {
             eprintln!("caustic: cond {l0:e} {l1:e}, marginal {:e}, want {want:e}", rec.fp.eigen().0);
         }
@@ -148,7 +149,7 @@ fn caustic_focused_on_the_vertex_gives_a_caustic_sized_footprint() {
         let (m0, _, _) = rec.fp.eigen();
         assert!(m0 < 2.0 * want, "marginal {m0:e} vs caustic {want:e}");
         let eye = Sym2 { a: 1e-2, b: 0.0, c: 1e-2 };
-        let m = merge::merge(&eye, &rec.cond).unwrap();
+        let m = merge::merge(&eye, &cond).unwrap();
         let (k0, k1, _) = m.eigen();
         assert!((k0 / want - 1.0).abs() < 0.06 && (k1 / want - 1.0).abs() < 0.06, "merged {k0:e} {k1:e}");
         found += 1;
@@ -332,32 +333,60 @@ fn stress_inputs_stay_finite() {
                 &mut c,
             );
             for r in covs.iter().flatten() {
-                assert!(r.surf.is_finite() && r.cond.a.is_finite() && r.fp.a.is_finite(), "{r:?}");
-                assert!(r.cond.a >= 0.0 && r.cond.c >= 0.0 && r.fp.a >= 0.0 && r.fp.c >= 0.0);
+                let cond = r.cond();
+                assert!(r.surf.is_finite() && cond.a.is_finite() && r.fp.a.is_finite(), "{r:?}");
+                assert!(cond.a >= 0.0 && cond.c >= 0.0 && r.fp.a >= 0.0 && r.fp.c >= 0.0);
             }
         }
     }
 }
 
-/// `auto` picks `cbdpt` for a textured scene whose point-like light is focused by a
-/// near-specular surface, `cpt` when the focusing surface is rough, and says why.
+/// `auto` picks `cbdpt` for a textured scene whose point-like light is focused by a mirror,
+/// `cpt` when the reflector is glossy (next-event estimation at the reflector finds the
+/// light), `bdpt` when nothing is filterable, and says why.
 #[test]
 fn auto_picks_cbdpt_for_focused_point_lights() {
-    let d = fig9_scene(16, IntegratorKind::Auto, ConnectionFootprint::Merged);
-    let scene = Scene::build(&d).unwrap();
+    let with_roughness = |r: f32| {
+        let mut d = fig9_scene(16, IntegratorKind::Auto, ConnectionFootprint::Merged);
+        if let BsdfDesc::Conductor { roughness, .. } = &mut d.materials[1].bsdf {
+            *roughness = FloatInput::Value(r);
+        }
+        d
+    };
+    let scene = Scene::build(&with_roughness(0.01)).unwrap();
     assert_eq!(scene.plan.kind, IntegratorKind::Cbdpt, "{}", scene.plan.reason);
-    assert!(scene.plan.reason.contains("glossy"), "{}", scene.plan.reason);
-    let mut d = fig9_scene(16, IntegratorKind::Auto, ConnectionFootprint::Merged);
-    if let BsdfDesc::Conductor { roughness, .. } = &mut d.materials[1].bsdf {
-        *roughness = FloatInput::Value(0.6);
-    }
-    let scene = Scene::build(&d).unwrap();
+    assert!(scene.plan.reason.contains("`glossy`"), "{}", scene.plan.reason);
+    let scene = Scene::build(&with_roughness(0.2)).unwrap();
     assert_eq!(scene.plan.kind, IntegratorKind::Cpt, "{}", scene.plan.reason);
     // Nothing to filter: the bidirectional integrator without covariance work.
-    let mut d = fig9_scene(16, IntegratorKind::Auto, ConnectionFootprint::Merged);
+    let mut d = with_roughness(0.01);
     d.materials[0].bsdf = BsdfDesc::Diffuse { reflectance: ColorInput::Grey(0.5) };
     let scene = Scene::build(&d).unwrap();
     assert_eq!(scene.plan.kind, IntegratorKind::Bdpt, "{}", scene.plan.reason);
+    // A small area lamp above clear glass counts too; a large one does not.
+    for (half, want) in [(0.05f32, IntegratorKind::Cbdpt), (1.5, IntegratorKind::Cpt)] {
+        let mut d = with_roughness(0.6);
+        d.lights.clear();
+        d.meshes.push(quad(
+            "lamp",
+            [[-half, -half, 1.5], [-half, half, 1.5], [half, half, 1.5], [half, -half, 1.5]],
+        ));
+        let mut lamp = diffuse("lamp", 0.0);
+        lamp.emission = Some(ColorInput::Grey(10.0));
+        d.materials.push(lamp);
+        d.instances.push(instance("lamp", "lamp", identity16()));
+        d.meshes.push(uv_sphere("ball", [0.0, 0.0, 0.5], 0.3, 8, 16, false));
+        let mut glass = diffuse("glass", 0.0);
+        glass.bsdf = BsdfDesc::Dielectric {
+            roughness: FloatInput::Value(0.0),
+            ior: 1.5,
+            transmittance: ColorInput::Grey(1.0),
+        };
+        d.materials.push(glass);
+        d.instances.push(instance("ball", "glass", identity16()));
+        let scene = Scene::build(&d).unwrap();
+        assert_eq!(scene.plan.kind, want, "half size {half}: {}", scene.plan.reason);
+    }
 }
 
 /// The re-filtered ends do not change what MIS sees: on a scene whose texture varies far

@@ -22,37 +22,51 @@ pub enum FootprintSource {
     Covariance,
 }
 
-/// Artist roughness under which a lobe counts as near-specular for `auto` (α < 0.09): such
-/// lobes focus small emitters into caustics that eye paths find only by chance.
-const NEAR_SPECULAR_ROUGHNESS: f32 = 0.3;
+/// Artist roughness under which glass counts as focusing for `auto` (α < 0.09).
+const FOCUSING_GLASS_ROUGHNESS: f32 = 0.3;
+/// Artist roughness under which a mirror counts as focusing (α < 0.0025): rougher reflections
+/// of a small light are found by next-event estimation at the reflector.
+const FOCUSING_MIRROR_ROUGHNESS: f32 = 0.05;
+/// Emitting area, as a fraction of the scene's bounding sphere, under which area lights count
+/// as small (a lamp eye paths hit only by chance through a specular chain).
+const SMALL_EMITTER_FRACTION: f32 = 1e-3;
 
-/// True when `m` can focus light: a mirror-like metal, a clear glass, or a principled
-/// material whose metal or glass part is near-specular.
+/// True when `m` focuses light into caustics eye paths cannot sample: clear or slightly rough
+/// glass, or a near-perfect mirror (also as the glass or metal part of a principled material).
 fn focuses(m: &Material) -> bool {
-    let sharp = |r: &FloatSrc| matches!(r, FloatSrc::Const(v) if *v < NEAR_SPECULAR_ROUGHNESS);
+    let below = |r: &FloatSrc, t: f32| matches!(r, FloatSrc::Const(v) if *v < t);
     match &m.kind {
         MaterialKind::Diffuse { .. } => false,
-        MaterialKind::Conductor { roughness, .. } | MaterialKind::Dielectric { roughness, .. } => {
-            sharp(roughness)
-        }
+        MaterialKind::Dielectric { roughness, .. } => below(roughness, FOCUSING_GLASS_ROUGHNESS),
+        MaterialKind::Conductor { roughness, .. } => below(roughness, FOCUSING_MIRROR_ROUGHNESS),
         MaterialKind::Principled { roughness, metallic, transmission, .. } => {
-            sharp(roughness) && (metallic.maybe_nonzero() || transmission.maybe_nonzero())
+            (transmission.maybe_nonzero() && below(roughness, FOCUSING_GLASS_ROUGHNESS))
+                || (metallic.maybe_nonzero() && below(roughness, FOCUSING_MIRROR_ROUGHNESS))
         }
     }
 }
 
 /// Why the light side samples some of the scene's paths better than eye paths can
-/// (DESIGN.md §6): a point-like emitter (point or spot light) and a surface that focuses it.
-/// `None` when eye paths with next-event estimation find every light.
-pub fn light_side_paths(materials: &[Material], lights: &[Light]) -> Option<String> {
-    let small = lights.iter().filter(|l| matches!(l, Light::Point { .. } | Light::Spot { .. })).count();
+/// (DESIGN.md §6): a small emitter (a point or spot light, or area lights covering under
+/// [`SMALL_EMITTER_FRACTION`] of the bounding sphere of radius `radius`) and a surface that
+/// focuses it. `None` when eye paths with next-event estimation find every light.
+pub fn light_side_paths(materials: &[Material], lights: &[Light], radius: f32) -> Option<String> {
+    let points = lights.iter().filter(|l| matches!(l, Light::Point { .. } | Light::Spot { .. })).count();
+    let area: f32 = lights.iter().map(|l| if let Light::Area { area, .. } = l { *area } else { 0.0 }).sum();
+    let small_area =
+        area > 0.0 && area < SMALL_EMITTER_FRACTION * 4.0 * std::f32::consts::PI * radius * radius;
     let focusing: Vec<&str> = materials.iter().filter(|m| focuses(m)).map(|m| m.name.as_str()).collect();
-    if small == 0 || focusing.is_empty() {
+    if (points == 0 && !small_area) || focusing.is_empty() {
         return None;
     }
     let names = focusing.iter().take(3).map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ");
     let more = if focusing.len() > 3 { format!(" and {} more", focusing.len() - 3) } else { String::new() };
-    Some(format!("{small} point-like light(s) focused by near-specular {names}{more}"))
+    let what = match (points, small_area) {
+        (0, _) => format!("small emitters ({area:.3} units² in all)"),
+        (n, false) => format!("{n} point-like light(s)"),
+        (n, true) => format!("{n} point-like light(s) and small emitters"),
+    };
+    Some(format!("{what} focused by {names}{more}"))
 }
 
 /// Texel density of one material's textures.

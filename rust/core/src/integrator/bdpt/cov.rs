@@ -10,7 +10,7 @@
 use crate::camera::Camera;
 use crate::covariance::ops::{RayCov, SurfaceFrame, VAR_MAX, footprint, ray_frame, ray_to_surface_blocks};
 use crate::geometry::SurfaceHit;
-use crate::integrator::footprint::{CovarianceTracer, Footprints, VertexFootprint, surface_frame};
+use crate::integrator::footprint::{CovarianceTracer, Footprints, VertexFootprint};
 use crate::light::Light;
 use covray_bsdf::{Bsdf, WorldSample};
 use covray_math::sym::{Sym2, Sym4};
@@ -29,9 +29,10 @@ pub struct CovVertex {
     pub surf: Sym4,
     /// The subpath's own spatial footprint (the marginal of `surf`).
     pub fp: Sym2,
-    /// Light subpaths: the light footprint conditioned on the previous light vertex
-    /// (THEORY.md §7.2 S_{L|}); `unconstrained()` when there is none.
-    pub cond: Sym2,
+    /// Light subpaths: the ray covariance that arrived here, as it left the previous light
+    /// vertex (before travel); `None` when there is no constraint (eye subpaths, lights at
+    /// infinity). [`CovVertex::cond`] turns it into S_{L|} when a connection needs it.
+    pub prev: Option<RayCov>,
     /// Distance to the previous vertex of the subpath.
     pub dist: f64,
     /// The BSDF as filtered with `fp` (the vertex's `Vertex::bsdf` is the point-lookup one
@@ -39,6 +40,17 @@ pub struct CovVertex {
     pub bsdf: Option<Bsdf>,
     /// `fp` was used for the lookups (it covers more than a texel of a filtered texture).
     pub filtered: bool,
+}
+
+impl CovVertex {
+    /// The light footprint conditioned on the previous light vertex (THEORY.md §7.2 S_{L|});
+    /// [`unconstrained`] when there is none.
+    pub fn cond(&self) -> Sym2 {
+        match &self.prev {
+            Some(r) => conditional_footprint(r, self.dist, &self.frame),
+            None => unconstrained(),
+        }
+    }
 }
 
 /// A spatial covariance that constrains nothing (an infinitely wide footprint).
@@ -90,6 +102,9 @@ pub fn conditional_angular(s: &Sym4) -> Sym2 {
 
 /// `s` with negative eigenvalues set to zero.
 fn psd2(s: Sym2) -> Sym2 {
+    if s.a >= 0.0 && s.c >= 0.0 && s.a * s.c >= s.b * s.b {
+        return s;
+    }
     let (l0, l1, phi) = s.eigen();
     let (l0, l1) = (l0.max(0.0), l1.max(0.0));
     let (c, sn) = (phi.cos(), phi.sin());
@@ -207,7 +222,7 @@ impl SubpathCov for NoCov {
             w: [[0.0; 2]; 2],
             surf: Sym4::ZERO,
             fp: Sym2 { a: 0.0, b: 0.0, c: 0.0 },
-            cond: unconstrained(),
+            prev: None,
             dist: 0.0,
             bsdf,
             filtered,
@@ -224,7 +239,7 @@ pub struct SubpathTracer {
     /// The angular covariance conditioned on position of the ray leaving the previous vertex
     /// is finite (false: a light at infinity, no constraint).
     has_prev: bool,
-    cond: Sym2,
+    prev: Option<RayCov>,
     dist: f64,
 }
 
@@ -235,7 +250,7 @@ impl SubpathTracer {
             inner: CovarianceTracer::start(camera, p, d, spp),
             light: false,
             has_prev: false,
-            cond: unconstrained(),
+            prev: None,
             dist: 0.0,
         }
     }
@@ -263,7 +278,7 @@ impl SubpathTracer {
             inner: CovarianceTracer::from_ray(cov, dv(origin), scale),
             light: true,
             has_prev,
-            cond: unconstrained(),
+            prev: None,
             dist: 0.0,
         }
     }
@@ -281,12 +296,7 @@ impl SubpathCov for SubpathTracer {
         let d = (dv(hit.p) - self.inner.origin()).length();
         self.dist = d;
         if self.light {
-            let f = surface_frame(hit);
-            self.cond = if self.has_prev {
-                conditional_footprint(self.inner.ray_covariance(), d, &f)
-            } else {
-                unconstrained()
-            };
+            self.prev = self.has_prev.then(|| *self.inner.ray_covariance());
         }
         // The d_in argument is unused by the covariance tracer.
         self.inner.at_hit(Vec3A::ZERO, hit)
@@ -306,7 +316,7 @@ impl SubpathCov for SubpathTracer {
             w,
             surf,
             fp: footprint(&surf),
-            cond: self.cond,
+            prev: self.prev,
             dist: self.dist,
             bsdf,
             filtered,

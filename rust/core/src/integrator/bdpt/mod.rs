@@ -395,7 +395,7 @@ fn light_end_footprint(
     match mode {
         ConnectionFootprint::OneSided => None,
         ConnectionFootprint::Eye => eye,
-        ConnectionFootprint::Merged => eye.map(|e| merge::merge(&e, &ry.cond).unwrap_or(e)),
+        ConnectionFootprint::Merged => eye.map(|e| merge::merge(&e, &ry.cond()).unwrap_or(e)),
     }
 }
 
@@ -431,8 +431,13 @@ pub fn connect_with(
         let v = Vertex::camera(ls.p_lens, Rgb::splat(ls.weight));
         let f = match cv.and_then(|c| c.light[s - 1].as_ref().map(|r| (c, r))) {
             Some((c, ry)) => {
-                let eye = merge::camera_at_light(scene, ls.raster, ls.p_lens, ry, c.spp);
-                let fp = light_end_footprint(c.mode, Some(eye), ry);
+                // Footprints only where a lookup can use one.
+                let fp = if scene.plan.filters(ry.hit.material) {
+                    let eye = merge::camera_at_light(scene, ls.raster, ls.p_lens, ry, c.spp);
+                    light_end_footprint(c.mode, Some(eye), ry)
+                } else {
+                    None
+                };
                 counters.refiltered += fp.is_some() as u64;
                 merge::f_with(scene, qs, ry, fp, &v, Transport::Importance)
             }
@@ -472,7 +477,7 @@ pub fn connect_with(
         v.pdf_fwd = pdf_light_origin(scene, &v);
         let f = match cv.and_then(|c| c.camera[t - 1].as_ref().map(|r| (c, r))) {
             Some((c, rx)) => {
-                let fp = if merged && !ls.infinite {
+                let fp = if merged && !ls.infinite && scene.plan.filters(rx.hit.material) {
                     merge::merge(&rx.fp, &merge::emitter_at_eye(scene, pt, rx, &v, c.lobe_scale))
                 } else {
                     None
@@ -514,13 +519,14 @@ pub fn connect_with(
         });
         let (fq, fp) = match recs {
             Some((c, ry, rx)) => {
-                let eye_y = if c.mode == ConnectionFootprint::OneSided {
+                let eye_y = if c.mode == ConnectionFootprint::OneSided || !scene.plan.filters(ry.hit.material)
+                {
                     None
                 } else {
                     merge::eye_at_light(pt, rx, qs, ry, c.lobe_scale)
                 };
                 let fp_y = light_end_footprint(c.mode, eye_y, ry);
-                let fp_x = if merged {
+                let fp_x = if merged && scene.plan.filters(rx.hit.material) {
                     merge::merge(&rx.fp, &merge::light_at_eye(pt, rx, qs, ry, c.lobe_scale))
                 } else {
                     None
