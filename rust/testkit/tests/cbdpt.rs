@@ -432,3 +432,28 @@ fn cbdpt_matches_bdpt_where_filtering_cannot_matter() {
         }
     }
 }
+
+/// The footprint passes come from `cbdpt` too: its first-hit ellipses are the camera's, the
+/// same as `cpt`'s for the same camera samples (the eye side of the first vertex).
+#[test]
+fn footprint_passes_come_from_the_eye_side() {
+    let layer = |kind| {
+        let d = fig9_scene(24, kind, ConnectionFootprint::Merged);
+        let scene = Scene::build(&d).unwrap();
+        let opts = RenderOptions { spp: Some(2), threads: 0, seed: Some(3) };
+        let (film, _) = render(&scene, &opts, &NoProgress).unwrap();
+        film.develop().into_iter().find(|l| l.name == "footprint0").expect("footprint0 layer").data
+    };
+    let (a, b) = (layer(IntegratorKind::Cpt), layer(IntegratorKind::Cbdpt));
+    assert_eq!(a.len(), b.len());
+    let mut seen = 0;
+    for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+        // Major and minor axes (the angle wraps).
+        if k % 3 == 2 {
+            continue;
+        }
+        assert!((x - y).abs() <= 1e-4 * x.abs().max(1e-6), "value {k}: cpt {x} vs cbdpt {y}");
+        seen += (*x > 0.0) as usize;
+    }
+    assert!(seen > 500, "{seen} non-zero footprint values");
+}
