@@ -94,6 +94,9 @@ fn run(a: &RenderArgs) -> Result<ExitCode, String> {
             c.shadow_rays,
             c.rejected
         );
+        if c.psd_repairs + c.clamped > 0 {
+            eprintln!("covray: covariance safeguards: {} PSD repairs, {} clamped", c.psd_repairs, c.clamped);
+        }
         if c.refiltered > 0 {
             eprintln!("covray: {} connection ends re-filtered with the merged footprint", c.refiltered);
         }

@@ -88,6 +88,8 @@ pub fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, 
     d.set_item("shadow_rays", s.counters.shadow_rays)?;
     d.set_item("rejected", s.counters.rejected)?;
     d.set_item("refiltered_connections", s.counters.refiltered)?;
+    d.set_item("psd_repairs", s.counters.psd_repairs)?;
+    d.set_item("clamped_covariances", s.counters.clamped)?;
     Ok(d)
 }
 
@@ -116,7 +118,9 @@ impl RenderResult {
     }
 
     /// Sampling time and counts: `seconds`, `samples`, `samples_per_second`, `threads`,
-    /// `cancelled`, `camera_rays`, `extension_rays`, `shadow_rays`, `rejected`, `refiltered_connections` (cbdpt).
+    /// `cancelled`, `camera_rays`, `extension_rays`, `shadow_rays`, `rejected`,
+    /// `refiltered_connections` (cbdpt), `psd_repairs` and `clamped_covariances` (covariance
+    /// safeguards that fired).
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         stats_dict(py, &self.stats)

@@ -457,3 +457,17 @@ fn footprint_passes_come_from_the_eye_side() {
     }
     assert!(seen > 500, "{seen} non-zero footprint values");
 }
+
+/// The covariance safeguards are counted: none fire on a clean scene, with either
+/// covariance integrator.
+#[test]
+fn a_clean_scene_reports_no_covariance_safeguards() {
+    for kind in [IntegratorKind::Cpt, IntegratorKind::Cbdpt] {
+        let d = fig9_scene(24, kind, ConnectionFootprint::Merged);
+        let scene = Scene::build(&d).unwrap();
+        let opts = RenderOptions { spp: Some(4), threads: 0, seed: Some(2) };
+        let (_, stats) = render(&scene, &opts, &NoProgress).unwrap();
+        let c = &stats.counters;
+        assert_eq!((c.rejected, c.psd_repairs, c.clamped), (0, 0, 0), "{kind:?}");
+    }
+}

@@ -10,6 +10,26 @@ pub const COS_MIN: f64 = 1e-3;
 /// is meaningless and only invites overflow.
 pub const VAR_MAX: f64 = 1e12;
 
+thread_local! {
+    /// (PSD repairs, clamped covariances) on this thread since the last [`take_events`].
+    static EVENTS: std::cell::Cell<(u64, u64)> = const { std::cell::Cell::new((0, 0)) };
+}
+
+/// The numerical safeguards that fired on this thread since the last call (PSD repairs of a
+/// covariance that rounding had made indefinite; covariances with non-finite or out-of-range
+/// entries clamped), and resets them. The render loop adds them to its counters per tile.
+pub fn take_events() -> (u64, u64) {
+    EVENTS.with(|e| e.replace((0, 0)))
+}
+
+#[cold]
+fn note(repair: bool, clamp: bool) {
+    EVENTS.with(|e| {
+        let (r, c) = e.get();
+        e.set((r + repair as u64, c + clamp as u64));
+    });
+}
+
 /// The primal covariance around a ray and the ray's frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RayCov {
@@ -112,7 +132,10 @@ impl RayCov {
         let frame = ray_frame(wo);
         let (p, q) = surface_to_ray_blocks(&frame, f);
         let s = clamp_entries(s_surf.congruence_block_diag(&p, &q));
-        let (s, _) = s.psd_repair();
+        let (s, repaired) = s.psd_repair();
+        if repaired {
+            note(true, false);
+        }
         RayCov { s, frame }
     }
 }
@@ -239,6 +262,7 @@ fn clamp_entries(s: Sym4) -> Sym4 {
 
 #[cold]
 fn clamp_entries_slow(s: Sym4) -> Sym4 {
+    note(false, true);
     let mut s = s;
     if !s.is_finite() {
         for v in &mut s.m {

@@ -23,6 +23,10 @@ pub struct Counters {
     pub rejected: u64,
     /// Connection ends `cbdpt` re-filtered with a footprint other than their own.
     pub refiltered: u64,
+    /// Covariances that rounding had made indefinite, repaired (THEORY.md §10).
+    pub psd_repairs: u64,
+    /// Covariances with non-finite or out-of-range entries, clamped.
+    pub clamped: u64,
 }
 
 impl Counters {
@@ -33,5 +37,14 @@ impl Counters {
         self.shadow_rays += o.shadow_rays;
         self.rejected += o.rejected;
         self.refiltered += o.refiltered;
+        self.psd_repairs += o.psd_repairs;
+        self.clamped += o.clamped;
+    }
+
+    /// Adds the covariance safeguards that fired on this thread since the last call.
+    pub fn take_covariance_events(&mut self) {
+        let (r, c) = crate::covariance::ops::take_events();
+        self.psd_repairs += r;
+        self.clamped += c;
     }
 }
