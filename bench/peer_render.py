@@ -53,6 +53,25 @@ def write_ply(path: Path, mesh: dict, flip_v: bool) -> None:
     path.write_bytes("\n".join(head).encode() + verts.tobytes() + faces)
 
 
+def _identity_uv(t: dict, peer: str) -> None:
+    if list(t.get("uv_scale", [1, 1])) != [1, 1] or list(t.get("uv_offset", [0, 0])) != [0, 0]:
+        raise ValueError(f"texture {t['name']}: uv_scale/uv_offset have no {peer} mapping here")
+
+
+def _pushed_back(mesh: dict) -> dict:
+    """`mesh` with every vertex moved behind its front face by 1e-5 of the mesh's size (along
+    the area-weighted mean of the adjacent face normals, the winding's front)."""
+    p = np.asarray(mesh["positions"], dtype=np.float64).reshape(-1, 3)
+    idx = np.asarray(mesh["indices"], dtype=np.int64).reshape(-1, 3)
+    fn = np.cross(p[idx[:, 1]] - p[idx[:, 0]], p[idx[:, 2]] - p[idx[:, 0]])
+    vn = np.zeros_like(p)
+    for c in range(3):
+        np.add.at(vn, idx[:, c], fn)
+    vn /= np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-30)
+    eps = 1e-5 * float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
+    return dict(mesh, positions=(p - eps * vn).astype(np.float32))
+
+
 # ------------------------------------------------------------------------ Mitsuba
 
 
@@ -74,6 +93,7 @@ def mitsuba_dict(desc: dict, spp: int, work: Path) -> dict:
             t = tex[value["texture"]]
             if t["type"] != "image" or "path" not in t["source"]:
                 raise ValueError(f"texture {t['name']}: only file textures have a Mitsuba mapping")
+            _identity_uv(t, "Mitsuba")
             d = {
                 "type": "bitmap",
                 "filename": t["source"]["path"],
@@ -87,6 +107,15 @@ def mitsuba_dict(desc: dict, spp: int, work: Path) -> dict:
             return d
         v = [float(value)] * 3 if np.isscalar(value) else [float(x) for x in value]
         return {"type": "rgb", "value": v}
+
+    def emission(m: dict) -> Any:
+        strength = float(m.get("emission_strength") or 1.0)
+        e = m["emission"]
+        if isinstance(e, dict):
+            if abs(strength - 1.0) > 1e-6:
+                raise ValueError(f"material {m['name']}: a scaled textured emission has no Mitsuba mapping")
+            return texture(e)
+        return texture((np.asarray(e, dtype=np.float64) * np.ones(3) * strength).tolist())
 
     def bsdf(m: dict) -> dict:
         b = m["bsdf"]
@@ -183,10 +212,17 @@ def mitsuba_dict(desc: dict, spp: int, work: Path) -> dict:
         if "emission" in m:
             if m.get("emission_two_sided"):
                 shape["bsdf"] = {"type": "twosided", "bsdf": shape["bsdf"]}
-            shape["emitter"] = {"type": "area", "radiance": texture(m["emission"])}
+            shape["emitter"] = {"type": "area", "radiance": emission(m)}
             if m.get("emission_two_sided"):
-                # Mitsuba's area emitter is one-sided: a flipped copy emits from the back.
-                back = dict(shape, flip_normals=True)
+                # Mitsuba's area emitter is one-sided: a flipped copy emits from the back. The
+                # copy sits a hair behind the front (along -normal): two coincident surfaces
+                # leave the nearest hit to the BVH's tie order, which differs between variants
+                # (llvm_ad_rgb hit the flipped copy from the front and saw its dark back).
+                back_ply = work / f"{ply.stem}_back.ply"
+                if not back_ply.exists():
+                    write_ply(back_ply, _pushed_back(mesh), flip_v=True)
+                back = dict(shape, filename=str(back_ply), flip_normals=True)
+                back["emitter"] = {"type": "area", "radiance": emission(m)}
                 scene[f"shape{k}_back"] = back
         scene[f"shape{k}"] = shape
     for k, light in enumerate(desc.get("lights", [])):
