@@ -11,7 +11,24 @@ The Mitsuba conversion (``mitsuba_dict``): meshes as PLY files (v flipped: Mitsu
 the top row), BSDFs wrapped in ``twosided`` except glass, ``diffuse`` / ``principled`` /
 ``dielectric`` / ``conductor``, normal maps as ``normalmap``, area emitters, distant lights,
 constant or lat-long environment (covray's frame: +Z pole, centre +X), box 1 px filter,
-``path`` with covray's max depth and Russian-roulette depth.
+``path`` with covray's max depth and Russian-roulette depth. A two-sided emitter gets a flipped
+copy pushed 1e-5 of its size behind it (coincident copies leave the nearest hit to the BVH).
+
+The Cycles conversion (``cycles_build``) is a bpy build from the same SceneDesc rather than
+Blender's USD importer on the stage: the importer maps UsdPreviewSurface through its own
+Principled conventions, does not read the glass slab's ``bench:bsdf`` customData and has its own
+light units, while the SceneDesc is exactly what covray and Mitsuba render. Meshes with their
+uvs and vertex normals (custom split normals), one material per object; ``diffuse`` as Diffuse
+BSDF (roughness 0), ``principled`` / ``conductor`` as Principled BSDF (single-scattering GGX,
+``specular`` as Specular IOR Level), ``dielectric`` as Glass BSDF (GGX), normal maps as a
+tangent-space Normal Map node (MikkTSpace, OpenGL green: covray's convention), emission as an
+Emission shader (strength 1 = radiance 1), black on back faces for one-sided emitters; sRGB
+textures as linear float copies (Cycles decodes 8-bit sRGB after interpolating), bilinear;
+distant lights as Sun lamps (strength = irradiance, angle 0); worlds as Background /
+Environment Texture (Blender's equirectangular frame is covray's). Settings are unbiased: CPU,
+Filter Glossy 0, no clamps, caustics on, light threshold 0, no adaptive sampling or denoising,
+box filter of the film's width, max_bounces = max_depth - 2, fixed threads, view transform
+Standard with look None, persistent data.
 """
 
 from __future__ import annotations
@@ -274,6 +291,344 @@ def run_mitsuba(desc: dict, variant: str, spps: list[int], threads: int, out: Pa
     return {"points": points, "version": f"mitsuba {mi.__version__} {variant}"}
 
 
+# ------------------------------------------------------------------------ Cycles
+
+
+def _linear_copy(path: str, work: Path) -> str:
+    """A float EXR of the sRGB image at `path`, decoded with the sRGB transfer function.
+    Cycles keeps 8-bit sRGB images encoded and decodes after interpolating, so bilinear lookups
+    across a dark/bright texel edge come out darker than interpolating decoded values (as covray
+    and Mitsuba do): 0.88x the mean on a fine checker."""
+    import OpenImageIO as oiio
+
+    dst = work / (Path(path).stem + "_linear.exr")
+    if not dst.exists():
+        buf = oiio.ImageBuf(path)
+        px = np.asarray(buf.get_pixels(oiio.FLOAT), dtype=np.float32)
+        if px.ndim == 2:
+            px = px[..., None]
+        c = px[..., :3]
+        px[..., :3] = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+        spec = oiio.ImageSpec(px.shape[1], px.shape[0], px.shape[2], oiio.FLOAT)
+        outb = oiio.ImageBuf(spec)
+        outb.set_pixels(oiio.ROI(), px)
+        if not outb.write(str(dst)):
+            raise RuntimeError(f"texture {path}: could not write its linear copy {dst}: {outb.geterror()}")
+    return str(dst)
+
+
+def _cycles_image(nt: Any, t: dict, non_color: bool, work: Path) -> Any:
+    import bpy
+
+    if t["type"] != "image" or "path" not in t["source"]:
+        raise ValueError(f"texture {t['name']}: only file textures have a Cycles mapping")
+    _identity_uv(t, "Cycles")
+    node = nt.nodes.new("ShaderNodeTexImage")
+    path = t["source"]["path"]
+    if t.get("color_space") == "srgb" and not non_color:
+        path = _linear_copy(path, work)
+    node.image = bpy.data.images.load(path, check_existing=True)
+    node.image.colorspace_settings.name = "Non-Color"  # texels used as stored (linear)
+    node.interpolation = "Linear"  # bilinear: the reference's point lookups
+    node.extension = {"clamp": "EXTEND", "mirror": "MIRROR"}.get(t.get("wrap", "repeat"), "REPEAT")
+    return node
+
+
+def cycles_build(desc: dict, threads: int, work: Path) -> Any:
+    """A bpy scene equivalent to `desc` (see the module docstring for the mapping)."""
+    import bpy
+    from mathutils import Matrix
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.engine = "CYCLES"
+    c = scene.cycles
+    c.device = "CPU"
+    c.use_adaptive_sampling = False
+    c.use_denoising = False
+    max_depth = int(desc["integrator"].get("max_depth", 8))
+    if max_depth < 2:
+        raise ValueError(f"max_depth {max_depth}: Cycles always traces direct lighting")
+    bounces = max_depth - 2  # Cycles' max_bounces N is Mitsuba's / covray's max_depth N + 2
+    c.max_bounces = c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = bounces
+    c.volume_bounces = 0
+    c.transparent_max_bounces = bounces
+    c.caustics_reflective = c.caustics_refractive = True
+    c.blur_glossy = 0.0
+    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+    c.light_sampling_threshold = 0.0
+    c.pixel_filter_type = "BOX"
+    c.filter_width = 2.0 * float(desc["film"].get("filter", {}).get("radius", 0.5))
+    if desc["film"].get("filter", {}).get("type", "box") != "box":
+        raise ValueError("film filter: only the box filter has a Cycles mapping here")
+    c.use_animated_seed = False
+    scene.render.use_persistent_data = True  # later renders reuse the synced scene and BVH
+    scene.render.threads_mode = "FIXED"
+    scene.render.threads = threads
+    scene.render.resolution_x = int(desc["film"]["width"])
+    scene.render.resolution_y = int(desc["film"]["height"])
+    scene.render.resolution_percentage = 100
+    scene.render.film_transparent = False
+    scene.view_settings.view_transform = "Standard"
+    scene.view_settings.look = "None"
+    scene.view_settings.exposure = 0.0
+    scene.view_settings.gamma = 1.0
+    ims = scene.render.image_settings
+    if hasattr(ims, "media_type"):
+        ims.media_type = "IMAGE"
+    ims.file_format = "OPEN_EXR"
+    ims.color_mode = "RGB"
+    ims.color_depth = "32"
+    ims.exr_codec = "ZIP"
+
+    tex = {t["name"]: t for t in desc.get("textures", [])}
+
+    def color_input(nt: Any, sock: Any, value: Any, non_color: bool = False) -> None:
+        if isinstance(value, dict):
+            s = value.get("scale", [1, 1, 1])
+            if max(abs(float(x) - 1.0) for x in (s if isinstance(s, list) else [s])) > 1e-6:
+                raise ValueError(f"texture {value['texture']}: scaled textures have no Cycles mapping here")
+            node = _cycles_image(nt, tex[value["texture"]], non_color, work)
+            nt.links.new(node.outputs["Color"], sock)
+            return
+        v = [float(value)] * 3 if np.isscalar(value) else [float(x) for x in value]
+        sock.default_value = (*v, 1.0) if len(sock.default_value) == 4 else v
+
+    def material(m: dict) -> Any:
+        mat = bpy.data.materials.new(m["name"])
+        if mat.node_tree is None:
+            mat.use_nodes = True
+        nt = mat.node_tree
+        for n in list(nt.nodes):
+            if n.bl_idname != "ShaderNodeOutputMaterial":
+                nt.nodes.remove(n)
+        out = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeOutputMaterial")
+        b = m["bsdf"]
+        t = b["type"]
+        if t == "diffuse":
+            sh = nt.nodes.new("ShaderNodeBsdfDiffuse")
+            sh.inputs["Roughness"].default_value = 0.0
+            color_input(nt, sh.inputs["Color"], b.get("reflectance", 0.5))
+        elif t in ("principled", "conductor"):
+            sh = nt.nodes.new("ShaderNodeBsdfPrincipled")
+            sh.distribution = "GGX"  # single scattering, as Mitsuba's principled
+            if t == "conductor":
+                color_input(nt, sh.inputs["Base Color"], b.get("fresnel", {}).get("schlick", 1.0))
+                sh.inputs["Metallic"].default_value = 1.0
+                sh.inputs["Specular Tint"].default_value = (1.0, 1.0, 1.0, 1.0)
+            else:
+                color_input(nt, sh.inputs["Base Color"], b.get("base_color", [0.8] * 3))
+                sh.inputs["Metallic"].default_value = float(b.get("metallic", 0.0))
+                sh.inputs["IOR"].default_value = float(b.get("ior", 1.5))
+                # Blender 4+: F0 = F0(IOR) * 2 * level, covray's `specular` (0.5 = the IOR's F0).
+                sh.inputs["Specular IOR Level"].default_value = float(b.get("specular", 0.5))
+                tint = float(b.get("specular_tint", 0.0))
+                if tint > 0.0:
+                    base = b.get("base_color", [0.8] * 3)
+                    if isinstance(base, dict):
+                        raise ValueError(f"material {m['name']}: specular_tint over a textured base colour")
+                    bc = np.asarray(base, dtype=np.float64) * np.ones(3)
+                    sh.inputs["Specular Tint"].default_value = (*((1 - tint) + tint * bc), 1.0)
+                sh.inputs["Transmission Weight"].default_value = float(b.get("transmission", 0.0))
+            sh.inputs["Roughness"].default_value = float(b.get("roughness", 0.5))
+        elif t == "dielectric":
+            sh = nt.nodes.new("ShaderNodeBsdfGlass")
+            r = float(b.get("roughness", 0.0))
+            sh.distribution = "GGX"  # roughness 0: Cycles treats it as sharp
+            sh.inputs["Roughness"].default_value = r
+            sh.inputs["IOR"].default_value = float(b.get("ior", 1.5))
+            sh.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+        else:
+            raise ValueError(f"material {m['name']}: bsdf {t!r} has no Cycles mapping")
+        if "normal_map" in m:
+            nm = m["normal_map"]
+            if nm.get("flip_y"):
+                raise ValueError(f"material {m['name']}: normal-map flip_y has no Cycles mapping here")
+            nmap = nt.nodes.new("ShaderNodeNormalMap")
+            nmap.space = "TANGENT"
+            nmap.uv_map = "UVMap"
+            nmap.inputs["Strength"].default_value = float(nm.get("strength", 1.0))
+            img = _cycles_image(nt, tex[nm["texture"]], True, work)
+            nt.links.new(img.outputs["Color"], nmap.inputs["Color"])
+            nt.links.new(nmap.outputs["Normal"], sh.inputs["Normal"])
+        surface = sh.outputs[0]
+        if "emission" in m:
+            em = nt.nodes.new("ShaderNodeEmission")
+            strength = float(m.get("emission_strength") or 1.0)
+            color_input(nt, em.inputs["Color"], m["emission"])
+            em.inputs["Strength"].default_value = strength  # Cycles: strength 1 = radiance 1 on a mesh
+            add = nt.nodes.new("ShaderNodeAddShader")
+            nt.links.new(sh.outputs[0], add.inputs[0])
+            if m.get("emission_two_sided"):
+                nt.links.new(em.outputs[0], add.inputs[1])
+                sampling = "FRONT_BACK"
+            else:  # Cycles' emission is two-sided: black on the back face
+                geo = nt.nodes.new("ShaderNodeNewGeometry")
+                mix = nt.nodes.new("ShaderNodeMixShader")
+                nt.links.new(geo.outputs["Backfacing"], mix.inputs["Fac"])
+                nt.links.new(em.outputs[0], mix.inputs[1])
+                nt.links.new(mix.outputs[0], add.inputs[1])
+                sampling = "FRONT"
+            for owner in (mat, getattr(mat, "cycles", None)):
+                if owner is not None and hasattr(owner, "emission_sampling"):
+                    owner.emission_sampling = sampling
+            surface = add.outputs[0]
+        nt.links.new(surface, out.inputs["Surface"])
+        return mat
+
+    mats = {m["name"]: material(m) for m in desc["materials"]}
+    meshes: dict[str, Any] = {}
+    for md in desc["meshes"]:
+        p = np.asarray(md["positions"], dtype=np.float64).reshape(-1, 3)
+        idx = np.asarray(md["indices"], dtype=np.int64).reshape(-1, 3)
+        me = bpy.data.meshes.new(md["name"])
+        me.from_pydata(p.tolist(), [], idx.tolist())
+        me.update()
+        if md.get("uvs") is not None:
+            uv = np.asarray(md["uvs"], dtype=np.float32).reshape(-1, 2)
+            layer = me.uv_layers.new(name="UVMap")
+            lv = np.empty(len(me.loops), dtype=np.int64)
+            me.loops.foreach_get("vertex_index", lv)
+            layer.uv.foreach_set("vector", uv[lv].ravel())
+        if md.get("normals") is not None:
+            n = np.asarray(md["normals"], dtype=np.float64).reshape(-1, 3)
+            me.polygons.foreach_set("use_smooth", [True] * len(me.polygons))
+            me.normals_split_custom_set_from_vertices(n.tolist())
+        if md.get("tangents") is not None:
+            raise ValueError(f"mesh {md['name']}: given tangents have no Cycles mapping (MikkTSpace only)")
+        meshes[md["name"]] = me
+    for k, inst in enumerate(desc["instances"]):
+        if len(set(inst["materials"])) != 1:
+            raise ValueError(f"instance {inst['name']}: per-face materials are not mapped for Cycles")
+        me = meshes[inst["mesh"]]
+        if len(me.users_collection if hasattr(me, "users_collection") else []) or me.users:
+            me = me.copy()  # one material slot per object: a shared mesh gets a copy per material
+        me.materials.clear()
+        me.materials.append(mats[inst["materials"][0]])
+        ob = bpy.data.objects.new(f"inst{k}", me)
+        ob.matrix_world = Matrix(_m4(inst.get("world_from_object", np.eye(4).ravel())).tolist())
+        scene.collection.objects.link(ob)
+    for k, light in enumerate(desc.get("lights", [])):
+        if light["type"] != "distant":
+            raise ValueError(f"light {k}: {light['type']!r} has no Cycles mapping here")
+        irr = np.asarray(light["irradiance"], dtype=np.float64) * np.ones(3)
+        ld = bpy.data.lights.new(f"sun{k}", "SUN")
+        ld.energy = float(irr.max())  # a sun's strength is its irradiance (W/m²)
+        ld.color = (irr / irr.max()).tolist()
+        ld.angle = 0.0
+        ob = bpy.data.objects.new(f"sun{k}", ld)
+        d = np.asarray(light["direction"], dtype=np.float64)
+        ob.rotation_mode = "QUATERNION"
+        from mathutils import Vector
+
+        ob.rotation_quaternion = Vector(d.tolist()).to_track_quat("-Z", "Y")
+        scene.collection.objects.link(ob)
+    world = bpy.data.worlds.new("World")
+    if world.node_tree is None:
+        world.use_nodes = True
+    wnt = world.node_tree
+    bg = next(n for n in wnt.nodes if n.bl_idname == "ShaderNodeBackground")
+    w = desc.get("world", {"type": "none"})
+    if w["type"] == "none":
+        bg.inputs["Strength"].default_value = 0.0
+    elif w["type"] == "constant":
+        rad = np.asarray(w["radiance"], dtype=np.float64) * np.ones(3)
+        bg.inputs["Color"].default_value = (*rad.tolist(), 1.0)
+        bg.inputs["Strength"].default_value = 1.0
+    elif w["type"] == "environment":
+        # Blender's equirectangular map: +Z up, image centre towards +X, u growing towards -Y:
+        # covray's frame (the Mitsuba mapping above is the same frame).
+        env = wnt.nodes.new("ShaderNodeTexEnvironment")
+        t = tex[w["texture"]]
+        env.image = bpy.data.images.load(t["source"]["path"], check_existing=True)
+        env.image.colorspace_settings.name = "Non-Color" if t.get("color_space") != "srgb" else "sRGB"
+        env.interpolation = "Linear"
+        rot = math.radians(float(w.get("rotation_deg", 0.0)))
+        if abs(rot) > 0:
+            coord = wnt.nodes.new("ShaderNodeTexCoord")
+            mp = wnt.nodes.new("ShaderNodeMapping")
+            mp.inputs["Rotation"].default_value = (0.0, 0.0, -rot)
+            wnt.links.new(coord.outputs["Generated"], mp.inputs["Vector"])
+            wnt.links.new(mp.outputs["Vector"], env.inputs["Vector"])
+        wnt.links.new(env.outputs["Color"], bg.inputs["Color"])
+        bg.inputs["Strength"].default_value = float(w.get("strength", 1.0))
+    else:
+        raise ValueError(f"world {w['type']!r} has no Cycles mapping")
+    scene.world = world
+
+    cam = desc["camera"]
+    cd = bpy.data.cameras.new("Cam")
+    cd.type = "PERSP"
+    axis = cam.get("fov_axis", "x")
+    cd.sensor_fit = {"x": "HORIZONTAL", "y": "VERTICAL"}.get(axis, "AUTO")
+    cd.lens_unit = "FOV"
+    cd.angle = math.radians(float(cam["fov_deg"]))
+    cd.clip_start = float(cam.get("near_clip", 1e-3))
+    cd.clip_end = float(cam.get("far_clip") or 1e7)
+    sx, sy = (cam.get("shift") or [0.0, 0.0])[:2]
+    if abs(sx) + abs(sy) > 0:
+        raise ValueError("camera shift has no Cycles mapping here")
+    ob = bpy.data.objects.new("Cam", cd)
+    if "matrix" in cam["placement"]:
+        M = _m4(cam["placement"]["matrix"])  # both look down -Z with +Y up
+    else:
+        la = cam["placement"]["look_at"]
+        o, tgt = np.asarray(la["origin"], float), np.asarray(la["target"], float)
+        up = np.asarray(la.get("up", [0, 0, 1]), float)
+        zc = o - tgt
+        zc /= np.linalg.norm(zc)
+        xc = np.cross(up, zc)
+        xc /= np.linalg.norm(xc)
+        yc = np.cross(zc, xc)
+        M = np.eye(4)
+        M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = xc, yc, zc, o
+    ob.matrix_world = Matrix(M.tolist())
+    scene.collection.objects.link(ob)
+    scene.camera = ob
+    return scene
+
+
+def run_cycles(desc: dict, spps: list[int], threads: int, out: Path, tag: str) -> dict:
+    """Renders the sweep. Blender's render operator also syncs the scene and writes the EXR;
+    with persistent data the sync happens once (the warm-up), and the remaining fixed cost of
+    an operator call is measured by 1-spp renders and taken off: seconds = (t(spp) - t(1)) *
+    spp / (spp - 1), the time of the spp sample passes alone."""
+    import bpy
+    import OpenImageIO as oiio
+
+    work = out / "cycles"
+    work.mkdir(exist_ok=True)
+    scene = cycles_build(desc, threads, work)
+
+    def once(spp: int, seed: int, name: str) -> float:
+        scene.cycles.samples = spp
+        scene.cycles.seed = seed
+        scene.render.filepath = str(work / name)
+        t = time.perf_counter()
+        bpy.ops.render.render(write_still=True)
+        return time.perf_counter() - t
+
+    warm = once(1, 0, "warmup.exr")
+    t1 = min(once(1, 0, "one.exr") for _ in range(3))
+    points = []
+    for spp in spps:
+        wall = once(spp, 0, f"{tag}_{spp}.exr")
+        secs = (wall - t1) * spp / (spp - 1) if spp > 1 else wall
+        buf = oiio.ImageBuf(str(work / f"{tag}_{spp}.exr"))
+        arr = buf.get_pixels(oiio.FLOAT)
+        if arr is None or arr.size == 0:
+            raise RuntimeError(f"Cycles wrote no readable {tag}_{spp}.exr: {buf.geterror()}")
+        arr = np.asarray(arr, dtype=np.float32)[..., :3]
+        np.save(out / f"{tag}_{spp}.npy", arr)
+        points.append({"spp": spp, "seconds": max(secs, 1e-6), "wall": wall, "image": f"{tag}_{spp}.npy"})
+    return {
+        "points": points,
+        "version": f"Blender {bpy.app.version_string} Cycles CPU",
+        "warmup_seconds": warm,
+        "fixed_seconds": t1,
+    }
+
+
 def main() -> int:
     job = json.loads(Path(sys.argv[1]).read_text())
     out = Path(job["out"])
@@ -284,9 +639,7 @@ def main() -> int:
                 variant = "llvm_ad_rgb" if peer == "mitsuba_llvm" else "scalar_rgb"
                 result[peer] = run_mitsuba(job["desc"], variant, job["spp"], job["threads"], out, peer)
             elif peer == "cycles":
-                result[peer] = {
-                    "error": "the Cycles conversion (bpy build from the SceneDesc) is not written yet"
-                }
+                result[peer] = run_cycles(job["desc"], job["spp"], job["threads"], out, peer)
             else:
                 result[peer] = {"error": f"unknown peer {peer!r}"}
         except (ImportError, ValueError, RuntimeError) as e:
