@@ -48,8 +48,9 @@ from metrics import fmt, md_table  # noqa: E402
 
 import covray  # noqa: E402
 
-INTEGRATORS = ["pt", "cpt", "bdpt", "cbdpt"]
-FILTERED = {"pt": True, "cpt": True, "bdpt": True, "cbdpt": True}
+INTEGRATORS = ["pt", "cpt", "bdpt", "cbdpt", "auto"]
+FILTERED = {"pt": True, "cpt": True, "bdpt": True, "cbdpt": True, "auto": True}
+AUTO_BAR = 1.10  # issue 8: auto at most 10% slower than the best fixed integrator at equal error
 PEERS = ["mitsuba_llvm", "mitsuba_scalar", "cycles"]
 PEER_LABELS = {
     "mitsuba_llvm": "Mitsuba llvm_ad_rgb",
@@ -146,6 +147,7 @@ def render(desc: dict, threads: int) -> dict[str, Any]:
     t0 = time.perf_counter()
     scene = covray.Scene.from_dict(desc)
     build = time.perf_counter() - t0
+    plan = scene.stats
     peak = [max(rss0, _rss_mb())]
     stop = threading.Event()
 
@@ -172,6 +174,8 @@ def render(desc: dict, threads: int) -> dict[str, Any]:
         "peak_rss_mb": peak[0],
         "rss_before_mb": rss0,
         "rejected": int(res.stats["rejected"]),
+        "integrator": plan.get("integrator"),
+        "integrator_reason": plan.get("integrator_reason"),
         "image": img,
     }
 
@@ -271,7 +275,30 @@ def run_scene(name: str, a: argparse.Namespace, avail: dict[str, bool], out: Pat
             result[f"target_{key}"] = target
             result[f"equal_error_{key}"] = metrics.equal_error_rows(sweeps, target, key)
         result["equal_time"] = metrics.equal_time_rows(sweeps, base, "rmse")
+        if "auto" in sweeps:
+            result["auto"] = auto_row(sweeps, result["equal_error_rmse"])
     return result | {"_desc": desc, "_ref": ref}
+
+
+def auto_row(sweeps: dict[str, list[dict]], equal_error: dict[str, dict]) -> dict[str, Any]:
+    """What `auto` chose (the plan of its first render) and its time to the RMSE target against
+    the best fixed integrator's."""
+    first = sweeps["auto"][0]
+    fixed = {k: v["seconds"] for k, v in equal_error.items() if k != "auto" and v.get("seconds") is not None}
+    best = min(fixed, key=lambda k: fixed[k]) if fixed else None
+    t_auto = equal_error.get("auto", {}).get("seconds")
+    ratio = t_auto / fixed[best] if (best and t_auto) else None
+    return {
+        "chosen": first.get("integrator"),
+        "reason": first.get("integrator_reason"),
+        "seconds": t_auto,
+        "extrapolated": bool(equal_error.get("auto", {}).get("extrapolated"))
+        or bool(best and equal_error[best].get("extrapolated")),
+        "best_fixed": best,
+        "best_seconds": fixed.get(best) if best else None,
+        "ratio": ratio,
+        "meets_bar": None if ratio is None else ratio <= AUTO_BAR,
+    }
 
 
 # ------------------------------------------------------------------------ peers
@@ -663,6 +690,53 @@ def write_report(a: argparse.Namespace, results: dict, doc: Path, fig_rel: str) 
         "not decrease there.",
         "",
     ]
+    # Auto
+    L += ["## `auto`: the integrator it chose and its time at equal error", ""]
+    rows = []
+    for name, r in results["scenes"].items():
+        au = r.get("auto")
+        if not au:
+            continue
+        star = au["extrapolated"]
+        verdict = {True: "yes", False: "**no**", None: "—"}[au["meets_bar"]]
+        rows.append(
+            [
+                name,
+                au["chosen"] or "—",
+                au["reason"] or "—",
+                fmt(au["seconds"], star=star),
+                au["best_fixed"] or "—",
+                fmt(au["best_seconds"], star=star),
+                fmt(au["ratio"], star=star),
+                verdict,
+            ]
+        )
+    if rows:
+        L.append(
+            md_table(
+                [
+                    "scene",
+                    "auto chose",
+                    "reason (scene stats)",
+                    "auto s to pt's RMSE target",
+                    "best fixed",
+                    "its s",
+                    "auto / best",
+                    f"within {AUTO_BAR:.2f}x (issue 8)",
+                ],
+                rows,
+                "lllrlrrl",
+            )
+        )
+        L += [
+            "",
+            "The target is the equal-error table's RMSE (pt at the middle of its sweep); `auto` "
+            "renders the integrator it names, so a ratio away from 1 when it chose the best one is "
+            "timing noise, and one above the bar when it chose another is a wrong choice.",
+            "",
+        ]
+    else:
+        L += ["`auto` not swept (not in `--integrators`, or not available).", ""]
     # Peers
     L += ["## Peers", ""]
     if results.get("peers_status"):
@@ -724,13 +798,18 @@ def write_report(a: argparse.Namespace, results: dict, doc: Path, fig_rel: str) 
         L.append(md_table(["scene", "peer", "Msamples/s covray/peer", "time to RMSE peer/covray"], rrow))
         L += [
             "",
-            "Peers render the SceneDesc read from the same stage (`peer_render.py`): unbiased "
-            "settings (Cycles: no Filter "
-            "Glossy, no clamps, no caustics switches, box 1 px filter, no adaptive sampling or "
-            "denoising; both: the same max "
-            "depth). Their RMSE is against covray's reference, so it includes any difference in the "
-            "material models "
-            "(the mean ratio shows it); peer seconds exclude scene load and warm-up.",
+            "Peers render the SceneDesc read from the same stage (`peer_render.py`, a Mitsuba dict "
+            "and a bpy build; the module docstring lists every mapping) with unbiased settings: "
+            "Cycles on CPU with Filter Glossy 0, no clamps, reflective and refractive caustics on, "
+            "light threshold 0, a box filter of the film's width, no adaptive sampling or "
+            "denoising, view transform Standard and look None, the same thread count; both peers "
+            "with covray's max depth in Mitsuba's meaning (Cycles max_bounces = max_depth - 2). "
+            "A scene feature without an equivalent mapping is named in the table instead of a "
+            "number. Their RMSE is against covray's reference, so it includes any difference in "
+            "the material models (the mean ratio shows it; a few % means agreement at quick-mode "
+            "noise). Peer seconds exclude scene load and warm-up (Mitsuba: a 1-spp render first; "
+            "Cycles: persistent data after a 1-spp warm-up, and the fixed cost of a render call, "
+            "measured at 1 spp, taken off: (t(spp) - t(1)) * spp / (spp - 1)).",
             "",
         ]
     # Figures

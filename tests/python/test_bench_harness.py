@@ -1,5 +1,7 @@
-"""The benchmark harness's pure helpers (bench/metrics.py, bench/stage_io.py): metrics,
-time-to-error interpolation, Markdown tables, and one scene's USD stage round trip."""
+"""The benchmark harness's pure helpers (bench/metrics.py, bench/stage_io.py, bench/report.py):
+metrics (FLIP included), time-to-error interpolation, Markdown tables, the plots, the `auto`
+row, and one scene's USD stage round trip. matplotlib and flip-evaluator come from the bench
+extra that scripts/test.sh installs."""
 
 from __future__ import annotations
 
@@ -15,7 +17,14 @@ sys.path.insert(0, str(BENCH))
 
 import bench_scenes  # noqa: E402
 import metrics  # noqa: E402
+import report  # noqa: E402
 import stage_io  # noqa: E402
+
+
+def _checker(n: int = 64, cell: int = 8) -> np.ndarray:
+    y, x = np.mgrid[0:n, 0:n]
+    c = np.where(((x // cell) + (y // cell)) % 2 == 0, 0.8, 0.05)
+    return np.repeat(c[..., None], 3, axis=2) * np.array([1.0, 0.9, 0.7])
 
 
 def test_rmse_and_relmse() -> None:
@@ -80,3 +89,60 @@ def test_stage_round_trip_keeps_counts(tmp_path: Path) -> None:
     assert len(glass) == 1  # restored from the stage's bench:bsdf customData
     assert desc["integrator"]["max_depth"] == src["integrator"]["max_depth"]
     assert (tmp_path / "caustic_floor_tex.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_flip_is_zero_for_identical_images_and_positive_for_shifted_or_noisy_ones() -> None:
+    ref = _checker()
+    mean, fmap = metrics.flip(ref, ref)
+    assert fmap.shape == ref.shape[:2]
+    assert mean == pytest.approx(0.0, abs=1e-6)
+    shifted, _ = metrics.flip(np.roll(ref, 4, axis=1), ref)  # half a checker cell
+    rng = np.random.default_rng(7)
+    noisy, nmap = metrics.flip(ref * rng.exponential(1.0, ref.shape), ref)  # 1-spp-like noise
+    assert shifted > 0.3
+    assert noisy > 0.2
+    assert float(nmap.max()) <= 1.0
+    assert float(nmap.min()) >= 0.0
+    # the metric orders errors: mild noise scores below strong noise
+    mild, _ = metrics.flip(ref * rng.normal(1.0, 0.02, ref.shape), ref)
+    assert 0.0 < mild < 0.05 < noisy
+
+
+def test_plots_are_written(tmp_path: Path) -> None:
+    pt = _sweep(0.4, -0.5)
+    cpt = _sweep(0.2, -0.5)
+    for k, p in enumerate(pt + cpt):
+        p["flip"] = p["rmse"] / 2
+        p["spp"] = 4 * 2 ** (k % 4)
+    r = {"sweeps": {"pt": pt, "cpt": cpt}}
+    peers = {"cycles": {"points": [dict(p) for p in pt]}, "mitsuba_llvm": {"error": "not run"}}
+    name = report.plot_curves("synthetic", r, peers, tmp_path)
+    png = tmp_path / name
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert png.stat().st_size > 5000  # axes, two curves, a legend
+    ref = _checker(32, 4)
+    img_dir = tmp_path / "img"
+    img_dir.mkdir()
+    for integ, pts in r["sweeps"].items():
+        for p in pts:
+            np.save(img_dir / f"synthetic_{integ}_{p['spp']}.npy", ref.astype(np.float32))
+            np.save(img_dir / f"synthetic_{integ}_{p['spp']}_flip.npy", np.zeros((32, 32), np.float32))
+    crops = report.plot_crops("synthetic", r | {"_ref": ref}, tmp_path, tmp_path, quick=True)
+    assert crops is not None
+    assert (tmp_path / crops).stat().st_size > 5000
+
+
+def test_auto_row_against_the_best_fixed_integrator() -> None:
+    sweeps = {"auto": [{"integrator": "cpt", "integrator_reason": "auto chose cpt: textures"}]}
+    ee = {
+        "pt": {"seconds": 2.0, "extrapolated": False},
+        "cpt": {"seconds": 1.0, "extrapolated": False},
+        "bdpt": {"seconds": None, "extrapolated": False},
+        "auto": {"seconds": 1.05, "extrapolated": False},
+    }
+    row = report.auto_row(sweeps, ee)
+    assert (row["chosen"], row["best_fixed"]) == ("cpt", "cpt")
+    assert row["ratio"] == pytest.approx(1.05)
+    assert row["meets_bar"] is True
+    ee["auto"]["seconds"] = 1.5  # as slow as a wrong choice
+    assert report.auto_row(sweeps, ee)["meets_bar"] is False
