@@ -25,6 +25,7 @@ import argparse
 import datetime
 import hashlib
 import json
+import math
 import os
 import platform
 import shlex
@@ -277,6 +278,20 @@ def run_scene(name: str, a: argparse.Namespace, avail: dict[str, bool], out: Pat
         result["equal_time"] = metrics.equal_time_rows(sweeps, base, "rmse")
         if "auto" in sweeps:
             result["auto"] = auto_row(sweeps, result["equal_error_rmse"])
+            chosen = result["auto"]["chosen"]
+            if chosen in FILTERED and chosen != "auto":
+                # The same image at the same spp: the time ratio alone, best of two, interleaved
+                # so that a change in the machine's load hits both.
+                best = {"auto": math.inf, chosen: math.inf}
+                for _ in range(2):
+                    for integ in ("auto", chosen):
+                        d = bench_scenes.set_integrator(desc, integ, FILTERED[integ], mid, 0)
+                        best[integ] = min(best[integ], render(d, a.threads)["seconds"])
+                result["auto"]["same_spp"] = {
+                    "spp": mid,
+                    "seconds": best,
+                    "ratio": best["auto"] / best[chosen],
+                }
     return result | {"_desc": desc, "_ref": ref}
 
 
@@ -709,6 +724,7 @@ def write_report(a: argparse.Namespace, results: dict, doc: Path, fig_rel: str) 
                 fmt(au["best_seconds"], star=star),
                 fmt(au["ratio"], star=star),
                 verdict,
+                fmt(au["same_spp"]["ratio"]) if au.get("same_spp") else "—",
             ]
         )
     if rows:
@@ -723,16 +739,19 @@ def write_report(a: argparse.Namespace, results: dict, doc: Path, fig_rel: str) 
                     "its s",
                     "auto / best",
                     f"within {AUTO_BAR:.2f}x (issue 8)",
+                    "auto / its choice, same spp",
                 ],
                 rows,
-                "lllrlrrl",
+                "lllrlrrlr",
             )
         )
         L += [
             "",
             "The target is the equal-error table's RMSE (pt at the middle of its sweep); `auto` "
             "renders the integrator it names, so a ratio away from 1 when it chose the best one is "
-            "timing noise, and one above the bar when it chose another is a wrong choice.",
+            "timing noise, and one above the bar when it chose another is a wrong choice. The last "
+            "column renders `auto` and the integrator it chose at the middle spp (the same image), "
+            "best of two, interleaved: the cost of going through `auto` itself.",
             "",
         ]
     else:
