@@ -297,10 +297,14 @@ def run_scene(name: str, a: argparse.Namespace, avail: dict[str, bool], out: Pat
 
 def auto_row(sweeps: dict[str, list[dict]], equal_error: dict[str, dict]) -> dict[str, Any]:
     """What `auto` chose (the plan of its first render) and its time to the RMSE target against
-    the best fixed integrator's."""
+    the best fixed integrator's (among those whose sweep reaches the target, when any does)."""
     first = sweeps["auto"][0]
     fixed = {k: v["seconds"] for k, v in equal_error.items() if k != "auto" and v.get("seconds") is not None}
-    best = min(fixed, key=lambda k: fixed[k]) if fixed else None
+    # Times extrapolated past the sweep (`*`) are only a fallback: below the sweep's first point
+    # the log-log extension can claim absurdly short times.
+    inside = {k: t for k, t in fixed.items() if not equal_error[k].get("extrapolated")}
+    pool = inside or fixed
+    best = min(pool, key=lambda k: pool[k]) if pool else None
     t_auto = equal_error.get("auto", {}).get("seconds")
     ratio = t_auto / fixed[best] if (best and t_auto) else None
     return {

@@ -146,3 +146,5 @@ def test_auto_row_against_the_best_fixed_integrator() -> None:
     assert row["meets_bar"] is True
     ee["auto"]["seconds"] = 1.5  # as slow as a wrong choice
     assert report.auto_row(sweeps, ee)["meets_bar"] is False
+    ee["bdpt"] = {"seconds": 1e-4, "extrapolated": True}  # far below its sweep: not the best
+    assert report.auto_row(sweeps, ee)["best_fixed"] == "cpt"
