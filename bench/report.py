@@ -175,6 +175,9 @@ def render(desc: dict, threads: int) -> dict[str, Any]:
         "peak_rss_mb": peak[0],
         "rss_before_mb": rss0,
         "rejected": int(res.stats["rejected"]),
+        # Covariance safeguards (covray builds that predate the counters report None).
+        "psd_repairs": res.stats.get("psd_repairs"),
+        "clamped": res.stats.get("clamped_covariances"),
         "integrator": plan.get("integrator"),
         "integrator_reason": plan.get("integrator_reason"),
         "image": img,
@@ -390,6 +393,8 @@ def _stress_row(r: dict, base_img: np.ndarray) -> dict[str, Any]:
     m_base = float(np.nanmean(base_img))
     return {
         "rejected": r["rejected"],
+        "psd_repairs": r.get("psd_repairs"),
+        "clamped": r.get("clamped"),
         "nonfinite_pixels": int((~finite).sum()),
         "mean": float(np.nanmean(img)),
         "mean_vs_pt_point": float(np.nanmean(img)) / m_base if m_base > 0 else None,
@@ -864,8 +869,8 @@ def write_report(a: argparse.Namespace, results: dict, doc: Path, fig_rel: str) 
                             integ,
                             v["rejected"],
                             v["nonfinite_pixels"],
-                            "not exposed",
-                            "not exposed",
+                            "not exposed" if v.get("psd_repairs") is None else v["psd_repairs"],
+                            "not exposed" if v.get("clamped") is None else v["clamped"],
                             fmt(v["mean"], 4),
                             fmt(v["mean_vs_pt_point"], 4),
                         ]
@@ -878,7 +883,7 @@ def write_report(a: argparse.Namespace, results: dict, doc: Path, fig_rel: str) 
                     "NaN/Inf rejections",
                     "non-finite pixels",
                     "PSD repairs",
-                    "clamped footprints",
+                    "clamped covariances",
                     "mean",
                     "mean / pt_point",
                 ],
@@ -888,9 +893,10 @@ def write_report(a: argparse.Namespace, results: dict, doc: Path, fig_rel: str) 
         )
         L += [
             "",
-            "`rejected` is RenderStats' count of samples dropped as non-finite. covray's "
-            "RenderStats does not expose "
-            "PSD repairs or clamped footprints (the columns say so rather than guess).",
+            "`rejected` is RenderStats' count of samples dropped as non-finite; PSD repairs and "
+            "clamped covariances are its counts of the covariance safeguards that fired "
+            "(THEORY.md §10: a covariance rounding made indefinite, repaired; one with non-finite "
+            "or over-1e12 entries, clamped). `pt` and `bdpt` trace no covariance and report 0.",
             "",
         ]
     else:
