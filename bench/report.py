@@ -10,8 +10,8 @@ Steps (bench/README.md has the details):
    through ``covray.usd`` (``stage_io``); the round trip must keep the SceneDesc counts.
 2. For each scene and integrator (pt with ray differentials, cpt, bdpt, cbdpt): an spp sweep
    with render seconds, samples/s, peak RSS, RMSE / relMSE / FLIP against a converged reference
-   (unfiltered pt at --ref-spp, cached in bench/out/report/ref/). An integrator the installed
-   covray does not know is listed as not available.
+   (unfiltered pt at --ref-spp, bdpt for CAUSTIC, cached in bench/out/report/ref/). An
+   integrator the installed covray does not know is listed as not available.
 3. Equal-time and equal-error tables, log-log error-vs-time plots, crops at equal time and
    FLIP heat maps (PNG), embedded in the Markdown report with machine, threads, date, command.
 4. Peers (``peer_render.py``, run with --peer-python): Mitsuba 3 llvm_ad_rgb and scalar_rgb, and
@@ -194,17 +194,31 @@ def available(integrator: str) -> tuple[bool, str]:
     return True, ""
 
 
+# The reference integrator per scene (unfiltered in every case): `pt` except where its estimator
+# cannot converge in reasonable time. CAUSTIC's lamp lights the floor only through the glass
+# slab, a light path `pt` finds only when a diffuse bounce happens to refract onto the small
+# lamp; `bdpt` samples it from the light side.
+REF_INTEGRATOR = {"caustic": "bdpt"}
+
+
 def reference(name: str, desc: dict, a: argparse.Namespace, key: str) -> tuple[np.ndarray, dict]:
     ref_dir = Path(a.out) / "ref"
     ref_dir.mkdir(parents=True, exist_ok=True)
-    path = ref_dir / f"{name}_{a.res}_{a.ref_spp}_{key}.npy"
+    integ = REF_INTEGRATOR.get(name, "pt")
+    path = ref_dir / f"{name}_{integ}_{a.res}_{a.ref_spp}_{key}.npy"
     meta_path = path.with_suffix(".json")
     if path.exists() and meta_path.exists():
         return np.load(path), json.loads(meta_path.read_text())
-    log(f"[{name}] reference: pt, point lookups, {a.ref_spp} spp at {a.res}x{a.res} ...")
-    r = render(bench_scenes.set_integrator(desc, "pt", False, a.ref_spp, 101), a.threads)
+    log(f"[{name}] reference: {integ}, point lookups, {a.ref_spp} spp at {a.res}x{a.res} ...")
+    r = render(bench_scenes.set_integrator(desc, integ, False, a.ref_spp, 101), a.threads)
     np.save(path, r["image"])
-    meta = {"spp": a.ref_spp, "seconds": r["seconds"], "seed": 101, "mean": float(r["image"].mean())}
+    meta = {
+        "integrator": integ,
+        "spp": a.ref_spp,
+        "seconds": r["seconds"],
+        "seed": 101,
+        "mean": float(r["image"].mean()),
+    }
     meta_path.write_text(json.dumps(meta))
     log(f"[{name}] reference done in {r['seconds']:.1f} s")
     return r["image"], meta
@@ -522,8 +536,9 @@ def write_report(a: argparse.Namespace, results: dict, doc: Path, fig_rel: str) 
         f"- machine: {m['cpu_model']}, nproc {m['nproc']}, {m['mem_gib']} GiB RAM; load average at start "
         f"{' '.join(m['loadavg'])}",
         f"- threads: {a.threads}; film {a.res}x{a.res}, box pixel filter; sweep spp "
-        f"{','.join(map(str, a.spp_list))} (seed 0); reference: `pt` with point lookups, "
-        f"{a.ref_spp} spp (seed 101)",
+        f"{','.join(map(str, a.spp_list))} (seed 0); reference: `pt` with point lookups "
+        f"(`bdpt` for {', '.join(sorted(REF_INTEGRATOR))}, whose lamp `pt` reaches only through "
+        f"the glass), {a.ref_spp} spp (seed 101)",
         "- error metrics against the reference: RMSE, relMSE = mean((x-r)²/(r²+0.01)), mean HDR-FLIP "
         "(`flip-evaluator`); render seconds are covray's sampling time (scene build excluded)",
         "",
