@@ -285,6 +285,16 @@ def run_scene(name: str, a: argparse.Namespace, avail: dict[str, bool], out: Pat
                 for _ in range(2)
             )
         result["overhead"] = {"spp": mid, "seconds": secs, "cov_only_over_pt": secs["cov_only"] / secs["pt"]}
+    # The same for the bidirectional pair: cbdpt (covariance only, then filtering) against bdpt.
+    if avail.get("cbdpt") and avail.get("bdpt") and "cbdpt" in sweeps:
+        secs = {}
+        runs = (("bdpt", "bdpt", True), ("cov_only", "cbdpt", False), ("cbdpt", "cbdpt", True))
+        for key, integ, filt in runs:
+            secs[key] = min(
+                render(bench_scenes.set_integrator(desc, integ, filt, mid, 0), a.threads)["seconds"]
+                for _ in range(2)
+            )
+        result["overhead_bidir"] = {"spp": mid, "seconds": secs}
     # Equal error: the error pt reaches at the middle of its sweep.
     base = "pt" if "pt" in sweeps else next(iter(sweeps), None)
     if base:
@@ -628,6 +638,45 @@ def write_report(a: argparse.Namespace, results: dict, doc: Path, fig_rel: str) 
         "lookups at points).",
         "",
     ]
+    rows = []
+    for name, r in results["scenes"].items():
+        o = r.get("overhead_bidir")
+        if o:
+            s = o["seconds"]
+            rows.append(
+                [
+                    name,
+                    o["spp"],
+                    fmt(s["bdpt"]),
+                    fmt(s["cov_only"]),
+                    fmt(s["cbdpt"]),
+                    fmt(s["cov_only"] / s["bdpt"]),
+                    fmt(s["cbdpt"] / s["bdpt"]),
+                ]
+            )
+    if rows:
+        L.append(
+            md_table(
+                [
+                    "scene",
+                    "spp",
+                    "bdpt (s)",
+                    "cbdpt, point lookups (s)",
+                    "cbdpt (s)",
+                    "cov-only / bdpt",
+                    "cbdpt / bdpt",
+                ],
+                rows,
+            )
+        )
+        L += [
+            "",
+            "The bidirectional pair the same way: cov-only is `cbdpt` with `filter_textures` off "
+            "(covariance on both subpaths and the merge, lookups at points); `cbdpt / bdpt` adds "
+            "the filtered lookups, the connection re-filtering and the point-lookup BSDFs MIS "
+            "needs (issue 8's bar: at most 1.5 for covariance).",
+            "",
+        ]
     # Sweeps
     L += ["## Sweeps", ""]
     rows = []

@@ -384,6 +384,24 @@ impl FloatSrc {
 }
 
 impl Material {
+    /// True when the BSDF's sampling densities can depend on texture lookups (and so on the
+    /// footprint they are filtered over): through a normal map or sub-dicing slopes (the
+    /// shading frame and lobe width), a roughness texture, or the textured weights a
+    /// principled material picks its lobes by. Colour textures of the other models scale the
+    /// value only.
+    pub fn pdf_reads_textures(&self) -> bool {
+        if self.normal_map.is_some() || self.sub_dicing.is_some() {
+            return true;
+        }
+        match &self.kind {
+            MaterialKind::Diffuse { .. } => false,
+            MaterialKind::Conductor { roughness, .. } | MaterialKind::Dielectric { roughness, .. } => {
+                roughness.texture().is_some()
+            }
+            MaterialKind::Principled { .. } => !self.textures().is_empty(),
+        }
+    }
+
     /// Every texture the material reads, its "main" (colour) texture first: the one whose
     /// texel size the `footprint_texels` pass reports.
     pub fn textures(&self) -> Vec<u32> {

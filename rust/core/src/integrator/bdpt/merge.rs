@@ -20,9 +20,9 @@ use covray_math::sym::Sym2;
 use covray_math::{DVec3, Rgb, Vec3A};
 
 /// When the light footprint is this many times wider than the eye footprint in every
-/// direction, the merge changes the footprint by under 0.1%, and the vertex's own BSDF is
-/// kept (no second lookup).
-const NEGLIGIBLE: f64 = 1e-3;
+/// direction (tr(S_L⁻¹ S_E) below it), the merge narrows the footprint by under 1%, far below
+/// what a texture filter resolves, and the vertex's own BSDF is kept (no second lookup).
+const NEGLIGIBLE: f64 = 1e-2;
 
 /// S_F = (S_E⁻¹ + S_L⁻¹)⁻¹, written S_E − S_E (S_E + S_L)⁻¹ S_E so that an unconstrained
 /// or singular S_L and a zero S_E need no inverse of their own. `None` when the result equals
@@ -76,9 +76,19 @@ fn leaving(v: &Vertex, r: &CovVertex, to: Vec3A, lobe_scale: f64) -> Option<RayC
     Some(scatter_towards(&r.surf, &r.frame, r.w, b, -v.wo, to, lobe_scale))
 }
 
-/// S_{L|} at eye vertex `x` from light vertex `y` (THEORY.md §7.2).
+/// S_{L|} at eye vertex `x` from light vertex `y` (THEORY.md §7.2). When y scatters
+/// diffusely the result is at least d² × (lobe I/4) × `lobe_scale` in every direction (the
+/// lobe's spread is independent of position, so conditioning keeps it, and the map to ray
+/// angles and onto x's plane only widens it): if even that bound makes the merge negligible
+/// against x's own footprint, the covariance work is skipped.
 pub fn light_at_eye(x: &Vertex, rx: &CovVertex, y: &Vertex, ry: &CovVertex, lobe_scale: f64) -> Sym2 {
     let d = dv(x.p - y.p).length();
+    if ry.bsdf.is_some_and(|b| !b.flags().is_glossy() && b.flags().is_diffuse()) {
+        let bound = d * d * 0.25 * lobe_scale;
+        if rx.fp.a + rx.fp.c < NEGLIGIBLE * bound {
+            return super::cov::unconstrained();
+        }
+    }
     match leaving(y, ry, (x.p - y.p).normalize_or_zero(), lobe_scale) {
         Some(c) => super::cov::conditional_footprint(&c, d, &rx.frame),
         None => super::cov::unconstrained(),

@@ -657,7 +657,12 @@ fn random_walk<T: SubpathCov>(
             (None, None, Rgb::ZERO)
         } else {
             let (b, a) = mat.bsdf(&hit, &scene.textures, &ctx);
-            let p = if filtered { mat.bsdf(&hit, &scene.textures, &TexCtx::point(hit.uv)).0 } else { b };
+            // A second, point-lookup BSDF only where filtering can change the densities.
+            let p = if filtered && mat.pdf_reads_textures() {
+                mat.bsdf(&hit, &scene.textures, &TexCtx::point(hit.uv)).0
+            } else {
+                b
+            };
             (Some(p), Some(b), a)
         };
         let mut v = Vertex::surface(&hit, wo, beta, bsdf);
@@ -687,7 +692,7 @@ fn random_walk<T: SubpathCov>(
         // The densities MIS sees are the point-lookup BSDF's, whichever BSDF sampled.
         let (fwd, back) = if spec {
             (0.0, 0.0)
-        } else if filtered {
+        } else if filtered && mat.pdf_reads_textures() {
             (bp.pdf(wo, ws.wi, mode), bp.pdf(ws.wi, wo, rev))
         } else {
             (ws.local.pdf, b.pdf(ws.wi, wo, rev))
