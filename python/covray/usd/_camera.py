@@ -4,7 +4,9 @@ Apertures, offsets and the focal length are in tenths of a stage unit (UsdGeomCa
 field of view depends only on their ratio. The aperture is conformed to the image's aspect as
 UsdRender's ``aspectRatioConformPolicy`` says (``expandAperture`` by default). A thin lens
 (``fStop > 0``) has radius ``focalLength / (2 fStop)``; it and ``focusDistance`` and the clipping
-range are converted to metres by the stage frame.
+range are converted to metres by the stage frame. An orthographic camera
+(``projection = orthographic``) has no focal length: its conformed aperture is the view's
+extent itself, in tenths of a stage unit, and becomes ``ortho_size`` in metres.
 """
 
 from __future__ import annotations
@@ -121,8 +123,7 @@ def translate_camera(
         v = attr.Get(time)
         return float(default if v is None else v)
 
-    if cam.GetProjectionAttr().Get(time) == UsdGeom.Tokens.orthographic:
-        summary.unsupported("orthographic cameras (rendered in perspective)", path)
+    ortho = cam.GetProjectionAttr().Get(time) == UsdGeom.Tokens.orthographic
     f = get(cam.GetFocalLengthAttr(), 50.0)
     ha = get(cam.GetHorizontalApertureAttr(), 20.955)
     va = get(cam.GetVerticalApertureAttr(), 15.2908)
@@ -158,6 +159,11 @@ def translate_camera(
         "fov_axis": "x" if keep_h else "y",
         "shift": [ho / extent, vo / extent],
     }
+    if ortho:
+        # The aperture is the view itself, in tenths of a stage unit (UsdGeomCamera).
+        desc["projection"] = "orthographic"
+        desc["ortho_size"] = frame.length(extent / 10.0)
+        del desc["fov_deg"]
     # Lengths: tenths of a stage unit for lens data, stage units for distances; metres after.
     if clip is not None:
         near, far = float(clip[0]), float(clip[1])
@@ -165,7 +171,9 @@ def translate_camera(
         if math.isfinite(far) and far > near:
             desc["far_clip"] = frame.length(far)
     fstop = get(cam.GetFStopAttr(), 0.0)
-    if fstop > 0:
+    if fstop > 0 and ortho:
+        summary.unsupported("depth of field on orthographic cameras (fStop ignored)", path)
+    elif fstop > 0:
         desc["lens_radius"] = frame.length(f / (2.0 * fstop) / 10.0)
         desc["focus_distance"] = max(frame.length(get(cam.GetFocusDistanceAttr(), 0.0)), 1e-6)
     return desc

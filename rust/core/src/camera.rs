@@ -1,25 +1,34 @@
-//! The perspective camera (pinhole or thin lens) and its pixel reconstruction filter.
+//! The camera (perspective, pinhole or thin lens, or orthographic) and its pixel
+//! reconstruction filter.
 //!
 //! Camera space: the camera looks down −Z with +Y up and +X right (USD, OpenGL). Raster space:
 //! (0, 0) is the top-left corner of the image, x grows right and y grows down, in pixels.
+//!
+//! A raster point maps linearly to an image-plane point q = ndc · half + shift. A perspective
+//! camera's ray goes from the eye along (q, −1): a pixel step turns the ray (an angular
+//! footprint). An orthographic camera's ray starts at (q, 0) and goes along −Z: a pixel step
+//! moves the ray sideways by a fixed length (a spatial footprint), whatever the distance.
 
 use covray_math::distrib::Distribution1D;
 use covray_math::sampling::square_to_disk_concentric;
 use covray_math::{DVec3, Mat4, Vec2, Vec3, Vec3A};
-use covray_scene::{CameraDesc, FilmDesc, FilterDesc, FovAxis, Placement};
+use covray_scene::{CameraDesc, FilmDesc, FilterDesc, FovAxis, Placement, Projection};
 
 use crate::geometry::Ray;
 
-/// A perspective camera.
+/// A perspective or orthographic camera.
 #[derive(Clone, Debug)]
 pub struct Camera {
     world_from_camera: Mat4,
-    /// Camera position in world space.
+    /// Camera position in world space (an orthographic camera: the image centre).
     pub position: Vec3A,
     /// Unit view direction in world space.
     pub forward: Vec3A,
-    /// tan of the half field of view along x and y.
+    /// Half extent of the image plane along x and y: tan of the half field of view
+    /// (perspective, plane at unit distance) or half the view size in camera units
+    /// (orthographic).
     tan_half: Vec2,
+    orthographic: bool,
     shift: Vec2,
     width: f32,
     height: f32,
@@ -55,7 +64,8 @@ impl Camera {
             Placement::Matrix(m) => mat4_from_row_major(m),
         };
         let (w, h) = (film.width as f32, film.height as f32);
-        let t = (desc.fov_deg.to_radians() * 0.5).tan();
+        let orthographic = desc.projection == Projection::Orthographic;
+        let t = if orthographic { 0.5 * desc.ortho_size } else { (desc.fov_deg.to_radians() * 0.5).tan() };
         let along_x = match desc.fov_axis {
             FovAxis::X => true,
             FovAxis::Y => false,
@@ -72,6 +82,7 @@ impl Camera {
             position,
             forward,
             tan_half,
+            orthographic,
             shift,
             width: w,
             height: h,
@@ -95,21 +106,45 @@ impl Camera {
         cam
     }
 
-    /// The raster position of world point `p` (the inverse of the pinhole ray through it), or
-    /// `None` behind the camera.
+    /// True for an orthographic camera.
+    pub fn is_orthographic(&self) -> bool {
+        self.orthographic
+    }
+
+    /// The raster position of world point `p` (the inverse of the pinhole, or orthographic,
+    /// ray through it), or `None` behind the camera.
     pub fn raster_from_world(&self, p: Vec3A) -> Option<Vec2> {
         let c = self.world_from_camera.inverse().transform_point3a(p);
         if !(c.z < 0.0) {
             return None;
         }
-        let xy = Vec2::new(c.x, c.y) / -c.z;
+        let xy = if self.orthographic { Vec2::new(c.x, c.y) } else { Vec2::new(c.x, c.y) / -c.z };
         let ndc = (xy - self.shift) / self.tan_half;
         Some(Vec2::new((ndc.x + 1.0) * 0.5 * self.width, (1.0 - ndc.y) * 0.5 * self.height))
     }
 
-    /// The smallest per-pixel angle steps over the image (x, y), in radians.
+    /// The smallest per-pixel angle steps over the image (x, y), in radians (0 for an
+    /// orthographic camera, whose rays are parallel: see [`Camera::pixel_spacing`]).
     pub fn min_pixel_angle(&self) -> [f64; 2] {
         self.min_pixel_angle
+    }
+
+    /// An orthographic camera's pixel size in world units along raster x and y (the same
+    /// everywhere and at every distance); `None` for a perspective camera.
+    pub fn pixel_spacing(&self) -> Option<[f64; 2]> {
+        self.orthographic.then(|| {
+            let dx = self.world_from_camera.transform_vector3a(Vec3A::new(
+                2.0 * self.tan_half.x / self.width,
+                0.0,
+                0.0,
+            ));
+            let dy = self.world_from_camera.transform_vector3a(Vec3A::new(
+                0.0,
+                2.0 * self.tan_half.y / self.height,
+                0.0,
+            ));
+            [dx.length() as f64, dy.length() as f64]
+        })
     }
 
     /// World-space camera right and up axes (unit).
@@ -123,37 +158,63 @@ impl Camera {
     /// The ray frame around the pinhole ray through raster point `p`, and the gnomonic direction
     /// offsets (in that frame's e_x, e_y) of one pixel step along raster x and y: the camera's
     /// ray-differential directions. The camera direction is linear in the raster position, so
-    /// these derivatives are exact; the offset of D + δ around D is δ⊥/|D|.
+    /// these derivatives are exact; the offset of D + δ around D is δ⊥/|D|. An orthographic
+    /// camera's rays are parallel: its offsets are zero, and its footprint is the spatial one
+    /// of [`Camera::pixel_differentials`].
     pub fn pixel_direction_derivatives(&self, p: Vec2) -> ([DVec3; 3], [f64; 2], [f64; 2]) {
+        let (frame, dx, dy) = self.pixel_differentials(p);
+        (frame, [dx[2], dx[3]], [dy[2], dy[3]])
+    }
+
+    /// The ray frame around the central ray through raster point `p`, and the offsets
+    /// (x, y, u, v) in that frame (positions along e_x, e_y; gnomonic directions) of the rays
+    /// one pixel step away along raster x and y, at the ray's origin: the camera's complete
+    /// ray differentials. Perspective: (0, 0, δ⊥/|D|), angular only. Orthographic: the pixel's
+    /// world-space step (Δx, Δy, 0, 0), spatial only.
+    pub fn pixel_differentials(&self, p: Vec2) -> ([DVec3; 3], [f64; 4], [f64; 4]) {
         use crate::covariance::ops::ray_frame;
         let world = |v: Vec3A| -> DVec3 {
             let w = self.world_from_camera.transform_vector3a(v);
             DVec3::new(w.x as f64, w.y as f64, w.z as f64)
         };
-        let big_d = world(self.camera_dir(p));
-        let len = big_d.length();
-        let frame = ray_frame(big_d / len);
         let dx = world(Vec3A::new(2.0 * self.tan_half.x / self.width, 0.0, 0.0));
         let dy = world(Vec3A::new(0.0, -2.0 * self.tan_half.y / self.height, 0.0));
-        let offset = |d: DVec3| [d.dot(frame[0]) / len, d.dot(frame[1]) / len];
+        if self.orthographic {
+            let frame = ray_frame(world(-Vec3A::Z).normalize());
+            let offset = |d: DVec3| [d.dot(frame[0]), d.dot(frame[1]), 0.0, 0.0];
+            return (frame, offset(dx), offset(dy));
+        }
+        let big_d = world(self.camera_dir(self.image_point(p)));
+        let len = big_d.length();
+        let frame = ray_frame(big_d / len);
+        let offset = |d: DVec3| [0.0, 0.0, d.dot(frame[0]) / len, d.dot(frame[1]) / len];
         (frame, offset(dx), offset(dy))
     }
 
-    /// The camera-space direction (z = −1) through raster point `p`.
+    /// The image-plane point q = ndc · half + shift of raster point `p` (camera units).
     #[inline]
-    fn camera_dir(&self, p: Vec2) -> Vec3A {
+    fn image_point(&self, p: Vec2) -> Vec2 {
         let ndc = Vec2::new(2.0 * p.x / self.width - 1.0, 1.0 - 2.0 * p.y / self.height);
-        let xy = ndc * self.tan_half + self.shift;
-        Vec3A::new(xy.x, xy.y, -1.0)
+        ndc * self.tan_half + self.shift
+    }
+
+    /// The perspective camera-space direction (z = −1) through image-plane point `q`.
+    #[inline]
+    fn camera_dir(&self, q: Vec2) -> Vec3A {
+        Vec3A::new(q.x, q.y, -1.0)
     }
 
     /// The primary ray through raster point `p_raster`, with lens sample `u_lens`. The direction
     /// is unit length; the ray starts at the near clip plane and ends at the far one.
     #[inline]
     pub fn generate_ray(&self, p_raster: Vec2, u_lens: Vec2) -> Ray {
-        let mut d = self.camera_dir(p_raster);
-        let mut o = Vec3A::ZERO;
-        if self.lens_radius > 0.0 {
+        let q = self.image_point(p_raster);
+        let (mut o, mut d) = if self.orthographic {
+            (Vec3A::new(q.x, q.y, 0.0), -Vec3A::Z)
+        } else {
+            (Vec3A::ZERO, self.camera_dir(q))
+        };
+        if self.lens_radius > 0.0 && !self.orthographic {
             let lens = self.lens_radius * square_to_disk_concentric(u_lens);
             let p_focus = d * self.focus_distance;
             o = Vec3A::new(lens.x, lens.y, 0.0);
@@ -173,17 +234,24 @@ impl Camera {
     /// per-pixel direction derivatives J with a Gaussian pixel filter of σ = 0.5 px, shrunk by
     /// the number of strata min(spp, 64) as pbrt scales ray differentials; for a thin lens the
     /// aperture adds S_xx = r²/4, S_xu = −S_xx/z_f, S_uu += S_xx/z_f² with z_f the distance to the
-    /// focus plane along the ray.
+    /// focus plane along the ray. An orthographic camera's pixel is a Gaussian over positions
+    /// with no angular spread: the same formula on the spatial block, from its pixel steps.
     pub fn ray_covariance(&self, p: Vec2, spp: u32) -> crate::covariance::RayCov {
         use covray_math::sym::Sym4;
-        let (frame, jx, jy) = self.pixel_direction_derivatives(p);
+        let (frame, jx, jy) = self.pixel_differentials(p);
         let d0 = frame[2];
         let var = PIXEL_SIGMA * PIXEL_SIGMA / spp.clamp(1, 64) as f64;
         let mut s = Sym4::ZERO;
-        s.set(2, 2, var * (jx[0] * jx[0] + jy[0] * jy[0]));
-        s.set(2, 3, var * (jx[0] * jx[1] + jy[0] * jy[1]));
-        s.set(3, 3, var * (jx[1] * jx[1] + jy[1] * jy[1]));
-        if self.lens_radius > 0.0 {
+        // J Jᵀ σ² over all four coordinates (one of the blocks is zero).
+        for i in 0..4 {
+            for j in i..4 {
+                let v = var * (jx[i] * jx[j] + jy[i] * jy[j]);
+                if v != 0.0 {
+                    s.set(i, j, v);
+                }
+            }
+        }
+        if self.lens_radius > 0.0 && !self.orthographic {
             let sxx = (self.lens_radius as f64).powi(2) / 4.0;
             let cos = d0.dot(DVec3::new(self.forward.x as f64, self.forward.y as f64, self.forward.z as f64));
             let zf = self.focus_distance as f64 / cos.max(1e-6);
@@ -324,6 +392,69 @@ mod tests {
             let r = c.generate_ray(p, u);
             assert!((focus(&r) - target).length() < 1e-4);
         }
+    }
+
+    fn ortho(size: f32, w: u32, h: u32) -> Camera {
+        let desc = CameraDesc {
+            placement: Placement::LookAt {
+                origin: [0.0, -5.0, 0.0],
+                target: [0.0, 0.0, 0.0],
+                up: [0.0, 0.0, 1.0],
+            },
+            projection: Projection::Orthographic,
+            ortho_size: size,
+            fov_axis: FovAxis::X,
+            ..CameraDesc::default()
+        };
+        Camera::new(&desc, &FilmDesc { width: w, height: h, ..FilmDesc::default() })
+    }
+
+    #[test]
+    fn orthographic_rays_are_parallel_and_span_the_view_size() {
+        let c = ortho(4.0, 200, 100);
+        let centre = c.generate_ray(Vec2::new(100.0, 50.0), Vec2::ZERO);
+        assert!(
+            (centre.d - Vec3A::Y).length() < 1e-6 && (centre.o - Vec3A::new(0.0, -5.0, 0.0)).length() < 1e-6
+        );
+        // Right edge: 2 units to +x; top edge: half the height of a 4 × 2 view, +z.
+        let r = c.generate_ray(Vec2::new(200.0, 50.0), Vec2::new(0.9, 0.1));
+        assert!((r.d - Vec3A::Y).length() < 1e-6, "{}", r.d);
+        assert!((r.o - Vec3A::new(2.0, -5.0, 0.0)).length() < 1e-5, "{}", r.o);
+        let r = c.generate_ray(Vec2::new(100.0, 0.0), Vec2::ZERO);
+        assert!((r.o - Vec3A::new(0.0, -5.0, 1.0)).length() < 1e-5, "{}", r.o);
+        // The inverse maps a point at any depth back to its pixel.
+        let p = Vec2::new(37.0, 81.5);
+        let r = c.generate_ray(p, Vec2::ZERO);
+        for t in [0.5, 3.0, 40.0] {
+            let back = c.raster_from_world(r.at(t)).unwrap();
+            assert!((back - p).length() < 1e-3, "{back} at t = {t}");
+        }
+        let sp = c.pixel_spacing().unwrap();
+        assert!((sp[0] - 0.02).abs() < 1e-8 && (sp[1] - 0.02).abs() < 1e-8, "{sp:?}");
+    }
+
+    #[test]
+    fn orthographic_footprint_is_spatial() {
+        let c = ortho(4.0, 200, 100);
+        let (frame, dx, dy) = c.pixel_differentials(Vec2::new(30.0, 70.0));
+        assert!((frame[2] - DVec3::Y).length() < 1e-9);
+        assert!((dx[0].hypot(dx[1]) - 0.02).abs() < 1e-7 && dx[2] == 0.0 && dx[3] == 0.0, "{dx:?}");
+        assert!((dy[0].hypot(dy[1]) - 0.02).abs() < 1e-7 && dy[2] == 0.0 && dy[3] == 0.0, "{dy:?}");
+        let (_, jx, jy) = c.pixel_direction_derivatives(Vec2::new(30.0, 70.0));
+        assert_eq!((jx, jy), ([0.0; 2], [0.0; 2]));
+        // σ = ½ px over positions, nothing over directions; travel leaves it unchanged.
+        let mut cov = c.ray_covariance(Vec2::new(30.0, 70.0), 1);
+        let sigma2 = 0.25 * 0.02f64 * 0.02;
+        let close = |a: f64| (a / sigma2 - 1.0).abs() < 1e-6;
+        assert!(close(cov.s.get(0, 0)) && close(cov.s.get(1, 1)), "{:?}", cov.s);
+        assert!(cov.s.get(0, 1).abs() < 1e-6 * sigma2);
+        assert_eq!((cov.s.get(2, 2), cov.s.get(3, 3), cov.s.get(0, 2)), (0.0, 0.0, 0.0));
+        cov.travel(25.0);
+        assert!(close(cov.s.get(0, 0)));
+        // A perspective camera's footprint is angular.
+        let p = cam(FovAxis::X, 200, 100).ray_covariance(Vec2::new(30.0, 70.0), 1);
+        assert_eq!(p.s.get(0, 0), 0.0);
+        assert!(p.s.get(2, 2) > 0.0);
     }
 
     #[test]

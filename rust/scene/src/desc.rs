@@ -84,16 +84,37 @@ impl Default for Placement {
     }
 }
 
-/// A perspective camera with optional thin lens.
+/// How a camera maps the image to rays.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Projection {
+    /// Rays from one point (or a thin lens) through the image: `fov_deg` sets the view.
+    #[default]
+    Perspective,
+    /// Parallel rays along the view axis from the image rectangle itself: `ortho_size` sets
+    /// the view, a pixel covers a fixed area of scene (its footprint is spatial, not
+    /// angular). No thin lens; `bdpt` refuses it (light tracing needs a camera that rays from
+    /// the scene can reach, and parallel rays are a delta direction: docs/usd.md).
+    Orthographic,
+}
+
+/// A perspective (pinhole or thin lens) or orthographic camera.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct CameraDesc {
     /// Placement in the world.
     #[serde(default)]
     pub placement: Placement,
-    /// Full field of view in degrees, along `fov_axis`.
+    /// Perspective or orthographic.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub projection: Projection,
+    /// Full field of view in degrees, along `fov_axis` (perspective).
+    #[serde(default = "default_fov")]
     pub fov_deg: f32,
-    /// Which image side the field of view spans.
+    /// Full extent of the view along `fov_axis`, in scene units (orthographic).
+    #[serde(default = "one")]
+    pub ortho_size: f32,
+    /// Which image side the field of view (or `ortho_size`) spans.
     #[serde(default)]
     pub fov_axis: FovAxis,
     /// Film shift as a fraction of the `fov_axis` extent (Blender's shift_x, shift_y).
@@ -117,7 +138,9 @@ impl Default for CameraDesc {
     fn default() -> Self {
         CameraDesc {
             placement: Placement::default(),
-            fov_deg: 40.0,
+            projection: Projection::Perspective,
+            fov_deg: default_fov(),
+            ortho_size: 1.0,
             fov_axis: FovAxis::default(),
             shift: [0.0; 2],
             lens_radius: 0.0,
@@ -320,6 +343,10 @@ pub enum WrapMode {
     Clamp,
     /// Tile with every other copy mirrored.
     Mirror,
+    /// Zero outside (every stored channel; an image without alpha keeps alpha 1). Filters
+    /// that straddle the border average the image with the zeros (UsdUVTexture `black`).
+    /// Displacement, which reads raw texels, clamps instead.
+    Black,
 }
 
 /// Where an image's texels come from.
@@ -357,13 +384,51 @@ pub enum TextureDesc {
         /// Lookup filter.
         #[serde(default)]
         filter: TexFilter,
-        /// Wrap mode.
+        /// Wrap mode along u (and along v unless `wrap_v` is given).
         #[serde(default)]
         wrap: WrapMode,
+        /// Wrap mode along v (absent = `wrap`). Normal and height maps use `wrap` on both axes.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        wrap_v: Option<WrapMode>,
         /// uv scale applied before lookup.
         #[serde(default = "unit2")]
         uv_scale: [f32; 2],
-        /// uv offset applied after scaling.
+        /// Counter-clockwise rotation of the scaled uv about the origin, in degrees (applied
+        /// after `uv_scale`, before `uv_offset`: UsdTransform2d's order). The lookup footprint
+        /// goes through the same linear map. Colour and scalar inputs only (normal and height
+        /// maps must have 0).
+        #[serde(default, skip_serializing_if = "is_zero")]
+        uv_rotation_deg: f32,
+        /// uv offset applied after scaling (and rotating).
+        #[serde(default)]
+        uv_offset: [f32; 2],
+    },
+    /// A UDIM set: image tiles side by side in uv. Tile 1001 + ⌊u⌋ + 10 ⌊v⌋ covers
+    /// [⌊u⌋, ⌊u⌋ + 1) × [⌊v⌋, ⌊v⌋ + 1) with its own resolution and pyramid; a lookup reads
+    /// the tile under its (transformed) uv, clamped at the tile's border, and `missing` where
+    /// there is no tile (u outside [0, 10), v < 0, or a tile number absent from `tiles`).
+    /// Colour and scalar inputs only.
+    Udim {
+        /// Name materials refer to.
+        name: String,
+        /// The tiles present.
+        tiles: Vec<UdimTile>,
+        /// Decoding (every tile).
+        #[serde(default)]
+        color_space: ColorSpace,
+        /// Lookup filter (every tile).
+        #[serde(default)]
+        filter: TexFilter,
+        /// RGBA value where there is no tile.
+        #[serde(default)]
+        missing: [f32; 4],
+        /// uv scale applied before lookup.
+        #[serde(default = "unit2")]
+        uv_scale: [f32; 2],
+        /// Rotation in degrees, as for `image`.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        uv_rotation_deg: f32,
+        /// uv offset applied after scaling and rotating.
         #[serde(default)]
         uv_offset: [f32; 2],
     },
@@ -380,11 +445,31 @@ pub enum TextureDesc {
     },
 }
 
+/// One tile of a [`TextureDesc::Udim`] set.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct UdimTile {
+    /// Tile number, 1001 + column + 10 · row (column in 0..10).
+    pub tile: u32,
+    /// Texel source.
+    pub source: ImageSource,
+}
+
+impl UdimTile {
+    /// The tile's (column, row) in uv units: 1001 → (0, 0), 1012 → (1, 1).
+    pub fn cell(&self) -> Option<(u32, u32)> {
+        let k = self.tile.checked_sub(1001)?;
+        Some((k % 10, k / 10))
+    }
+}
+
 impl TextureDesc {
     /// The texture's name.
     pub fn name(&self) -> &str {
         match self {
-            TextureDesc::Image { name, .. } | TextureDesc::Checker { name, .. } => name,
+            TextureDesc::Image { name, .. }
+            | TextureDesc::Udim { name, .. }
+            | TextureDesc::Checker { name, .. } => name,
         }
     }
 }
@@ -705,6 +790,15 @@ pub enum WorldDesc {
 
 fn one() -> f32 {
     1.0
+}
+fn default_fov() -> f32 {
+    40.0
+}
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
+}
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 fn half() -> f32 {
     0.5

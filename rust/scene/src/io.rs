@@ -60,12 +60,23 @@ pub fn to_json_string(desc: &SceneDesc) -> String {
 }
 
 fn resolve_paths(desc: &mut SceneDesc, dir: &Path) {
+    let resolve = |p: &mut String| {
+        let pb = Path::new(p.as_str());
+        if pb.is_relative() {
+            *p = dir.join(pb).to_string_lossy().into_owned();
+        }
+    };
     for t in &mut desc.textures {
-        if let crate::TextureDesc::Image { source: crate::ImageSource::Path(p), .. } = t {
-            let pb = Path::new(p.as_str());
-            if pb.is_relative() {
-                *p = dir.join(pb).to_string_lossy().into_owned();
+        match t {
+            crate::TextureDesc::Image { source: crate::ImageSource::Path(p), .. } => resolve(p),
+            crate::TextureDesc::Udim { tiles, .. } => {
+                for tile in tiles {
+                    if let crate::ImageSource::Path(p) = &mut tile.source {
+                        resolve(p);
+                    }
+                }
             }
+            _ => {}
         }
     }
 }

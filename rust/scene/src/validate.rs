@@ -79,6 +79,14 @@ impl fmt::Display for Report {
 pub fn validate(desc: &SceneDesc) -> Report {
     let mut r = Report::default();
     check_camera(&desc.camera, &mut r);
+    if desc.camera.projection == Projection::Orthographic && desc.integrator.kind == IntegratorKind::Bdpt {
+        r.error(
+            "/integrator/type".into(),
+            "bdpt cannot render an orthographic camera (light tracing cannot reach a camera of \
+             parallel rays); use pt, cpt or auto"
+                .into(),
+        );
+    }
     check_film(&desc.film, &mut r);
     if desc.sampler.spp == 0 {
         r.error("/sampler/spp".into(), "samples per pixel must be at least 1".into());
@@ -138,8 +146,22 @@ fn unique_names<'a>(
 }
 
 fn check_camera(c: &CameraDesc, r: &mut Report) {
-    if !(c.fov_deg > 0.0 && c.fov_deg < 180.0) {
+    let ortho = c.projection == Projection::Orthographic;
+    let fov_ok = c.fov_deg > 0.0 && c.fov_deg < 180.0;
+    if !ortho && !fov_ok {
         r.error("/camera/fov_deg".into(), format!("field of view {} must be in (0, 180) degrees", c.fov_deg));
+    }
+    if ortho && !(c.ortho_size > 0.0 && c.ortho_size.is_finite()) {
+        r.error(
+            "/camera/ortho_size".into(),
+            format!("orthographic view size {} must be finite and > 0", c.ortho_size),
+        );
+    }
+    if ortho && c.lens_radius != 0.0 {
+        r.error(
+            "/camera/lens_radius".into(),
+            "an orthographic camera has no thin lens: lens_radius must be 0".into(),
+        );
     }
     if !(c.lens_radius >= 0.0 && c.lens_radius.is_finite()) {
         r.error("/camera/lens_radius".into(), "lens radius must be finite and >= 0".into());
@@ -219,37 +241,67 @@ fn check_film(f: &FilmDesc, r: &mut Report) {
     }
 }
 
+fn check_source(source: &ImageSource, name: &str, at: &str, r: &mut Report) {
+    if let ImageSource::Inline { width, height, channels, data } = source {
+        if *width == 0 || *height == 0 {
+            r.error(format!("{at}/source"), format!("texture `{name}` has zero size"));
+        } else if ![1, 3, 4].contains(channels) {
+            r.error(format!("{at}/source/channels"), format!("texture `{name}`: channels must be 1, 3 or 4"));
+        } else if data.len() != (*width as usize) * (*height as usize) * (*channels as usize) {
+            r.error(
+                format!("{at}/source/data"),
+                format!(
+                    "texture `{name}`: expected {}x{}x{} values, got {}",
+                    width,
+                    height,
+                    channels,
+                    data.len()
+                ),
+            );
+        } else if !finite(data) {
+            r.warn(
+                format!("{at}/source/data"),
+                format!("texture `{name}` has NaN/Inf texels; they will read as 0"),
+            );
+        }
+    }
+}
+
 fn check_texture(t: &TextureDesc, at: &str, r: &mut Report) {
     match t {
-        TextureDesc::Image { name, source, uv_scale, uv_offset, .. } => {
-            if let ImageSource::Inline { width, height, channels, data } = source {
-                if *width == 0 || *height == 0 {
-                    r.error(format!("{at}/source"), format!("texture `{name}` has zero size"));
-                } else if ![1, 3, 4].contains(channels) {
+        TextureDesc::Image { name, source, uv_scale, uv_offset, uv_rotation_deg, .. } => {
+            check_source(source, name, at, r);
+            if !finite(uv_scale) || !finite(uv_offset) || !uv_rotation_deg.is_finite() {
+                r.error(at.into(), format!("texture `{name}`: uv transform must be finite"));
+            }
+        }
+        TextureDesc::Udim { name, tiles, missing, uv_scale, uv_offset, uv_rotation_deg, .. } => {
+            if tiles.is_empty() {
+                r.error(format!("{at}/tiles"), format!("UDIM set `{name}` has no tiles"));
+            }
+            let mut seen = std::collections::HashSet::new();
+            for (k, tile) in tiles.iter().enumerate() {
+                let tat = format!("{at}/tiles/{k}");
+                match tile.cell() {
+                    Some((_, row)) if row < 100 => {}
+                    _ => r.error(
+                        format!("{tat}/tile"),
+                        format!("UDIM set `{name}`: tile number {} must be in 1001..=1999", tile.tile),
+                    ),
+                }
+                if !seen.insert(tile.tile) {
                     r.error(
-                        format!("{at}/source/channels"),
-                        format!("texture `{name}`: channels must be 1, 3 or 4"),
-                    );
-                } else if data.len() != (*width as usize) * (*height as usize) * (*channels as usize) {
-                    r.error(
-                        format!("{at}/source/data"),
-                        format!(
-                            "texture `{name}`: expected {}x{}x{} values, got {}",
-                            width,
-                            height,
-                            channels,
-                            data.len()
-                        ),
-                    );
-                } else if !finite(data) {
-                    r.warn(
-                        format!("{at}/source/data"),
-                        format!("texture `{name}` has NaN/Inf texels; they will read as 0"),
+                        format!("{tat}/tile"),
+                        format!("UDIM set `{name}`: tile {} is listed twice", tile.tile),
                     );
                 }
+                check_source(&tile.source, name, &tat, r);
             }
-            if !finite(uv_scale) || !finite(uv_offset) {
-                r.error(at.into(), format!("texture `{name}`: uv transform must be finite"));
+            if !finite(uv_scale) || !finite(uv_offset) || !uv_rotation_deg.is_finite() || !finite(missing) {
+                r.error(
+                    at.into(),
+                    format!("UDIM set `{name}`: uv transform and missing value must be finite"),
+                );
             }
         }
         TextureDesc::Checker { name, color0, color1, checks } => {
@@ -363,6 +415,14 @@ fn check_map_texture(
         Some(TextureDesc::Checker { .. }) => r.error(
             at.into(),
             format!("material `{material}`: {what} `{texture}` must be an image texture, not a checker"),
+        ),
+        Some(TextureDesc::Udim { .. }) => r.error(
+            at.into(),
+            format!("material `{material}`: {what} `{texture}` must be an image texture, not a UDIM set"),
+        ),
+        Some(TextureDesc::Image { uv_rotation_deg, .. }) if *uv_rotation_deg != 0.0 => r.error(
+            at.into(),
+            format!("material `{material}`: {what} `{texture}` cannot have a uv rotation (colour and scalar inputs only)"),
         ),
         Some(TextureDesc::Image { .. }) => {}
     }
@@ -721,5 +781,59 @@ mod tests {
         let mut s = scene();
         s.materials.push(s.materials[0].clone());
         assert!(validate(&s).errors().any(|e| e.at == "/materials/1/name"));
+    }
+
+    #[test]
+    fn orthographic_camera_rules() {
+        let mut s = scene();
+        s.camera.projection = Projection::Orthographic;
+        s.camera.fov_deg = 0.0; // unused by an orthographic camera
+        s.camera.ortho_size = 3.0;
+        assert_eq!(validate(&s).errors().count(), 0, "{}", validate(&s));
+        s.integrator.kind = IntegratorKind::Bdpt;
+        let r = validate(&s);
+        let e = r.errors().find(|e| e.at == "/integrator/type").expect("bdpt refused");
+        assert!(e.message.contains("orthographic"), "{}", e.message);
+        s.integrator.kind = IntegratorKind::Cpt;
+        s.camera.ortho_size = 0.0;
+        s.camera.lens_radius = 0.1;
+        let at: Vec<String> = validate(&s).errors().map(|e| e.at.clone()).collect();
+        assert!(
+            at.contains(&"/camera/ortho_size".into()) && at.contains(&"/camera/lens_radius".into()),
+            "{at:?}"
+        );
+    }
+
+    #[test]
+    fn udim_sets_are_checked_and_are_not_normal_maps() {
+        let mut s = scene();
+        let tile = |t: u32| UdimTile {
+            tile: t,
+            source: ImageSource::Inline { width: 1, height: 1, channels: 1, data: vec![0.5] },
+        };
+        s.textures.push(TextureDesc::Udim {
+            name: "u".into(),
+            tiles: vec![tile(1001), tile(1002), tile(1002), tile(999)],
+            color_space: ColorSpace::Raw,
+            filter: TexFilter::Ewa,
+            missing: [0.0; 4],
+            uv_scale: [1.0; 2],
+            uv_rotation_deg: 0.0,
+            uv_offset: [0.0; 2],
+        });
+        s.materials[0].normal_map = Some(NormalMapDesc {
+            texture: "u".into(),
+            strength: 1.0,
+            flip_y: false,
+            filtering: NormalFiltering::Lean,
+        });
+        let r = validate(&s);
+        let at: Vec<&str> = r.errors().map(|e| e.at.as_str()).collect();
+        assert!(at.contains(&"/textures/0/tiles/2/tile"), "{at:?}");
+        assert!(at.contains(&"/textures/0/tiles/3/tile"), "{at:?}");
+        assert!(r.errors().any(|e| e.message.contains("not a UDIM set")), "{r}");
+        // Round trip through JSON.
+        let back = crate::from_json_str(&crate::to_json_string(&s)).unwrap();
+        assert_eq!(back.textures, s.textures);
     }
 }

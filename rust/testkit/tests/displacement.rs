@@ -22,6 +22,8 @@ fn height_texture(name: &str, data: Vec<f32>, res: u32) -> TextureDesc {
         color_space: ColorSpace::Srgb, // ignored: height maps are data
         filter: TexFilter::Bilinear,
         wrap: WrapMode::Clamp,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     }
@@ -154,6 +156,8 @@ fn bad_height_maps_warn_and_never_panic() {
         color_space: ColorSpace::Raw,
         filter: TexFilter::Bilinear,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     };

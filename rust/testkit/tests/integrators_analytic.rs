@@ -111,6 +111,8 @@ fn plane_under_gradient_environment() {
             color_space: ColorSpace::Linear,
             filter: TexFilter::Bilinear,
             wrap: WrapMode::Repeat,
+            wrap_v: None,
+            uv_rotation_deg: 0.0,
             uv_scale: [1.0; 2],
             uv_offset: [0.0; 2],
         });

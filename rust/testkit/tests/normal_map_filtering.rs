@@ -470,6 +470,8 @@ fn constant_map(name: &str, rgb: [f32; 3]) -> TextureDesc {
         color_space: ColorSpace::Srgb,
         filter: TexFilter::Bilinear,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     }
@@ -560,6 +562,8 @@ fn bad_normal_maps_warn_name_the_texture_and_fall_back_visibly() {
         color_space: ColorSpace::Raw,
         filter: TexFilter::Ewa,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     };
@@ -582,6 +586,8 @@ fn bad_normal_maps_warn_name_the_texture_and_fall_back_visibly() {
         color_space: ColorSpace::Raw,
         filter: TexFilter::Nearest,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     };
@@ -599,6 +605,8 @@ fn bad_normal_maps_warn_name_the_texture_and_fall_back_visibly() {
         color_space: ColorSpace::Raw,
         filter: TexFilter::Bilinear,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     };
@@ -615,6 +623,8 @@ fn bad_normal_maps_warn_name_the_texture_and_fall_back_visibly() {
         color_space: ColorSpace::Raw,
         filter: TexFilter::Bilinear,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     };

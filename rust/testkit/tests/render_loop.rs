@@ -164,6 +164,8 @@ fn missing_texture_file_warns_and_renders_magenta() {
         color_space: ColorSpace::Srgb,
         filter: TexFilter::Bilinear,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     });

@@ -655,6 +655,8 @@ fn filters_have_serde_names_and_scenes_build_pyramids_for_used_textures() {
         color_space: ColorSpace::Srgb,
         filter,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     };

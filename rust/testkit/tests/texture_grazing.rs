@@ -42,6 +42,8 @@ fn scene(filter: TexFilter, spp: u32) -> SceneDesc {
         color_space: ColorSpace::Linear,
         filter,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [8.0, 8.0],
         uv_offset: [0.0, 0.0],
     });

@@ -214,7 +214,9 @@ impl Scene {
                         covray_scene::TextureDesc::Image { wrap, uv_scale, uv_offset, .. } => {
                             (*wrap, Vec2::from(*uv_scale), Vec2::from(*uv_offset))
                         }
-                        covray_scene::TextureDesc::Checker { .. } => continue,
+                        covray_scene::TextureDesc::Checker { .. } | covray_scene::TextureDesc::Udim { .. } => {
+                            continue;
+                        }
                     };
                     heights.insert(
                         mi as u32,

@@ -4,8 +4,9 @@
 
 use crate::light::Emission;
 use crate::material::{ColorSrc, FloatSrc, FresnelSrc, Material, MaterialKind, NormalMapSrc};
-use crate::texture::{Image, ImageTexture, NormalMap, Texture};
+use crate::texture::{Image, ImageTexture, NormalMap, Texture, UdimTexture, UvTransform};
 use covray_math::{Rgb, Vec2};
+use covray_scene::ColorSpace;
 use covray_scene::{
     BsdfDesc, ColorInput, ConductorFresnel, FloatInput, ImageSource, MaterialDesc, NormalFiltering,
     SceneDesc, TextureDesc, WorldDesc,
@@ -67,6 +68,29 @@ fn magenta() -> Arc<Image> {
     Arc::new(Image::from_linear(1, 1, 3, MISSING_TEXTURE.to_array().to_vec()).0)
 }
 
+/// Reads one image source; a failure or bad texels become a warning starting with `what`
+/// (an unreadable image renders magenta).
+fn load_image(source: &ImageSource, cs: ColorSpace, what: &str, warn: &mut Vec<String>) -> Arc<Image> {
+    let loaded = match source {
+        ImageSource::Path(p) => Image::load(Path::new(p), cs).map_err(|e| e.to_string()),
+        ImageSource::Inline { width, height, channels, data } => {
+            Ok(Image::decode(*width, *height, *channels, data.clone(), cs))
+        }
+    };
+    match loaded {
+        Ok((img, bad)) => {
+            if bad > 0 {
+                warn.push(format!("{what} had {bad} NaN/Inf texel value(s), read as 0"));
+            }
+            Arc::new(img)
+        }
+        Err(e) => {
+            warn.push(format!("{what}: {e}; rendering it magenta"));
+            magenta()
+        }
+    }
+}
+
 /// Loads the used textures (in parallel). Returns the table, the name → index map, and warnings.
 pub fn textures(desc: &SceneDesc) -> (Vec<Texture>, HashMap<String, u32>, Vec<String>) {
     let used = used_textures(desc);
@@ -82,37 +106,49 @@ pub fn textures(desc: &SceneDesc) -> (Vec<Texture>, HashMap<String, u32>, Vec<St
                     c1: Rgb::from(*color1),
                     checks: Vec2::from(*checks),
                 },
-                TextureDesc::Image { name, source, color_space, filter, wrap, uv_scale, uv_offset } => {
+                TextureDesc::Image {
+                    name,
+                    source,
+                    color_space,
+                    filter,
+                    wrap,
+                    wrap_v,
+                    uv_scale,
+                    uv_rotation_deg,
+                    uv_offset,
+                } => {
                     let at = format!("/textures/{i}");
-                    let loaded = match source {
-                        ImageSource::Path(p) => {
-                            Image::load(Path::new(p), *color_space).map_err(|e| e.to_string())
-                        }
-                        ImageSource::Inline { width, height, channels, data } => {
-                            Ok(Image::decode(*width, *height, *channels, data.clone(), *color_space))
-                        }
-                    };
-                    let image = match loaded {
-                        Ok((img, bad)) => {
-                            if bad > 0 {
-                                warn.push(format!(
-                                    "{at}: texture `{name}` had {bad} NaN/Inf texel value(s), read as 0"
-                                ));
-                            }
-                            Arc::new(img)
-                        }
-                        Err(e) => {
-                            warn.push(format!("{at}: texture `{name}`: {e}; rendering it magenta"));
-                            magenta()
-                        }
-                    };
-                    Texture::Image(ImageTexture::new(
-                        image,
-                        *filter,
-                        *wrap,
-                        Vec2::from(*uv_scale),
-                        Vec2::from(*uv_offset),
-                    ))
+                    let image =
+                        load_image(source, *color_space, &format!("{at}: texture `{name}`"), &mut warn);
+                    let uv =
+                        UvTransform::new(Vec2::from(*uv_scale), *uv_rotation_deg, Vec2::from(*uv_offset));
+                    Texture::Image(
+                        ImageTexture::new(image, *filter, *wrap, Vec2::ONE, Vec2::ZERO)
+                            .with_wrap_v(*wrap_v)
+                            .with_uv(uv),
+                    )
+                }
+                TextureDesc::Udim {
+                    name,
+                    tiles,
+                    color_space,
+                    filter,
+                    missing,
+                    uv_scale,
+                    uv_rotation_deg,
+                    uv_offset,
+                } => {
+                    let images = tiles
+                        .iter()
+                        .enumerate()
+                        .map(|(k, t)| {
+                            let what = format!("/textures/{i}/tiles/{k}: UDIM set `{name}` tile {}", t.tile);
+                            (t.tile, load_image(&t.source, *color_space, &what, &mut warn))
+                        })
+                        .collect();
+                    let uv =
+                        UvTransform::new(Vec2::from(*uv_scale), *uv_rotation_deg, Vec2::from(*uv_offset));
+                    Texture::Udim(UdimTexture::new(images, *filter, uv, *missing))
                 }
             };
             (tex, warn)
@@ -147,6 +183,7 @@ pub fn load_raw(t: &TextureDesc) -> Result<(Image, usize), String> {
             Image { width: *width, height: *height, channels: *channels, data: data.clone() }
         }
         TextureDesc::Checker { .. } => return Err("a checker is not an image".into()),
+        TextureDesc::Udim { .. } => return Err("a UDIM set is not a single image".into()),
     };
     let bad = img.data.iter().filter(|v| !v.is_finite()).count();
     Ok((img, bad))
@@ -220,7 +257,9 @@ pub fn normal_maps(desc: &SceneDesc, table: &mut Vec<Texture>) -> (HashMap<Norma
                 TextureDesc::Image { filter, wrap, uv_scale, uv_offset, .. } => {
                     (*filter, *wrap, Vec2::from(*uv_scale), Vec2::from(*uv_offset))
                 }
-                TextureDesc::Checker { .. } => unreachable!("validation rejects checker normal maps"),
+                TextureDesc::Checker { .. } | TextureDesc::Udim { .. } => {
+                    unreachable!("validation rejects checker and UDIM normal maps")
+                }
             };
             let (map, _) = NormalMap::new(&image, *flip_y, *mode, filter, wrap, scale, offset);
             (map, warn)

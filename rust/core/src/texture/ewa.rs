@@ -35,7 +35,7 @@
 //! that against the errors above.
 
 use super::MipMap;
-use super::image::wrap_index;
+use super::image::fetch_index;
 use covray_math::Vec2;
 use covray_scene::WrapMode;
 use std::sync::LazyLock;
@@ -286,31 +286,44 @@ fn gauss_sum<const C: usize>(
         if xa > xb {
             continue;
         }
-        let yi = if (0..h as i64).contains(&y) { y as usize } else { wrap_index(y, h, wrap[1]) as usize };
-        let row = &img.data[yi * stride..(yi + 1) * stride];
+        let yi = if (0..h as i64).contains(&y) {
+            Some(y as usize)
+        } else {
+            fetch_index(y, h, wrap[1]).map(|i| i as usize)
+        };
+        // A black row (`black` wrapping) adds its weights and no value.
+        let row = yi.map(|yi| &img.data[yi * stride..(yi + 1) * stride]);
         let dx = xa as f64 - px;
         let mut r2 = (qa * dx * dx + 2.0 * qb * dx * dy + qc * dy * dy) as f32;
         let mut dr2 = (qa * (2.0 * dx + 1.0) + 2.0 * qb * dy) as f32;
         let ddr2 = (2.0 * qa) as f32;
-        let mut tap = |t: &[f32], r2: f32| {
+        let mut tap = |t: Option<&[f32]>, r2: f32| {
             let wt = lut[lut_index(r2 * to_bin)];
-            for k in 0..C {
-                sum[k] += wt * t[k];
+            if let Some(t) = t {
+                for k in 0..C {
+                    sum[k] += wt * t[k];
+                }
             }
             wsum += wt;
         };
-        if xa >= 0 && xb < w as i64 {
-            for t in row[xa as usize * C..(xb as usize + 1) * C].chunks_exact(C) {
-                tap(t, r2);
-                r2 += dr2;
-                dr2 += ddr2;
+        match row {
+            Some(row) if xa >= 0 && xb < w as i64 => {
+                for t in row[xa as usize * C..(xb as usize + 1) * C].chunks_exact(C) {
+                    tap(Some(t), r2);
+                    r2 += dr2;
+                    dr2 += ddr2;
+                }
             }
-        } else {
-            for x in xa..xb + 1 {
-                let xi = wrap_index(x, w, wrap[0]) as usize;
-                tap(&row[xi * C..xi * C + C], r2);
-                r2 += dr2;
-                dr2 += ddr2;
+            _ => {
+                for x in xa..xb + 1 {
+                    let t = match (row, fetch_index(x, w, wrap[0])) {
+                        (Some(row), Some(xi)) => Some(&row[xi as usize * C..xi as usize * C + C]),
+                        _ => None,
+                    };
+                    tap(t, r2);
+                    r2 += dr2;
+                    dr2 += ddr2;
+                }
             }
         }
     }
@@ -349,18 +362,28 @@ fn gauss_sum_strided<const C: usize>(
         if xa > xb {
             continue;
         }
-        let yi = if (0..h as i64).contains(&y) { y as usize } else { wrap_index(y, h, wrap[1]) as usize };
-        let row = &img.data[yi * stride..(yi + 1) * stride];
+        let yi = if (0..h as i64).contains(&y) {
+            Some(y as usize)
+        } else {
+            fetch_index(y, h, wrap[1]).map(|i| i as usize)
+        };
+        let row = yi.map(|yi| &img.data[yi * stride..(yi + 1) * stride]);
         let dx = xa as f64 - px;
         let mut r2 = (qa * dx * dx + 2.0 * qb * dx * dy + qc * dy * dy) as f32;
         let mut dr2 = (qa * (2.0 * dx + 1.0) + 2.0 * qb * dy) as f32;
         let ddr2 = (2.0 * qa) as f32;
         for x in xa..xb + 1 {
-            let xi = if (0..w as i64).contains(&x) { x as usize } else { wrap_index(x, w, wrap[0]) as usize };
-            let t = &row[xi * ch..xi * ch + C];
+            let xi = if (0..w as i64).contains(&x) {
+                Some(x as usize)
+            } else {
+                fetch_index(x, w, wrap[0]).map(|i| i as usize)
+            };
             let wt = lut[lut_index(r2 * to_bin)];
-            for k in 0..C {
-                sum[k] += wt * t[k];
+            if let (Some(row), Some(xi)) = (row, xi) {
+                let t = &row[xi * ch..xi * ch + C];
+                for k in 0..C {
+                    sum[k] += wt * t[k];
+                }
             }
             wsum += wt;
             r2 += dr2;

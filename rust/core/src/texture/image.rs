@@ -108,6 +108,26 @@ impl Image {
         }
     }
 
+    /// Texel (x, y) as RGBA, or a black texel (zero in the stored channels, alpha 1 when none
+    /// is stored) where `black` wrapping put the index outside the image.
+    #[inline(always)]
+    fn texel_or_black(&self, x: Option<u32>, y: Option<u32>) -> [f32; 4] {
+        match (x, y) {
+            (Some(x), Some(y)) => self.texel(x, y),
+            _ if self.channels == 4 => [0.0; 4],
+            _ => [0.0, 0.0, 0.0, 1.0],
+        }
+    }
+
+    /// [`Image::texel_n`], or zeros outside the image (`black` wrapping).
+    #[inline(always)]
+    fn texel_n_or_black<const C: usize>(&self, x: Option<u32>, y: Option<u32>) -> [f32; C] {
+        match (x, y) {
+            (Some(x), Some(y)) => self.texel_n(x, y),
+            _ => [0.0; C],
+        }
+    }
+
     /// Maps a uv coordinate to continuous texel coordinates (row 0 at the top, v = 0 at the bottom).
     #[inline(always)]
     fn to_texel_space(&self, st: Vec2) -> Vec2 {
@@ -118,9 +138,9 @@ impl Image {
     #[inline]
     pub fn nearest(&self, st: Vec2, wrap: [WrapMode; 2]) -> [f32; 4] {
         let t = self.to_texel_space(st);
-        let x = wrap_index(t.x.floor() as i64, self.width, wrap[0]);
-        let y = wrap_index(t.y.floor() as i64, self.height, wrap[1]);
-        self.texel(x, y)
+        let x = fetch_index(t.x.floor() as i64, self.width, wrap[0]);
+        let y = fetch_index(t.y.floor() as i64, self.height, wrap[1]);
+        self.texel_or_black(x, y)
     }
 
     /// Bilinear interpolation of the four texels around `st`; `wrap` is per axis (u, v).
@@ -130,14 +150,14 @@ impl Image {
         let (fx, fy) = (t.x.floor(), t.y.floor());
         let (dx, dy) = (t.x - fx, t.y - fy);
         let (x0, y0) = (fx as i64, fy as i64);
-        let xs = [wrap_index(x0, self.width, wrap[0]), wrap_index(x0 + 1, self.width, wrap[0])];
-        let ys = [wrap_index(y0, self.height, wrap[1]), wrap_index(y0 + 1, self.height, wrap[1])];
+        let xs = [fetch_index(x0, self.width, wrap[0]), fetch_index(x0 + 1, self.width, wrap[0])];
+        let ys = [fetch_index(y0, self.height, wrap[1]), fetch_index(y0 + 1, self.height, wrap[1])];
         let w = [(1.0 - dx) * (1.0 - dy), dx * (1.0 - dy), (1.0 - dx) * dy, dx * dy];
         let mut out = [0.0f32; 4];
         for (k, &(x, y)) in
             [(xs[0], ys[0]), (xs[1], ys[0]), (xs[0], ys[1]), (xs[1], ys[1])].iter().enumerate()
         {
-            let v = self.texel(x, y);
+            let v = self.texel_or_black(x, y);
             for c in 0..4 {
                 out[c] += w[k] * v[c];
             }
@@ -157,9 +177,9 @@ impl Image {
     #[inline]
     pub fn nearest_n<const C: usize>(&self, st: Vec2, wrap: [WrapMode; 2]) -> [f32; C] {
         let t = self.to_texel_space(st);
-        let x = wrap_index(t.x.floor() as i64, self.width, wrap[0]);
-        let y = wrap_index(t.y.floor() as i64, self.height, wrap[1]);
-        self.texel_n(x, y)
+        let x = fetch_index(t.x.floor() as i64, self.width, wrap[0]);
+        let y = fetch_index(t.y.floor() as i64, self.height, wrap[1]);
+        self.texel_n_or_black(x, y)
     }
 
     /// [`Image::bilinear`] for the first `C` channels.
@@ -169,14 +189,14 @@ impl Image {
         let (fx, fy) = (t.x.floor(), t.y.floor());
         let (dx, dy) = (t.x - fx, t.y - fy);
         let (x0, y0) = (fx as i64, fy as i64);
-        let xs = [wrap_index(x0, self.width, wrap[0]), wrap_index(x0 + 1, self.width, wrap[0])];
-        let ys = [wrap_index(y0, self.height, wrap[1]), wrap_index(y0 + 1, self.height, wrap[1])];
+        let xs = [fetch_index(x0, self.width, wrap[0]), fetch_index(x0 + 1, self.width, wrap[0])];
+        let ys = [fetch_index(y0, self.height, wrap[1]), fetch_index(y0 + 1, self.height, wrap[1])];
         let w = [(1.0 - dx) * (1.0 - dy), dx * (1.0 - dy), (1.0 - dx) * dy, dx * dy];
         let mut out = [0.0f32; C];
         for (k, &(x, y)) in
             [(xs[0], ys[0]), (xs[1], ys[0]), (xs[0], ys[1]), (xs[1], ys[1])].iter().enumerate()
         {
-            let v = self.texel_n::<C>(x, y);
+            let v = self.texel_n_or_black::<C>(x, y);
             for c in 0..C {
                 out[c] += w[k] * v[c];
             }
@@ -196,18 +216,27 @@ impl Image {
     }
 }
 
+/// Texel index `i` wrapped into `0..n`; `black` clamps here (readers of raw texels), and
+/// [`fetch_index`] is the lookup form that knows the texel is black.
 #[inline(always)]
 pub(super) fn wrap_index(i: i64, n: u32, wrap: WrapMode) -> u32 {
     let n = n as i64;
     let j = match wrap {
         WrapMode::Repeat => i.rem_euclid(n),
-        WrapMode::Clamp => i.clamp(0, n - 1),
+        WrapMode::Clamp | WrapMode::Black => i.clamp(0, n - 1),
         WrapMode::Mirror => {
             let m = i.rem_euclid(2 * n);
             if m < n { m } else { 2 * n - 1 - m }
         }
     };
     j as u32
+}
+
+/// The texel a lookup reads at index `i`: `None` for a black texel (`black` wrapping outside
+/// `0..n`).
+#[inline(always)]
+pub(super) fn fetch_index(i: i64, n: u32, wrap: WrapMode) -> Option<u32> {
+    if wrap == WrapMode::Black && !(0..n as i64).contains(&i) { None } else { Some(wrap_index(i, n, wrap)) }
 }
 
 #[cfg(test)]
@@ -233,6 +262,21 @@ mod tests {
         assert_eq!(wrap_index(-1, 4, WrapMode::Clamp), 0);
         assert_eq!(wrap_index(-1, 4, WrapMode::Mirror), 0);
         assert_eq!(wrap_index(5, 4, WrapMode::Mirror), 2);
+    }
+
+    #[test]
+    fn black_wrap_is_zero_outside_and_blends_at_the_border() {
+        let img = ramp();
+        let w = [WrapMode::Black, WrapMode::Clamp];
+        assert_eq!(img.nearest(Vec2::new(-0.1, 0.9), w), [0.0, 0.0, 0.0, 1.0]);
+        assert_eq!(img.nearest(Vec2::new(1.1, 0.9), w)[0], 0.0);
+        // v is clamped: far below the image still reads the bottom row.
+        assert_eq!(img.nearest(Vec2::new(0.1, -3.0), w)[0], 10.0);
+        // On the left border of the top row (texel 0 = 0 ... texel 3 = 3), half outside.
+        let v = img.bilinear(Vec2::new(1.0, 0.75), w)[0];
+        assert!((v - 1.5).abs() < 1e-6, "{v}");
+        let v = img.bilinear_n::<1>(Vec2::new(1.0, 0.25), w)[0];
+        assert!((v - 6.5).abs() < 1e-6, "{v}");
     }
 
     #[test]

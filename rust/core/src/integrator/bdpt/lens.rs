@@ -8,6 +8,10 @@
 //! with A the area of the image on the plane at unit distance: it integrates to one over the
 //! image (defined, and sampled, a filter radius beyond its border too), so a pixel's value is W·H times the filter-weighted splats per light subpath
 //! (`Film::splat`, `SplatSums`).
+//!
+//! Only perspective cameras have a model: an orthographic camera's rays are parallel (a delta
+//! direction per image point), so no light path can be connected to it, and scene validation
+//! refuses `bdpt` with one (`/integrator/type`).
 
 use crate::camera::Camera;
 use crate::geometry::Ray;
@@ -62,6 +66,7 @@ impl CameraModel {
     /// pixels beyond a pixel's centre ± ½ (border pixels gather camera samples from outside
     /// the image, so light tracing must splat from there too, or the border darkens).
     pub fn new(camera: &Camera, film: &FilmDesc, margin: f32) -> CameraModel {
+        debug_assert!(!camera.is_orthographic(), "validation refuses bdpt with an orthographic camera");
         let (w, h) = (film.width as f32, film.height as f32);
         let (right, up) = camera.right_up();
         let fwd = camera.forward;
