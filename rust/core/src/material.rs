@@ -50,12 +50,14 @@ use covray_math::{Rgb, Vec3A};
 pub enum ColorSrc {
     /// Constant.
     Const(Rgb),
-    /// Texture index and scale.
+    /// Texture index, scale and bias: scale · texel + bias.
     Tex {
         /// Texture index.
         tex: u32,
         /// Multiplier.
         scale: Rgb,
+        /// Offset added after the multiplier.
+        bias: Rgb,
     },
 }
 
@@ -64,7 +66,7 @@ pub enum ColorSrc {
 pub enum FloatSrc {
     /// Constant.
     Const(f32),
-    /// One channel of a texture, scaled.
+    /// One channel of a texture, scaled and offset: scale · texel + bias.
     Tex {
         /// Texture index.
         tex: u32,
@@ -72,6 +74,8 @@ pub enum FloatSrc {
         channel: u8,
         /// Multiplier.
         scale: f32,
+        /// Offset added after the multiplier.
+        bias: f32,
     },
 }
 
@@ -156,6 +160,43 @@ pub struct SubDicingSrc {
     pub cell: crate::texture::UvCovariance,
 }
 
+/// A material's coverage: stochastic pass-through (threshold 0) or a cutout.
+#[derive(Clone, Debug)]
+pub struct OpacitySrc {
+    /// Coverage α in [0, 1].
+    pub alpha: FloatSrc,
+    /// Cutout threshold: α < threshold passes, else opaque; 0 = fractional.
+    pub threshold: f32,
+}
+
+impl OpacitySrc {
+    /// True when the hit lets the path through: a cutout compares α with the threshold; a
+    /// fractional coverage passes with probability 1 − α, decided by `u` ∈ [0, 1).
+    #[inline]
+    pub fn passes(&self, ctx: &TexCtx, textures: &[Texture], u: f32) -> bool {
+        let a = self.alpha.eval(ctx, textures).clamp(0.0, 1.0);
+        if self.threshold > 0.0 { a < self.threshold } else { u >= a }
+    }
+}
+
+/// The uniform number in [0, 1) that decides a fractional pass-through at `hit`: a hash of
+/// the hit point and distance. The material has no sampler dimension of its own; each
+/// sample's hit point differs (pixel jitter, lens and scattering samples vary it
+/// continuously), so the choice is a fresh one per sample, and the render stays a
+/// deterministic function of the seed.
+#[inline]
+pub fn pass_through_number(hit: &SurfaceHit) -> f32 {
+    let mut h: u64 = 0x9e37_79b9_7f4a_7c15;
+    for b in [hit.p.x.to_bits(), hit.p.y.to_bits(), hit.p.z.to_bits(), hit.t.to_bits()] {
+        h ^= b as u64;
+        h = h.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        h ^= h >> 31;
+    }
+    h = h.wrapping_mul(0x94d0_49bb_1331_11eb);
+    h ^= h >> 29;
+    (h >> 40) as f32 / (1u64 << 24) as f32
+}
+
 /// A material ready for shading.
 #[derive(Clone, Debug)]
 pub struct Material {
@@ -173,6 +214,8 @@ pub struct Material {
     pub normal_map: Option<NormalMapSrc>,
     /// Height-map detail below the dicing rate of displaced geometry, if any.
     pub sub_dicing: Option<SubDicingSrc>,
+    /// Coverage (absent = opaque).
+    pub opacity: Option<OpacitySrc>,
 }
 
 impl ColorSrc {
@@ -180,7 +223,7 @@ impl ColorSrc {
     fn eval(&self, ctx: &TexCtx, textures: &[Texture]) -> Rgb {
         match self {
             ColorSrc::Const(c) => *c,
-            ColorSrc::Tex { tex, scale } => textures[*tex as usize].eval_rgb(ctx) * *scale,
+            ColorSrc::Tex { tex, scale, bias } => textures[*tex as usize].eval_rgb(ctx) * *scale + *bias,
         }
     }
 }
@@ -190,8 +233,8 @@ impl FloatSrc {
     fn eval(&self, ctx: &TexCtx, textures: &[Texture]) -> f32 {
         match self {
             FloatSrc::Const(v) => *v,
-            FloatSrc::Tex { tex, channel, scale } => {
-                textures[*tex as usize].eval(ctx)[*channel as usize] * *scale
+            FloatSrc::Tex { tex, channel, scale, bias } => {
+                textures[*tex as usize].eval(ctx)[*channel as usize] * *scale + *bias
             }
         }
     }
@@ -258,6 +301,7 @@ impl NormalMapSrc {
 
 impl Material {
     /// True when the model can transmit light (so back faces are not mirrored to the front).
+    /// Opacity does not count: the null BSDF passes straight through from either side.
     pub fn is_transmissive(&self) -> bool {
         match &self.kind {
             MaterialKind::Dielectric { .. } => true,
@@ -280,8 +324,18 @@ impl Material {
     /// The BSDF at `hit` and the surface albedo for the albedo AOV, with every texture
     /// looked up over the footprint in `ctx` (its uv is the hit's; the footprint comes from
     /// the integrator: none, ray differentials or the covariance tracer).
+    ///
+    /// A hit that the material's opacity lets through gets the null BSDF: a smooth interface
+    /// of relative index 1 (no Fresnel reflection, no bending, weight 1), so the path goes on
+    /// straight as a specular event, and the albedo is 0.
     #[inline]
     pub fn bsdf(&self, hit: &SurfaceHit, textures: &[Texture], ctx: &TexCtx) -> (Bsdf, Rgb) {
+        if let Some(o) = &self.opacity
+            && o.passes(ctx, textures, pass_through_number(hit))
+        {
+            let null = Dielectric::new(0.0, 0.0, 1.0, Rgb::ONE);
+            return (Bsdf::new(Self::shading_frame(hit), hit.ng, null.into()), Rgb::ZERO);
+        }
         let ctx = *ctx;
         let (mut frame, mut cov) = match &self.normal_map {
             Some(nm) => nm.apply(hit, textures, &ctx),
@@ -413,6 +467,9 @@ impl Material {
                 push(metallic.texture());
                 push(transmission.texture());
             }
+        }
+        if let Some(o) = &self.opacity {
+            push(o.alpha.texture());
         }
         // Emission, the normal map and sub-dicing slopes read the footprint too.
         push(self.emission.as_ref().and_then(|e| e.texture()));

@@ -482,13 +482,17 @@ pub enum ColorInput {
     Grey(f32),
     /// RGB constant.
     Rgb([f32; 3]),
-    /// A texture, optionally scaled.
+    /// A texture, optionally scaled and offset: scale · texel + bias per channel
+    /// (UsdUVTexture's scale and bias).
     Texture {
         /// Texture name.
         texture: String,
         /// Multiplier.
         #[serde(default = "unit3")]
         scale: [f32; 3],
+        /// Added after the multiplier (not on emission, which takes `scale` only).
+        #[serde(default, skip_serializing_if = "is_zero3")]
+        bias: [f32; 3],
     },
 }
 
@@ -498,7 +502,7 @@ pub enum ColorInput {
 pub enum FloatInput {
     /// Constant.
     Value(f32),
-    /// A texture channel, optionally scaled.
+    /// A texture channel, optionally scaled and offset: scale · texel + bias.
     Texture {
         /// Texture name.
         texture: String,
@@ -508,6 +512,9 @@ pub enum FloatInput {
         /// Multiplier.
         #[serde(default = "one")]
         scale: f32,
+        /// Added after the multiplier.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        bias: f32,
     },
 }
 
@@ -611,6 +618,16 @@ pub struct MaterialDesc {
     /// A height map that displaces the geometry at scene build (absent = no displacement).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub displacement: Option<DisplacementDesc>,
+    /// Coverage α in [0, 1] (absent = opaque). With `opacity_threshold` 0 a hit is a
+    /// stochastic pass-through: the surface scatters with probability α and lets the path
+    /// continue unchanged otherwise (the path's expectation is α · surface + (1 − α) ·
+    /// behind). With a threshold > 0 it is a cutout: α < threshold passes, else opaque.
+    /// Camera and scattered paths see through; shadow rays are still blocked (docs/usd.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub opacity: Option<FloatInput>,
+    /// Cutout threshold (UsdPreviewSurface opacityThreshold); 0 = fractional opacity.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub opacity_threshold: f32,
 }
 
 /// A tangent-space normal map (docs/conventions.md, "Normal maps").
@@ -796,6 +813,9 @@ fn default_fov() -> f32 {
 }
 fn is_zero(v: &f32) -> bool {
     *v == 0.0
+}
+fn is_zero3(v: &[f32; 3]) -> bool {
+    *v == [0.0; 3]
 }
 fn is_default<T: Default + PartialEq>(v: &T) -> bool {
     *v == T::default()

@@ -320,12 +320,12 @@ fn check_color(c: &ColorInput, at: &str, textures: &HashMap<&str, usize>, r: &mu
         ColorInput::Rgb(v) if !non_negative(v) => {
             r.error(at.into(), format!("colour {v:?} must be finite and >= 0"))
         }
-        ColorInput::Texture { texture, scale } => {
+        ColorInput::Texture { texture, scale, bias } => {
             if !textures.contains_key(texture.as_str()) {
                 r.error(at.into(), format!("unknown texture `{texture}`"));
             }
-            if !finite(scale) {
-                r.error(format!("{at}/scale"), "scale must be finite".into());
+            if !finite(scale) || !finite(bias) {
+                r.error(format!("{at}/scale"), "scale and bias must be finite".into());
             }
         }
         _ => {}
@@ -337,12 +337,12 @@ fn check_float(f: &FloatInput, at: &str, range: (f32, f32), textures: &HashMap<&
         FloatInput::Value(v) if !(*v >= range.0 && *v <= range.1) => {
             r.error(at.into(), format!("value {v} must be in [{}, {}]", range.0, range.1))
         }
-        FloatInput::Texture { texture, channel, scale } => {
+        FloatInput::Texture { texture, channel, scale, bias } => {
             if !textures.contains_key(texture.as_str()) {
                 r.error(at.into(), format!("unknown texture `{texture}`"));
             }
-            if *channel > 3 || !scale.is_finite() {
-                r.error(at.into(), "channel must be 0..3 and scale finite".into());
+            if *channel > 3 || !scale.is_finite() || !bias.is_finite() {
+                r.error(at.into(), "channel must be 0..3 and scale and bias finite".into());
             }
         }
         _ => {}
@@ -394,6 +394,12 @@ fn check_material(m: &MaterialDesc, at: &str, tex: &HashMap<&str, usize>, r: &mu
     }
     if let Some(e) = &m.emission {
         check_color(e, &format!("{at}/emission"), tex, r);
+    }
+    if let Some(o) = &m.opacity {
+        check_float(o, &format!("{at}/opacity"), (0.0, 1.0), tex, r);
+    }
+    if !(0.0..=1.0).contains(&m.opacity_threshold) {
+        r.error(format!("{at}/opacity_threshold"), "must be in [0, 1]".into());
     }
     if !(m.emission_strength >= 0.0 && m.emission_strength.is_finite()) {
         r.error(format!("{at}/emission_strength"), "must be finite and >= 0".into());

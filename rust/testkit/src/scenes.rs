@@ -64,6 +64,8 @@ pub fn diffuse(name: &str, albedo: f32) -> MaterialDesc {
         two_sided: true,
         normal_map: None,
         displacement: None,
+        opacity: None,
+        opacity_threshold: 0.0,
     }
 }
 

@@ -264,6 +264,7 @@ fn conductor(roughness: f32) -> Material {
         two_sided: true,
         normal_map: Some(NormalMapSrc { tex: 0, strength: 1.0 }),
         sub_dicing: None,
+        opacity: None,
     }
 }
 

@@ -169,8 +169,9 @@ fn missing_texture_file_warns_and_renders_magenta() {
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     });
-    d.materials[0].bsdf =
-        BsdfDesc::Diffuse { reflectance: ColorInput::Texture { texture: "gone".into(), scale: [1.0; 3] } };
+    d.materials[0].bsdf = BsdfDesc::Diffuse {
+        reflectance: ColorInput::Texture { texture: "gone".into(), scale: [1.0; 3], bias: [0.0; 3] },
+    };
     let scene = Scene::build(&d).unwrap();
     assert!(
         scene.warnings.iter().any(|w| w.contains("`gone`") && w.contains("wood.png")),

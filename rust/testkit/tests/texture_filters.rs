@@ -665,7 +665,7 @@ fn filters_have_serde_names_and_scenes_build_pyramids_for_used_textures() {
     d.meshes.push(quad("q", [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]]));
     let mut m = diffuse("m", 0.5);
     m.bsdf = covray_scene::BsdfDesc::Diffuse {
-        reflectance: ColorInput::Texture { texture: "albedo".into(), scale: [1.0; 3] },
+        reflectance: ColorInput::Texture { texture: "albedo".into(), scale: [1.0; 3], bias: [0.0; 3] },
     };
     d.materials.push(m);
     d.instances.push(instance("q", "m", identity16()));

@@ -52,7 +52,7 @@ fn scene(filter: TexFilter, spp: u32) -> SceneDesc {
         [[-20.0, -20.0, 0.0], [20.0, -20.0, 0.0], [20.0, 20.0, 0.0], [-20.0, 20.0, 0.0]],
     ));
     let mut m = covray_testkit::scenes::diffuse("lit", 0.0);
-    m.emission = Some(ColorInput::Texture { texture: "tex".into(), scale: [1.0; 3] });
+    m.emission = Some(ColorInput::Texture { texture: "tex".into(), scale: [1.0; 3], bias: [0.0; 3] });
     d.materials.push(m);
     d.instances.push(instance("plane", "lit", scale_translate(1.0, [0.0; 3])));
     d

@@ -3,7 +3,7 @@
 //! with a warning naming it, never a crash.
 
 use crate::light::Emission;
-use crate::material::{ColorSrc, FloatSrc, FresnelSrc, Material, MaterialKind, NormalMapSrc};
+use crate::material::{ColorSrc, FloatSrc, FresnelSrc, Material, MaterialKind, NormalMapSrc, OpacitySrc};
 use crate::texture::{Image, ImageTexture, NormalMap, Texture, UdimTexture, UvTransform};
 use covray_math::{Rgb, Vec2};
 use covray_scene::ColorSpace;
@@ -56,6 +56,9 @@ fn used_textures(desc: &SceneDesc) -> HashSet<&str> {
         }
         if let Some(e) = &m.emission {
             color_textures(e, &mut used);
+        }
+        if let Some(o) = &m.opacity {
+            float_textures(o, &mut used);
         }
     }
     if let WorldDesc::Environment { texture, .. } = &desc.world {
@@ -279,8 +282,8 @@ fn color(c: &ColorInput, tex: &HashMap<String, u32>) -> ColorSrc {
     match c {
         ColorInput::Grey(v) => ColorSrc::Const(Rgb::splat(*v)),
         ColorInput::Rgb(v) => ColorSrc::Const(Rgb::from(*v)),
-        ColorInput::Texture { texture, scale } => {
-            ColorSrc::Tex { tex: tex[texture], scale: Rgb::from(*scale) }
+        ColorInput::Texture { texture, scale, bias } => {
+            ColorSrc::Tex { tex: tex[texture], scale: Rgb::from(*scale), bias: Rgb::from(*bias) }
         }
     }
 }
@@ -288,8 +291,8 @@ fn color(c: &ColorInput, tex: &HashMap<String, u32>) -> ColorSrc {
 fn float(f: &FloatInput, tex: &HashMap<String, u32>) -> FloatSrc {
     match f {
         FloatInput::Value(v) => FloatSrc::Const(*v),
-        FloatInput::Texture { texture, channel, scale } => {
-            FloatSrc::Tex { tex: tex[texture], channel: (*channel).min(3) as u8, scale: *scale }
+        FloatInput::Texture { texture, channel, scale, bias } => {
+            FloatSrc::Tex { tex: tex[texture], channel: (*channel).min(3) as u8, scale: *scale, bias: *bias }
         }
     }
 }
@@ -342,7 +345,9 @@ pub fn material(
                 let c = c * s;
                 (c.max_element() > 0.0).then_some(Emission::Const(c))
             }
-            ColorSrc::Tex { tex, scale } => (s > 0.0).then_some(Emission::Texture { tex, scale: scale * s }),
+            ColorSrc::Tex { tex, scale, .. } => {
+                (s > 0.0).then_some(Emission::Texture { tex, scale: scale * s })
+            }
         }
     });
     Material {
@@ -356,5 +361,9 @@ pub fn material(
             strength: nm.strength,
         }),
         sub_dicing: None,
+        opacity: m
+            .opacity
+            .as_ref()
+            .map(|o| OpacitySrc { alpha: float(o, tex), threshold: m.opacity_threshold }),
     }
 }
