@@ -192,13 +192,15 @@ impl MeshField {
 enum Slot {
     Mesh(usize, MeshField),
     TextureData(usize),
+    /// A UDIM set's tile: (texture, tile).
+    TileData(usize, usize),
 }
 
 impl Slot {
     fn elem(self) -> Elem {
         match self {
             Slot::Mesh(_, f) => f.elem(),
-            Slot::TextureData(_) => Elem::F32,
+            Slot::TextureData(_) | Slot::TileData(..) => Elem::F32,
         }
     }
 }
@@ -232,6 +234,22 @@ fn bulk_slot(path: &[Seg]) -> Option<Slot> {
             if top == "textures" && src == "source" && inline == "inline" && data == "data" =>
         {
             Some(Slot::TextureData(*i))
+        }
+        [
+            Seg::Key(top),
+            Seg::Index(i),
+            Seg::Key(tiles),
+            Seg::Index(k),
+            Seg::Key(src),
+            Seg::Key(inline),
+            Seg::Key(data),
+        ] if top == "textures"
+            && tiles == "tiles"
+            && src == "source"
+            && inline == "inline"
+            && data == "data" =>
+        {
+            Some(Slot::TileData(*i, *k))
         }
         _ => None,
     }
@@ -511,7 +529,16 @@ fn fill_bulk(desc: &mut SceneDesc, bulk: Vec<(Slot, Bulk)>) {
                     *data = v;
                 }
             }
-            (Slot::TextureData(_), Bulk::U32(_)) => unreachable!("texture data read as integers"),
+            (Slot::TileData(i, k), Bulk::F32(v)) => {
+                if let TextureDesc::Udim { tiles, .. } = &mut desc.textures[i]
+                    && let Some(ImageSource::Inline { data, .. }) = tiles.get_mut(k).map(|t| &mut t.source)
+                {
+                    *data = v;
+                }
+            }
+            (Slot::TextureData(_) | Slot::TileData(..), Bulk::U32(_)) => {
+                unreachable!("texture data read as integers")
+            }
         }
     }
 }
