@@ -222,7 +222,9 @@ impl Camera {
         }
         let dn = d.normalize();
         let o_w = self.world_from_camera.transform_point3a(o);
-        let d_w = self.world_from_camera.transform_vector3a(dn).normalize();
+        // `+ 0` turns −0 components into +0: an axis-aligned ray (every orthographic ray of
+        // an unrotated camera) with a −0 component misses everything in the BVH traversal.
+        let d_w = self.world_from_camera.transform_vector3a(dn).normalize() + Vec3A::ZERO;
         // Clip planes are along the ray, as Mitsuba and pbrt measure them.
         let mut ray = Ray::new(o_w + d_w * self.near, d_w);
         ray.t_max = self.far - self.near;
@@ -431,6 +433,20 @@ mod tests {
         }
         let sp = c.pixel_spacing().unwrap();
         assert!((sp[0] - 0.02).abs() < 1e-8 && (sp[1] - 0.02).abs() < 1e-8, "{sp:?}");
+    }
+
+    #[test]
+    fn generated_directions_have_no_negative_zeros() {
+        // An unrotated matrix placement: world_from_camera · (0, 0, −1) has −0 in x and y.
+        let m = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 1.0];
+        let desc = CameraDesc {
+            placement: Placement::Matrix(m),
+            projection: Projection::Orthographic,
+            ..CameraDesc::default()
+        };
+        let c = Camera::new(&desc, &FilmDesc { width: 8, height: 8, ..FilmDesc::default() });
+        let d = c.generate_ray(Vec2::new(3.0, 5.0), Vec2::ZERO).d;
+        assert!(d.x.is_sign_positive() && d.y.is_sign_positive() && d.z == -1.0, "{d}");
     }
 
     #[test]
