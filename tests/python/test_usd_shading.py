@@ -158,14 +158,17 @@ def test_missing_texture_uses_the_fallback_and_is_reported(tmp_path):
     assert "nope.png" in line
 
 
-def test_udim_sets_resolve_to_a_tile(tmp_path):
+def test_udim_sets_resolve_to_every_tile(tmp_path):
     png(tmp_path / "t.1001.png")
     png(tmp_path / "t.1002.png")
     s = new_stage(path=str(tmp_path / "s.usda"))
     textured(s, "./t.<UDIM>.png")
     tr = read(s)
-    assert tr.desc["textures"][0]["source"] == {"path": str(tmp_path / "t.1001.png")}
-    assert any("UDIM" in x for x in tr.summary.lines())
+    (tex,) = tr.desc["textures"]
+    assert tex["type"] == "udim"
+    assert [t["tile"] for t in tex["tiles"]] == [1001, 1002]
+    assert tex["tiles"][1]["source"] == {"path": str(tmp_path / "t.1002.png")}
+    assert not any("UDIM" in x for x in tr.summary.lines())
     assert not tr.summary.has_missing
 
 
@@ -189,8 +192,8 @@ def test_unsupported_inputs_are_listed_once_per_kind_with_paths():
     tr = read(s)
     assert not tr.summary.has_missing
     kinds = {e.kind: e.paths for e in tr.summary}
-    assert kinds["opacity below 1 (rendered opaque)"] == ["/mat0/pbs", "/mat1/pbs", "/mat2/pbs"]
-    assert kinds["clearcoat (ignored)"] == ["/mat0/pbs", "/mat1/pbs", "/mat2/pbs"]
+    coat = "clearcoat (folded into the specular layer: F0 + 0.04 clearcoat; clearcoatRoughness not used)"
+    assert kinds[coat] == ["/mat0/pbs", "/mat1/pbs", "/mat2/pbs"]
 
 
 def test_display_color_colours_unbound_prims():

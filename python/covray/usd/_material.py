@@ -6,11 +6,12 @@ The specular workflow scales the dielectric F0 to specularColor's luminance; a s
 specular reflectance is zero (specular workflow, specularColor 0, no clearcoat) is exactly
 Lambertian and becomes covray's ``diffuse`` BSDF.
 
-UsdUVTexture nodes become image textures (file, sourceColorSpace, wrapS/T, scale, fallback,
-the rgb/r/g/b/a outputs); a UsdTransform2d between the texture and its UsdPrimvarReader_float2
-becomes the texture's uv scale and offset. Texture files the core decodes itself (PNG, JPEG,
-TIFF, HDR, EXR) are passed by path; other formats are read with OpenImageIO into memory. UDIM
-paths (``<UDIM>``) are resolved to their tiles.
+UsdUVTexture nodes become image textures (file, sourceColorSpace, wrapS/T per axis, scale and
+bias, fallback, the rgb/r/g/b/a outputs); a UsdTransform2d between the texture and its
+UsdPrimvarReader_float2 becomes the texture's uv scale, rotation and offset. Texture files the
+core decodes itself (PNG, JPEG, TIFF, HDR, EXR) are passed by path; other formats are read with
+OpenImageIO into memory. UDIM paths (``<UDIM>``) become a ``udim`` texture of every tile on disk,
+the node's fallback where a tile is missing.
 
 ``normal`` fed by a UsdUVTexture becomes the material's ``normal_map`` (the texture's scale and
 bias become strength and flip_y, or are baked into the texels when no strength says the same);
@@ -18,8 +19,10 @@ bias become strength and flip_y, or are baked into the texels when no strength s
 scale = scale, in stage units along the normal, object space). Both maps are data (never
 sRGB-decoded) and filtered with EWA (:meth:`Materials._extra_inputs`).
 
-Inputs covray's SceneDesc cannot express yet (opacity, clearcoat, texture bias on colour and
-scalar inputs, rotated uv transforms) are listed in the warning summary with the material's path.
+``opacity`` becomes the material's coverage (``opacityThreshold`` > 0: a cutout); a constant
+``clearcoat`` is folded into the specular layer. What covray's SceneDesc cannot express yet
+(clearcoatRoughness, bias on emissiveColor, rotations on normal and displacement maps, ...) is
+listed in the warning summary with the material's path (docs/usd.md).
 """
 
 from __future__ import annotations
@@ -204,11 +207,19 @@ class Materials:
             self.summary.unsupported(
                 "a colour input fed by one texture channel (the texture's rgb used)", shader.GetPath(), name
             )
-        if any(abs(b) > 1e-6 for b in tex.bias[:3]):
-            self.summary.unsupported("UsdUVTexture bias on colour inputs (ignored)", shader.GetPath(), name)
         k = "rgb"
-        scale = tex.scale[:3] if tex.output == k else [tex.scale[_CHANNEL.get(tex.output, 0)]] * 3
-        return {"texture": tex.name, "scale": scale}
+        ch = _CHANNEL.get(tex.output, 0)
+        scale = tex.scale[:3] if tex.output == k else [tex.scale[ch]] * 3
+        bias = tex.bias[:3] if tex.output == k else [tex.bias[ch]] * 3
+        out: dict[str, Any] = {"texture": tex.name, "scale": scale}
+        if any(abs(b) > 0.0 for b in bias):
+            if name == "emissiveColor":
+                self.summary.unsupported(
+                    "UsdUVTexture bias on emissiveColor (ignored)", shader.GetPath(), _fmt(bias)
+                )
+            else:
+                out["bias"] = bias
+        return out
 
     def _float(self, shader: Any, name: str, default: float) -> Any:
         s = self._input(shader, name)
@@ -222,9 +233,10 @@ class Materials:
         if isinstance(tex, list):
             return float(tex[0])
         ch = _CHANNEL.get(tex.output, 0)
-        if abs(tex.bias[ch]) > 1e-6:
-            self.summary.unsupported("UsdUVTexture bias on scalar inputs (ignored)", shader.GetPath(), name)
-        return {"texture": tex.name, "channel": ch, "scale": tex.scale[ch]}
+        out: dict[str, Any] = {"texture": tex.name, "channel": ch, "scale": tex.scale[ch]}
+        if tex.bias[ch] != 0.0:
+            out["bias"] = tex.bias[ch]
+        return out
 
     def _is_set(self, shader: Any, name: str) -> tuple[str, Any, str] | None:
         return self._input(shader, name)
@@ -244,8 +256,19 @@ class Materials:
         spec_workflow = spec_src is not None and spec_src[0] == "value" and int(spec_src[1]) == 1
         clearcoat = self._input(sh, "clearcoat")
         has_clearcoat = clearcoat is not None and (clearcoat[0] != "value" or float(clearcoat[1]) > 0)
-        if has_clearcoat:
-            self.summary.unsupported("clearcoat (ignored)", path)
+        # covray's principled model has no coat: a constant clearcoat c is folded into the one
+        # specular layer, whose F0 gains c times the coat's 0.04 (UsdPreviewSurface's coat
+        # has ior 1.5); the coat's own roughness is not represented.
+        coat_f0 = 0.0
+        if has_clearcoat and clearcoat is not None and clearcoat[0] == "value":
+            coat_f0 = 0.04 * min(max(float(clearcoat[1]), 0.0), 1.0)
+            self.summary.unsupported(
+                "clearcoat (folded into the specular layer: F0 + 0.04 clearcoat; "
+                "clearcoatRoughness not used)",
+                path,
+            )
+        elif has_clearcoat:
+            self.summary.unsupported("textured clearcoat (ignored)", path)
         bsdf: dict[str, Any]
         if spec_workflow:
             sc = self._color(sh, "specularColor", [0.0, 0.0, 0.0])
@@ -256,6 +279,7 @@ class Materials:
                 f0 = _luminance(sc)
                 if max(sc) - min(sc) > 1e-3:
                     self.summary.unsupported("coloured specularColor (its luminance used)", path)
+            f0 += coat_f0
             if f0 <= 0.0 and not has_clearcoat:
                 bsdf = {"type": "diffuse", "reflectance": base}
             else:
@@ -276,6 +300,9 @@ class Materials:
                 "roughness": roughness,
                 "ior": ior,
             }
+            if coat_f0 > 0.0:
+                f0_ior = ((ior - 1.0) / (ior + 1.0)) ** 2
+                bsdf["specular"] = 0.5 * (f0_ior + coat_f0) / f0_ior if f0_ior > 0 else 0.5
         mat: dict[str, Any] = {"name": name, "bsdf": bsdf}
         emission = self._color(sh, "emissiveColor", [0.0, 0.0, 0.0])
         if isinstance(emission, dict) or max(emission) > 0:
@@ -285,11 +312,19 @@ class Materials:
         return mat
 
     def _extra_inputs(self, sh: Any, mat: dict[str, Any]) -> None:
-        """Inputs beyond the BSDF: opacity (reported), the normal map and displacement."""
+        """Inputs beyond the BSDF: opacity (and its cutout threshold), the normal map and
+        displacement."""
         path = sh.GetPath()
         op = self._input(sh, "opacity")
         if op is not None and (op[0] != "value" or float(op[1]) < 1.0):
-            self.summary.unsupported("opacity below 1 (rendered opaque)", path)
+            opacity = self._float(sh, "opacity", 1.0)
+            if isinstance(opacity, dict) or float(opacity) < 1.0:
+                mat["opacity"] = opacity if isinstance(opacity, dict) else min(max(float(opacity), 0.0), 1.0)
+                th = self._input(sh, "opacityThreshold")
+                if th is not None and th[0] == "value" and float(th[1]) > 0.0:
+                    mat["opacity_threshold"] = min(float(th[1]), 1.0)
+                elif th is not None and th[0] != "value":
+                    self.summary.unsupported("textured opacityThreshold (0 used)", path)
         nm = self._input(sh, "normal")
         if nm is not None and nm[0] == "shader":
             normal_map = self._normal_map(nm[1], nm[2], path)
@@ -445,34 +480,69 @@ class Materials:
         scale = [float(x) for x in val("scale", (1.0, 1.0, 1.0, 1.0))]
         bias = [float(x) for x in val("bias", (0.0, 0.0, 0.0, 0.0))]
         fallback = [float(x) for x in val("fallback", (0.0, 0.0, 0.0, 1.0))]
-        files = self._resolve_file(shader)
+        files = self._resolve_file(shader, single=raw)
         if files is None:
             return [fallback[_CHANNEL[output]]] * 3 if output in _CHANNEL else fallback[:3]
         cs_token = str(val("sourceColorSpace", "auto"))
-        wrap_s, wrap_t = str(val("wrapS", "useMetadata")), str(val("wrapT", "useMetadata"))
-        wrap = _WRAP.get(wrap_s, "repeat")
-        if wrap_s != wrap_t:
-            self.summary.unsupported("different wrapS and wrapT (wrapS used for both)", shader.GetPath())
-        if "black" in (wrap_s, wrap_t):
-            self.summary.unsupported("wrap mode black (clamp used)", shader.GetPath())
-        uv_scale, uv_offset = self._uv_transform(shader)
-        file, info = files
+        file, info, tiles = files
+        tokens = [str(val("wrapS", "useMetadata")), str(val("wrapT", "useMetadata"))]
+        wrap = [_wrap_mode(t, info, axis) for axis, t in enumerate(tokens)]
+        uv_scale, uv_rot, uv_offset = self._uv_transform(shader)
+        if raw:
+            # Normal and height maps take one wrap mode, no rotation and no black border.
+            if uv_rot != 0.0:
+                self.summary.unsupported(
+                    "rotated UsdTransform2d on normal or displacement maps (rotation ignored)",
+                    shader.GetPath(),
+                )
+                uv_rot = 0.0
+            if wrap[0] != wrap[1]:
+                self.summary.unsupported(
+                    "different wrapS and wrapT on normal or displacement maps (wrapS used for both)",
+                    shader.GetPath(),
+                )
+            if wrap[0] == "black":
+                self.summary.unsupported(
+                    "wrap mode black on normal or displacement maps (clamp used)", shader.GetPath()
+                )
+                wrap[0] = "clamp"
+            wrap[1] = wrap[0]
         color_space = _color_space(cs_token, info, raw)
-        key = (file, color_space, wrap, tuple(uv_scale), tuple(uv_offset))
+        key = (file, color_space, tuple(wrap), tuple(uv_scale), uv_rot, tuple(uv_offset), tuple(fallback))
         tex = self.textures.get(key)
         if tex is None:
-            tex = {
-                "type": "image",
-                "name": f"{shader.GetPath()}",
-                "source": self._source_for(file, info, shader.GetPath()),
-                "color_space": color_space,
-                # EWA over a mip pyramid: lookups read the integrator's footprint (ray
-                # differentials for pt, covariance for cpt); point lookups stay bilinear.
-                "filter": "ewa",
-                "wrap": wrap,
-                "uv_scale": uv_scale,
-                "uv_offset": uv_offset,
-            }
+            tex = {"name": f"{shader.GetPath()}"}
+            if tiles is not None:
+                tex.update(
+                    {
+                        "type": "udim",
+                        "tiles": [
+                            {"tile": n, "source": self._source_for(f, self._file_info(f), shader.GetPath())}
+                            for n, f in sorted(tiles.items())
+                        ],
+                        "color_space": color_space,
+                        "filter": "ewa",
+                        "missing": (fallback + [1.0] * 4)[:4],
+                    }
+                )
+            else:
+                tex.update(
+                    {
+                        "type": "image",
+                        "source": self._source_for(file, info, shader.GetPath()),
+                        "color_space": color_space,
+                        # EWA over a mip pyramid: lookups read the integrator's footprint (ray
+                        # differentials for pt, covariance for cpt); point lookups stay bilinear.
+                        "filter": "ewa",
+                        "wrap": wrap[0],
+                    }
+                )
+                if wrap[1] != wrap[0]:
+                    tex["wrap_v"] = wrap[1]
+            tex["uv_scale"] = uv_scale
+            tex["uv_offset"] = uv_offset
+            if uv_rot != 0.0:
+                tex["uv_rotation_deg"] = uv_rot
             if any(t["name"] == tex["name"] for t in self.textures.values()):
                 tex["name"] = f"{shader.GetPath()}#{len(self.textures)}"
             self.textures[key] = tex
@@ -481,11 +551,13 @@ class Materials:
             output = "rgb"
         return TexRef(tex["name"], output, scale, bias, fallback, info.get("channels", 3))
 
-    def _uv_transform(self, tex: Any) -> tuple[list[float], list[float]]:
+    def _uv_transform(self, tex: Any) -> tuple[list[float], float, list[float]]:
+        """The UsdTransform2d feeding `tex`'s st: scale, rotation (degrees, counter-clockwise
+        about the origin) and translation, applied in that order (UsdPreviewSurface spec)."""
         s = self._input(tex, "st")
         scale, offset = [1.0, 1.0], [0.0, 0.0]
         if s is None or s[0] != "shader":
-            return scale, offset
+            return scale, 0.0, offset
         node, sid = s[1], str(s[1].GetShaderId() or "")
         if sid == "UsdTransform2d":
 
@@ -496,15 +568,17 @@ class Materials:
             sc = [float(x) for x in val("scale", (1.0, 1.0))]
             rot = float(val("rotation", 0.0))
             tr = [float(x) for x in val("translation", (0.0, 0.0))]
-            if abs(rot) > 1e-6:
-                self.summary.unsupported("rotated UsdTransform2d (rotation ignored)", node.GetPath())
-            return sc, tr
+            return sc, rot, tr
         if not sid.startswith("UsdPrimvarReader"):
             self.summary.unsupported("st driven by an unknown node (mesh uvs used)", node.GetPath(), sid)
-        return scale, offset
+        return scale, 0.0, offset
 
-    def _resolve_file(self, shader: Any) -> tuple[str, dict[str, Any]] | None:
-        """The texture's file (UDIM tile 1001 for UDIM sets) and what OIIO says about it."""
+    def _resolve_file(
+        self, shader: Any, single: bool = False
+    ) -> tuple[str, dict[str, Any], dict[int, str] | None] | None:
+        """The texture's file and what OIIO says about it, and for a UDIM set every tile on disk
+        (tile number -> file; the first tile's file and info stand for the set). With `single`
+        (normal and height maps) a set is read as its tile 1001."""
         inp = shader.GetInput("file")
         src = self._source(inp) if inp else None
         if src is None or src[0] != "value":
@@ -513,30 +587,53 @@ class Materials:
         asset: Sdf.AssetPath = src[1]
         raw = str(asset.path)
         resolved = str(asset.resolvedPath or "")
+        tiles: dict[int, str] | None = None
         if "<UDIM>" in raw:
             tiles = _udim_tiles(inp.GetAttr(), raw)
             if not tiles:
                 self.summary.missing("missing textures (fallback used)", shader.GetPath(), raw)
                 return None
-            if len(tiles) > 1:
+            gaps = _udim_gaps(tiles)
+            if single and len(tiles) > 1:
                 self.summary.unsupported(
-                    "UDIM sets with more than one tile (tile 1001 used)",
+                    "UDIM sets as normal or displacement maps (tile 1001 used)",
                     shader.GetPath(),
                     f"{len(tiles)} tiles",
                 )
+            elif gaps:
+                self.summary.unsupported(
+                    "UDIM sets with missing tiles (the fallback shows there)",
+                    shader.GetPath(),
+                    ", ".join(str(t) for t in gaps),
+                )
+            for t, f in list(tiles.items()):
+                tinfo = self._file_info(f)
+                if tinfo.get("error"):
+                    self.summary.missing(
+                        "unreadable textures (fallback used)", shader.GetPath(), f"{f}: {tinfo['error']}"
+                    )
+                    del tiles[t]
+            if not tiles:
+                return None
             resolved = tiles.get(1001) or tiles[min(tiles)]
+            if single:
+                tiles = None
         if not resolved or not os.path.isfile(resolved):
             self.summary.missing("missing textures (fallback used)", shader.GetPath(), raw or "empty path")
             return None
-        info = self._info.get(resolved)
-        if info is None:
-            info = self._info[resolved] = _image_info(resolved)
+        info = self._file_info(resolved)
         if info.get("error"):
             self.summary.missing(
                 "unreadable textures (fallback used)", shader.GetPath(), f"{raw}: {info['error']}"
             )
             return None
-        return resolved, info
+        return resolved, info, tiles
+
+    def _file_info(self, path: str) -> dict[str, Any]:
+        info = self._info.get(path)
+        if info is None:
+            info = self._info[path] = _image_info(path)
+        return info
 
     def _source_for(self, file: str, info: dict[str, Any], owner: Any) -> Any:
         if Path(file).suffix.lower() in CORE_FORMATS:
@@ -552,7 +649,27 @@ class Materials:
 
 
 _CHANNEL = {"r": 0, "g": 1, "b": 2, "a": 3}
-_WRAP = {"repeat": "repeat", "mirror": "mirror", "clamp": "clamp", "black": "clamp", "useMetadata": "repeat"}
+_WRAP = {"repeat": "repeat", "mirror": "mirror", "clamp": "clamp", "black": "black"}
+# OpenImageIO's "wrapmodes" metadata ("periodic,clamp", ...) as UsdUVTexture tokens.
+_OIIO_WRAP = {"periodic": "repeat", "mirror": "mirror", "clamp": "clamp", "black": "black"}
+
+
+def _wrap_mode(token: str, info: dict[str, Any], axis: int) -> str:
+    """A wrapS/wrapT token as covray's wrap mode. ``useMetadata`` reads the file's wrap-mode
+    metadata (OpenImageIO's ``wrapmodes``) and, when the file has none, repeats (as Blender's
+    importer and exporter assume) rather than the spec's black."""
+    if token == "useMetadata":
+        modes = str(info.get("wrapmodes") or "").split(",")
+        return _OIIO_WRAP.get(modes[min(axis, len(modes) - 1)].strip(), "repeat")
+    return _WRAP.get(token, "repeat")
+
+
+def _udim_gaps(tiles: dict[int, str]) -> list[int]:
+    """Tile numbers inside the rectangle of rows and columns the set spans that have no file."""
+    cells = [((t - 1001) % 10, (t - 1001) // 10) for t in tiles]
+    cols = range(min(c for c, _ in cells), max(c for c, _ in cells) + 1)
+    rows = range(min(r for _, r in cells), max(r for _, r in cells) + 1)
+    return [1001 + c + 10 * r for r in rows for c in cols if 1001 + c + 10 * r not in tiles]
 
 
 def _color_space(token: str, info: dict[str, Any], raw: bool) -> str:
@@ -632,7 +749,11 @@ def _image_info(path: str) -> dict[str, Any]:
     spec = inp.spec()
     inp.close()
     base = str(spec.format).lower()
-    return {"channels": int(spec.nchannels), "float": base in ("float", "half", "double"), "format": base}
+    out = {"channels": int(spec.nchannels), "float": base in ("float", "half", "double"), "format": base}
+    wrap = spec.get_string_attribute("wrapmodes", "")
+    if wrap:
+        out["wrapmodes"] = wrap
+    return out
 
 
 def _read_with_oiio(path: str) -> np.ndarray | None:
