@@ -264,6 +264,7 @@ fn conductor(roughness: f32) -> Material {
         two_sided: true,
         normal_map: Some(NormalMapSrc { tex: 0, strength: 1.0 }),
         sub_dicing: None,
+        opacity: None,
     }
 }
 
@@ -470,6 +471,8 @@ fn constant_map(name: &str, rgb: [f32; 3]) -> TextureDesc {
         color_space: ColorSpace::Srgb,
         filter: TexFilter::Bilinear,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     }
@@ -560,6 +563,8 @@ fn bad_normal_maps_warn_name_the_texture_and_fall_back_visibly() {
         color_space: ColorSpace::Raw,
         filter: TexFilter::Ewa,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     };
@@ -582,6 +587,8 @@ fn bad_normal_maps_warn_name_the_texture_and_fall_back_visibly() {
         color_space: ColorSpace::Raw,
         filter: TexFilter::Nearest,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     };
@@ -599,6 +606,8 @@ fn bad_normal_maps_warn_name_the_texture_and_fall_back_visibly() {
         color_space: ColorSpace::Raw,
         filter: TexFilter::Bilinear,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     };
@@ -615,6 +624,8 @@ fn bad_normal_maps_warn_name_the_texture_and_fall_back_visibly() {
         color_space: ColorSpace::Raw,
         filter: TexFilter::Bilinear,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     };

@@ -164,11 +164,14 @@ fn missing_texture_file_warns_and_renders_magenta() {
         color_space: ColorSpace::Srgb,
         filter: TexFilter::Bilinear,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [1.0; 2],
         uv_offset: [0.0; 2],
     });
-    d.materials[0].bsdf =
-        BsdfDesc::Diffuse { reflectance: ColorInput::Texture { texture: "gone".into(), scale: [1.0; 3] } };
+    d.materials[0].bsdf = BsdfDesc::Diffuse {
+        reflectance: ColorInput::Texture { texture: "gone".into(), scale: [1.0; 3], bias: [0.0; 3] },
+    };
     let scene = Scene::build(&d).unwrap();
     assert!(
         scene.warnings.iter().any(|w| w.contains("`gone`") && w.contains("wood.png")),

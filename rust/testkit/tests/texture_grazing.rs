@@ -42,6 +42,8 @@ fn scene(filter: TexFilter, spp: u32) -> SceneDesc {
         color_space: ColorSpace::Linear,
         filter,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
+        uv_rotation_deg: 0.0,
         uv_scale: [8.0, 8.0],
         uv_offset: [0.0, 0.0],
     });
@@ -50,7 +52,7 @@ fn scene(filter: TexFilter, spp: u32) -> SceneDesc {
         [[-20.0, -20.0, 0.0], [20.0, -20.0, 0.0], [20.0, 20.0, 0.0], [-20.0, 20.0, 0.0]],
     ));
     let mut m = covray_testkit::scenes::diffuse("lit", 0.0);
-    m.emission = Some(ColorInput::Texture { texture: "tex".into(), scale: [1.0; 3] });
+    m.emission = Some(ColorInput::Texture { texture: "tex".into(), scale: [1.0; 3], bias: [0.0; 3] });
     d.materials.push(m);
     d.instances.push(instance("plane", "lit", scale_translate(1.0, [0.0; 3])));
     d
