@@ -79,12 +79,15 @@ impl fmt::Display for Report {
 pub fn validate(desc: &SceneDesc) -> Report {
     let mut r = Report::default();
     check_camera(&desc.camera, &mut r);
-    if desc.camera.projection == Projection::Orthographic && desc.integrator.kind == IntegratorKind::Bdpt {
+    let bidir = matches!(desc.integrator.kind, IntegratorKind::Bdpt | IntegratorKind::Cbdpt);
+    if desc.camera.projection == Projection::Orthographic && bidir {
         r.error(
             "/integrator/type".into(),
-            "bdpt cannot render an orthographic camera (light tracing cannot reach a camera of \
-             parallel rays); use pt, cpt or auto"
-                .into(),
+            format!(
+                "{} cannot render an orthographic camera (light tracing cannot reach a camera of \
+                 parallel rays); use pt, cpt or auto",
+                desc.integrator.kind.name()
+            ),
         );
     }
     check_film(&desc.film, &mut r);
@@ -800,6 +803,10 @@ mod tests {
         let r = validate(&s);
         let e = r.errors().find(|e| e.at == "/integrator/type").expect("bdpt refused");
         assert!(e.message.contains("orthographic"), "{}", e.message);
+        s.integrator.kind = IntegratorKind::Cbdpt;
+        let r = validate(&s);
+        let e = r.errors().find(|e| e.at == "/integrator/type").expect("cbdpt refused");
+        assert!(e.message.starts_with("cbdpt"), "{}", e.message);
         s.integrator.kind = IntegratorKind::Cpt;
         s.camera.ortho_size = 0.0;
         s.camera.lens_radius = 0.1;

@@ -388,7 +388,12 @@ impl Scene {
         if lights.is_empty() {
             warnings.push("the scene has no lights: it renders black".into());
         }
-        let caustics = crate::integrator::plan::light_side_paths(&materials, &lights, sphere.radius);
+        // `auto` goes bidirectional only where light tracing can reach the camera.
+        let caustics = if desc.camera.projection == covray_scene::Projection::Orthographic {
+            None
+        } else {
+            crate::integrator::plan::light_side_paths(&materials, &lights, sphere.radius)
+        };
         let plan = crate::integrator::Plan::new(&desc.integrator, &materials, &textures, caustics.as_deref());
         stats.filterable_materials = plan.filterable_materials;
         stats.build_seconds = t0.elapsed().as_secs_f64();
