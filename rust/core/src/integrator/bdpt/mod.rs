@@ -71,7 +71,9 @@ pub struct Vertex {
     pub p_err: Vec3A,
     /// Unit geometric normal; zero for points not on a surface (lens, point lights).
     pub ng: Vec3A,
-    /// Unit shading normal (zero off surfaces).
+    /// Unit shading normal (zero off surfaces): the normal the vertex's BSDF was built with
+    /// (a normal map tilts it away from the mesh's interpolated normal), the one every
+    /// cosine of a connection is taken against, as `sample` takes it in the BSDF's weight.
     pub ns: Vec3A,
     /// For [`VertexKind::Infinite`]: the unit direction light travels, into the scene.
     pub dir: Vec3A,
@@ -124,7 +126,7 @@ impl Vertex {
             p: hit.p,
             p_err: hit.p_err,
             ng: hit.ng,
-            ns: hit.ns,
+            ns: bsdf.map_or(hit.ns, |b| b.frame.n),
             wo,
             light: hit.light,
             uv: hit.uv,
