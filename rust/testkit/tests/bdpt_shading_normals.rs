@@ -50,8 +50,10 @@ fn bumps(n: usize) -> TextureDesc {
         color_space: ColorSpace::Raw,
         filter: TexFilter::Bilinear,
         wrap: WrapMode::Repeat,
+        wrap_v: None,
         uv_scale: [2.0, 2.0],
         uv_offset: [0.0; 2],
+        uv_rotation_deg: 0.0,
     }
 }
 

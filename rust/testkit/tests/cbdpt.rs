@@ -175,8 +175,9 @@ fn fig9_scene(res: u32, kind: IntegratorKind, mode: ConnectionFootprint) -> Scen
         checks: [CHECKS, CHECKS],
     });
     let mut floor = diffuse("floor", 0.0);
-    floor.bsdf =
-        BsdfDesc::Diffuse { reflectance: ColorInput::Texture { texture: "checks".into(), scale: [1.0; 3] } };
+    floor.bsdf = BsdfDesc::Diffuse {
+        reflectance: ColorInput::Texture { texture: "checks".into(), scale: [1.0; 3], bias: [0.0; 3] },
+    };
     d.materials.push(floor);
     let mut glossy = diffuse("glossy", 0.0);
     glossy.bsdf = BsdfDesc::Conductor {

@@ -133,7 +133,8 @@ pub fn camera_at_light(
 
 /// The BSDF value of vertex `v` (record `r`) towards `to`, with the lookups redone over
 /// footprint `fp` when one is given and differs from the vertex's own; else with the BSDF
-/// the vertex's own footprint gave.
+/// the vertex's own footprint gave. Also the shading normal of the BSDF evaluated, which the
+/// connection's cosine must use (a filtered normal map moves it).
 pub fn f_with(
     scene: &Scene,
     v: &Vertex,
@@ -141,9 +142,12 @@ pub fn f_with(
     fp: Option<Sym2>,
     to: &Vertex,
     mode: Transport,
-) -> Rgb {
+) -> (Rgb, Vec3A) {
     let wi = v.towards(to);
-    let own = |r: &CovVertex| r.bsdf.map(|b| b.eval(v.wo, wi, mode)).unwrap_or(Rgb::ZERO);
+    let own = |r: &CovVertex| match r.bsdf {
+        Some(b) => (b.eval(v.wo, wi, mode), b.frame.n),
+        None => (Rgb::ZERO, v.ns),
+    };
     let Some(fp) = fp else { return own(r) };
     if r.bsdf.is_none() || !scene.plan.filters(r.hit.material) {
         return own(r);
@@ -156,5 +160,5 @@ pub fn f_with(
     }
     let mat = &scene.materials[r.hit.material as usize];
     let (b, _) = mat.bsdf(&r.hit, &scene.textures, &ctx);
-    b.eval(v.wo, wi, mode)
+    (b.eval(v.wo, wi, mode), b.frame.n)
 }

@@ -431,7 +431,7 @@ pub fn connect_with(
         }
         let ls = cam.sample_wi(qs.p, sampler.get_2d())?;
         let v = Vertex::camera(ls.p_lens, Rgb::splat(ls.weight));
-        let f = match cv.and_then(|c| c.light[s - 1].as_ref().map(|r| (c, r))) {
+        let (f, nq) = match cv.and_then(|c| c.light[s - 1].as_ref().map(|r| (c, r))) {
             Some((c, ry)) => {
                 // Footprints only where a lookup can use one.
                 let fp = if scene.plan.filters(ry.hit.material) {
@@ -443,9 +443,9 @@ pub fn connect_with(
                 counters.refiltered += fp.is_some() as u64;
                 merge::f_with(scene, qs, ry, fp, &v, Transport::Importance)
             }
-            None => qs.f(&v, Transport::Importance),
+            None => (qs.f(&v, Transport::Importance), qs.ns),
         };
-        let l = qs.beta * f * ls.weight * Vertex::cos(qs.ns, ls.dir);
+        let l = qs.beta * f * ls.weight * Vertex::cos(nq, ls.dir);
         if !(l.max_element() > 0.0) {
             return None;
         }
@@ -477,7 +477,7 @@ pub fn connect_with(
             Vertex { p: ls.p_light, ng, light: index as u32, ..Vertex::blank(VertexKind::Light, beta) }
         };
         v.pdf_fwd = pdf_light_origin(scene, &v);
-        let f = match cv.and_then(|c| c.camera[t - 1].as_ref().map(|r| (c, r))) {
+        let (f, np) = match cv.and_then(|c| c.camera[t - 1].as_ref().map(|r| (c, r))) {
             Some((c, rx)) => {
                 let fp = if merged && !ls.infinite && scene.plan.filters(rx.hit.material) {
                     merge::merge(&rx.fp, &merge::emitter_at_eye(scene, pt, rx, &v, c.lobe_scale))
@@ -487,9 +487,9 @@ pub fn connect_with(
                 counters.refiltered += fp.is_some() as u64;
                 merge::f_with(scene, pt, rx, fp, &v, Transport::Radiance)
             }
-            None => pt.f(&v, Transport::Radiance),
+            None => (pt.f(&v, Transport::Radiance), pt.ns),
         };
-        let l = pt.beta * f * beta * Vertex::cos(pt.ns, ls.wi);
+        let l = pt.beta * f * beta * Vertex::cos(np, ls.wi);
         if !(l.max_element() > 0.0) {
             return None;
         }
@@ -514,12 +514,11 @@ pub fn connect_with(
             return None;
         }
         let w = d / d2.sqrt();
-        let g = Vertex::cos(qs.ns, w) * Vertex::cos(pt.ns, w) / d2;
         let recs = cv.and_then(|c| match (c.light[s - 1].as_ref(), c.camera[t - 1].as_ref()) {
             (Some(ry), Some(rx)) => Some((c, ry, rx)),
             _ => None,
         });
-        let (fq, fp) = match recs {
+        let ((fq, nq), (fp, np)) = match recs {
             Some((c, ry, rx)) => {
                 let eye_y = if c.mode == ConnectionFootprint::OneSided || !scene.plan.filters(ry.hit.material)
                 {
@@ -539,8 +538,10 @@ pub fn connect_with(
                     merge::f_with(scene, pt, rx, fp_x, qs, Transport::Radiance),
                 )
             }
-            None => (qs.f(pt, Transport::Importance), pt.f(qs, Transport::Radiance)),
+            None => ((qs.f(pt, Transport::Importance), qs.ns), (pt.f(qs, Transport::Radiance), pt.ns)),
         };
+        // Cosines against the normals of the BSDFs evaluated (the shading normals).
+        let g = Vertex::cos(nq, w) * Vertex::cos(np, w) / d2;
         let l = qs.beta * fq * fp * pt.beta * g;
         if !(l.max_element() > 0.0) || !visible(scene, qs, pt, counters) {
             return None;
