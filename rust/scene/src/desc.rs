@@ -646,12 +646,17 @@ pub struct InstanceDesc {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum LightDesc {
-    /// An isotropic point source of radiant intensity `intensity` (W/sr).
+    /// An isotropic point source of radiant intensity `intensity` (W/sr). With `radius` > 0 it
+    /// is a sphere of uniform radiance `intensity / (π radius²)` (the same intensity seen from
+    /// afar, the same power); rays do not hit it (it lights the scene, as a point light does).
     Point {
-        /// Position.
+        /// Position (the sphere's centre).
         position: [f32; 3],
         /// Radiant intensity.
         intensity: [f32; 3],
+        /// Radius of the emitting sphere; 0 is a delta point light.
+        #[serde(default)]
+        radius: f32,
     },
     /// A point source restricted to a cone, with a smooth falloff (pbrt-v4 `SpotLight`).
     Spot {
@@ -666,13 +671,22 @@ pub enum LightDesc {
         /// Width of the falloff at the cone edge, in degrees.
         #[serde(default)]
         cone_delta_deg: f32,
+        /// Radius of the emitting sphere (radiance `intensity / (π radius²)` on the axis, the
+        /// cone applied to each ray's direction); 0 is a delta spot light.
+        #[serde(default)]
+        radius: f32,
     },
-    /// A light at infinity (sun), delta when `angle_deg` is 0.
+    /// A light at infinity (sun), delta when `angle_deg` is 0; otherwise a disk of uniform
+    /// radiance `irradiance / (π sin²(angle/2))` subtending the cone of full angle `angle_deg`
+    /// around `-direction`, seen by rays that escape the scene in it.
     Distant {
         /// Direction the light travels (from the light into the scene).
         direction: [f32; 3],
-        /// Irradiance on a surface facing the light (W/m²).
+        /// Irradiance on a surface facing the light (W/m²), whatever the angle.
         irradiance: [f32; 3],
+        /// Full angular diameter in degrees, in [0, 180); 0 is a delta light.
+        #[serde(default)]
+        angle_deg: f32,
     },
 }
 

@@ -554,18 +554,32 @@ fn check_instance(
 }
 
 fn check_light(l: &LightDesc, at: &str, r: &mut Report) {
+    let radius_ok = |radius: f32, r: &mut Report| {
+        if !(radius.is_finite() && radius >= 0.0) {
+            r.error(at.into(), format!("light radius must be finite and >= 0 (got {radius})"));
+        }
+    };
     let ok = match l {
-        LightDesc::Point { position, intensity } => finite(position) && non_negative(intensity),
-        LightDesc::Spot { position, direction, intensity, cone_angle_deg, cone_delta_deg } => {
+        LightDesc::Point { position, intensity, radius } => {
+            radius_ok(*radius, r);
+            finite(position) && non_negative(intensity)
+        }
+        LightDesc::Spot { position, direction, intensity, cone_angle_deg, cone_delta_deg, radius } => {
             if !(*cone_angle_deg > 0.0 && *cone_angle_deg <= 180.0 && *cone_delta_deg >= 0.0) {
                 r.error(
                     at.into(),
                     "spot light: cone_angle_deg must be in (0, 180] and cone_delta_deg >= 0".into(),
                 );
             }
+            radius_ok(*radius, r);
             finite(position) && non_negative(intensity) && nonzero(direction)
         }
-        LightDesc::Distant { direction, irradiance } => non_negative(irradiance) && nonzero(direction),
+        LightDesc::Distant { direction, irradiance, angle_deg } => {
+            if !(*angle_deg >= 0.0 && *angle_deg < 180.0) {
+                r.error(at.into(), format!("distant light: angle_deg must be in [0, 180) (got {angle_deg})"));
+            }
+            non_negative(irradiance) && nonzero(direction)
+        }
     };
     if !ok {
         r.error(at.into(), "light has non-finite or negative values, or a zero direction".into());

@@ -49,7 +49,7 @@ fn point_light_inside_diffuse_sphere() {
         d.meshes.push(uv_sphere("ball", [0.0; 3], r, 64, 128, true));
         d.materials.push(diffuse("grey", rho));
         d.instances.push(instance("ball", "grey", identity16()));
-        d.lights.push(LightDesc::Point { position: [0.0; 3], intensity: [intensity; 3] });
+        d.lights.push(LightDesc::Point { position: [0.0; 3], intensity: [intensity; 3], radius: 0.0 });
         d.integrator.max_depth = 200;
         d.sampler.kind = kind;
         let (_, stats, beauty, _) = run(&d, 64);
@@ -205,7 +205,7 @@ fn lights_match_analytic_irradiance() {
     }
     // Point light straight above: E = I / h².
     let mut d = base();
-    d.lights.push(LightDesc::Point { position: [0.0, 0.0, h], intensity: [5.0; 3] });
+    d.lights.push(LightDesc::Point { position: [0.0, 0.0, h], intensity: [5.0; 3], radius: 0.0 });
     check(&d, rho / PI * 5.0 / (h * h) as f64, "point light");
     // Spot pointing down, the point well inside the cone.
     let mut d = base();
@@ -215,11 +215,16 @@ fn lights_match_analytic_irradiance() {
         intensity: [5.0; 3],
         cone_angle_deg: 60.0,
         cone_delta_deg: 5.0,
+        radius: 0.0,
     });
     check(&d, rho / PI * 5.0 / (h * h) as f64, "spot light");
     // Distant light from 60° off the normal: E cos 60°.
     let mut d = base();
     let t = 60f32.to_radians();
-    d.lights.push(LightDesc::Distant { direction: [-t.sin(), 0.0, -t.cos()], irradiance: [3.0; 3] });
+    d.lights.push(LightDesc::Distant {
+        direction: [-t.sin(), 0.0, -t.cos()],
+        irradiance: [3.0; 3],
+        angle_deg: 0.0,
+    });
     check(&d, rho / PI * 3.0 * 0.5, "distant light");
 }

@@ -3,11 +3,11 @@
 use super::{InstanceInfo, Scene, SceneStats, SharedMesh, convert, displace};
 use crate::accel::{Accel, AccelInstance, Blas};
 use crate::camera::{Camera, PixelFilter, mat4_from_row_major};
-use crate::light::{EnvMap, Light, LightSampler, SceneSphere};
+use crate::light::{EnvMap, Light, LightSampler, SceneSphere, SpotCone};
 use crate::shape::TriangleMesh;
 use crate::texture::Texture;
 use covray_math::frame::Frame;
-use covray_math::{Mat4, Rgb, Vec2, Vec3A, Vec4};
+use covray_math::{Mat4, PI, Rgb, Vec2, Vec3A, Vec4};
 use covray_scene::{LightDesc, MeshDesc, Report, SceneDesc, WorldDesc, validate};
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -129,21 +129,42 @@ fn point_lights(desc: &SceneDesc) -> Vec<Light> {
     desc.lights
         .iter()
         .map(|l| match l {
-            LightDesc::Point { position, intensity } => {
+            LightDesc::Point { position, intensity, radius } if *radius > 0.0 => Light::Sphere {
+                center: Vec3A::from(*position),
+                radius: *radius,
+                radiance: Rgb::from(*intensity) / (PI * radius * radius),
+                cone: None,
+            },
+            LightDesc::Point { position, intensity, .. } => {
                 Light::Point { p: Vec3A::from(*position), intensity: Rgb::from(*intensity) }
             }
-            LightDesc::Spot { position, direction, intensity, cone_angle_deg, cone_delta_deg } => {
+            LightDesc::Spot { position, direction, intensity, cone_angle_deg, cone_delta_deg, radius } => {
                 let half = (cone_angle_deg * 0.5).to_radians();
                 let start = (half - cone_delta_deg.to_radians()).max(0.0);
-                Light::Spot {
-                    p: Vec3A::from(*position),
-                    frame: Frame::from_z(Vec3A::from(*direction).normalize()),
-                    intensity: Rgb::from(*intensity),
-                    cos_start: start.cos(),
-                    cos_end: half.cos(),
+                let frame = Frame::from_z(Vec3A::from(*direction).normalize());
+                if *radius > 0.0 {
+                    Light::Sphere {
+                        center: Vec3A::from(*position),
+                        radius: *radius,
+                        radiance: Rgb::from(*intensity) / (PI * radius * radius),
+                        cone: Some(SpotCone { frame, cos_start: start.cos(), cos_end: half.cos() }),
+                    }
+                } else {
+                    Light::Spot {
+                        p: Vec3A::from(*position),
+                        frame,
+                        intensity: Rgb::from(*intensity),
+                        cos_start: start.cos(),
+                        cos_end: half.cos(),
+                    }
                 }
             }
-            LightDesc::Distant { direction, irradiance } => Light::Distant {
+            LightDesc::Distant { direction, irradiance, angle_deg } if *angle_deg > 0.0 => Light::sun(
+                -Vec3A::from(*direction).normalize(),
+                angle_deg.to_radians(),
+                Rgb::from(*irradiance),
+            ),
+            LightDesc::Distant { direction, irradiance, .. } => Light::Distant {
                 to_light: -Vec3A::from(*direction).normalize(),
                 irradiance: Rgb::from(*irradiance),
             },
@@ -371,7 +392,9 @@ impl Scene {
         }
         stats.area_lights = lights.len();
         lights.extend(point_lights(desc));
-        let mut escape_lights = Vec::new();
+        // Suns with an angle are seen by escaping rays, as the world is.
+        let mut escape_lights: Vec<u32> =
+            (0..lights.len()).filter(|&i| lights[i].is_escape()).map(|i| i as u32).collect();
         if let Some(l) = infinite_light(desc, &textures, &tex_index) {
             escape_lights.push(lights.len() as u32);
             lights.push(l);

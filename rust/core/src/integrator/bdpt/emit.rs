@@ -4,11 +4,17 @@
 //! - area (one triangle): uniform position, cosine-weighted direction (either face with
 //!   probability ½ when two-sided);
 //! - point: uniform sphere; spot: uniform cone out to the falloff's end;
-//! - distant, environment, constant: the direction (delta, importance-sampled map, uniform),
-//!   and the position uniform on the disk of the scene's bounding sphere facing it, the
-//!   position density 1/(π R²) being an area density on planes perpendicular to the direction.
+//! - sphere (a point or spot with a radius): the direction as for the point or spot, then the
+//!   position uniform on the disk of the sphere's silhouette across that direction, lifted
+//!   onto the sphere. The position density 1/(π r²) is per projected area, so it carries the
+//!   emitter's cosine and the vertex is treated as a point (no normal), with a direction
+//!   density that does not depend on the position;
+//! - distant, sun, environment, constant: the direction (delta, uniform in the sun's cone,
+//!   importance-sampled map, uniform), and the position uniform on the disk of the scene's
+//!   bounding sphere facing it, the position density 1/(π R²) being an area density on planes
+//!   perpendicular to the direction.
 
-use crate::light::{Light, SceneSphere};
+use crate::light::{Light, SceneSphere, cone_pdf_precise, no_negative_zero, sample_cone_precise};
 use crate::texture::Texture;
 use covray_math::frame::Frame;
 use covray_math::sampling::{
@@ -50,6 +56,18 @@ pub fn disk_pdf(sphere: &SceneSphere) -> f32 {
 
 /// Samples a ray leaving `light` from two 2D samples.
 pub fn sample_le(
+    light: &Light,
+    u_pos: Vec2,
+    u_dir: Vec2,
+    sphere: &SceneSphere,
+    textures: &[Texture],
+) -> Option<EmissionSample> {
+    let mut es = sample_le_signed(light, u_pos, u_dir, sphere, textures)?;
+    es.dir = no_negative_zero(es.dir);
+    Some(es)
+}
+
+fn sample_le_signed(
     light: &Light,
     u_pos: Vec2,
     u_dir: Vec2,
@@ -101,6 +119,44 @@ pub fn sample_le(
                 le: *intensity * fall,
                 pdf_pos: 1.0,
                 pdf_dir: uniform_cone_pdf(*cos_end),
+                uv: Vec2::ZERO,
+            })
+        }
+        Light::Sphere { center, radius, radiance, cone } => {
+            let (dir, fall, pdf_dir) = match cone {
+                None => (square_to_uniform_sphere(u_dir), 1.0, UNIFORM_SPHERE_PDF),
+                Some(c) => {
+                    let local = square_to_uniform_cone(u_dir, c.cos_end);
+                    let dir = c.frame.from_local(local);
+                    (dir, c.falloff(dir), uniform_cone_pdf(c.cos_end))
+                }
+            };
+            if !(fall > 0.0) {
+                return None;
+            }
+            let f = Frame::from_z(dir);
+            let d = square_to_disk_concentric(u_pos);
+            let h = (1.0 - d.length_squared()).max(0.0).sqrt();
+            let p = *center + (f.s * d.x + f.t * d.y + dir * h) * *radius;
+            Some(EmissionSample {
+                p,
+                dir,
+                n: Vec3A::ZERO,
+                le: *radiance * fall,
+                pdf_pos: 1.0 / (PI * radius * radius),
+                pdf_dir,
+                uv: Vec2::ZERO,
+            })
+        }
+        Light::Sun { frame, one_minus_cos, radiance, .. } => {
+            let wi = frame.from_local(sample_cone_precise(u_dir, *one_minus_cos)).normalize();
+            Some(EmissionSample {
+                p: disk_origin(sphere, wi, u_pos),
+                dir: -wi,
+                n: Vec3A::ZERO,
+                le: *radiance,
+                pdf_pos: disk_pdf(sphere),
+                pdf_dir: cone_pdf_precise(*one_minus_cos),
                 uv: Vec2::ZERO,
             })
         }
@@ -156,15 +212,18 @@ pub fn pdf_dir(light: &Light, dir: Vec3A) -> f32 {
         }
         Light::Point { .. } => UNIFORM_SPHERE_PDF,
         Light::Spot { frame, cos_end, .. } if frame.n.dot(dir) >= *cos_end => uniform_cone_pdf(*cos_end),
+        Light::Sphere { cone: None, .. } => UNIFORM_SPHERE_PDF,
+        Light::Sphere { cone: Some(c), .. } if c.frame.n.dot(dir) >= c.cos_end => uniform_cone_pdf(c.cos_end),
         _ => 0.0,
     }
 }
 
-/// Density of the position of a light vertex on `light` (area: 1/area; others 1), without
-/// the light-choice probability.
+/// Density of the position of a light vertex on `light` (area: 1/area; sphere: 1/(π r²) per
+/// projected area; others 1), without the light-choice probability.
 pub fn pdf_pos(light: &Light) -> f32 {
     match light {
         Light::Area { area, .. } => 1.0 / area,
+        Light::Sphere { radius, .. } => 1.0 / (PI * radius * radius),
         _ => 1.0,
     }
 }
