@@ -107,6 +107,7 @@ def test_point_spot_and_distant_lights_in_spec_units():
     tr = usd.read_stage(s, resolution=(8, 8))
     point, spot_l, dist, dist_n = tr.desc["lights"]
     assert point["type"] == "point"
+    assert point["radius"] == 0.0  # treatAsPoint: a delta light
     assert np.allclose(point["position"], [1, 2, 3])
     assert np.allclose(point["intensity"], 100.0 * math.pi * 0.01)  # I = L pi r^2
     assert spot_l["type"] == "spot"
@@ -115,9 +116,56 @@ def test_point_spot_and_distant_lights_in_spec_units():
     assert spot_l["cone_delta_deg"] == 15.0
     assert np.allclose(spot_l["direction"], [0, 0, -1])
     assert np.allclose(dist["irradiance"], 5.0 * math.pi * math.sin(math.radians(5.0)) ** 2)
+    assert dist["angle_deg"] == pytest.approx(10.0)
     assert np.allclose(dist_n["irradiance"], 5.0)  # normalized: intensity is illuminance
+    assert dist_n["angle_deg"] == pytest.approx(0.53)  # the schema's fallback
     assert np.allclose(dist_n["direction"], [0, 1, 0], atol=1e-6)  # -Z turned 90 deg about X
-    assert "DistantLight angle" in tr.summary.lines()[0]
+    assert not [line for line in tr.summary.lines() if "DistantLight" in line]
+
+
+@pytest.mark.parametrize(("angle", "normalize"), [(10.0, False), (10.0, True), (60.0, False)])
+def test_distant_light_with_an_angle_lights_a_plane_by_its_spec_irradiance(angle, normalize):
+    """A white Lambertian plane under a DistantLight tilted 30 deg renders E cos 30 / pi, with
+    E = L pi sin^2(angle/2) (L = intensity, the disk's radiance), or E = L when normalized."""
+    s = new_stage()
+    bind(quad_mesh(s, "/floor", half=1000.0), lambertian(s, "/white"))
+    sun = UsdLux.DistantLight.Define(s, "/sun")
+    sun.CreateIntensityAttr(4.0)
+    sun.CreateAngleAttr(angle)
+    sun.CreateNormalizeAttr(normalize)
+    UsdGeom.XformCommonAPI(sun).SetRotate(Gf.Vec3f(30, 0, 0))
+    top_down_camera(s)
+    tr, img = render(s, res=(8, 8), spp=64)
+    e = 4.0 if normalize else 4.0 * math.pi * math.sin(math.radians(angle / 2)) ** 2
+    assert tr.desc["lights"][0]["angle_deg"] == pytest.approx(angle)
+    assert img.mean() == pytest.approx(e * math.cos(math.radians(30)) / math.pi, rel=0.01)
+
+
+@pytest.mark.parametrize("normalize", [False, True])
+def test_sphere_light_with_a_radius_is_a_sphere_of_radiance_l(normalize):
+    """A SphereLight (radius 0.5, 2 above a white plane) is a covray sphere light of the
+    sphere's intensity L pi r^2: under it the plane renders L pi r^2 / (pi d^2) (the sphere is
+    wholly above every point's horizon, so its form factor is (r/d)^2 exactly)."""
+    s = new_stage()
+    bind(quad_mesh(s, "/floor", half=100.0), lambertian(s, "/white"))
+    light = UsdLux.SphereLight.Define(s, "/bulb")
+    light.CreateRadiusAttr(0.25)
+    light.CreateIntensityAttr(10.0)
+    light.CreateNormalizeAttr(normalize)
+    xf = UsdGeom.XformCommonAPI(light)
+    xf.SetTranslate(Gf.Vec3d(0, 0, 2))
+    xf.SetScale(Gf.Vec3f(2, 2, 2))  # world radius 0.5
+    cam = look_at(s, "/cam", (0, -1.0, 0.5), (0, 0, 0))
+    cam.CreateFocalLengthAttr(400.0)
+    tr, img = render(s, res=(8, 8), spp=64)
+    (bulb,) = tr.desc["lights"]
+    r = 0.5
+    L = 10.0 / (4 * math.pi * r * r) if normalize else 10.0
+    assert bulb["type"] == "point"
+    assert bulb["radius"] == pytest.approx(r)
+    assert np.allclose(bulb["intensity"], L * math.pi * r * r)
+    assert not tr.desc["meshes"][1:]  # no emissive sphere mesh, only the floor
+    assert img.mean() == pytest.approx(L * r * r / 4.0, rel=0.01)
 
 
 def test_color_temperature_6500_is_white_and_3000_is_warm():
@@ -133,9 +181,8 @@ def test_color_temperature_6500_is_white_and_3000_is_warm():
     assert b["irradiance"][0] > b["irradiance"][1] > b["irradiance"][2]
 
 
-def test_sphere_disk_and_cylinder_lights_are_emissive_meshes_of_the_right_area():
+def test_disk_and_cylinder_lights_are_emissive_meshes_of_the_right_area():
     s = new_stage()
-    UsdLux.SphereLight.Define(s, "/sphere").CreateRadiusAttr(0.5)
     UsdLux.DiskLight.Define(s, "/disk").CreateRadiusAttr(2.0)
     c = UsdLux.CylinderLight.Define(s, "/cyl")
     c.CreateRadiusAttr(0.25)
@@ -148,7 +195,6 @@ def test_sphere_disk_and_cylinder_lights_are_emissive_meshes_of_the_right_area()
         t = np.asarray(m["indices"], dtype=np.int64).reshape(-1, 3)
         return 0.5 * np.linalg.norm(np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]]), axis=1).sum()
 
-    assert area("/sphere#light") == pytest.approx(4 * math.pi * 0.25, rel=0.01)
     assert area("/disk#light") == pytest.approx(math.pi * 4.0, rel=1e-6)
     assert area("/cyl#light") == pytest.approx(2 * math.pi * 0.25 * 4.0, rel=0.01)
 

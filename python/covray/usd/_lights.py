@@ -5,14 +5,16 @@ Units follow the UsdLux spec ("Quantities and Units"): the emitted radiance is
 ``normalize`` is on, by the light's world-space area (area lights) or by
 ``pi sin^2(angle/2)`` (a distant light, whose intensity is then its illuminance in lux).
 
-- RectLight, DiskLight, CylinderLight and SphereLight (not treatAsPoint) are one-sided emissive
-  meshes: a rect or disk in the local XY plane emitting toward local -Z, a cylinder around local
-  X emitting outward (no caps), a sphere emitting outward. A RectLight's texture becomes the
-  emission texture.
-- SphereLight with treatAsPoint (or radius 0) is a point light of the sphere's radiant intensity
-  ``L pi r^2``; with a ShapingAPI cone it is a spot light.
+- RectLight, DiskLight and CylinderLight are one-sided emissive meshes: a rect or disk in the
+  local XY plane emitting toward local -Z, a cylinder around local X emitting outward (no caps).
+  A RectLight's texture becomes the emission texture.
+- SphereLight is a covray point light of the sphere's radiant intensity ``L pi r^2`` with the
+  sphere's world radius (an emitting sphere of radiance ``L``, sampled by the cone it subtends);
+  with treatAsPoint (or radius 0) the radius is 0 (a delta light). With a ShapingAPI cone it is
+  a spot light of the same radius.
 - DistantLight emits along its local -Z with irradiance ``L pi sin^2(angle/2)`` (``L`` when the
-  angle is 0, or when normalized); covray's distant light is a delta light.
+  angle is 0, or when normalized) and its angle: a disk of radiance ``L`` (unnormalized) in the
+  cone of that angular diameter, delta when the angle is 0.
 - DomeLight is the world: constant radiance, or a lat-long texture oriented as the spec says
   (top pole +Y of the light's frame, image centre toward local +Z, longitude +pi/2 at +X).
 """
@@ -108,56 +110,49 @@ def translate_light(
         _dome(prim, world, frame, time, summary, out, L, t)
         return
     if t == "DistantLight":
-        angle = float(_get(prim, "inputs:angle", time, 0.53))
-        th = min(max(math.radians(angle) / 2.0, 0.0), math.pi)
-        if th == 0.0:
-            e = L
-        else:
-            proj = math.pi * math.sin(th) ** 2 if th <= math.pi / 2 else math.pi * (2 - math.sin(th) ** 2)
-            e = L if normalize else L * proj
+        angle = max(float(_get(prim, "inputs:angle", time, 0.53)), 0.0)
+        if angle >= MAX_DISTANT_ANGLE:
             summary.unsupported(
-                "DistantLight angle (rendered as a delta light of the same irradiance)",
+                f"DistantLight angles of {MAX_DISTANT_ANGLE:g} deg or more (rendered at that angle)",
                 path,
                 f"{angle:g} deg",
             )
+            angle = MAX_DISTANT_ANGLE
+        e = L if normalize or angle == 0.0 else L * cone_projected_solid_angle(math.radians(angle) / 2.0)
         d = cw[:3, :3] @ np.array([0.0, 0.0, -1.0])
-        out.lights.append({"type": "distant", "direction": _unit(d), "irradiance": [float(x) for x in e]})
+        out.lights.append(
+            {
+                "type": "distant",
+                "direction": _unit(d),
+                "irradiance": [float(x) for x in e],
+                "angle_deg": angle,
+            }
+        )
         return
     sx, sy, sz = _area_scale(cw)
     if t == "SphereLight":
         r = float(_get(prim, "inputs:radius", time, 0.5))
         point = bool(_get(prim, "treatAsPoint", time, False)) or r <= 0.0
-        rw = r * max(sx, sy, sz)
-        if point or cone < 180.0:
-            if not point:
-                summary.unsupported(
-                    "shaping cones on sphere lights with a radius (rendered as a spot light)", path
-                )
-            area = 4 * math.pi * rw * rw
-            L2 = L / area if normalize and area > 0 else L
-            intensity = L2 * math.pi * rw * rw if rw > 0 else L2
-            pos = [float(x) for x in cw[:3, 3]]
-            if cone < 180.0:
-                soft = min(max(float(_get(prim, "inputs:shaping:cone:softness", time, 0.0)), 0.0), 1.0)
-                axis = cw[:3, :3] @ np.array([0.0, 0.0, -1.0])
-                out.lights.append(
-                    {
-                        "type": "spot",
-                        "position": pos,
-                        "direction": _unit(axis),
-                        "intensity": [float(x) for x in intensity],
-                        "cone_angle_deg": 2.0 * cone,
-                        "cone_delta_deg": soft * cone,
-                    }
-                )
-            else:
-                out.lights.append(
-                    {"type": "point", "position": pos, "intensity": [float(x) for x in intensity]}
-                )
-            return
-        md, _ = _mesh._assemble([_mesh._sphere_part(r)], "Z"), None
-        area = _mesh_area(md, cw)
-        _emitter(path, md, cw, L / area if normalize else L, out)
+        rw = max(r, 0.0) * max(sx, sy, sz)
+        if max(sx, sy, sz) - min(sx, sy, sz) > 1e-6 * max(sx, sy, sz) and not point:
+            summary.unsupported("non-uniformly scaled sphere lights (the largest scale used)", path)
+        area = 4 * math.pi * rw * rw
+        L2 = L / area if normalize and area > 0 else L
+        intensity = L2 * math.pi * rw * rw if rw > 0 else L2
+        light: dict[str, Any] = {
+            "position": [float(x) for x in cw[:3, 3]],
+            "intensity": [float(x) for x in intensity],
+            "radius": 0.0 if point else rw,
+        }
+        if cone < 180.0:
+            soft = min(max(float(_get(prim, "inputs:shaping:cone:softness", time, 0.0)), 0.0), 1.0)
+            axis = cw[:3, :3] @ np.array([0.0, 0.0, -1.0])
+            light.update(
+                type="spot", direction=_unit(axis), cone_angle_deg=2.0 * cone, cone_delta_deg=soft * cone
+            )
+        else:
+            light["type"] = "point"
+        out.lights.append(light)
         return
     if cone < 180.0:
         summary.unsupported("shaping cones on area lights (ignored)", path)
@@ -197,6 +192,16 @@ def translate_light(
         _emitter(path, md, cw, L / area if normalize else L, out)
         return
     summary.unsupported("light types covray does not know (ignored)", path, t)
+
+
+#: covray's distant lights take angular diameters below 180 degrees.
+MAX_DISTANT_ANGLE = 179.0
+
+
+def cone_projected_solid_angle(half_angle: float) -> float:
+    """pi sin^2(theta) for a cone of half-angle theta facing a plane (pi past 90 degrees): the
+    irradiance of unit radiance from the cone, as covray's core defines a sun's irradiance."""
+    return math.pi if half_angle >= math.pi / 2 else math.pi * math.sin(half_angle) ** 2
 
 
 def _unit(v: np.ndarray) -> list[float]:
