@@ -1,8 +1,16 @@
 """Blender lights to SceneDesc lights, in Cycles' units (measured against Cycles 5.0):
-point and spot intensity I = P / 4π W/sr, area radiance L = P / (π A), sun irradiance = strength.
+point and spot intensity I = P / 4π W/sr, area radiance L = P / (π A), sun irradiance = strength
+whatever its Angle.
 
 Area lights become one-sided emissive meshes (a black surface emitting along the light's -Z);
-points, spots and suns become SceneDesc point, spot and distant lights.
+points and spots become SceneDesc point and spot lights with the light's Radius (a sphere of
+radiance I / (π r²), as Cycles' sphere lights with Soft Falloff off); suns become distant lights
+with the sun's Angle.
+
+Ray visibility: Cycles lights are not seen by camera rays unless Object > Visibility > Camera is
+on (off by default, for every light type). covray never shows point, spot and sphere lights or a
+delta sun to any ray; a sun with an angle and area lights are seen by every ray, camera rays
+included. Where the two differ for the camera the light is named in the export report.
 """
 
 import math
@@ -79,6 +87,23 @@ def _area(ob: Any, light: Any, matrix: Any, ctx: ExportContext, where: str) -> N
     )
 
 
+#: covray's distant lights take angular diameters below 180 degrees.
+MAX_SUN_ANGLE_DEG = 179.0
+
+
+def _visibility(ob: Any, light: Any, where: str, ctx: ExportContext) -> None:
+    """Reports where covray's camera visibility of the light differs from Cycles'."""
+    camera = bool(getattr(ob, "visible_camera", False))
+    seen_by_covray = light.type == "AREA" or (light.type == "SUN" and float(light.angle) > 0.0)
+    if camera and not seen_by_covray:
+        ctx.report.warn(where, "Visibility > Camera is on, but covray does not show this light to the camera")
+    elif seen_by_covray and not camera:
+        ctx.report.warn(
+            where,
+            "Visibility > Camera is off, but covray shows this light to camera rays (it is seen if in view)",
+        )
+
+
 def export_light(ob: Any, matrix: Any, ctx: ExportContext) -> None:
     """Appends the light object ``ob`` placed at ``matrix`` to the description."""
     light = ob.data
@@ -86,20 +111,30 @@ def export_light(ob: Any, matrix: Any, ctx: ExportContext) -> None:
     if getattr(light, "use_nodes", False) and light.node_tree is not None:
         ctx.report.warn(where, "light node trees are not supported (colour and power used)")
     position, direction = _axes(matrix)
+    _visibility(ob, light, where, ctx)
     if light.type == "AREA":
         _area(ob, light, matrix, ctx, where)
         return
     if light.type == "SUN":
         irradiance = ctx.color.rgb(list(_power(light)))
-        if light.angle > math.radians(1.0):
-            ctx.report.warn(where, "sun Angle (soft shadows) is not supported (rendered as a delta sun)")
-        ctx.lights.append({"type": "distant", "direction": direction, "irradiance": irradiance})
+        angle = math.degrees(max(float(light.angle), 0.0))
+        if angle > MAX_SUN_ANGLE_DEG:
+            ctx.report.warn(where, f"sun Angle above {MAX_SUN_ANGLE_DEG:g}° is rendered at that angle")
+            angle = MAX_SUN_ANGLE_DEG
+        ctx.lights.append(
+            {"type": "distant", "direction": direction, "irradiance": irradiance, "angle_deg": angle}
+        )
         return
     intensity = ctx.color.rgb(list(_power(light) / (4.0 * math.pi)))
-    if light.shadow_soft_size > 0.0:
-        ctx.report.warn(where, "point and spot Radius is not supported (rendered as a point)")
+    radius = max(float(light.shadow_soft_size), 0.0)
+    if radius > 0.0 and getattr(light, "use_soft_falloff", False):
+        ctx.report.warn(
+            where,
+            "Soft Falloff is not supported: rendered as a sphere (irradiance I/d², where Cycles gives "
+            "I/(d² + r²) near the light); turn Soft Falloff off to match",
+        )
     if light.type == "POINT":
-        ctx.lights.append({"type": "point", "position": position, "intensity": intensity})
+        ctx.lights.append({"type": "point", "position": position, "intensity": intensity, "radius": radius})
     elif light.type == "SPOT":
         half = 0.5 * float(light.spot_size)
         cos_half = math.cos(half)
@@ -113,6 +148,7 @@ def export_light(ob: Any, matrix: Any, ctx: ExportContext) -> None:
                 "intensity": intensity,
                 "cone_angle_deg": math.degrees(2.0 * half),
                 "cone_delta_deg": math.degrees(half - inner),
+                "radius": radius,
             }
         )
     else:

@@ -964,3 +964,85 @@ def tangent_crosscheck(out: Path, shape: str, spp: int = 16, res: int = 48) -> d
     np.savez(out / "crosscheck.npz", **images)
     mirrored_w = sorted(set(np.round(t[:, 3]).tolist()))
     return {"path": str(out / "crosscheck.npz"), "w_signs": mirrored_w, "vertices": len(t)}
+
+
+# -- checks: lights with an extent and ray visibility --------------------------------------
+
+
+def _light(
+    kind: str, name: str, energy: float, location: Any = (0, 0, 0), rot: Any = (0, 0, 0), **props: Any
+) -> Any:
+    L = bpy.data.lights.new(name, kind)
+    L.energy = energy
+    for k, v in props.items():
+        setattr(L, k, v)
+    ob = bpy.data.objects.new(name, L)
+    ob.location, ob.rotation_euler = location, rot
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def light_extents_export(out: Path) -> dict[str, Any]:
+    """Sun Angle, point and spot Radius, Soft Falloff and camera visibility as exported."""
+    scene = bpy.context.scene
+    covray_setup(scene, (8, 8), 1)
+    camera((0, -6, 3), (0, 0, 0), 50.0)
+    _light("SUN", "Sun", 3.0, rot=(0.5, 0, 0), angle=math.radians(10.0))
+    _light("POINT", "Bulb", 100.0, (1, 2, 3), shadow_soft_size=0.3, use_soft_falloff=False)
+    _light("POINT", "Soft", 100.0, (1, 2, 3), shadow_soft_size=0.3, use_soft_falloff=True)
+    spot = {"shadow_soft_size": 0.2, "spot_size": math.radians(60), "use_soft_falloff": False}
+    _light("SPOT", "Spot", 50.0, (0, 0, 4), **spot)
+    seen = _light("POINT", "Seen", 10.0, (0, 0, 1), shadow_soft_size=0.1, use_soft_falloff=False)
+    seen.visible_camera = True
+    area_light((0, 0, 3), 0.5, 100.0)
+    exp = _export()
+    return {"lights": exp.desc["lights"], "warnings": exp.report.summary(max_sources=10)}
+
+
+def extended_lights_vs_cycles(out: Path, spp: int = 256, res: tuple[int, int] = (48, 36)) -> dict[str, Any]:
+    """A grey floor with a floating box under a 15° sun (soft shadow), lit also by a sphere point light
+    (Radius 0.3, Soft Falloff off) and by a small sphere light in view that neither engine
+    shows to the camera (Visibility > Camera off, Blender's default); Cycles and covray, two
+    seeds each."""
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = res
+    scene.render.resolution_percentage = 100
+    scene.render.film_transparent = False
+    quad("Floor", 8.0, _diffuse(0.7))
+    box = _cube_mesh("Box", _diffuse(0.5))
+    box.scale = (0.8, 0.8, 0.8)
+    box.location = (0.2, 0.6, 1.6)
+    scene.collection.objects.link(box)
+    sun = _light("SUN", "Sun", 6.0, rot=(math.radians(-50), 0, math.radians(15)), angle=math.radians(15.0))
+    _light("POINT", "Bulb", 60.0, (-1.2, -0.8, 1.2), shadow_soft_size=0.3, use_soft_falloff=False)
+    _light("POINT", "InView", 40.0, (0.9, -1.5, 0.6), shadow_soft_size=0.15, use_soft_falloff=False)
+    world_color((0.05, 0.06, 0.08), 1.0)
+    camera((0, -6.0, 2.2), (0, 0.5, 0.5), 40.0)
+    _cycles_settings(scene, 3)
+    s = scene.covray
+    s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, 3, "BOX", 1.0
+    s.threads = 2
+    files: dict[str, list[str]] = {"cycles": [], "covray": [], "covray_delta_sun": []}
+    for engine, key in (("CYCLES", "cycles"), ("COVRAY", "covray"), ("COVRAY", "covray_delta_sun")):
+        scene.render.engine = engine
+        if key == "covray_delta_sun":
+            sun.data.angle = 0.0  # what covray rendered before suns had an angle
+        for seed in (0, 1):
+            scene.cycles.samples, scene.cycles.seed = spp, seed
+            s.seed = seed
+            path = out / f"lights_{key}_{seed}.exr"
+            output(scene, path, multilayer=False)
+            errors, _ = render(scene)
+            if errors:
+                return {"errors": errors}
+            files[key].append(str(path))
+    # Where the in-view light would be drawn: its projection on the film (pixel x right, y down).
+    from bpy_extras.object_utils import world_to_camera_view
+
+    p = world_to_camera_view(scene, scene.camera, Vector((0.9, -1.5, 0.6)))
+    return {
+        "errors": [],
+        "files": files,
+        "in_view_px": [p.x * res[0], (1.0 - p.y) * res[1]],
+        "reports": list(covray_engine.last_reports),
+    }
