@@ -3,11 +3,15 @@ installable zip (Blender > Edit > Preferences > Get Extensions > Install from Di
 
     python blender_addon/build.py                       # build the wheel with maturin, then zip
     python blender_addon/build.py --wheel path/to.whl   # zip with a wheel built elsewhere
+    python blender_addon/build.py --wheel-only DIR      # only build the wheel, into DIR
 
-The wheel is built with ``maturin build --release --compatibility manylinux_2_28`` so it loads
-in Blender's bundled Python on any Linux with glibc 2.28 or newer. ``wheels/`` is ignored by
-git. The zipped ``blender_manifest.toml`` names the bundled wheel and its platform; the
-repository copy keeps an empty ``wheels`` list.
+On Linux the wheel is built with ``maturin build --release --zig --compatibility
+manylinux_2_28``: zig (the ``ziglang`` package from PyPI, installed into this Python when
+missing) links against glibc 2.28 whatever the build machine's glibc, so the wheel loads in
+Blender's bundled Python on any Linux with glibc 2.28 or newer. Without zig (``--zig no``, or
+when it cannot be installed) maturin tags the wheel for the build machine's own glibc, and the
+script says so. ``wheels/`` is ignored by git. The zipped ``blender_manifest.toml`` names the
+bundled wheel and its platform; the repository copy keeps an empty ``wheels`` list.
 """
 
 import argparse
@@ -26,22 +30,62 @@ SKIP_DIRS = {"__pycache__", "wheels"}
 SKIP_FILES = {"build.py"}
 
 
-def build_wheel(out: Path, compatibility: str) -> Path:
-    """Builds the covray wheel with maturin into ``out`` and returns its path."""
+def _have_ziglang() -> bool:
+    probe = [sys.executable, "-c", "import ziglang"]
+    return subprocess.run(probe, capture_output=True, check=False).returncode == 0
+
+
+def zig_available(install: bool) -> tuple[bool, str]:
+    """Whether maturin can link with zig here (installing ``ziglang`` when ``install``), and why not."""
+    if not sys.platform.startswith("linux"):
+        return False, "zig linking is only used for Linux wheels"
+    if _have_ziglang():
+        return True, ""
+    if not install:
+        return False, "the ziglang package is not installed"
+    pip = [sys.executable, "-m", "pip", "install", "-q", "--disable-pip-version-check", "ziglang"]
+    proc = subprocess.run(pip, capture_output=True, text=True, check=False)
+    if proc.returncode != 0 or not _have_ziglang():
+        last = proc.stderr.strip().splitlines()[-1:] or [f"exit code {proc.returncode}"]
+        return False, f"pip could not install ziglang ({last[0]})"
+    return True, ""
+
+
+def wheel_tag(wheel: Path) -> str:
+    """The platform tag of a wheel file name."""
+    return wheel.stem.split("-")[-1]
+
+
+def build_wheel(out: Path, compatibility: str, zig: str = "auto") -> Path:
+    """Builds the covray wheel with maturin into ``out`` and returns its path. ``zig`` is
+    ``auto`` (use zig when it is installed or installable), ``yes`` (required) or ``no``."""
     out.mkdir(parents=True, exist_ok=True)
     before = set(out.glob("covray-*.whl"))
-    cmd = [
-        sys.executable, "-m", "maturin", "build", "--release",
-        "--compatibility", compatibility, "--out", str(out),
-    ]  # fmt: skip
+    use_zig, why = (False, "--zig no") if zig == "no" else zig_available(install=True)
+    if zig == "yes" and not use_zig:
+        raise SystemExit(f"--zig yes, but zig is not usable: {why}")
+    cmd = [sys.executable, "-m", "maturin", "build", "--release", "--out", str(out)]
+    if use_zig:
+        cmd += ["--zig", "--compatibility", compatibility]
+    elif sys.platform.startswith("linux"):
+        print(
+            f"build.py: building without zig ({why}): the wheel is tagged for this machine's glibc, "
+            f"not {compatibility}, and Blender on an older Linux will refuse it",
+            file=sys.stderr,
+        )
+
     env = dict(os.environ)
     env.setdefault("CARGO_BUILD_JOBS", "1")
+    # maturin finds the ziglang package through the `python3` on PATH: make it this one.
+    env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
     proc = subprocess.run(cmd, cwd=ROOT, env=env, check=False)
     if proc.returncode != 0:
         raise SystemExit(f"maturin failed ({proc.returncode}); see its output above")
     new = sorted(set(out.glob("covray-*.whl")) - before) or sorted(out.glob("covray-*.whl"))
     if not new:
         raise SystemExit(f"maturin wrote no covray wheel to {out}")
+    if use_zig and compatibility not in wheel_tag(new[-1]):
+        raise SystemExit(f"{new[-1].name}: expected a {compatibility} wheel")
     return new[-1]
 
 
@@ -98,10 +142,21 @@ def write_zip(wheels: list[Path], out: Path) -> Path:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--wheel", type=Path, help="use this covray wheel instead of building one")
-    ap.add_argument("--compatibility", default="manylinux_2_28", help="maturin --compatibility")
+    ap.add_argument("--compatibility", default="manylinux_2_28", help="maturin --compatibility (with zig)")
+    ap.add_argument(
+        "--zig",
+        choices=("auto", "yes", "no"),
+        default="auto",
+        help="link with zig for the --compatibility glibc (auto: when ziglang is installed or installable)",
+    )
+    ap.add_argument("--wheel-only", type=Path, metavar="DIR", help="build the wheel into DIR and stop")
     ap.add_argument("--out", type=Path, default=ROOT / "dist", help="folder for the zip")
     args = ap.parse_args(argv)
-    wheel = args.wheel if args.wheel else build_wheel(ROOT / "target" / "wheels", args.compatibility)
+    if args.wheel_only:
+        wheel = build_wheel(args.wheel_only, args.compatibility, args.zig)
+        print(wheel)
+        return
+    wheel = args.wheel or build_wheel(ROOT / "target" / "wheels", args.compatibility, args.zig)
     if not wheel.name.startswith("covray-") or "-abi3-" not in wheel.name:
         raise SystemExit(f"{wheel.name} is not an abi3 covray wheel")
     WHEELS.mkdir(exist_ok=True)

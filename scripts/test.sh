@@ -33,7 +33,8 @@ if [ ! -x .venv-blender/bin/python ]; then
   python3 -m venv .venv-blender
 fi
 .venv-blender/bin/python -m pip install -q --disable-pip-version-check "bpy==5.0.1" "openimageio>=3.0,<3.1" "numpy<2" pytest
-rm -rf target/blender-wheel  # the wheel of the step above (cargo's cache makes this a repackaging)
-.venv/bin/python -m pip wheel -q --disable-pip-version-check --no-deps -w target/blender-wheel .
+rm -rf target/blender-wheel  # the extension's wheel: manylinux_2_28, linked by zig (a second release build)
+.venv/bin/python -m pip install -q --disable-pip-version-check maturin ziglang
+.venv/bin/python blender_addon/build.py --zig yes --wheel-only target/blender-wheel
 .venv-blender/bin/python -m pip install -q --disable-pip-version-check --force-reinstall --no-deps target/blender-wheel/covray-*.whl
 .venv-blender/bin/python -m pytest -q tests/blender

@@ -73,3 +73,24 @@ def _blender_ext(py: str) -> Path:
     tool = scripts / "addons_core" / "bl_pkg" / "cli" / "blender_ext.py"
     assert tool.exists(), f"{tool} not found"
     return tool
+
+
+def test_wheel_is_manylinux_2_28_and_needs_no_newer_glibc():
+    """The bundled wheel (built by build.py with zig) is tagged manylinux_2_28 and its native
+    module asks for no glibc symbol version above 2.28, so Blender loads it on any Linux with
+    glibc 2.28 or newer. The versions are the GLIBC_2.x names in the module's dynamic string
+    table (what `objdump -T` lists)."""
+    import re
+
+    wheel = _wheel()
+    if not sys.platform.startswith("linux"):
+        pytest.fail("the manylinux check is for Linux builds")
+    assert wheel.name.endswith("-manylinux_2_28_x86_64.whl") or wheel.name.endswith(
+        "-manylinux_2_28_aarch64.whl"
+    ), f"{wheel.name}: build.py should build a manylinux_2_28 wheel (with zig)"
+    with zipfile.ZipFile(wheel) as z:
+        (so,) = [n for n in z.namelist() if n.endswith(".so")]
+        data = z.read(so)
+    versions = {tuple(int(x) for x in m.group(1).split(b".")) for m in re.finditer(rb"GLIBC_(2\.\d+)", data)}
+    assert versions, f"{so}: no GLIBC symbol versions found"
+    assert max(versions) <= (2, 28), f"{so} needs GLIBC_{'.'.join(map(str, max(versions)))}"
