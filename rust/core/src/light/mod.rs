@@ -529,10 +529,11 @@ impl Light {
     }
 }
 
-/// `v` with every −0.0 component made +0.0. The ray traversal misses everything along a
-/// direction with a −0.0 component (its slab order follows the sign of the direction while
-/// the reciprocal of −0.0 is negative), and light directions are exactly where such zeros
-/// arise: the negated direction of an axis-aligned sun, an on-axis cone sample.
+/// `v` with every −0.0 component made +0.0. `Scene::intersect` and `Scene::occluded` miss
+/// everything along a direction with a −0.0 component (measured: a ray that hits with
+/// d.y = +0.0 misses with d.y = −0.0), and light directions are exactly where such zeros
+/// arise: the negated direction of an axis-aligned sun, an on-axis cone sample. The proper
+/// fix belongs in the acceleration structure; this keeps shadow rays to lights right.
 #[inline(always)]
 pub fn no_negative_zero(v: Vec3A) -> Vec3A {
     v + Vec3A::ZERO
