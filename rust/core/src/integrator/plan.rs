@@ -51,7 +51,16 @@ fn focuses(m: &Material) -> bool {
 /// [`SMALL_EMITTER_FRACTION`] of the bounding sphere of radius `radius`) and a surface that
 /// focuses it. `None` when eye paths with next-event estimation find every light.
 pub fn light_side_paths(materials: &[Material], lights: &[Light], radius: f32) -> Option<String> {
-    let points = lights.iter().filter(|l| matches!(l, Light::Point { .. } | Light::Spot { .. })).count();
+    let radius_scene = radius;
+    let points = lights
+        .iter()
+        .filter(|l| match l {
+            Light::Point { .. } | Light::Spot { .. } => true,
+            // Spheres count when small against the scene (their extent is what eye paths hit).
+            Light::Sphere { radius, .. } => *radius < 0.01 * radius_scene,
+            _ => false,
+        })
+        .count();
     let area: f32 = lights.iter().map(|l| if let Light::Area { area, .. } = l { *area } else { 0.0 }).sum();
     let small_area =
         area > 0.0 && area < SMALL_EMITTER_FRACTION * 4.0 * std::f32::consts::PI * radius * radius;

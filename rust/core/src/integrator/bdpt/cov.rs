@@ -177,6 +177,14 @@ pub fn emitter_covariance(light: &Light, dir: Vec3A, scene_radius: f32, scale: f
             let th = (*cos_end as f64).clamp(-1.0, 1.0).acos().min(1.0);
             iso(&mut s, eps * eps, th * th / 4.0);
         }
+        Light::Sphere { radius, cone, .. } => {
+            // A sphere of radius r: r²/4 per axis (THEORY.md §5.2), directions isotropic or
+            // over the spot cone.
+            let r = *radius as f64;
+            let th = cone.map_or(1.0, |c| (c.cos_end as f64).clamp(-1.0, 1.0).acos().min(1.0));
+            let uu = if cone.is_some() { th * th / 4.0 } else { 1.0 };
+            iso(&mut s, r * r / 4.0, uu);
+        }
         Light::Point { .. } => {
             let eps = 1e-4 * scene_radius as f64;
             // Isotropic: capped at 1 rad² (THEORY.md §5.2).
