@@ -82,7 +82,11 @@ fn scene_desc(res: u32) -> SceneDesc {
     for (m, mat) in [("floor", "bumpy"), ("back", "bumpy"), ("lamp", "lamp")] {
         d.instances.push(instance(m, mat, identity16()));
     }
-    d.lights.push(LightDesc::Distant { direction: [0.5, 0.3, -0.45], irradiance: [2.0, 1.9, 1.7], angle_deg: 0.0 });
+    d.lights.push(LightDesc::Distant {
+        direction: [0.5, 0.3, -0.45],
+        irradiance: [2.0, 1.9, 1.7],
+        angle_deg: 0.0,
+    });
     d.integrator.max_depth = 3;
     d.integrator.filter_textures = false;
     d.sampler.kind = SamplerKind::Independent;

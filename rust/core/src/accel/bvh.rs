@@ -108,9 +108,13 @@ impl Blas {
     }
 }
 
-/// The ray obvhs traverses: the true ray moved back by [`NODE_T_MIN`] (see there).
+/// The ray obvhs traverses: the true ray moved back by [`NODE_T_MIN`] (see there). Negative
+/// zeros in the direction are made positive (`+ 0.0`): a direction with a −0.0 component
+/// missed every node while the same ray with +0.0 hit (measured; an axis-aligned sun cast no
+/// shadow, an unrotated orthographic camera saw nothing). `accel_negative_zero` tests it.
 #[inline(always)]
 fn traversal_ray(o: Vec3A, d: Vec3A, t_max: f32) -> obvhs::ray::Ray {
+    let d = d + Vec3A::ZERO;
     obvhs::ray::Ray::new(o - d * NODE_T_MIN, d, 0.0, t_max + NODE_T_MIN)
 }
 
