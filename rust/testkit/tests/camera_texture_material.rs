@@ -103,7 +103,7 @@ fn orthographic_view_frames_a_fixed_rectangle() {
 }
 
 #[test]
-fn orthographic_cpt_footprint_is_half_a_pixel_at_every_distance() {
+fn orthographic_footprint_is_half_a_pixel_at_every_distance() {
     let mut d = plane_scene(ortho_camera(1.0), self_lit("c"));
     d.textures.push(TextureDesc::Checker {
         name: "c".into(),
@@ -116,13 +116,19 @@ fn orthographic_cpt_footprint_is_half_a_pixel_at_every_distance() {
     d.sampler.spp = 1;
     // σ = ½ pixel: 0.5 · 2 / N scene units, as major and minor axes, whatever the distance.
     let sigma = 0.5 * 2.0 / N as f32;
-    for h in [1.0, 8.0] {
-        d.camera = ortho_camera(h);
-        let (c, fp) = layer(&d, "footprint0", 3);
-        for p in fp.chunks_exact(c) {
-            assert!((p[0] / sigma - 1.0).abs() < 1e-3 && (p[1] / sigma - 1.0).abs() < 1e-3, "{p:?} at {h}");
+    // `pt`'s ray differentials give the same first-hit footprint (spatial pixel steps).
+    for kind in [IntegratorKind::Cpt, IntegratorKind::Pt] {
+        d.integrator.kind = kind;
+        for h in [1.0, 8.0] {
+            d.camera = ortho_camera(h);
+            let (c, fp) = layer(&d, "footprint0", 3);
+            for p in fp.chunks_exact(c) {
+                let ok = (p[0] / sigma - 1.0).abs() < 1e-3 && (p[1] / sigma - 1.0).abs() < 1e-3;
+                assert!(ok, "{kind:?}: {p:?} at {h}");
+            }
         }
     }
+    d.integrator.kind = IntegratorKind::Cpt;
     // A perspective camera's footprint grows with the distance instead.
     let persp = |h: f32| CameraDesc {
         placement: Placement::LookAt { origin: [0.0, 0.0, h], target: [0.0; 3], up: [0.0, 1.0, 0.0] },

@@ -221,20 +221,25 @@ pub struct RayDifferentials {
     camera_pos: DVec3,
     camera_right: DVec3,
     min_angle: [f64; 2],
+    /// An orthographic camera's pixel step (world units), scaled: its rays are parallel, so
+    /// the camera approximation after rough bounces is this spatial step, not an angle.
+    spacing: Option<[f64; 2]>,
 }
 
 impl Footprints for RayDifferentials {
     const ACTIVE: bool = true;
 
     fn start(camera: &Camera, p: Vec2, d: Vec3A, spp: u32) -> Self {
-        let (frame, jx, jy) = camera.pixel_direction_derivatives(p);
+        // Perspective: angular offsets only; orthographic: spatial ones only.
+        let (frame, jx, jy) = camera.pixel_differentials(p);
         let k = differential_scale(spp);
         // The sample ray may be jittered off the frame's axis: re-centre on its direction.
         let frame = if dv(d).dot(frame[2]) < 1.0 - 1e-9 { ray_frame(dv(d)) } else { frame };
         let (right, _) = camera.right_up();
         let a = camera.min_pixel_angle();
+        let scaled = |v: [f64; 4]| v.map(|x| k * x);
         RayDifferentials {
-            exact: Some(([0.0, 0.0, k * jx[0], k * jx[1]], [0.0, 0.0, k * jy[0], k * jy[1]], frame)),
+            exact: Some((scaled(jx), scaled(jy), frame)),
             surf: ([0.0; 4], [0.0; 4]),
             last_frame: SurfaceFrame { t1: DVec3::X, t2: DVec3::Y, n: DVec3::Z },
             last_w: [[0.0; 2]; 2],
@@ -242,6 +247,7 @@ impl Footprints for RayDifferentials {
             camera_pos: dv(camera.position),
             camera_right: dv(right),
             min_angle: [k * a[0], k * a[1]],
+            spacing: camera.pixel_spacing().map(|s| [k * s[0], k * s[1]]),
         }
     }
 
@@ -263,8 +269,14 @@ impl Footprints for RayDifferentials {
                 let ex = (self.camera_right - z * z.dot(self.camera_right)).normalize_or_zero();
                 let ex = if ex == DVec3::ZERO { ray_frame(z)[0] } else { ex };
                 let ey = z.cross(ex);
-                let (ax, ay) = (self.min_angle[0], self.min_angle[1]);
-                ([dist * ax, 0.0, ax, 0.0], [0.0, dist * ay, 0.0, ay], [ex, ey, z])
+                match self.spacing {
+                    // Orthographic: the pixel's spatial step, whatever the distance.
+                    Some([sx, sy]) => ([sx, 0.0, 0.0, 0.0], [0.0, sy, 0.0, 0.0], [ex, ey, z]),
+                    None => {
+                        let (ax, ay) = (self.min_angle[0], self.min_angle[1]);
+                        ([dist * ax, 0.0, ax, 0.0], [0.0, dist * ay, 0.0, ay], [ex, ey, z])
+                    }
+                }
             }
         };
         // Travel (exact mode only: the approximate offsets are already at the point).
