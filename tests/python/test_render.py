@@ -81,7 +81,10 @@ def test_stats_count_samples_and_rays(plane_dict):
     assert set(s) == {
         "seconds", "samples", "samples_per_second", "threads", "cancelled",
         "camera_rays", "extension_rays", "shadow_rays", "rejected",
+        "refiltered_connections", "psd_repairs", "clamped_covariances",
     }  # fmt: skip
+    # pt traces no covariance and re-filters nothing.
+    assert s["refiltered_connections"] == s["psd_repairs"] == s["clamped_covariances"] == 0
     assert s["samples"] == 32 * 24 * 3 == s["camera_rays"]
     assert s["threads"] == 1
     assert s["cancelled"] is False

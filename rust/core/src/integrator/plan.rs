@@ -27,13 +27,13 @@ const FOCUSING_GLASS_ROUGHNESS: f32 = 0.3;
 /// Artist roughness under which a mirror counts as focusing (α < 0.0025): rougher reflections
 /// of a small light are found by next-event estimation at the reflector.
 const FOCUSING_MIRROR_ROUGHNESS: f32 = 0.05;
-/// Emitting area, as a fraction of the scene's bounding sphere, under which area lights count
-/// as small (a lamp eye paths hit only by chance through a specular chain).
-const SMALL_EMITTER_FRACTION: f32 = 1e-3;
+/// Solid angle (sr) under which the area lights, seen from the focusing surfaces, count as
+/// small: a lamp eye paths reach only by chance through a specular chain.
+const SMALL_EMITTER_SR: f32 = 0.05;
 
 /// True when `m` focuses light into caustics eye paths cannot sample: clear or slightly rough
 /// glass, or a near-perfect mirror (also as the glass or metal part of a principled material).
-fn focuses(m: &Material) -> bool {
+pub fn focuses(m: &Material) -> bool {
     let below = |r: &FloatSrc, t: f32| matches!(r, FloatSrc::Const(v) if *v < t);
     match &m.kind {
         MaterialKind::Diffuse { .. } => false,
@@ -47,23 +47,38 @@ fn focuses(m: &Material) -> bool {
 }
 
 /// Why the light side samples some of the scene's paths better than eye paths can
-/// (DESIGN.md §6): a small emitter (a point or spot light, or area lights covering under
-/// [`SMALL_EMITTER_FRACTION`] of the bounding sphere of radius `radius`) and a surface that
-/// focuses it. `None` when eye paths with next-event estimation find every light.
-pub fn light_side_paths(materials: &[Material], lights: &[Light], radius: f32) -> Option<String> {
-    let radius_scene = radius;
+/// (DESIGN.md §6): a small emitter and a surface that focuses it. Small emitters are point
+/// and spot lights, sphere lights under 1% of the scene radius `radius`, and area lights
+/// subtending under [`SMALL_EMITTER_SR`] in all from `focus`, the centre of the focusing
+/// surfaces' bounds. `None` when eye paths with next-event estimation find every light.
+pub fn light_side_paths(
+    materials: &[Material],
+    lights: &[Light],
+    radius: f32,
+    focus: Option<covray_math::Vec3A>,
+) -> Option<String> {
+    let focus = focus?;
     let points = lights
         .iter()
         .filter(|l| match l {
             Light::Point { .. } | Light::Spot { .. } => true,
             // Spheres count when small against the scene (their extent is what eye paths hit).
-            Light::Sphere { radius, .. } => *radius < 0.01 * radius_scene,
+            Light::Sphere { radius: r, .. } => *r < 0.01 * radius,
             _ => false,
         })
         .count();
-    let area: f32 = lights.iter().map(|l| if let Light::Area { area, .. } = l { *area } else { 0.0 }).sum();
-    let small_area =
-        area > 0.0 && area < SMALL_EMITTER_FRACTION * 4.0 * std::f32::consts::PI * radius * radius;
+    // The area lights' solid angle from the focusing surfaces (each triangle's area · |cos| / d²).
+    let (mut area, mut sr) = (0.0f32, 0.0f32);
+    for l in lights {
+        if let Light::Area { p, n, area: a, .. } = l {
+            let c = (p[0] + p[1] + p[2]) / 3.0;
+            let v = focus - c;
+            let d2 = v.length_squared().max(1e-12);
+            area += a;
+            sr += a * n.dot(v).abs() / (d2 * d2.sqrt());
+        }
+    }
+    let small_area = area > 0.0 && sr < SMALL_EMITTER_SR;
     let focusing: Vec<&str> = materials.iter().filter(|m| focuses(m)).map(|m| m.name.as_str()).collect();
     if (points == 0 && !small_area) || focusing.is_empty() {
         return None;
@@ -71,7 +86,7 @@ pub fn light_side_paths(materials: &[Material], lights: &[Light], radius: f32) -
     let names = focusing.iter().take(3).map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ");
     let more = if focusing.len() > 3 { format!(" and {} more", focusing.len() - 3) } else { String::new() };
     let what = match (points, small_area) {
-        (0, _) => format!("small emitters ({area:.3} units² in all)"),
+        (0, _) => format!("small emitters ({area:.3} units², {sr:.3} sr from the focusing surfaces)"),
         (n, false) => format!("{n} point-like light(s)"),
         (n, true) => format!("{n} point-like light(s) and small emitters"),
     };

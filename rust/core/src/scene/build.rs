@@ -341,10 +341,22 @@ impl Scene {
         let mut shared_meshes = Vec::new();
         let mut instances = Vec::new();
         let mut accel_instances = Vec::new();
+        // The bounds of the surfaces that can focus light (for `auto`, integrator/plan.rs).
+        let focusing: Vec<bool> = materials.iter().map(crate::integrator::plan::focuses).collect();
+        let mut focus_bounds: Option<(Vec3A, Vec3A)> = None;
         for (k, inst) in desc.instances.iter().enumerate() {
             let mi = mesh_index[inst.mesh.as_str()];
             let m = mat4_from_row_major(&inst.world_from_object);
             let mesh = &meshes[mi].0;
+            if inst_mats[k].iter().any(|&i| focusing[i as usize]) {
+                for q in &mesh.p {
+                    let w = m.transform_point3a(*q);
+                    focus_bounds = Some(match focus_bounds {
+                        Some((lo, hi)) => (lo.min(w), hi.max(w)),
+                        None => (w, w),
+                    });
+                }
+            }
             stats.placed_triangles += mesh.tris.len();
             if is_shared(k) {
                 let blas = *shared_of_mesh.entry(mi).or_insert_with(|| {
@@ -415,7 +427,8 @@ impl Scene {
         let caustics = if desc.camera.projection == covray_scene::Projection::Orthographic {
             None
         } else {
-            crate::integrator::plan::light_side_paths(&materials, &lights, sphere.radius)
+            let focus = focus_bounds.map(|(lo, hi)| 0.5 * (lo + hi));
+            crate::integrator::plan::light_side_paths(&materials, &lights, sphere.radius, focus)
         };
         let plan = crate::integrator::Plan::new(&desc.integrator, &materials, &textures, caustics.as_deref());
         stats.filterable_materials = plan.filterable_materials;
