@@ -5,13 +5,15 @@
 //! - every mesh placed once is flattened into one world-space BLAS ("world geometry");
 //! - a mesh placed several times keeps one object-space BLAS, shared by its instances, and a
 //!   TLAS over the instances' world bounds transforms rays into object space;
-//! - the triangle test is covray's own watertight one ([`intersect_triangle`]);
+//! - the triangle test is covray's own watertight one ([`intersect_triangle`](crate::shape::intersect_triangle), in its SIMD form);
 //! - shadow rays use obvhs' early-out miss traversal.
 //!
 //! No obvhs type leaves this module.
 
 use crate::geometry::Ray;
-use crate::shape::{RayShear, TriHit, TriangleMesh, intersect_triangle};
+#[cfg(test)]
+use crate::shape::intersect_triangle;
+use crate::shape::{RayShear, TriHit, TriSoa, TriangleMesh, intersect_triangle_soa};
 use covray_math::{Mat4, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
@@ -30,6 +32,13 @@ pub const WORLD_GEOM: u32 = u32::MAX;
 /// tests use the true ray, and distances handed to obvhs are shifted by the same amount.
 const NODE_T_MIN: f32 = 1e-4;
 
+/// A BLAS of at most this many triangles is searched by testing every triangle in leaf
+/// order: for a handful of triangles obvhs' traversal (ray setup, node decoding, the stack)
+/// costs more instructions than the triangle tests it would save (callgrind on the
+/// glossy-checker bench scene, 6 triangles: ~1050 instructions per closest-hit query through
+/// the CWBVH, ~350 by the loop).
+const LINEAR_MAX: usize = 8;
+
 /// The closest hit found by [`Accel::intersect`].
 #[derive(Clone, Copy, Debug)]
 pub struct PrimHit {
@@ -45,7 +54,7 @@ pub struct PrimHit {
 pub struct Blas {
     bvh: CwBvh,
     /// Triangle corners in BVH leaf order, so the traversal reads them sequentially.
-    tris: Vec<[Vec3A; 3]>,
+    tris: Vec<TriSoa>,
     /// Leaf slot → triangle index in the mesh.
     prims: Vec<u32>,
 }
@@ -69,7 +78,7 @@ impl Blas {
             .iter()
             .map(|&i| {
                 let t = &obvhs_tris[i as usize];
-                [t.v0, t.v1, t.v2]
+                TriSoa::new(&[t.v0, t.v1, t.v2])
             })
             .collect();
         Blas { bvh, tris, prims }
@@ -85,9 +94,18 @@ impl Blas {
         let shear = RayShear::new(o, d);
         let mut best: Option<(u32, TriHit)> = None;
         let mut best_t = t_max;
+        if self.tris.len() <= LINEAR_MAX {
+            for (slot, tri) in self.tris.iter().enumerate() {
+                if let Some(h) = intersect_triangle_soa(&shear, tri, best_t) {
+                    best = Some((self.prims[slot], h));
+                    best_t = h.t;
+                }
+            }
+            return best;
+        }
         let mut hit = obvhs::ray::RayHit::none();
         self.bvh.ray_traverse(traversal_ray(o, d, t_max), &mut hit, |_, slot| {
-            match intersect_triangle(&shear, &self.tris[slot], best_t) {
+            match intersect_triangle_soa(&shear, &self.tris[slot], best_t) {
                 Some(h) => {
                     best = Some((self.prims[slot], h));
                     best_t = h.t;
@@ -102,8 +120,12 @@ impl Blas {
     #[inline]
     fn any(&self, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
         let shear = RayShear::new(o, d);
+        if self.tris.len() <= LINEAR_MAX {
+            return self.tris.iter().any(|tri| intersect_triangle_soa(&shear, tri, t_max).is_some());
+        }
         !self.bvh.ray_traverse_miss(traversal_ray(o, d, t_max), |_, slot| {
-            intersect_triangle(&shear, &self.tris[slot], t_max).map_or(f32::INFINITY, |h| h.t + NODE_T_MIN)
+            intersect_triangle_soa(&shear, &self.tris[slot], t_max)
+                .map_or(f32::INFINITY, |h| h.t + NODE_T_MIN)
         })
     }
 }

@@ -5,4 +5,4 @@ pub mod tangents;
 pub mod triangle;
 
 pub use mesh::TriangleMesh;
-pub use triangle::{RayShear, TriHit, intersect_triangle};
+pub use triangle::{RayShear, TriHit, TriSoa, intersect_triangle, intersect_triangle_soa};
