@@ -53,10 +53,19 @@ pub struct Sym2 {
 impl Sym2 {
     /// Eigenvalues (λ₀ ≥ λ₁, both clamped at 0) and the angle φ of λ₀'s eigenvector
     /// (cos φ, sin φ), by the closed form of THEORY.md §6.3, stable for any scale.
+    #[inline]
     pub fn eigen(&self) -> (f64, f64, f64) {
         let half_tr = 0.5 * (self.a + self.c);
         let half_diff = 0.5 * (self.a - self.c);
-        let r = half_diff.hypot(self.b);
+        // √(d² + b²) directly where the squares can neither overflow nor lose precision to
+        // underflow (a few instructions against libm's `hypot`; both within an ulp), `hypot`
+        // outside that range.
+        let m = half_diff.abs().max(self.b.abs());
+        let r = if m > 1e-140 && m < 1e140 {
+            (half_diff * half_diff + self.b * self.b).sqrt()
+        } else {
+            half_diff.hypot(self.b)
+        };
         let l0 = (half_tr + r).max(0.0);
         let l1 = (half_tr - r).max(0.0);
         let phi = 0.5 * (2.0 * self.b).atan2(self.a - self.c);
@@ -439,6 +448,32 @@ mod tests {
             assert!(close(&s.congruence_travel(t), &s.congruence(&tr)));
             let (a, c, d) = s.blocks();
             assert_eq!(Sym4::from_blocks(&a, &c, &d), s);
+        }
+    }
+
+    /// The 2×2 closed form agrees with the `hypot` form to an ulp at every scale (the direct
+    /// square root inside the safe range, `hypot` outside it), and reconstructs the matrix.
+    #[test]
+    fn sym2_eigen_matches_hypot_at_all_scales() {
+        let mut r = Pcg32::new(3, 4);
+        for k in 0..20_000 {
+            let scale = 10f64.powi((k % 61) * 10 - 300);
+            let (x, y, z) = (r.next_f32() as f64, r.next_f32() as f64 * 2.0 - 1.0, r.next_f32() as f64);
+            // Positive definite (b² < ac), so neither eigenvalue is clamped.
+            let m = Sym2 { a: (x + 0.1) * scale, b: y * 0.09 * scale, c: (z + 0.1) * scale };
+            let (l0, l1, phi) = m.eigen();
+            let hd = 0.5 * (m.a - m.c);
+            let want = hd.hypot(m.b);
+            let half_tr = 0.5 * (m.a + m.c);
+            for (got, w) in [(l0, (half_tr + want).max(0.0)), (l1, (half_tr - want).max(0.0))] {
+                assert!((got - w).abs() <= 4.0 * f64::EPSILON * half_tr.abs(), "{m:?}: {got} vs {w}");
+            }
+            if (1e-100..1e100).contains(&scale) {
+                let (c, s) = (phi.cos(), phi.sin());
+                let a = l0 * c * c + l1 * s * s;
+                let b = (l0 - l1) * c * s;
+                assert!((a - m.a).abs() <= 1e-9 * scale && (b - m.b).abs() <= 1e-9 * scale, "{m:?}");
+            }
         }
     }
 
