@@ -71,7 +71,16 @@ fn lk_permute(mut x: u32, seed: u32) -> u32 {
     x
 }
 
-/// Nested uniform (Owen) scramble of a 32-bit fixed-point value.
+/// [`owen_scramble`] of a sample index given bit-reversed: `owen_scramble(i, seed) ==
+/// owen_scramble_index(i.reverse_bits(), seed)`.
+#[inline(always)]
+fn owen_scramble_index(index_reversed: u32, seed: u32) -> u32 {
+    lk_permute(index_reversed, seed).reverse_bits()
+}
+
+/// Nested uniform (Owen) scramble of a 32-bit fixed-point value (the definition; the sampler
+/// uses [`owen_scramble_index`] and [`owen_scramble_reversed`], which skip reversals).
+#[cfg(test)]
 #[inline(always)]
 fn owen_scramble(x: u32, seed: u32) -> u32 {
     lk_permute(x.reverse_bits(), seed).reverse_bits()
@@ -91,8 +100,9 @@ pub enum Sampler {
     Sobol {
         /// Hash of (seed, pixel).
         pixel_seed: u64,
-        /// Sample index within the pixel.
-        index: u32,
+        /// Sample index within the pixel, bit-reversed: the form the index scramble starts
+        /// from, reversed once per sample instead of once per dimension.
+        index_reversed: u32,
         /// Next dimension.
         dim: u32,
     },
@@ -106,7 +116,9 @@ impl Sampler {
     pub fn new(kind: covray_scene::SamplerKind, seed: u64, px: u32, py: u32, index: u32) -> Self {
         let pixel_seed = hash_words(&[seed, px as u64, py as u64]);
         match kind {
-            covray_scene::SamplerKind::Sobol => Sampler::Sobol { pixel_seed, index, dim: 0 },
+            covray_scene::SamplerKind::Sobol => {
+                Sampler::Sobol { pixel_seed, index_reversed: index.reverse_bits(), dim: 0 }
+            }
             covray_scene::SamplerKind::Independent => {
                 Sampler::Independent(Pcg32::new(mix64(pixel_seed ^ index as u64), pixel_seed))
             }
@@ -124,10 +136,10 @@ impl Sampler {
     #[inline]
     pub fn get_1d(&mut self) -> f32 {
         match self {
-            Sampler::Sobol { pixel_seed, index, dim } => {
+            Sampler::Sobol { pixel_seed, index_reversed, dim } => {
                 let (s_index, s0, _) = Self::dim_seeds(*pixel_seed, *dim);
                 *dim += 1;
-                let i = owen_scramble(*index, s_index);
+                let i = owen_scramble_index(*index_reversed, s_index);
                 u32_to_unit_f32(owen_scramble_reversed(i, s0))
             }
             Sampler::Independent(r) => r.next_f32(),
@@ -138,10 +150,10 @@ impl Sampler {
     #[inline]
     pub fn get_2d(&mut self) -> Vec2 {
         match self {
-            Sampler::Sobol { pixel_seed, index, dim } => {
+            Sampler::Sobol { pixel_seed, index_reversed, dim } => {
                 let (s_index, s0, s1) = Self::dim_seeds(*pixel_seed, *dim);
                 *dim += 1;
-                let i = owen_scramble(*index, s_index);
+                let i = owen_scramble_index(*index_reversed, s_index);
                 Vec2::new(
                     u32_to_unit_f32(owen_scramble_reversed(i, s0)),
                     u32_to_unit_f32(owen_scramble_reversed(sobol_dim1_reversed(i), s1)),
@@ -211,6 +223,29 @@ mod tests {
         let a = Sampler::new(SamplerKind::Sobol, 0, 1, 2, 0).get_1d();
         let b = Sampler::new(SamplerKind::Sobol, 0, 2, 1, 0).get_1d();
         assert_ne!(a, b);
+    }
+
+    /// The values are those of the defining formulas: the index Owen-scrambled per dimension,
+    /// then Sobol dimensions 0 and 1 of it, each Owen-scrambled with its own seed.
+    #[test]
+    fn values_follow_the_defining_formulas() {
+        for (px, py) in [(0u32, 0u32), (17, 3), (255, 254)] {
+            let pixel_seed = hash_words(&[42, px as u64, py as u64]);
+            for index in [0u32, 1, 2, 7, 64, 1023, 65_537, u32::MAX] {
+                let mut s = Sampler::new(SamplerKind::Sobol, 42, px, py, index);
+                for dim in 0..40u32 {
+                    let (s_index, s0, s1) = Sampler::dim_seeds(pixel_seed, dim);
+                    let i = owen_scramble(index, s_index);
+                    let x = u32_to_unit_f32(owen_scramble(i.reverse_bits(), s0));
+                    if dim % 3 == 0 {
+                        assert_eq!(s.get_1d(), x, "pixel ({px}, {py}) index {index} dim {dim}");
+                    } else {
+                        let y = u32_to_unit_f32(owen_scramble(sobol_dim1_reversed(i).reverse_bits(), s1));
+                        assert_eq!(s.get_2d(), Vec2::new(x, y), "pixel ({px}, {py}) index {index} dim {dim}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
