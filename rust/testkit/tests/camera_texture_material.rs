@@ -271,3 +271,46 @@ fn cutout_opacity_is_exact_per_pixel() {
         }
     }
 }
+
+/// A plane lit by a low sun through a blocker of coverage α that the camera does not see:
+/// the floor receives (1 − α) of the light through a fractional blocker, all of it through a
+/// cutout's holes and none through an opaque one (shadow rays see opacity as camera rays do).
+#[test]
+fn shadows_see_opacity() {
+    let floor = |blocker: Option<(Option<FloatInput>, f32)>| {
+        let mut d = plane_scene(ortho_camera(3.0), diffuse("floor", 1.0));
+        if let Some((alpha, threshold)) = blocker {
+            // Light travels along (3, 0, −1): a blocker at height 1 shadows the floor 3 to its
+            // +x side, so [−4, −2] × [−2, 2] covers the viewed [−1, 1]² and stays out of view.
+            d.meshes.push(quad(
+                "blocker",
+                [[-4.5, -2.0, 1.0], [-1.5, -2.0, 1.0], [-1.5, 2.0, 1.0], [-4.5, 2.0, 1.0]],
+            ));
+            let mut b = diffuse("blocker", 0.0);
+            b.opacity = alpha;
+            b.opacity_threshold = threshold;
+            d.materials.push(b);
+            d.instances.push(instance("blocker", "blocker", identity16()));
+        }
+        d.lights.push(LightDesc::Distant {
+            direction: [3.0, 0.0, -1.0],
+            irradiance: [1.0; 3],
+            angle_deg: 0.0,
+        });
+        d.integrator.max_depth = 2;
+        d.sampler.spp = 64;
+        let img = red(&d, "beauty");
+        img.iter().map(|v| *v as f64).sum::<f64>() / img.len() as f64
+    };
+    let open = floor(None);
+    assert!(open > 0.05, "{open}");
+    let frac = floor(Some((Some(FloatInput::Value(0.25)), 0.0))) / open;
+    // 16 × 16 pixels × 64 shadow rays of Bernoulli(¾): σ ≈ 0.003.
+    assert!((frac - 0.75).abs() < 0.02, "fractional coverage ¼ lets {frac} through");
+    let hole = floor(Some((Some(FloatInput::Value(0.0)), 0.5))) / open;
+    assert!((hole - 1.0).abs() < 1e-4, "a cutout hole lets {hole} through");
+    let solid = floor(Some((Some(FloatInput::Value(1.0)), 0.5))) / open;
+    assert!(solid < 1e-4, "a solid cutout lets {solid} through");
+    let opaque = floor(Some((None, 0.0))) / open;
+    assert!(opaque < 1e-4, "an opaque blocker lets {opaque} through");
+}

@@ -433,8 +433,10 @@ impl Scene {
         let plan = crate::integrator::Plan::new(&desc.integrator, &materials, &textures, caustics.as_deref());
         stats.filterable_materials = plan.filterable_materials;
         stats.build_seconds = t0.elapsed().as_secs_f64();
+        let has_opacity = materials.iter().any(|m| m.opacity.is_some());
         Ok(Scene {
             plan,
+            has_opacity,
             accel,
             world_mesh: world,
             world_tri_material,

@@ -9,12 +9,12 @@ pub use build::BuildError;
 
 use crate::accel::{Accel, WORLD_GEOM};
 use crate::camera::{Camera, PixelFilter};
-use crate::geometry::{Ray, SurfaceHit};
+use crate::geometry::{Ray, SurfaceHit, offset_ray_origin};
 use crate::light::{Light, LightSampler, SceneSphere};
 use crate::material::Material;
 use crate::shape::TriangleMesh;
 use crate::shape::mesh::{surface_hit, transform_hit};
-use crate::texture::Texture;
+use crate::texture::{TexCtx, Texture};
 use covray_math::Mat4;
 use covray_scene::{FilmDesc, IntegratorDesc, SamplerDesc};
 
@@ -101,6 +101,8 @@ pub struct Scene {
     pub integrator: IntegratorDesc,
     /// The resolved integrator and footprint source, with the reason (DESIGN.md §6).
     pub plan: crate::integrator::Plan,
+    /// Some material has an opacity: shadow rays must look at what they hit.
+    pub has_opacity: bool,
     /// Sampler settings.
     pub sampler: SamplerDesc,
     /// Build statistics.
@@ -108,6 +110,10 @@ pub struct Scene {
     /// Warnings from validation and build, each naming its source.
     pub warnings: Vec<String>,
 }
+
+/// Surfaces a shadow ray passes through before it counts as blocked (a bound on the walk
+/// through stacked cutouts).
+pub const MAX_PASS_THROUGH: usize = 64;
 
 impl Scene {
     /// The closest surface along `ray`, fully reconstructed in world space.
@@ -130,9 +136,39 @@ impl Scene {
         }
     }
 
-    /// True when `ray` is blocked before `ray.t_max`.
+    /// True when `ray` is blocked before `ray.t_max`. Surfaces whose opacity lets the ray
+    /// through (a cutout's holes, a fractional coverage's pass-through, decided as camera
+    /// paths decide it) do not block; scenes without opacity take the any-hit fast path.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        self.accel.occluded(ray)
+        if !self.has_opacity {
+            return self.accel.occluded(ray);
+        }
+        self.occluded_through_opacity(ray)
+    }
+
+    /// [`Scene::occluded`] along a ray that may pass through partly transparent surfaces: the
+    /// hits in order, each tested against its material's opacity, at most
+    /// [`MAX_PASS_THROUGH`] of them.
+    fn occluded_through_opacity(&self, ray: &Ray) -> bool {
+        let mut r = *ray;
+        for _ in 0..MAX_PASS_THROUGH {
+            let Some(hit) = self.intersect(&r) else { return false };
+            let m = &self.materials[hit.material as usize];
+            let through = m.opacity.as_ref().is_some_and(|o| {
+                o.passes(&TexCtx::point(hit.uv), &self.textures, crate::material::pass_through_number(&hit))
+            });
+            if !through {
+                return true;
+            }
+            // On past the surface, with what is left of the segment (d is unchanged).
+            let o = offset_ray_origin(hit.p, hit.p_err, hit.ng, r.d);
+            let t_left = r.t_max - hit.t;
+            if !(t_left > 0.0) {
+                return false;
+            }
+            r = Ray { o, d: r.d, t_max: t_left };
+        }
+        true
     }
 }
