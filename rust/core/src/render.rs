@@ -335,22 +335,28 @@ pub fn render_into(
         let Some((sums, fsums, c, n)) = r else { continue };
         stats.counters.merge(&c);
         stats.samples += n;
-        if fsums.is_some() {
-            film.enable_footprints();
-        }
-        let mut k = 0;
-        for y in t.y0..t.y1 {
-            for x in t.x0..t.x1 {
-                let i = (y * film.width + x) as usize;
-                film.pixels[i].merge_from(&sums[k]);
-                if let (Some(f), Some(fs)) = (film.footprints.as_mut(), fsums.as_ref()) {
-                    f[i].merge_from(&fs[k]);
-                }
-                k += 1;
-            }
-        }
+        merge_tile(film, t, &sums, fsums.as_deref());
     }
     Ok(stats)
+}
+
+/// Adds one tile's pixel sums (and footprint sums, which switch the film's footprint passes
+/// on) into `film`, in the tile's row-major order.
+fn merge_tile(film: &mut Film, t: &Tile, sums: &[PixelSums], fsums: Option<&[FootprintSums]>) {
+    if fsums.is_some() {
+        film.enable_footprints();
+    }
+    let mut k = 0;
+    for y in t.y0..t.y1 {
+        for x in t.x0..t.x1 {
+            let i = (y * film.width + x) as usize;
+            film.pixels[i].merge_from(&sums[k]);
+            if let (Some(f), Some(fs)) = (film.footprints.as_mut(), fsums) {
+                f[i].merge_from(&fs[k]);
+            }
+            k += 1;
+        }
+    }
 }
 
 /// [`render_into`] for the bidirectional integrators: passes of [`BIDIR_PASS`] samples, each
@@ -407,20 +413,7 @@ fn render_into_bidir<T: StartCov>(
             let Some((sums, fsums, splats, c, n)) = r else { continue };
             stats.counters.merge(&c);
             stats.samples += n;
-            if fsums.is_some() {
-                film.enable_footprints();
-            }
-            let mut k = 0;
-            for y in t.y0..t.y1 {
-                for x in t.x0..t.x1 {
-                    let i = (y * film.width + x) as usize;
-                    film.pixels[i].merge_from(&sums[k]);
-                    if let (Some(f), Some(fs)) = (film.footprints.as_mut(), fsums.as_ref()) {
-                        f[i].merge_from(&fs[k]);
-                    }
-                    k += 1;
-                }
-            }
+            merge_tile(film, t, &sums, fsums.as_deref());
             for (p, l) in splats {
                 film.splat(p, l, &scene.filter, window);
             }

@@ -72,6 +72,20 @@ impl Sym2 {
         (l0, l1, phi)
     }
 
+    /// G S Gᵀ for a 2×2 `g` (any linear map, not only a rotation), symmetrized.
+    #[inline]
+    pub fn congruence(&self, g: &[[f64; 2]; 2]) -> Sym2 {
+        let m = [[self.a, self.b], [self.b, self.c]];
+        let mut t = [[0.0; 2]; 2];
+        for i in 0..2 {
+            for j in 0..2 {
+                t[i][j] = g[i][0] * m[0][j] + g[i][1] * m[1][j];
+            }
+        }
+        let e = |i: usize, j: usize| t[i][0] * g[j][0] + t[i][1] * g[j][1];
+        Sym2 { a: e(0, 0), b: 0.5 * (e(0, 1) + e(1, 0)), c: e(1, 1) }
+    }
+
     /// The largest eigenvalue (clamped at 0), without the angle: cheaper than
     /// [`Sym2::eigen`] where only the extent matters.
     #[inline]

@@ -17,20 +17,9 @@ pub const UV_MAX: f64 = 1e8;
 /// zero covariance (a point lookup), never NaN.
 pub fn uv_covariance(fp: &Sym2, f: &SurfaceFrame, dpdu: DVec3, dpdv: DVec3) -> Sym2 {
     let g = uv_jacobian(f, dpdu, dpdv);
-    let s = [[fp.a, fp.b], [fp.b, fp.c]];
-    let mut out = [[0.0; 2]; 2];
-    for i in 0..2 {
-        for j in 0..2 {
-            let mut v = 0.0;
-            for k in 0..2 {
-                for l in 0..2 {
-                    v += g[i][k] * s[k][l] * g[j][l];
-                }
-            }
-            out[i][j] = if v.is_finite() { v.clamp(-UV_MAX, UV_MAX) } else { 0.0 };
-        }
-    }
-    Sym2 { a: out[0][0], b: 0.5 * (out[0][1] + out[1][0]), c: out[1][1] }
+    let o = fp.congruence(&g);
+    let c = |v: f64| if v.is_finite() { v.clamp(-UV_MAX, UV_MAX) } else { 0.0 };
+    Sym2 { a: c(o.a), b: c(o.b), c: c(o.c) }
 }
 
 /// A tangent-plane offset (in `f`'s basis) as a uv offset, by the same least-squares map.

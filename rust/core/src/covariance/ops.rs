@@ -205,15 +205,7 @@ pub fn shape_operator(f: &SurfaceFrame, dpdu: DVec3, dpdv: DVec3, dndu: DVec3, d
 
 /// R L Rᵀ for a 2×2 `r`: a lobe given in one tangent basis, seen in another (r[i][j] = tᵢ·t'ⱼ).
 pub fn rotate2(l: &Sym2, r: [[f64; 2]; 2]) -> Sym2 {
-    let m = [[l.a, l.b], [l.b, l.c]];
-    let mut t = [[0.0; 2]; 2];
-    for i in 0..2 {
-        for j in 0..2 {
-            t[i][j] = r[i][0] * m[0][j] + r[i][1] * m[1][j];
-        }
-    }
-    let e = |i: usize, j: usize| t[i][0] * r[j][0] + t[i][1] * r[j][1];
-    Sym2 { a: e(0, 0), b: 0.5 * (e(0, 1) + e(1, 0)), c: e(1, 1) }
+    l.congruence(&r)
 }
 
 /// M v for a 4×4 `m`: the same linear maps applied to one ray offset (a ray differential)

@@ -101,22 +101,30 @@ fn lobe(bsdf: &Bsdf, f: &SurfaceFrame, d_in: Vec3A, ws: &WorldSample) -> Option<
     if flags.is_diffuse() {
         return Some(lambert_lobe());
     }
+    let etap = flags.is_transmission().then(|| ws.local.eta.max(1e-6));
+    Some(ggx_lobe_in(bsdf, f, bsdf.frame.to_local(-d_in), ws.local.wi, etap))
+}
+
+/// The GGX lobe of `bsdf` between local directions `wo` and `wi` (THEORY.md §4.2), with
+/// g_h = |(ω_o·h) − η(ω_i·h)| at their (generalized, for transmission with relative index
+/// `etap`) half vector, in the tangents of `f`.
+fn ggx_lobe_in(bsdf: &Bsdf, f: &SurfaceFrame, wo: Vec3A, wi: Vec3A, etap: Option<f32>) -> Sym2 {
     let (ax, ay) = bsdf.bxdf.microfacet_alphas();
-    let wo = bsdf.frame.to_local(-d_in);
-    let wi = ws.local.wi;
-    let g_h = if flags.is_transmission() {
-        let eta = ws.local.eta.max(1e-6);
-        let h = (wo + wi * eta).normalize_or_zero();
-        (wi.dot(h) + wo.dot(h) / eta).abs()
-    } else {
-        let h = (wo + wi).normalize_or_zero();
-        2.0 * wo.dot(h).abs()
+    let g_h = match etap {
+        Some(eta) => {
+            let h = (wo + wi * eta).normalize_or_zero();
+            (wi.dot(h) + wo.dot(h) / eta).abs()
+        }
+        None => {
+            let h = (wo + wi).normalize_or_zero();
+            2.0 * wo.dot(h).abs()
+        }
     };
     let l = ggx_lobe(ax as f64, ay as f64, g_h as f64);
     // The BSDF's tangents may differ from the interpolated frame (normal maps): rotate.
     let (t1, t2) = (dv(bsdf.frame.s), dv(bsdf.frame.t));
     let r = [[f.t1.dot(t1), f.t1.dot(t2)], [f.t2.dot(t1), f.t2.dot(t2)]];
-    Some(rotate2(&l, r))
+    rotate2(&l, r)
 }
 
 /// The angular covariance of the lobe scattering from `d_in` (propagation direction) to the
@@ -130,25 +138,16 @@ pub fn lobe_towards(bsdf: &Bsdf, f: &SurfaceFrame, d_in: Vec3A, wi: Vec3A) -> Op
     if !flags.is_glossy() {
         return Some(lambert_lobe());
     }
-    let (ax, ay) = bsdf.bxdf.microfacet_alphas();
     let wo = bsdf.frame.to_local(-d_in);
     let wi = bsdf.frame.to_local(wi);
-    let g_h = if wo.z * wi.z < 0.0 {
+    let etap = (wo.z * wi.z < 0.0).then(|| {
         let eta = match &bsdf.bxdf {
             covray_bsdf::Bxdf::Dielectric(d) => d.eta(),
             _ => 1.5,
         };
-        let etap = if wo.z > 0.0 { eta } else { 1.0 / eta };
-        let h = (wo + wi * etap).normalize_or_zero();
-        (wi.dot(h) + wo.dot(h) / etap).abs()
-    } else {
-        let h = (wo + wi).normalize_or_zero();
-        2.0 * wo.dot(h).abs()
-    };
-    let l = ggx_lobe(ax as f64, ay as f64, g_h as f64);
-    let (t1, t2) = (dv(bsdf.frame.s), dv(bsdf.frame.t));
-    let r = [[f.t1.dot(t1), f.t1.dot(t2)], [f.t2.dot(t1), f.t2.dot(t2)]];
-    Some(rotate2(&l, r))
+        if wo.z > 0.0 { eta } else { 1.0 / eta }
+    });
+    Some(ggx_lobe_in(bsdf, f, wo, wi, etap))
 }
 
 /// The covariance `surf` (surface phase space at a vertex with frame `f` and shape operator

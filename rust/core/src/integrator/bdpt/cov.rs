@@ -82,22 +82,10 @@ pub fn conditional_angular(s: &Sym4) -> Sym2 {
     if !(det > 0.0) || !det.is_finite() {
         return Sym2 { a: d[0][0], b: d[0][1], c: d[1][1] };
     }
-    let inv = [[a11 / det, -a01 / det], [-a01 / det, a00 / det]];
+    let inv = Sym2 { a: a11 / det, b: -a01 / det, c: a00 / det };
     // Bᵀ A⁻¹ B with B = S_xu (rows x, columns u).
-    let mut q = [[0.0; 2]; 2];
-    for i in 0..2 {
-        for j in 0..2 {
-            let mut v = 0.0;
-            for k in 0..2 {
-                for l in 0..2 {
-                    v += b[k][i] * inv[k][l] * b[l][j];
-                }
-            }
-            q[i][j] = v;
-        }
-    }
-    let c = Sym2 { a: d[0][0] - q[0][0], b: d[0][1] - 0.5 * (q[0][1] + q[1][0]), c: d[1][1] - q[1][1] };
-    psd2(c)
+    let q = inv.congruence(&[[b[0][0], b[1][0]], [b[0][1], b[1][1]]]);
+    psd2(Sym2 { a: d[0][0] - q.a, b: d[0][1] - q.b, c: d[1][1] - q.c })
 }
 
 /// `s` with negative eigenvalues set to zero.
@@ -115,20 +103,7 @@ fn psd2(s: Sym2) -> Sym2 {
 /// plane of frame `f`: J_pos t J_posᵀ.
 pub fn transverse_to_surface(t: &Sym2, e: &[DVec3; 3], f: &SurfaceFrame) -> Sym2 {
     let (p, _) = ray_to_surface_blocks(e, f);
-    let m = [[t.a, t.b], [t.b, t.c]];
-    let mut o = [[0.0; 2]; 2];
-    for i in 0..2 {
-        for j in 0..2 {
-            let mut v = 0.0;
-            for k in 0..2 {
-                for l in 0..2 {
-                    v += p[i][k] * m[k][l] * p[j][l];
-                }
-            }
-            o[i][j] = v;
-        }
-    }
-    clamp2(Sym2 { a: o[0][0], b: 0.5 * (o[0][1] + o[1][0]), c: o[1][1] })
+    clamp2(t.congruence(&p))
 }
 
 fn clamp2(s: Sym2) -> Sym2 {
