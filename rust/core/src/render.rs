@@ -140,6 +140,36 @@ fn render_tile(
     }
 }
 
+/// Camera sample `index` of pixel (`px`, `py`): its sampler (after the pixel-filter and lens
+/// dimensions), raster position, pixel-filter weight and primary ray.
+#[inline]
+fn camera_sample(
+    scene: &Scene,
+    kind: covray_scene::SamplerKind,
+    seed: u64,
+    px: u32,
+    py: u32,
+    index: u32,
+) -> (Sampler, Vec2, f32, crate::geometry::Ray) {
+    let mut sampler = Sampler::new(kind, seed, px, py, index);
+    let (offset, weight) = scene.filter.sample(sampler.get_2d());
+    let u_lens = sampler.get_2d();
+    let p = Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset;
+    let ray = scene.camera.generate_ray(p, u_lens);
+    (sampler, p, weight, ray)
+}
+
+/// The optional (biased) firefly clamp on a sample's luminance; `clamp` 0 (the default) is off.
+#[inline]
+fn clamp_luminance(l: &mut Rgb, clamp: f32) {
+    if clamp > 0.0 {
+        let lum = covray_math::spectrum::luminance(*l);
+        if lum > clamp {
+            *l *= clamp / lum;
+        }
+    }
+}
+
 /// [`render_tile`] for one footprint tracker (monomorphized: trackers not used cost nothing).
 #[allow(clippy::too_many_arguments)]
 fn render_tile_with<F: Footprints>(
@@ -167,22 +197,14 @@ fn render_tile_with<F: Footprints>(
             let mut facc = fsums.get_mut(k);
             k += 1;
             for index in first..first + count {
-                let mut sampler = Sampler::new(kind, seed, px, py, index);
-                let (offset, weight) = scene.filter.sample(sampler.get_2d());
-                let u_lens = sampler.get_2d();
-                let p = Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset;
-                let ray = scene.camera.generate_ray(p, u_lens);
+                let (mut sampler, p, weight, ray) = camera_sample(scene, kind, seed, px, py, index);
                 let mut fpt = F::start(&scene.camera, p, ray.d, spp);
                 let mut v: SampleValue = path::li(scene, ray, &mut fpt, &mut sampler, c);
                 if !(v.l.is_finite() && v.l.min_element() >= 0.0) {
                     c.rejected += 1;
                     v.l = covray_math::Rgb::ZERO;
-                } else if clamp > 0.0 {
-                    // Optional (biased) firefly clamp on the sample's luminance; off by default.
-                    let lum = covray_math::spectrum::luminance(v.l);
-                    if lum > clamp {
-                        v.l *= clamp / lum;
-                    }
+                } else {
+                    clamp_luminance(&mut v.l, clamp);
                 }
                 acc.add(&v, weight);
                 if let Some(f) = facc.as_deref_mut() {
@@ -230,11 +252,7 @@ fn render_tile_bdpt<T: StartCov>(
             let mut facc = fsums.get_mut(k);
             k += 1;
             for index in first..first + count {
-                let mut sampler = Sampler::new(kind, seed, px, py, index);
-                let (offset, weight) = scene.filter.sample(sampler.get_2d());
-                let u_lens = sampler.get_2d();
-                let p = Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset;
-                let ray = scene.camera.generate_ray(p, u_lens);
+                let (mut sampler, p, weight, ray) = camera_sample(scene, kind, seed, px, py, index);
                 own.clear();
                 let mut v: SampleValue =
                     bdpt::li_with::<T>(scene, cam, ray, p, spp, &mut sampler, c, &mut scratch, &mut own);
@@ -244,11 +262,8 @@ fn render_tile_bdpt<T: StartCov>(
                     c.rejected += 1;
                     v.l = Rgb::ZERO;
                     own.clear();
-                } else if clamp > 0.0 {
-                    let lum = covray_math::spectrum::luminance(v.l);
-                    if lum > clamp {
-                        v.l *= clamp / lum;
-                    }
+                } else {
+                    clamp_luminance(&mut v.l, clamp);
                 }
                 acc.add(&v, weight);
                 if let Some(f) = facc.as_deref_mut() {
