@@ -52,6 +52,20 @@ pub trait Footprints {
     /// propagation direction `d_in` to `ws.wi`, by `bsdf` (the hit's normal may since have
     /// been flipped to the side of the ray; the tracker keeps what it took at `at_hit`).
     fn scatter(&mut self, hit: &SurfaceHit, bsdf: &Bsdf, d_in: Vec3A, ws: &WorldSample);
+    /// The footprint, in `at` (a frame at distance `dist`), of a direction `d_out` that the
+    /// last hit's `bsdf` did not sample but a next-event connection chose, from propagation
+    /// direction `d_in`; called between [`Footprints::at_hit`] and [`Footprints::scatter`].
+    /// None: the tracker has no footprint there (point lookups).
+    fn toward(
+        &self,
+        _bsdf: &Bsdf,
+        _d_in: Vec3A,
+        _d_out: Vec3A,
+        _dist: f64,
+        _at: &SurfaceFrame,
+    ) -> Option<Sym2> {
+        None
+    }
 }
 
 #[inline]
@@ -407,6 +421,14 @@ impl Footprints for CovarianceTracer {
 
     fn scatter(&mut self, _: &SurfaceHit, bsdf: &Bsdf, d_in: Vec3A, ws: &WorldSample) {
         self.follow(bsdf, d_in, ws);
+    }
+
+    fn toward(&self, bsdf: &Bsdf, d_in: Vec3A, d_out: Vec3A, dist: f64, at: &SurfaceFrame) -> Option<Sym2> {
+        let mut rc =
+            scatter_towards(&self.surf, &self.last_frame, self.last_w, bsdf, d_in, d_out, self.lobe_scale);
+        rc.travel(dist);
+        let fp = footprint(&rc.to_surface(at));
+        (fp.a.is_finite() && fp.b.is_finite() && fp.c.is_finite()).then_some(fp)
     }
 }
 

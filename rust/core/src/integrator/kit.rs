@@ -3,6 +3,7 @@
 
 use super::Counters;
 use crate::geometry::{SurfaceHit, spawn_ray, spawn_ray_to};
+use crate::light::{Light, LightSample};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use covray_bsdf::{Bsdf, Transport};
@@ -11,7 +12,9 @@ use covray_math::{Rgb, Vec3A};
 
 /// Direct illumination at `hit` from one light chosen by power, one light sample, weighted
 /// against BSDF sampling by the power heuristic. `wo` is the unit direction to the previous
-/// vertex. Returns f · Li · |cos| / pdf · w (without the path throughput).
+/// vertex. `refilter` may look a visible sample's emission up again over a footprint (CPT's
+/// textured area lights); None keeps the sampled value. Returns f · Li · |cos| / pdf · w
+/// (without the path throughput).
 #[inline]
 pub fn sample_direct(
     scene: &Scene,
@@ -20,6 +23,7 @@ pub fn sample_direct(
     wo: Vec3A,
     sampler: &mut Sampler,
     counters: &mut Counters,
+    refilter: impl FnOnce(&Light, &LightSample) -> Option<Rgb>,
 ) -> Rgb {
     let u_light = sampler.get_1d();
     let u = sampler.get_2d();
@@ -30,7 +34,10 @@ pub fn sample_direct(
     let Some(ls) = light.sample_li(hit.p, u, &scene.sphere, &scene.textures) else {
         return Rgb::ZERO;
     };
-    if !(ls.pdf > 0.0) || ls.li.max_element() <= 0.0 {
+    // A texel of zero emission may still filter to a bright footprint: only untextured
+    // lights skip their black samples.
+    let textured = light.emission_param().is_some();
+    if !(ls.pdf > 0.0) || (ls.li.max_element() <= 0.0 && !textured) {
         return Rgb::ZERO;
     }
     // The cosine is taken against the normal the BSDF was built with (a normal map tilts it
@@ -48,12 +55,13 @@ pub fn sample_direct(
     if scene.occluded(&shadow) {
         return Rgb::ZERO;
     }
+    let li = if textured { refilter(light, &ls).unwrap_or(ls.li) } else { ls.li };
     let pdf_light = pmf * ls.pdf;
     if ls.delta {
-        return f * ls.li / pdf_light;
+        return f * li / pdf_light;
     }
     let pdf_bsdf = bsdf.pdf(wo, ls.wi, Transport::Radiance);
-    f * ls.li * (power_heuristic(pdf_light, pdf_bsdf) / pdf_light)
+    f * li * (power_heuristic(pdf_light, pdf_bsdf) / pdf_light)
 }
 
 /// MIS weight of emission found by BSDF sampling: the light-sampling strategy could have

@@ -10,14 +10,16 @@
 use super::Counters;
 use super::footprint::Footprints;
 use super::kit::{emission_weight, russian_roulette, sample_direct};
+use crate::covariance::ops::SurfaceFrame;
 use crate::film::SampleValue;
 use crate::geometry::{Ray, spawn_ray};
+use crate::light::{Light, LightSample};
 use crate::material::Material;
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use crate::texture::TexCtx;
 use covray_bsdf::Transport;
-use covray_math::Rgb;
+use covray_math::{DVec3, Rgb, Vec3A};
 
 /// Radiance along camera ray `ray`, with the first-hit AOVs, texture footprints from `fpt`.
 pub fn li<F: Footprints>(
@@ -119,7 +121,19 @@ pub fn li<F: Footprints>(
 
         // --- Next-event estimation ---
         if non_specular {
-            l += beta * sample_direct(scene, &hit, &bsdf, wo, sampler, counters);
+            // A textured emitter's sampled point is a path vertex too: trackers that can
+            // follow the connection's direction give its footprint there.
+            let d_in = ray.d;
+            let p = hit.p;
+            let refilter = |light: &Light, ls: &LightSample| {
+                let (tex, dpdu, dpdv, n) = light.emission_param()?;
+                let frame = light_frame(dv(dpdu), dv(n))?;
+                let fp = fpt.toward(&bsdf, d_in, ls.wi, (ls.p_light - p).length() as f64, &frame)?;
+                let tex = &scene.textures[tex as usize];
+                let ctx = scene.plan.emission_lookup(tex, ls.uv, &fp, &frame, dv(dpdu), dv(dpdv))?;
+                Some(light.le_area(-ls.wi, &ctx, &scene.textures))
+            };
+            l += beta * sample_direct(scene, &hit, &bsdf, wo, sampler, counters, refilter);
         }
 
         // --- Sample the BSDF for the next direction ---
@@ -154,4 +168,15 @@ pub fn li<F: Footprints>(
     }
     out.l = l;
     out
+}
+
+#[inline]
+fn dv(v: Vec3A) -> DVec3 {
+    DVec3::new(v.x as f64, v.y as f64, v.z as f64)
+}
+
+/// A frame on a flat emitter with normal `n` whose first tangent follows ∂p/∂u.
+fn light_frame(dpdu: DVec3, n: DVec3) -> Option<SurfaceFrame> {
+    let t1 = (dpdu - n * n.dot(dpdu)).try_normalize()?;
+    Some(SurfaceFrame { t1, t2: n.cross(t1), n })
 }

@@ -2,13 +2,14 @@
 //! the per-vertex decision of how to look textures up.
 
 use super::footprint::VertexFootprint;
+use crate::covariance::ops::SurfaceFrame;
 use crate::covariance::uv_covariance;
 use crate::geometry::SurfaceHit;
 use crate::light::Light;
 use crate::material::{FloatSrc, Material, MaterialKind};
 use crate::texture::{TexCtx, Texture, UvCovariance};
-use covray_math::DVec3;
 use covray_math::sym::Sym2;
+use covray_math::{DVec3, Vec2};
 use covray_scene::{IntegratorDesc, IntegratorKind};
 
 /// Where texture footprints come from.
@@ -267,6 +268,30 @@ impl Plan {
             return (point, false);
         }
         (TexCtx::with_covariance(hit.uv, UvCovariance { uu: uv.a, uv: uv.b, vv: uv.c }), true)
+    }
+
+    /// The lookup context for a textured area light's emission at `uv`, read by a next-event
+    /// sample whose footprint on the light is `fp` (in `frame`; the triangle's ∂p/∂u, ∂p/∂v):
+    /// the light's point is a vertex of the path like any other, and CPT prefilters what is
+    /// read there (Belcour et al. 2017 §4). None (a point lookup) when filtering is off, the
+    /// texture ignores footprints, or the footprint is narrower than a texel.
+    pub fn emission_lookup(
+        &self,
+        tex: &Texture,
+        uv: Vec2,
+        fp: &Sym2,
+        frame: &SurfaceFrame,
+        dpdu: DVec3,
+        dpdv: DVec3,
+    ) -> Option<TexCtx> {
+        if !self.filter || !tex.uses_footprint() {
+            return None;
+        }
+        let c = uv_covariance(fp, frame, dpdu, dpdv);
+        if !(4.0 * in_texels(&c, tex.texels_per_uv()).max_eigen() >= 1.0) {
+            return None;
+        }
+        Some(TexCtx::with_covariance(uv, UvCovariance { uu: c.a, uv: c.b, vv: c.c }))
     }
 
     /// What the footprint passes record at a vertex: the ellipse, and its size in texels of

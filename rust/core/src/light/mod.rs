@@ -78,6 +78,9 @@ pub struct LightSample {
     pub delta: bool,
     /// True when the light is at infinity (shadow rays are open-ended).
     pub infinite: bool,
+    /// Texture coordinates of the sampled point (area lights; zero otherwise), for looking
+    /// the emission up again over a footprint.
+    pub uv: Vec2,
 }
 
 /// A light source.
@@ -396,6 +399,7 @@ impl Light {
                     pdf,
                     delta: false,
                     infinite: false,
+                    uv: uvl,
                 })
             }
             Light::Point { p: pl, intensity } => {
@@ -412,6 +416,7 @@ impl Light {
                     pdf: 1.0,
                     delta: true,
                     infinite: false,
+                    uv: Vec2::ZERO,
                 })
             }
             Light::Spot { p: pl, frame, intensity, cos_start, cos_end } => {
@@ -433,6 +438,7 @@ impl Light {
                     pdf: 1.0,
                     delta: true,
                     infinite: false,
+                    uv: Vec2::ZERO,
                 })
             }
             Light::Sphere { center, radius, radiance, cone } => {
@@ -441,7 +447,15 @@ impl Light {
                 if !(fall > 0.0) {
                     return None;
                 }
-                Some(LightSample { li: *radiance * fall, wi, p_light: pl, pdf, delta: true, infinite: false })
+                Some(LightSample {
+                    li: *radiance * fall,
+                    wi,
+                    p_light: pl,
+                    pdf,
+                    delta: true,
+                    infinite: false,
+                    uv: Vec2::ZERO,
+                })
             }
             Light::Sun { frame, one_minus_cos, radiance, .. } => {
                 let wi = frame.from_local(sample_cone_precise(u, *one_minus_cos)).normalize();
@@ -452,6 +466,7 @@ impl Light {
                     pdf: cone_pdf_precise(*one_minus_cos),
                     delta: false,
                     infinite: true,
+                    uv: Vec2::ZERO,
                 })
             }
             Light::Distant { to_light, irradiance } => Some(LightSample {
@@ -461,6 +476,7 @@ impl Light {
                 pdf: 1.0,
                 delta: true,
                 infinite: true,
+                uv: Vec2::ZERO,
             }),
             Light::Env(env) => {
                 let (wi, li, pdf) = env.sample(u)?;
@@ -471,6 +487,7 @@ impl Light {
                     pdf,
                     delta: false,
                     infinite: true,
+                    uv: Vec2::ZERO,
                 })
             }
             Light::Constant { radiance } => {
@@ -482,6 +499,7 @@ impl Light {
                     pdf: UNIFORM_SPHERE_PDF,
                     delta: false,
                     infinite: true,
+                    uv: Vec2::ZERO,
                 })
             }
         }
@@ -504,6 +522,25 @@ impl Light {
             Light::Constant { .. } => UNIFORM_SPHERE_PDF,
             _ => 0.0,
         }
+    }
+
+    /// A textured emissive triangle's parameterization, for prefiltering the emission that
+    /// next-event estimation reads at a sampled point: the texture, ∂p/∂u, ∂p/∂v (constant over
+    /// the triangle) and the front normal. None for constant emission, other lights and
+    /// degenerate uv mappings (which then keep their point lookup).
+    pub fn emission_param(&self) -> Option<(u32, Vec3A, Vec3A, Vec3A)> {
+        let Light::Area { p, uv, n, emission: Emission::Texture { tex, .. }, .. } = self else {
+            return None;
+        };
+        let (dp1, dp2) = (p[1] - p[0], p[2] - p[0]);
+        let (d1, d2) = (uv[1] - uv[0], uv[2] - uv[0]);
+        let det = d1.x * d2.y - d1.y * d2.x;
+        if !(det.abs() > 1e-12) {
+            return None;
+        }
+        let dpdu = (dp1 * d2.y - dp2 * d1.y) / det;
+        let dpdv = (dp2 * d1.x - dp1 * d2.x) / det;
+        (dpdu.is_finite() && dpdv.is_finite()).then_some((*tex, dpdu, dpdv, *n))
     }
 
     /// Radiance leaving an area light towards `wo` (unit, pointing away from the surface) at `uv`.
