@@ -55,6 +55,14 @@ impl Sym2 {
     /// (cos φ, sin φ), by the closed form of THEORY.md §6.3, stable for any scale.
     #[inline]
     pub fn eigen(&self) -> (f64, f64, f64) {
+        let (l0, l1) = self.eigenvalues();
+        let phi = 0.5 * (2.0 * self.b).atan2(self.a - self.c);
+        (l0, l1, phi)
+    }
+
+    /// The eigenvalues of [`Sym2::eigen`] without the angle (its `atan2` is most of its cost).
+    #[inline]
+    pub fn eigenvalues(&self) -> (f64, f64) {
         let half_tr = 0.5 * (self.a + self.c);
         let half_diff = 0.5 * (self.a - self.c);
         // √(d² + b²) directly where the squares can neither overflow nor lose precision to
@@ -66,10 +74,7 @@ impl Sym2 {
         } else {
             half_diff.hypot(self.b)
         };
-        let l0 = (half_tr + r).max(0.0);
-        let l1 = (half_tr - r).max(0.0);
-        let phi = 0.5 * (2.0 * self.b).atan2(self.a - self.c);
-        (l0, l1, phi)
+        ((half_tr + r).max(0.0), (half_tr - r).max(0.0))
     }
 
     /// G S Gᵀ for a 2×2 `g` (any linear map, not only a rotation), symmetrized.

@@ -127,9 +127,12 @@ pub fn li<F: Footprints>(
             let p = hit.p;
             let refilter = |light: &Light, ls: &LightSample| {
                 let (tex, dpdu, dpdv, n) = light.emission_param()?;
+                let tex = &scene.textures[tex as usize];
+                if !scene.plan.filters_texture(tex) {
+                    return None;
+                }
                 let frame = light_frame(dv(dpdu), dv(n))?;
                 let fp = fpt.toward(&bsdf, d_in, ls.wi, (ls.p_light - p).length() as f64, &frame)?;
-                let tex = &scene.textures[tex as usize];
                 let ctx = scene.plan.emission_lookup(tex, ls.uv, &fp, &frame, dv(dpdu), dv(dpdv))?;
                 Some(light.le_area(-ls.wi, &ctx, &scene.textures))
             };

@@ -270,6 +270,13 @@ impl Plan {
         (TexCtx::with_covariance(hit.uv, UvCovariance { uu: uv.a, uv: uv.b, vv: uv.c }), true)
     }
 
+    /// Whether lookups of `tex` read footprints in this render (filtering on, and a texture
+    /// whose filter uses them): callers skip computing footprints nothing will read.
+    #[inline]
+    pub fn filters_texture(&self, tex: &Texture) -> bool {
+        self.filter && tex.uses_footprint()
+    }
+
     /// The lookup context for a textured area light's emission at `uv`, read by a next-event
     /// sample whose footprint on the light is `fp` (in `frame`; the triangle's ∂p/∂u, ∂p/∂v):
     /// the light's point is a vertex of the path like any other, and CPT prefilters what is
@@ -284,7 +291,7 @@ impl Plan {
         dpdu: DVec3,
         dpdv: DVec3,
     ) -> Option<TexCtx> {
-        if !self.filter || !tex.uses_footprint() {
+        if !self.filters_texture(tex) {
             return None;
         }
         let c = uv_covariance(fp, frame, dpdu, dpdv);
@@ -315,7 +322,7 @@ impl Plan {
         let t = self.texels.get(material as usize).copied().unwrap_or_default();
         if t.main != [0.0, 0.0] {
             let uv = uv_covariance(&vf.fp, &vf.frame, dv(hit.dpdu), dv(hit.dpdv));
-            let (m0, m1, _) = in_texels(&uv, t.main).eigen();
+            let (m0, m1) = in_texels(&uv, t.main).eigenvalues();
             let lod = (2.0 * m1.sqrt()).log2().max(LOD_MIN);
             let aniso = if m1 > 0.0 { (m0 / m1).sqrt().min(ANISO_MAX) } else { ANISO_MAX };
             rec.texels = Some([lod as f32, aniso as f32]);

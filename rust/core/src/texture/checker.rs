@@ -16,7 +16,9 @@ const W_MIN: f64 = 1e-4;
 /// ∫₀ˣ q: the triangle wave 0 → 1 → 0 over each period of 2.
 #[inline]
 fn tri(x: f64) -> f64 {
-    let r = x.rem_euclid(2.0);
+    // x mod 2 by floor (rem_euclid is a libm fmod call, a few percent of a checker render);
+    // the clamp keeps the rounding of huge x inside [0, 2].
+    let r = (x - 2.0 * (0.5 * x).floor()).clamp(0.0, 2.0);
     if r < 1.0 { r } else { 2.0 - r }
 }
 

@@ -45,7 +45,9 @@ impl UvCovariance {
 
     /// Eigenvalues (λ₊ ≥ λ₋ ≥ 0) and the unit eigenvector of λ₊, by the robust closed form of
     /// THEORY §6.3: λ± = (a+c)/2 ± √(((a−c)/2)² + b²), φ = ½ atan2(2b, a−c). Negative round-off
-    /// is clamped to 0.
+    /// is clamped to 0. (cos φ, sin φ) come from the half-angle formulas on cos 2φ = (a−c)/2r
+    /// and sin 2φ = b/r, each taken from the branch where it is well conditioned: no trigonometric
+    /// call (they were most of a filtered lookup's set-up).
     pub fn eigen(&self) -> (f64, f64, [f64; 2]) {
         let (a, b, c) = (self.uu, self.uv, self.vv);
         let mean = 0.5 * (a + c);
@@ -53,8 +55,22 @@ impl UvCovariance {
         let hi = (mean + r).max(0.0);
         // λ₋ from the determinant avoids the cancellation of mean − r when the ellipse is thin.
         let lo = if hi > 0.0 { ((a * c - b * b) / hi).clamp(0.0, hi) } else { 0.0 };
-        let phi = 0.5 * (2.0 * b).atan2(a - c);
-        (hi, lo, [phi.cos(), phi.sin()])
+        if !(r > 0.0) || !r.is_finite() {
+            // Isotropic (any axis; φ = 0 as atan2(0, 0) gives), or non-finite input.
+            let phi = 0.5 * (2.0 * b).atan2(a - c);
+            return (hi, lo, [phi.cos(), phi.sin()]);
+        }
+        let (c2, s2) = ((0.5 * (a - c) / r).clamp(-1.0, 1.0), (b / r).clamp(-1.0, 1.0));
+        let e = if c2 >= 0.0 {
+            let cos = (0.5 * (1.0 + c2)).sqrt();
+            [cos, 0.5 * s2 / cos]
+        } else {
+            // φ within π/4 of ±π/2: sin φ carries the sign of sin 2φ (cos φ ≥ 0); φ = π/2
+            // when sin 2φ = 0, as atan2(0, −x) = π gives.
+            let sin = (0.5 * (1.0 - c2)).sqrt().copysign(if s2 == 0.0 { 1.0 } else { s2 });
+            [0.5 * s2 / sin, sin]
+        };
+        (hi, lo, e)
     }
 }
 
@@ -123,6 +139,29 @@ mod tests {
         let (hi, lo, e) = cov.eigen();
         assert!((hi - 64.0).abs() < 1e-9 && (lo - 1.0).abs() < 1e-9, "{hi} {lo}");
         assert!((e[0] - c).abs() < 1e-9 && (e[1] - s).abs() < 1e-9, "{e:?}");
+    }
+
+    #[test]
+    fn eigenvectors_match_the_angle_form_in_every_direction() {
+        for k in 0..=720 {
+            let phi = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * k as f64 / 720.0;
+            for (l0, l1) in [(4.0, 1.0), (1.0, 1e-9), (1e-6, 0.0)] {
+                let (c, s) = (phi.cos(), phi.sin());
+                let cov = UvCovariance {
+                    uu: l0 * c * c + l1 * s * s,
+                    uv: (l0 - l1) * c * s,
+                    vv: l0 * s * s + l1 * c * c,
+                };
+                let (_, _, e) = cov.eigen();
+                let want = 0.5 * (2.0 * cov.uv).atan2(cov.uu - cov.vv);
+                let (wc, ws) = (want.cos(), want.sin());
+                assert!(
+                    (e[0] - wc).abs() < 1e-7 && (e[1] - ws).abs() < 1e-7,
+                    "φ={phi}: {e:?} vs ({wc}, {ws})"
+                );
+                assert!((e[0] * e[0] + e[1] * e[1] - 1.0).abs() < 1e-12);
+            }
+        }
     }
 
     #[test]
