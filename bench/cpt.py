@@ -8,11 +8,12 @@ Every number comes from one run on one machine, side by side:
 1. Overhead at equal spp (16): `cpt` with filtering off (covariance traced, footprints
    written, point lookups) against `pt` with ray differentials (the paper's "Cov. only / Alt."),
    and against `pt` with point lookups; `cpt` with filtering on as well.
-2. Equal time and equal error: spp sweeps of `cpt` (1-16) and of `pt` with ray differentials
-   (1-64), MSE against a converged unfiltered reference (`pt`, point lookups, `--ref-spp`);
-   pt's MSE at cpt's render time and pt's time to cpt's MSE by log-log interpolation (the 1/t
-   law beyond its sweep). The paper: 3.16x lower MSE at 1 spp (TWO PLANES), ~16x faster to
-   equal error (SNAILS).
+2. Equal time and equal error: spp sweeps of `cpt` (1-16), of `pt` with ray differentials
+   (1-64) and of `pt` with point lookups (1-64: a normal map's bumps are then sampled, not
+   aggregated, as by the paper's PT, which filters no NDF), MSE against a converged unfiltered
+   reference (`pt`, point lookups, `--ref-spp`); pt's MSE at cpt's render time and pt's
+   time to cpt's MSE by log-log interpolation (the 1/t law beyond its sweep). The paper:
+   3.16x lower MSE at 1 spp (TWO PLANES), ~16x faster to equal error (SNAILS).
 3. No over-blur (scene `smooth`, a texture band-limited far below the pixel rate): `cpt` and
    unfiltered `pt` at 256 spp have the same relMSE against the reference within noise.
 
@@ -79,24 +80,24 @@ def reference(name: str, spp: int, threads: int) -> np.ndarray:
     return img
 
 
-def best_of(n: int, fn):
-    runs = [fn() for _ in range(n)]
-    return min(runs, key=lambda r: r[1])
-
-
-def overhead(name: str, threads: int, spp: int = 16) -> dict:
+def overhead(name: str, threads: int, spp: int = 16, runs: int = 5) -> dict:
+    """Render seconds of the four variants at equal spp: the minimum over `runs` rounds, the
+    variants interleaved within each round so that a busy spell on the machine hits all of
+    them alike (single timings here vary by ±30% from run to run)."""
     f = SCENES[name]
-    t = {}
-    for key, integ, filt in (
+    variants = (
         ("pt_point", "pt", False),
         ("pt_raydiff", "pt", True),
         ("cpt_nofilter", "cpt", False),
         ("cpt", "cpt", True),
-    ):
-        _, secs, _ = best_of(2, lambda integ=integ, filt=filt: render(f, integ, filt, spp, threads))
-        t[key] = secs
+    )
+    t = {key: float("inf") for key, _, _ in variants}
+    for _ in range(runs):
+        for key, integ, filt in variants:
+            t[key] = min(t[key], render(f, integ, filt, spp, threads)[1])
     return {
         "spp": spp,
+        "runs": runs,
         "seconds": t,
         "cov_only_over_pt_raydiff": t["cpt_nofilter"] / t["pt_raydiff"],
         "cov_only_over_pt_point": t["cpt_nofilter"] / t["pt_point"],
@@ -104,19 +105,23 @@ def overhead(name: str, threads: int, spp: int = 16) -> dict:
     }
 
 
-def sweep(name: str, ref: np.ndarray, threads: int, integrator: str, spps: list[int]) -> list[dict]:
+def sweep(
+    name: str, ref: np.ndarray, threads: int, integrator: str, spps: list[int], filt: bool = True
+) -> list[dict]:
     """(spp, seconds, MSE) over an spp sweep, seeds 0 and 1 averaged."""
     f = SCENES[name]
+    tag = integrator if filt else f"{integrator}_point"
     pts = []
     for spp in spps:
         secs, errs = [], []
         for seed in range(2):
-            res, t, _ = render(f, integrator, True, spp, threads, seed=seed)
+            res, t, _ = render(f, integrator, filt, spp, threads, seed=seed)
             secs.append(t)
             errs.append(mse(rgb(res), ref))
             if seed == 0 and spp in (1, 4, 16):
-                res.write_png(os.path.join(OUT, f"{name}_{integrator}_{spp}spp.png"))
-        pts.append({"spp": spp, "seconds": float(np.mean(secs)), "mse": float(np.mean(errs))})
+                res.write_png(os.path.join(OUT, f"{name}_{tag}_{spp}spp.png"))
+        # The faster of the two renders: timings vary far more than the work does.
+        pts.append({"spp": spp, "seconds": float(np.min(secs)), "mse": float(np.mean(errs))})
     return pts
 
 
@@ -148,9 +153,11 @@ def time_at_mse(pts: list[dict], e: float) -> float:
 def equal_time(name: str, ref: np.ndarray, threads: int) -> dict:
     c = sweep(name, ref, threads, "cpt", [1, 2, 4, 8, 16])
     p = sweep(name, ref, threads, "pt", [1, 2, 4, 8, 16, 32, 64])
+    q = sweep(name, ref, threads, "pt", [1, 2, 4, 8, 16, 32, 64], filt=False)
     rows = []
     for pc in c:
         e_pt = mse_at_time(p, pc["seconds"])
+        e_pq = mse_at_time(q, pc["seconds"])
         rows.append(
             {
                 "cpt_spp": pc["spp"],
@@ -160,9 +167,43 @@ def equal_time(name: str, ref: np.ndarray, threads: int) -> dict:
                 "mse_ratio_pt_over_cpt": e_pt / pc["mse"],
                 "pt_seconds_equal_error": time_at_mse(p, pc["mse"]),
                 "speedup_equal_error": time_at_mse(p, pc["mse"]) / pc["seconds"],
+                "pt_point_mse_equal_time": e_pq,
+                "mse_ratio_pt_point_over_cpt": e_pq / pc["mse"],
+                "speedup_equal_error_vs_pt_point": time_at_mse(q, pc["mse"]) / pc["seconds"],
             }
         )
-    return {"cpt": c, "pt": p, "rows": rows}
+    return {"cpt": c, "pt": p, "pt_point": q, "rows": rows}
+
+
+def _flatten(desc: dict) -> dict:
+    """The scene with every colour texture replaced by its mean (a uniform checker)."""
+    out = []
+    for t in desc["textures"]:
+        if t["type"] == "checker":
+            m = [0.5 * (a + b) for a, b in zip(t["color0"], t["color1"], strict=True)]
+        elif t["type"] == "image" and t.get("color_space") != "raw":
+            src = t["source"]["inline"]
+            m = np.asarray(src["data"], dtype=np.float64).reshape(-1, src["channels"]).mean(axis=0)
+            m = [float(m[min(k, len(m) - 1)]) for k in range(3)]
+        else:
+            out.append(t)
+            continue
+        out.append({"type": "checker", "name": t["name"], "color0": m, "color1": m, "checks": [1, 1]})
+    return {**desc, "textures": out}
+
+
+def texture_free_error(name: str, threads: int, spp: int = 1, ref_spp: int = 256) -> dict:
+    """The error no texture filter can remove: `pt` on the scene with its colour textures
+    replaced by their means, against its own reference (a control for the equal-time rows:
+    what `cpt` keeps of the error at `spp` is at least this)."""
+
+    def go(integ: str, filt: bool, n: int, seed: int) -> np.ndarray:
+        d = _flatten(SCENES[name](integrator=integ, filter_textures=filt, spp=n))
+        d["sampler"]["seed"] = seed
+        return rgb(covray.render(covray.Scene.from_dict(d), spp=n, threads=threads))
+
+    ref = go("pt", False, ref_spp, 101)
+    return {"spp": spp, "mse": float(np.mean([mse(go("pt", True, spp, s), ref) for s in range(2)]))}
 
 
 def no_overblur(ref: np.ndarray, threads: int, spp: int = 256) -> dict:
@@ -194,6 +235,8 @@ def main() -> None:
             continue
         ov = overhead(name, a.threads)
         results["scenes"][name] = {"overhead": ov, "equal_time": equal_time(name, ref, a.threads)}
+        if name != "snails":  # its only texture is the normal map: nothing to flatten
+            results["scenes"][name]["texture_free"] = texture_free_error(name, a.threads)
         print(f"[{name}] done", file=sys.stderr, flush=True)
     with open(os.path.join(HERE, "out", "cpt.json"), "w") as fh:
         json.dump(results, fh, indent=2)
@@ -210,17 +253,25 @@ def main() -> None:
             )
     print()
     print(
-        "| scene | cpt spp | time (s) | cpt MSE | pt+raydiff MSE, equal time | pt/cpt MSE "
-        "| pt time to cpt's MSE | speedup |"
+        "| scene | cpt spp | time (s) | cpt MSE | pt+raydiff MSE, equal time | pt+raydiff/cpt MSE "
+        "| equal-error speedup | pt (point)/cpt MSE | equal-error speedup vs pt (point) |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, r in results["scenes"].items():
         for row in r.get("equal_time", {}).get("rows", []):
             print(
                 f"| {name} | {row['cpt_spp']} | {row['seconds']:.3f} | {row['cpt_mse']:.3e} | "
                 f"{row['pt_mse_equal_time']:.3e} | {row['mse_ratio_pt_over_cpt']:.2f} | "
-                f"{row['pt_seconds_equal_error']:.2f} | {row['speedup_equal_error']:.1f} |"
+                f"{row['speedup_equal_error']:.1f} | {row['mse_ratio_pt_point_over_cpt']:.2f} | "
+                f"{row['speedup_equal_error_vs_pt_point']:.1f} |"
             )
+    print()
+    for name, r in results["scenes"].items():
+        if "texture_free" in r:
+            c1 = next(p["mse"] for p in r["equal_time"]["cpt"] if p["spp"] == 1)
+            tf = r["texture_free"]["mse"]
+            share = 100 * tf / c1
+            print(f"{name}: texture-free error at 1 spp {tf:.3e} (cpt keeps {c1:.3e}: {share:.0f}% of it)")
     if "smooth" in results["scenes"]:
         nb = results["scenes"]["smooth"]["no_overblur"]
         print()

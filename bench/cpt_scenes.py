@@ -2,10 +2,10 @@
 
 - ``two_planes``: a checkerboard wall reflected in a floor made of three glossy strips, from
   very glossy to mid-rough, seen at a grazing angle (the paper's TWO PLANES, Fig. 6).
-- ``texture``: a high-frequency textured floor seen directly and through rough metal spheres
-  (the paper's TEXTURE).
-- ``snails``: normal-mapped glossy shells (dense bumps far below the pixel size) under an
-  environment map (the paper's SNAILS, Fig. 14).
+- ``texture``: rough metal spheres in a room whose faces show a noise texture, seen directly
+  and in the spheres' reflections (the paper's TEXTURE).
+- ``snails``: normal-mapped glossy shells (random bumps far below the pixel size) under a sun
+  and an environment map (the paper's SNAILS, Fig. 14).
 - ``smooth``: the TWO PLANES layout with a texture band-limited far below the pixel rate, for
   the no-over-blur check (filtered and unfiltered renders must converge to the same image).
 
@@ -47,7 +47,9 @@ def _floor_texture(kind: str) -> dict:
             "name": "floor_tex",
             "color0": [0.85, 0.85, 0.85],
             "color1": [0.03, 0.03, 0.03],
-            "checks": [320, 320],
+            # 0.25-unit squares on the 16 x 8 wall: about 11 pixels each where the camera sees
+            # the wall, so direct views are resolved and only the glossy reflections alias.
+            "checks": [64, 32],
         }
     if kind == "smooth":
         # A sinusoid of 3 periods over the floor: at most ~0.05 cycles per pixel.
@@ -55,9 +57,11 @@ def _floor_texture(kind: str) -> dict:
         x = np.arange(n) / n
         img = 0.45 + 0.35 * np.sin(2 * math.pi * 3 * x)[None, :] * np.cos(2 * math.pi * 3 * x)[:, None]
         data = np.repeat(img[..., None], 3, axis=2).astype(np.float32)
-    else:  # "noise": one random grey level per texel, 512 texels over the floor
+    else:  # "noise": one random grey level per texel, 128 texels over the floor (about
+        # 7 pixels each where the camera sees the floor: resolved directly, aliased in the
+        # rough reflections)
         rng = np.random.default_rng(3)
-        n = 512
+        n = 128
         data = rng.uniform(0.02, 0.9, size=(n, n, 1)).repeat(3, axis=2).astype(np.float32)
     return {
         "type": "image",
@@ -72,14 +76,15 @@ def _floor_texture(kind: str) -> dict:
 def two_planes(
     integrator: str = "cpt", filter_textures: bool = True, spp: int = 1, texture: str = "checker"
 ) -> dict:
-    d = _base([0.0, -6.0, 2.0], [0.0, 1.0, 0.4], 40.0, integrator, filter_textures, spp)
+    d = _base([0.0, -6.0, 2.0], [0.0, 1.0, -1.0], 40.0, integrator, filter_textures, spp)
     d["textures"].append(_floor_texture(texture))
     # The textured plane is the back wall; the glossy plane, seen at a grazing angle, is the
     # floor, in three strips from very glossy to mid-rough (the paper's Fig. 6 layout).
     d["materials"].append(_self_lit("wall"))
-    d["meshes"].append(quad("wall", [(-4, 2, 0), (4, 2, 0), (4, 2, 6), (-4, 2, 6)]))
+    d["meshes"].append(quad("wall", [(-8, 2, 0), (8, 2, 0), (8, 2, 8), (-8, 2, 8)]))
     d["instances"].append({"mesh": "wall", "materials": ["wall"]})
-    for k, r in enumerate((0.03, 0.08, 0.15)):
+    # Artist roughness (GGX alpha = roughness²): alpha 0.04, 0.12, 0.25.
+    for k, r in enumerate((0.2, 0.35, 0.5)):
         x0, x1 = -4.0 + 8.0 * k / 3, -4.0 + 8.0 * (k + 1) / 3
         name = f"strip{k}"
         d["materials"].append(
@@ -111,12 +116,25 @@ def _self_lit_only(d: dict) -> None:
 
 
 def texture(integrator: str = "cpt", filter_textures: bool = True, spp: int = 1) -> dict:
-    d = _base([0.0, -4.0, 1.4], [0.0, 0.5, 0.5], 45.0, integrator, filter_textures, spp)
+    d = _base([0.0, -2.2, 0.9], [0.0, 0.6, 0.5], 62.0, integrator, filter_textures, spp)
     d["textures"].append(_floor_texture("noise"))
     d["materials"].append(_self_lit("floor"))
-    d["meshes"].append(quad("floor", [(-6, -6, 0), (6, -6, 0), (6, 6, 0), (-6, 6, 0)]))
-    d["instances"].append({"mesh": "floor", "materials": ["floor"]})
-    for k, (x, r) in enumerate(((-1.1, 0.15), (0.0, 0.25), (1.1, 0.35))):
+    # A closed room whose six faces emit the texture: whatever direction a sphere reflects,
+    # it sees texture (no black sky whose visibility edge no texture filter can smooth).
+    lo, hi, top = -6.0, 6.0, 6.0
+    faces = {
+        "floor": [(lo, lo, 0), (hi, lo, 0), (hi, hi, 0), (lo, hi, 0)],
+        "ceiling": [(lo, lo, top), (hi, lo, top), (hi, hi, top), (lo, hi, top)],
+        "back": [(lo, hi, 0), (hi, hi, 0), (hi, hi, top), (lo, hi, top)],
+        "front": [(lo, lo, 0), (hi, lo, 0), (hi, lo, top), (lo, lo, top)],
+        "left": [(lo, lo, 0), (lo, hi, 0), (lo, hi, top), (lo, lo, top)],
+        "right": [(hi, lo, 0), (hi, hi, 0), (hi, hi, top), (hi, lo, top)],
+    }
+    for name, corners in faces.items():
+        d["meshes"].append(quad(name, corners))
+        d["instances"].append({"mesh": name, "materials": ["floor"]})
+    # Artist roughness (alpha = roughness²): alpha 0.09, 0.16, 0.25.
+    for k, (x, r) in enumerate(((-1.25, 0.3), (0.0, 0.4), (1.25, 0.5))):
         name = f"ball{k}"
         d["materials"].append(
             {"name": name, "bsdf": {"type": "conductor", "roughness": r, "fresnel": {"schlick": 0.9}}}
@@ -176,6 +194,37 @@ def _bumpy_normal_map(n: int = 512, freq: int = 24, amp: float = 0.35) -> dict:
     }
 
 
+def _random_normal_map(n: int = 512, cells: int = 128, rms_slope: float = 0.25) -> dict:
+    """A tangent-space normal map (OpenGL convention, raw data) of random bumps: a periodic
+    height field of band-limited Gaussian noise, about `cells` bumps across the tile, scaled
+    to an RMS slope of `rms_slope` per axis. Its slopes are close to the Gaussian that the
+    widened lobe of normal-map filtering assumes; the periodic sin·sin bumps of
+    `_bumpy_normal_map` have bounded slopes and a square aggregate NDF that no single widened
+    lobe represents (bench/RESULTS.md shows the highlight that bias makes)."""
+    rng = np.random.default_rng(5)
+    f = np.fft.fftfreq(n) * n
+    fx, fy = np.meshgrid(f, f)
+    k = np.hypot(fx, fy)
+    spec = np.fft.fft2(rng.standard_normal((n, n))) * np.exp(-0.5 * (k / (0.5 * cells)) ** 2)
+    h = np.real(np.fft.ifft2(spec))
+    # Slopes in uv units of one tile: central differences, periodic.
+    du = (np.roll(h, -1, axis=1) - np.roll(h, 1, axis=1)) * (n / 2)
+    dv = (np.roll(h, -1, axis=0) - np.roll(h, 1, axis=0)) * (n / 2)
+    scale = rms_slope / np.sqrt(0.5 * (du.var() + dv.var()))
+    du, dv = du * scale, dv * scale
+    nrm = np.stack([-du, -dv, np.ones_like(du)], axis=-1)
+    nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
+    data = (0.5 * (nrm + 1.0)).astype(np.float32)
+    return {
+        "type": "image",
+        "name": "bumps",
+        "source": {"inline": {"width": n, "height": n, "channels": 3, "data": data.ravel().tolist()}},
+        "color_space": "raw",
+        "filter": "ewa",
+        "wrap": "repeat",
+    }
+
+
 def _sky(n: int = 128) -> dict:
     """A lat-long environment with a bright band and a few soft lobes (smooth, so its own
     sampling noise stays small next to the normal map's)."""
@@ -197,10 +246,15 @@ def _sky(n: int = 128) -> dict:
 
 
 def snails(integrator: str = "cpt", filter_textures: bool = True, spp: int = 1) -> dict:
-    """SNAILS-like: normal-mapped glossy objects under an environment map (paper Fig. 14)."""
+    """SNAILS-like: normal-mapped glossy shells under a sun and an environment map (paper
+    Fig. 14). The bumps are far below the pixel size (about a tenth of a pixel), so a pixel
+    sees their aggregate glint. Where the camera sees a shell directly, `pt` with ray
+    differentials filters the normal map over the same footprint as `cpt` (the first-hit
+    footprints agree by construction); only the shells' reflections in each other differ."""
     d = _base([0.0, -4.2, 1.2], [0.0, 0.0, 0.7], 35.0, integrator, filter_textures, spp)
-    d["textures"] += [_bumpy_normal_map(), _sky()]
-    for k, (x, r) in enumerate(((-0.75, 0.15), (0.75, 0.25))):
+    d["textures"] += [_random_normal_map(), _sky()]
+    # Artist roughness (alpha = roughness²): alpha 0.04 and 0.09.
+    for k, (x, r) in enumerate(((-0.75, 0.2), (0.75, 0.3))):
         name = f"shell{k}"
         d["materials"].append(
             {
@@ -209,7 +263,8 @@ def snails(integrator: str = "cpt", filter_textures: bool = True, spp: int = 1) 
                 "normal_map": {"texture": "bumps", "strength": 1.0},
             }
         )
-        d["meshes"].append(uv_sphere(name, (x, 0.0, 0.7), 0.65, uv_repeat=8.0))
+        # 32 uv repeats of a 128-bump tile around a 4.1-unit circumference.
+        d["meshes"].append(uv_sphere(name, (x, 0.0, 0.7), 0.65, uv_repeat=32.0))
         d["instances"].append({"mesh": name, "materials": [name]})
     d["materials"].append({"name": "ground", "bsdf": {"type": "diffuse", "reflectance": 0.3}})
     d["meshes"].append(quad("ground", [(-8, -8, 0), (8, -8, 0), (8, 8, 0), (-8, 8, 0)]))
