@@ -51,6 +51,7 @@ import covray  # noqa: E402
 
 INTEGRATORS = ["pt", "cpt", "bdpt", "cbdpt", "auto"]
 FILTERED = {"pt": True, "cpt": True, "bdpt": True, "cbdpt": True, "auto": True}
+OVERHEAD_ROUNDS = 5  # interleaved rounds of the overhead timings (their minimum is reported)
 AUTO_BAR = 1.10  # issue 8: auto at most 10% slower than the best fixed integrator at equal error
 PEERS = ["mitsuba_llvm", "mitsuba_scalar", "cycles"]
 PEER_LABELS = {
@@ -275,26 +276,28 @@ def run_scene(name: str, a: argparse.Namespace, avail: dict[str, bool], out: Pat
             )
         sweeps[integ] = pts
     result["sweeps"] = sweeps
-    # Covariance-only overhead: cpt with point lookups against pt with ray differentials.
+    # Covariance-only overhead: cpt with point lookups against pt with ray differentials, and
+    # the same for the bidirectional pair. At 4x the middle of the sweep, the minimum over
+    # OVERHEAD_ROUNDS rounds with the variants interleaved: single timings of renders this
+    # short vary by tens of percent on a shared machine.
     mid = a.spp_list[len(a.spp_list) // 2]
+    o_spp = 4 * mid
+
+    def overhead(runs) -> dict:
+        secs = {key: math.inf for key, _, _ in runs}
+        for _ in range(OVERHEAD_ROUNDS):
+            for key, integ, filt in runs:
+                d = bench_scenes.set_integrator(desc, integ, filt, o_spp, 0)
+                secs[key] = min(secs[key], render(d, a.threads)["seconds"])
+        return secs
+
     if avail.get("cpt") and "pt" in sweeps:
-        secs = {}
-        for key, integ, filt in (("pt", "pt", True), ("cov_only", "cpt", False), ("cpt", "cpt", True)):
-            secs[key] = min(
-                render(bench_scenes.set_integrator(desc, integ, filt, mid, 0), a.threads)["seconds"]
-                for _ in range(2)
-            )
-        result["overhead"] = {"spp": mid, "seconds": secs, "cov_only_over_pt": secs["cov_only"] / secs["pt"]}
-    # The same for the bidirectional pair: cbdpt (covariance only, then filtering) against bdpt.
+        secs = overhead((("pt", "pt", True), ("cov_only", "cpt", False), ("cpt", "cpt", True)))
+        ratio = secs["cov_only"] / secs["pt"]
+        result["overhead"] = {"spp": o_spp, "seconds": secs, "cov_only_over_pt": ratio}
     if avail.get("cbdpt") and avail.get("bdpt") and "cbdpt" in sweeps:
-        secs = {}
-        runs = (("bdpt", "bdpt", True), ("cov_only", "cbdpt", False), ("cbdpt", "cbdpt", True))
-        for key, integ, filt in runs:
-            secs[key] = min(
-                render(bench_scenes.set_integrator(desc, integ, filt, mid, 0), a.threads)["seconds"]
-                for _ in range(2)
-            )
-        result["overhead_bidir"] = {"spp": mid, "seconds": secs}
+        secs = overhead((("bdpt", "bdpt", True), ("cov_only", "cbdpt", False), ("cbdpt", "cbdpt", True)))
+        result["overhead_bidir"] = {"spp": o_spp, "seconds": secs}
     # Equal error: the error pt reaches at the middle of its sweep.
     base = "pt" if "pt" in sweeps else next(iter(sweeps), None)
     if base:
@@ -634,8 +637,8 @@ def write_report(a: argparse.Namespace, results: dict, doc: Path, fig_rel: str) 
     )
     L += [
         "",
-        "Best of two renders each; cov-only is `cpt` with `filter_textures` off (covariance traced, "
-        "lookups at points).",
+        "Minimum over five interleaved rounds; cov-only is `cpt` with `filter_textures` off "
+        "(covariance traced, lookups at points).",
         "",
     ]
     rows = []
