@@ -301,19 +301,20 @@ def _linear_copy(path: str, work: Path) -> str:
     and Mitsuba do): 0.88x the mean on a fine checker."""
     import OpenImageIO as oiio
 
+    # Written afresh every time: a copy kept from an earlier run under the same name would
+    # silently stand in for a changed texture (it did, when the bench scenes were rebuilt).
     dst = work / (Path(path).stem + "_linear.exr")
-    if not dst.exists():
-        buf = oiio.ImageBuf(path)
-        px = np.asarray(buf.get_pixels(oiio.FLOAT), dtype=np.float32)
-        if px.ndim == 2:
-            px = px[..., None]
-        c = px[..., :3]
-        px[..., :3] = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-        spec = oiio.ImageSpec(px.shape[1], px.shape[0], px.shape[2], oiio.FLOAT)
-        outb = oiio.ImageBuf(spec)
-        outb.set_pixels(oiio.ROI(), px)
-        if not outb.write(str(dst)):
-            raise RuntimeError(f"texture {path}: could not write its linear copy {dst}: {outb.geterror()}")
+    buf = oiio.ImageBuf(path)
+    px = np.asarray(buf.get_pixels(oiio.FLOAT), dtype=np.float32)
+    if px.ndim == 2:
+        px = px[..., None]
+    c = px[..., :3]
+    px[..., :3] = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    spec = oiio.ImageSpec(px.shape[1], px.shape[0], px.shape[2], oiio.FLOAT)
+    outb = oiio.ImageBuf(spec)
+    outb.set_pixels(oiio.ROI(), px)
+    if not outb.write(str(dst)):
+        raise RuntimeError(f"texture {path}: could not write its linear copy {dst}: {outb.geterror()}")
     return str(dst)
 
 
