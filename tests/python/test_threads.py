@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import _thread
+import os
+import signal
 import threading
 import time
 
@@ -69,13 +70,37 @@ def test_scene_build_releases_the_gil():
 
 
 def test_ctrl_c_cancels_a_render(heavy):
-    timer = threading.Timer(0.2, _thread.interrupt_main)
-    timer.start()
+    # Real SIGINTs to the process from 0.2 s on, every 0.1 s until the render has returned;
+    # the first one raises KeyboardInterrupt, later ones are absorbed. (One interrupt_main()
+    # from a timer thread was once not seen in a full CI run; repeating the signal keeps the
+    # test about the render's signal checks, not about one delivery.)
+    raised = threading.Event()
+    done = threading.Event()
+
+    def handler(signum, frame):
+        if not raised.is_set():
+            raised.set()
+            raise KeyboardInterrupt
+
+    def pester():
+        time.sleep(0.2)
+        while not done.is_set():
+            os.kill(os.getpid(), signal.SIGINT)
+            done.wait(0.1)
+
+    old = signal.signal(signal.SIGINT, handler)
+    t = threading.Thread(target=pester, daemon=True)
     t0 = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
-        covray.render(heavy)
-    timer.join()
-    assert time.perf_counter() - t0 < 2.0
+    t.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            covray.render(heavy)
+        elapsed = time.perf_counter() - t0
+    finally:
+        done.set()
+        t.join()
+        signal.signal(signal.SIGINT, old)
+    assert elapsed < 2.0, elapsed
 
 
 def test_session_polls_while_python_runs_and_cancel_returns_within_a_second(heavy):

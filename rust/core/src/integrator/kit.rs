@@ -12,9 +12,9 @@ use covray_math::{Rgb, Vec3A};
 
 /// Direct illumination at `hit` from one light chosen by power, one light sample, weighted
 /// against BSDF sampling by the power heuristic. `wo` is the unit direction to the previous
-/// vertex. `refilter` may look a visible sample's emission up again over a footprint (CPT's
-/// textured area lights); None keeps the sampled value. Returns f · Li · |cos| / pdf · w
-/// (without the path throughput).
+/// vertex. `refilter`, when given, may look a visible sample's emission up again over a
+/// footprint (CPT's textured area lights; its None keeps the sampled value). Returns
+/// f · Li · |cos| / pdf · w (without the path throughput).
 #[inline]
 pub fn sample_direct(
     scene: &Scene,
@@ -23,7 +23,7 @@ pub fn sample_direct(
     wo: Vec3A,
     sampler: &mut Sampler,
     counters: &mut Counters,
-    refilter: impl FnOnce(&Light, &LightSample) -> Option<Rgb>,
+    refilter: Option<impl FnOnce(&Light, &LightSample) -> Option<Rgb>>,
 ) -> Rgb {
     let u_light = sampler.get_1d();
     let u = sampler.get_2d();
@@ -34,10 +34,10 @@ pub fn sample_direct(
     let Some(ls) = light.sample_li(hit.p, u, &scene.sphere, &scene.textures) else {
         return Rgb::ZERO;
     };
-    // A texel of zero emission may still filter to a bright footprint: only untextured
-    // lights skip their black samples.
-    let textured = light.emission_param().is_some();
-    if !(ls.pdf > 0.0) || (ls.li.max_element() <= 0.0 && !textured) {
+    // A texel of zero emission may still filter to a bright footprint: only samples that
+    // cannot be looked up again skip when black.
+    let refilter = refilter.filter(|_| light.emission_param().is_some());
+    if !(ls.pdf > 0.0) || (ls.li.max_element() <= 0.0 && refilter.is_none()) {
         return Rgb::ZERO;
     }
     // The cosine is taken against the normal the BSDF was built with (a normal map tilts it
@@ -55,7 +55,7 @@ pub fn sample_direct(
     if scene.occluded(&shadow) {
         return Rgb::ZERO;
     }
-    let li = if textured { refilter(light, &ls).unwrap_or(ls.li) } else { ls.li };
+    let li = refilter.and_then(|r| r(light, &ls)).unwrap_or(ls.li);
     let pdf_light = pmf * ls.pdf;
     if ls.delta {
         return f * li / pdf_light;

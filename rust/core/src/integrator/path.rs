@@ -136,6 +136,7 @@ pub fn li<F: Footprints>(
                 let ctx = scene.plan.emission_lookup(tex, ls.uv, &fp, &frame, dv(dpdu), dv(dpdv))?;
                 Some(light.le_area(-ls.wi, &ctx, &scene.textures))
             };
+            let refilter = (F::ACTIVE && scene.plan.filter).then_some(refilter);
             l += beta * sample_direct(scene, &hit, &bsdf, wo, sampler, counters, refilter);
         }
 
