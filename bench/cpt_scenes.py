@@ -173,14 +173,10 @@ def uv_sphere(
     return {"name": name, "positions": pos, "normals": nrm, "uvs": uvs, "indices": idx}
 
 
-def _bumpy_normal_map(n: int = 512, freq: int = 24, amp: float = 0.35) -> dict:
-    """A tangent-space normal map of dense bumps (OpenGL convention), raw data."""
-    x = (np.arange(n) + 0.5) / n
-    u, v = np.meshgrid(x, x)
-    k = 2 * math.pi * freq
-    # h = amp/k (sin(k u) sin(k v)); slopes dh/du, dh/dv.
-    du = amp * np.cos(k * u) * np.sin(k * v)
-    dv = amp * np.sin(k * u) * np.cos(k * v)
+def _normal_map_from_slopes(du: np.ndarray, dv: np.ndarray) -> dict:
+    """The texture `bumps`: a tangent-space normal map (OpenGL convention, raw data) of the
+    height field whose slopes dh/du, dh/dv are `du`, `dv` (n by n)."""
+    n = du.shape[0]
     nrm = np.stack([-du, -dv, np.ones_like(du)], axis=-1)
     nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
     data = (0.5 * (nrm + 1.0)).astype(np.float32)
@@ -192,6 +188,17 @@ def _bumpy_normal_map(n: int = 512, freq: int = 24, amp: float = 0.35) -> dict:
         "filter": "ewa",
         "wrap": "repeat",
     }
+
+
+def _bumpy_normal_map(n: int = 512, freq: int = 24, amp: float = 0.35) -> dict:
+    """A tangent-space normal map of dense bumps (OpenGL convention), raw data."""
+    x = (np.arange(n) + 0.5) / n
+    u, v = np.meshgrid(x, x)
+    k = 2 * math.pi * freq
+    # h = amp/k (sin(k u) sin(k v)); slopes dh/du, dh/dv.
+    du = amp * np.cos(k * u) * np.sin(k * v)
+    dv = amp * np.sin(k * u) * np.cos(k * v)
+    return _normal_map_from_slopes(du, dv)
 
 
 def _random_normal_map(n: int = 512, cells: int = 128, rms_slope: float = 0.25) -> dict:
@@ -212,17 +219,7 @@ def _random_normal_map(n: int = 512, cells: int = 128, rms_slope: float = 0.25) 
     dv = (np.roll(h, -1, axis=0) - np.roll(h, 1, axis=0)) * (n / 2)
     scale = rms_slope / np.sqrt(0.5 * (du.var() + dv.var()))
     du, dv = du * scale, dv * scale
-    nrm = np.stack([-du, -dv, np.ones_like(du)], axis=-1)
-    nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
-    data = (0.5 * (nrm + 1.0)).astype(np.float32)
-    return {
-        "type": "image",
-        "name": "bumps",
-        "source": {"inline": {"width": n, "height": n, "channels": 3, "data": data.ravel().tolist()}},
-        "color_space": "raw",
-        "filter": "ewa",
-        "wrap": "repeat",
-    }
+    return _normal_map_from_slopes(du, dv)
 
 
 def _sky(n: int = 128) -> dict:
