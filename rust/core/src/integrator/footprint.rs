@@ -19,6 +19,7 @@
 //! matrices (the first-order transfer that Igehy derived), and the Gaussian it stands for has
 //! covariance ¼ d dᵀ (one differential = 2σ, texture/footprint.rs).
 
+use super::dv;
 use crate::camera::Camera;
 use crate::covariance::ops::{
     RayCov, SurfaceFrame, add_lobe, footprint, ggx_lobe, lambert_lobe, mat_vec, ray_frame, ray_to_surface,
@@ -66,11 +67,6 @@ pub trait Footprints {
     ) -> Option<Sym2> {
         None
     }
-}
-
-#[inline]
-fn dv(v: Vec3A) -> DVec3 {
-    DVec3::new(v.x as f64, v.y as f64, v.z as f64)
 }
 
 /// The hit's interpolated shading frame in f64 (the frame materials build their BSDF in when

@@ -10,6 +10,14 @@ pub mod plan;
 
 pub use plan::{FootprintSource, Plan};
 
+use covray_math::{DVec3, Vec3A};
+
+/// A shading-precision vector in the f64 of the covariance algebra.
+#[inline]
+pub(crate) fn dv(v: Vec3A) -> DVec3 {
+    DVec3::new(v.x as f64, v.y as f64, v.z as f64)
+}
+
 /// Per-thread event counts, merged after rendering.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Counters {

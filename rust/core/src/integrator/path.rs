@@ -8,6 +8,7 @@
 //! texture footprint at each vertex comes from (none, ray differentials, covariance tracing).
 
 use super::Counters;
+use super::dv;
 use super::footprint::Footprints;
 use super::kit::{emission_weight, russian_roulette, sample_direct};
 use crate::covariance::ops::SurfaceFrame;
@@ -19,7 +20,7 @@ use crate::sampler::Sampler;
 use crate::scene::Scene;
 use crate::texture::TexCtx;
 use covray_bsdf::Transport;
-use covray_math::{DVec3, Rgb, Vec3A};
+use covray_math::{DVec3, Rgb};
 
 /// Radiance along camera ray `ray`, with the first-hit AOVs, texture footprints from `fpt`.
 pub fn li<F: Footprints>(
@@ -172,11 +173,6 @@ pub fn li<F: Footprints>(
     }
     out.l = l;
     out
-}
-
-#[inline]
-fn dv(v: Vec3A) -> DVec3 {
-    DVec3::new(v.x as f64, v.y as f64, v.z as f64)
 }
 
 /// A frame on a flat emitter with normal `n` whose first tangent follows ∂p/∂u.

@@ -1,6 +1,7 @@
 //! What an integrator does for a given scene, decided once at scene build (DESIGN.md §6), and
 //! the per-vertex decision of how to look textures up.
 
+use super::dv;
 use super::footprint::VertexFootprint;
 use crate::covariance::ops::SurfaceFrame;
 use crate::covariance::uv_covariance;
@@ -329,11 +330,6 @@ impl Plan {
         }
         rec
     }
-}
-
-#[inline]
-fn dv(v: covray_math::Vec3A) -> DVec3 {
-    DVec3::new(v.x as f64, v.y as f64, v.z as f64)
 }
 
 /// A uv covariance measured in texels of a texture with `d` texels per uv unit.

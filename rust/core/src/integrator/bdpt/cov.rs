@@ -10,6 +10,7 @@
 use crate::camera::Camera;
 use crate::covariance::ops::{RayCov, SurfaceFrame, VAR_MAX, footprint, ray_frame, ray_to_surface_blocks};
 use crate::geometry::SurfaceHit;
+use crate::integrator::dv;
 use crate::integrator::footprint::{CovarianceTracer, Footprints, VertexFootprint};
 use crate::light::Light;
 use covray_bsdf::{Bsdf, WorldSample};
@@ -63,11 +64,6 @@ pub fn unconstrained() -> Sym2 {
 #[inline]
 pub fn is_unconstrained(s: &Sym2) -> bool {
     s.a >= VAR_MAX && s.c >= VAR_MAX
-}
-
-#[inline]
-fn dv(v: Vec3A) -> DVec3 {
-    DVec3::new(v.x as f64, v.y as f64, v.z as f64)
 }
 
 /// The angular covariance of a ray covariance conditioned on the ray's position:

@@ -12,12 +12,13 @@
 use super::Vertex;
 use super::cov::{CovVertex, emitter_covariance, is_unconstrained};
 use crate::covariance::ops::{RayCov, footprint};
+use crate::integrator::dv;
 use crate::integrator::footprint::{VertexFootprint, scatter_towards};
 use crate::light::Light;
 use crate::scene::Scene;
 use covray_bsdf::Transport;
 use covray_math::sym::Sym2;
-use covray_math::{DVec3, Rgb, Vec3A};
+use covray_math::{Rgb, Vec3A};
 
 /// When the light footprint is this many times wider than the eye footprint in every
 /// direction (tr(S_L⁻¹ S_E) below it), the merge narrows the footprint by under 1%, far below
@@ -62,11 +63,6 @@ pub fn merge(e: &Sym2, l: &Sym2) -> Option<Sym2> {
     let f =
         Sym2 { a: (e.a - q[0][0]).max(0.0), b: e.b - 0.5 * (q[0][1] + q[1][0]), c: (e.c - q[1][1]).max(0.0) };
     f.a.is_finite().then_some(f)
-}
-
-#[inline]
-fn dv(v: Vec3A) -> DVec3 {
-    DVec3::new(v.x as f64, v.y as f64, v.z as f64)
 }
 
 /// The ray covariance leaving vertex `v` (record `r`) towards `to`: its subpath's covariance
