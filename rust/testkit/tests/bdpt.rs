@@ -10,16 +10,13 @@ use covray_core::sampler::Sampler;
 use covray_core::scene::Scene;
 use covray_math::Vec2;
 use covray_scene::*;
+use covray_testkit::batches::{light_tracing_batches, pt_reference, rgb_of, t_quantile_two_sided};
 use covray_testkit::scenes::*;
 use covray_testkit::zstat::RgbImage;
 use std::path::{Path, PathBuf};
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn rgb_of(data: &[f32], nc: usize) -> Vec<f32> {
-    data.chunks_exact(nc).flat_map(|p| p[..3].to_vec()).collect()
 }
 
 /// A box with diffuse walls, a smooth-shaded (low-poly) glossy sphere, a glass sphere, and
@@ -144,26 +141,6 @@ fn batches(scene: &Scene, spp: u32, seeds: u64) -> Vec<Vec<f32>> {
         .collect()
 }
 
-/// Two-sided tail P(|T| > x) of Student's t with `nu` degrees of freedom.
-fn t_tail(x: f64, nu: f64) -> f64 {
-    use covray_testkit::special::ln_gamma;
-    let c = (ln_gamma(0.5 * (nu + 1.0)) - ln_gamma(0.5 * nu)).exp() / (nu * std::f64::consts::PI).sqrt();
-    let mut f = |t: f64| c * (1.0 + t * t / nu).powf(-0.5 * (nu + 1.0));
-    let far = x + 400.0;
-    // Beyond `far` the tail is ~ far^(−ν), negligible for the ν used here.
-    2.0 * covray_testkit::chi2::adaptive_simpson(&mut f, x, far, 1e-12, 6, 40)
-}
-
-/// The |t| exceeded with probability `p`.
-fn t_quantile_two_sided(p: f64, nu: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0f64, 200.0f64);
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if t_tail(mid, nu) > p { lo = mid } else { hi = mid }
-    }
-    0.5 * (lo + hi)
-}
-
 /// Block test of independent renders (`batches`) against a reference with known variance of
 /// its pixel means. The variance of each block mean of the test comes from the spread of the
 /// batches' block means (so correlations between pixels, which light-tracing splats create,
@@ -215,21 +192,6 @@ fn assert_batches_close(name: &str, batches: &[Vec<f32>], reference: &(RgbImage,
         "{name}: block {worst_at:?} differs by |t| = {worst:.2} (threshold {threshold:.2})"
     );
     assert!((ratio - 1.0).abs() < 0.02, "{name}: mean ratio {ratio}");
-}
-
-/// A `pt` reference: the image and the variance of its pixel means.
-fn pt_reference(desc: &SceneDesc, spp: u32) -> (RgbImage, RgbImage) {
-    let mut d = desc.clone();
-    d.integrator.kind = IntegratorKind::Pt;
-    let scene = Scene::build(&d).unwrap();
-    let (film, _) =
-        render(&scene, &RenderOptions { spp: Some(spp), threads: 0, seed: Some(1) }, &NoProgress).unwrap();
-    let layers = film.develop();
-    let (w, h) = (film.width as usize, film.height as usize);
-    (
-        RgbImage { width: w, height: h, data: rgb_of(&layers[0].data, 4) },
-        RgbImage { width: w, height: h, data: layers[4].data.iter().map(|v| v / spp as f32).collect() },
-    )
 }
 
 /// `bdpt` and `pt` agree on the mixed scene. `pt` cannot find caustics of delta lights
@@ -312,33 +274,7 @@ fn light_tracing_alone_matches_pt() {
     d.sampler.kind = SamplerKind::Independent;
     let reference = pt_reference(&d, 1024);
     let scene = Scene::build(&d).unwrap();
-    let cam = CameraModel::new(&scene.camera, &scene.film, scene.filter.radius());
-    let (w, h) = (scene.film.width, scene.film.height);
-    let (seeds, spp) = (16u64, 16u32);
-    let mut out = Vec::new();
-    for k in 0..seeds {
-        let mut film = Film::new(w, h);
-        film.enable_splats();
-        let mut c = Counters::default();
-        let (mut light, mut mis) = (Vec::new(), Vec::new());
-        for py in 0..h {
-            for px in 0..w {
-                for i in 0..spp {
-                    let mut sampler = Sampler::new(SamplerKind::Independent, 500 + k, px, py, i);
-                    bdpt::light_subpath(&scene, &mut light, &mut sampler, &mut c);
-                    for s in 2..=light.len() {
-                        if let Some(con) =
-                            bdpt::connect(&scene, &cam, &light, &[], s, 1, &mut sampler, &mut c, &mut mis)
-                        {
-                            film.splat(con.raster.unwrap(), con.l, &scene.filter, [0, 0, w, h]);
-                        }
-                    }
-                }
-            }
-        }
-        film.splats.as_mut().unwrap().light_paths = (w * h * spp) as u64;
-        out.push(rgb_of(&film.develop()[0].data, 4));
-    }
+    let out = light_tracing_batches(&scene, 16, 16);
     assert_batches_close("light tracing", &out, &reference, 4);
     let mean = out.iter().map(|b| b.iter().map(|&v| v as f64).sum::<f64>()).sum::<f64>()
         / (out.len() * out[0].len()) as f64;

@@ -15,24 +15,14 @@
 //! too bright (image t = 3.8, block |t| 11.6) and light tracing 5.3× (t = 4.9, block |t| 24).
 //! Both tests together take ~3.5 s in release.
 
-use covray_core::film::Film;
-use covray_core::integrator::Counters;
-use covray_core::integrator::bdpt::{self, lens::CameraModel};
 use covray_core::render::{NoProgress, RenderOptions, render};
-use covray_core::sampler::Sampler;
 use covray_core::scene::Scene;
 use covray_scene::*;
+use covray_testkit::batches::{light_tracing_batches, pt_reference, rgb_of, t_quantile_two_sided};
 use covray_testkit::scenes::*;
 use covray_testkit::zstat::RgbImage;
 use std::f32::consts::TAU;
 
-fn rgb_of(data: &[f32], nc: usize) -> Vec<f32> {
-    data.chunks_exact(nc).flat_map(|p| p[..3].to_vec()).collect()
-}
-
-/// A tangent-space normal map (raw, OpenGL convention) of bumps with slopes
-/// ∂h/∂u = cos(2π·3u) sin(2π·2v), ∂h/∂v = sin(2π·3u) cos(2π·2v) (gradient at most 1), on
-/// `n`×`n` texels.
 fn bumps(n: usize) -> TextureDesc {
     let mut data = Vec::with_capacity(n * n * 3);
     for j in 0..n {
@@ -91,39 +81,6 @@ fn scene_desc(res: u32) -> SceneDesc {
     d.integrator.filter_textures = false;
     d.sampler.kind = SamplerKind::Independent;
     d
-}
-
-/// Two-sided tail P(|T| > x) of Student's t with `nu` degrees of freedom.
-fn t_tail(x: f64, nu: f64) -> f64 {
-    use covray_testkit::special::ln_gamma;
-    let c = (ln_gamma(0.5 * (nu + 1.0)) - ln_gamma(0.5 * nu)).exp() / (nu * std::f64::consts::PI).sqrt();
-    let mut f = |t: f64| c * (1.0 + t * t / nu).powf(-0.5 * (nu + 1.0));
-    2.0 * covray_testkit::chi2::adaptive_simpson(&mut f, x, x + 400.0, 1e-12, 6, 40)
-}
-
-/// The |t| exceeded with probability `p`.
-fn t_quantile_two_sided(p: f64, nu: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0f64, 200.0f64);
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if t_tail(mid, nu) > p { lo = mid } else { hi = mid }
-    }
-    0.5 * (lo + hi)
-}
-
-/// A `pt` reference: the image and the variance of its pixel means.
-fn pt_reference(desc: &SceneDesc, spp: u32) -> (RgbImage, RgbImage) {
-    let mut d = desc.clone();
-    d.integrator.kind = IntegratorKind::Pt;
-    let scene = Scene::build(&d).unwrap();
-    let (film, _) =
-        render(&scene, &RenderOptions { spp: Some(spp), threads: 0, seed: Some(1) }, &NoProgress).unwrap();
-    let layers = film.develop();
-    let (w, h) = (film.width as usize, film.height as usize);
-    (
-        RgbImage { width: w, height: h, data: rgb_of(&layers[0].data, 4) },
-        RgbImage { width: w, height: h, data: layers[4].data.iter().map(|v| v / spp as f32).collect() },
-    )
 }
 
 /// Independent renders (`batches`) against `reference`: the whole image's mean (Student's t
@@ -200,32 +157,6 @@ fn light_tracing_alone_matches_pt_under_a_strong_normal_map() {
     let d = scene_desc(24);
     let reference = pt_reference(&d, 2048);
     let scene = Scene::build(&d).unwrap();
-    let cam = CameraModel::new(&scene.camera, &scene.film, scene.filter.radius());
-    let (w, h) = (scene.film.width, scene.film.height);
-    let (seeds, spp) = (32u64, 32u32);
-    let mut out = Vec::new();
-    for k in 0..seeds {
-        let mut film = Film::new(w, h);
-        film.enable_splats();
-        let mut c = Counters::default();
-        let (mut light, mut mis) = (Vec::new(), Vec::new());
-        for py in 0..h {
-            for px in 0..w {
-                for i in 0..spp {
-                    let mut sampler = Sampler::new(SamplerKind::Independent, 500 + k, px, py, i);
-                    bdpt::light_subpath(&scene, &mut light, &mut sampler, &mut c);
-                    for s in 2..=light.len() {
-                        if let Some(con) =
-                            bdpt::connect(&scene, &cam, &light, &[], s, 1, &mut sampler, &mut c, &mut mis)
-                        {
-                            film.splat(con.raster.unwrap(), con.l, &scene.filter, [0, 0, w, h]);
-                        }
-                    }
-                }
-            }
-        }
-        film.splats.as_mut().unwrap().light_paths = (w * h * spp) as u64;
-        out.push(rgb_of(&film.develop()[0].data, 4));
-    }
+    let out = light_tracing_batches(&scene, 32, 32);
     assert_batches_close("light tracing, normal-mapped", &out, &reference, 4);
 }

@@ -13,16 +13,12 @@ use covray_core::scene::Scene;
 use covray_math::rng::Pcg32;
 use covray_math::{Vec2, Vec3A};
 use covray_scene::*;
+use covray_testkit::batches::{rgb_of, t_quantile_two_sided};
 use covray_testkit::scenes::*;
 use covray_testkit::zstat::RgbImage;
 
 const PI: f64 = std::f64::consts::PI;
 
-fn rgb_of(data: &[f32], nc: usize) -> Vec<f32> {
-    data.chunks_exact(nc).flat_map(|p| p[..3].to_vec()).collect()
-}
-
-/// Beauty (RGB) and the variance of its pixel means, one render.
 fn render_rgb(desc: &SceneDesc, spp: u32, seed: u64) -> (RgbImage, RgbImage) {
     let scene = Scene::build(desc).expect("scene builds");
     let (film, stats) =
@@ -371,23 +367,6 @@ fn mis_weights_sum_to_one_with_extended_lights() {
         }
     }
     assert!(checked > 1000, "{checked}");
-}
-
-/// Two-sided tail P(|T| > x) of Student's t with `nu` degrees of freedom.
-fn t_tail(x: f64, nu: f64) -> f64 {
-    use covray_testkit::special::ln_gamma;
-    let c = (ln_gamma(0.5 * (nu + 1.0)) - ln_gamma(0.5 * nu)).exp() / (nu * PI).sqrt();
-    let mut f = |t: f64| c * (1.0 + t * t / nu).powf(-0.5 * (nu + 1.0));
-    2.0 * covray_testkit::chi2::adaptive_simpson(&mut f, x, x + 400.0, 1e-12, 6, 40)
-}
-
-fn t_quantile_two_sided(p: f64, nu: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0f64, 200.0f64);
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if t_tail(mid, nu) > p { lo = mid } else { hi = mid }
-    }
-    0.5 * (lo + hi)
 }
 
 /// `bdpt` converges to `pt` with these lights: K independent `bdpt` renders, the variance of
