@@ -3,11 +3,13 @@
 //! Walter et al. 2007 Eq. 20) sampled with visible normals (Heitz 2018) and the reflection
 //! Jacobian 1/(4|wo·h|) (Walter et al. 2007 Eq. 14). Reflects on the side of `wo`.
 //!
-//! A lobe widened by normal-map filtering can be scaled by the constant widening
+//! A lobe widened by normal-map filtering is a GGX–Beckmann blend of the widened widths
+//! ([`crate::lobe`], [`Conductor::with_beckmann_share`]) and can be scaled by the constant widening
 //! compensation of [`crate::microfacet`] ([`Conductor::with_widening_compensation`]); the
 //! scale multiplies `f` only, so `pdf` and sampling are unchanged and f stays reciprocal.
 
 use crate::fresnel::{fr_conductor_rgb, fr_schlick};
+use crate::lobe::MicrofacetLobe;
 use crate::microfacet::{TrowbridgeReitz, WideningCompensation, half_vector};
 use crate::{BsdfSample, BxdfModel, LobeFlags, Transport};
 use covray_math::float::{COS_GRAZING, PDF_MIN};
@@ -42,7 +44,7 @@ impl ConductorFresnel {
 /// A smooth or rough (GGX) metal.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Conductor {
-    distrib: TrowbridgeReitz,
+    distrib: MicrofacetLobe,
     fresnel: ConductorFresnel,
     /// Widening compensation (1 unless requested).
     energy: WideningCompensation,
@@ -57,7 +59,15 @@ impl Conductor {
             ConductorFresnel::Schlick(f0) => ConductorFresnel::Schlick(f0.max(Rgb::ZERO).min(Rgb::ONE)),
             c => c,
         };
-        Self { distrib: TrowbridgeReitz::new(alpha_x, alpha_y), fresnel, energy: WideningCompensation::NONE }
+        Self { distrib: MicrofacetLobe::ggx(alpha_x, alpha_y), fresnel, energy: WideningCompensation::NONE }
+    }
+
+    /// The same widths as a GGX–Beckmann blend of Beckmann share `b` (normal-map filtering;
+    /// [`crate::lobe`]). Call before [`Conductor::with_widening_compensation`], which
+    /// depends on the shape.
+    #[inline]
+    pub fn with_beckmann_share(self, b: f32) -> Self {
+        Self { distrib: self.distrib.with_beckmann_share(b), ..self }
     }
 
     /// The same lobe, scaled so that it keeps the normal-incidence albedo of the narrower
@@ -75,9 +85,9 @@ impl Conductor {
         self.energy
     }
 
-    /// The microfacet distribution.
+    /// The microfacet lobe.
     #[inline(always)]
-    pub fn distribution(&self) -> &TrowbridgeReitz {
+    pub fn distribution(&self) -> &MicrofacetLobe {
         &self.distrib
     }
 
@@ -128,7 +138,7 @@ impl BxdfModel for Conductor {
                 eta: 1.0,
             });
         }
-        let wm = self.distrib.sample_visible(wo, u);
+        let wm = self.distrib.sample_normal(wo, u);
         let wi = reflect(wo, wm);
         if wo.z * wi.z <= 0.0 || wi.z.abs() < COS_GRAZING {
             return None;

@@ -23,10 +23,12 @@
 //! - The world-space [`Bsdf`] wrapper owns the two corrections that need the geometric normal
 //!   (light-leak guard and the shading-normal adjoint), so models never see it.
 
+pub mod beckmann;
 pub mod conductor;
 pub mod dielectric;
 pub mod diffuse;
 pub mod fresnel;
+pub mod lobe;
 pub mod microfacet;
 pub mod principled;
 mod world;
@@ -34,6 +36,7 @@ mod world;
 pub use conductor::{Conductor, ConductorFresnel};
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
+pub use lobe::MicrofacetLobe;
 pub use microfacet::{TrowbridgeReitz, WideningCompensation};
 pub use principled::{Principled, PrincipledParams};
 pub use world::{Bsdf, WorldSample};
@@ -256,12 +259,22 @@ impl Bxdf {
     /// flagged specular.
     #[inline]
     pub fn microfacet_alphas(&self) -> (f32, f32) {
-        let of = |d: &TrowbridgeReitz| (d.alpha_x(), d.alpha_y());
         match self {
             Bxdf::Diffuse(_) => (0.0, 0.0),
-            Bxdf::Conductor(c) => of(c.distribution()),
-            Bxdf::Dielectric(d) => of(d.distribution()),
+            Bxdf::Conductor(c) => (c.distribution().alpha_x(), c.distribution().alpha_y()),
+            Bxdf::Dielectric(d) => (d.distribution().alpha_x(), d.distribution().alpha_y()),
             Bxdf::Principled(p) => p.microfacet_alphas(),
+        }
+    }
+
+    /// The Beckmann share b of the model's reflection lobe (a GGX–Beckmann blend after
+    /// normal-map filtering, [`lobe`]; 0 for plain GGX and for models without one).
+    #[inline]
+    pub fn beckmann_share(&self) -> f32 {
+        match self {
+            Bxdf::Conductor(c) => c.distribution().beckmann_share(),
+            Bxdf::Principled(p) => p.beckmann_share(),
+            Bxdf::Diffuse(_) | Bxdf::Dielectric(_) => 0.0,
         }
     }
 }

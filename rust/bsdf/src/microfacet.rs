@@ -52,7 +52,13 @@
 //! over this module's own visible-normal sampler (the weight of a visible normal is G2/G1(wo);
 //! the radial sample number is warped towards the tail). These are Kulla & Conty's E(μ)
 //! tables; their E_avg is not needed. Widths beyond the table's range use its edge.
+//!
+//! The tables exist for both shapes, GGX and Beckmann ([`Shape`]; Beckmann's by quadrature
+//! over its NDF sampler). For the GGX–Beckmann blend of [`crate::lobe`], E₁ and the albedo
+//! bound are the blends of the two shapes' values (a sum of bounds bounds the sum).
 
+use crate::beckmann::Beckmann;
+use crate::lobe::MicrofacetLobe;
 use covray_math::float::ALPHA_SPECULAR;
 use covray_math::frame::reflect;
 use covray_math::{PI, Vec2, Vec3A};
@@ -208,37 +214,59 @@ fn grid_coord(x: f32, max: f32) -> (usize, f32) {
     (k, g - k as f32)
 }
 
-/// E(wo) with F = 1 of one distribution: quadrature over its visible normals, the radial
-/// sample number warped as u = 1 − (1 − t)² so that the tail (normals that reflect below the
-/// horizon, at u → 1) is resolved. The weight of a visible normal is G2 / G1(wo).
-fn albedo_quadrature(d: &TrowbridgeReitz, wo: Vec3A) -> f32 {
+/// The two microfacet shapes the albedo tables cover ([`crate::lobe`] blends them).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shape {
+    /// GGX / Trowbridge-Reitz.
+    Ggx = 0,
+    /// Beckmann.
+    Beckmann = 1,
+}
+
+/// E(wo) with F = 1 of one distribution of widths (`ax`, `ay`): quadrature over its visible
+/// normals (GGX; weight G2 / G1(wo)) or its NDF (Beckmann; weight G2 |wo·m| / (cos θo cos θm)),
+/// the radial sample number warped as u = 1 − (1 − t)² so that the tail (normals that reflect
+/// below the horizon, at u → 1) is resolved.
+fn albedo_quadrature(shape: Shape, ax: f32, ay: f32, wo: Vec3A) -> f32 {
+    let ggx = TrowbridgeReitz::new(ax, ay);
+    let beckmann = Beckmann::new(ax, ay);
+    let g1 = ggx.g1(wo) as f64;
     let mut sum = 0.0f64;
-    let g1 = d.g1(wo) as f64;
     for i in 0..TAB_Q {
         let t = (i as f32 + 0.5) / TAB_Q as f32;
         let ux = 1.0 - (1.0 - t) * (1.0 - t);
         let w = 2.0 * (1.0 - t) as f64;
         for j in 0..TAB_Q {
-            let wm = d.sample_visible(wo, Vec2::new(ux, (j as f32 + 0.5) / TAB_Q as f32));
+            let u = Vec2::new(ux, (j as f32 + 0.5) / TAB_Q as f32);
+            let wm = match shape {
+                Shape::Ggx => ggx.sample_visible(wo, u),
+                Shape::Beckmann => beckmann.sample(u),
+            };
             let wi = reflect(wo, wm);
-            if wi.z > 0.0 {
-                sum += w * d.g(wo, wi) as f64 / g1;
+            if !(wi.z > 0.0) {
+                continue;
             }
+            sum += w * match shape {
+                Shape::Ggx => ggx.g(wo, wi) as f64 / g1,
+                Shape::Beckmann => {
+                    let cos_m = wo.dot(wm).max(0.0) as f64;
+                    beckmann.g(wo, wi) as f64 * cos_m / (wo.z as f64 * wm.z as f64)
+                }
+            };
         }
     }
     (sum / (TAB_Q * TAB_Q) as f64) as f32
 }
 
-/// E₁ over the (αx, αy) grid (row-major), built once.
-fn e1_table() -> &'static [f32] {
-    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
-    TABLE.get_or_init(|| {
+/// E₁ of `shape` over the (αx, αy) grid (row-major), built once per shape.
+fn e1_table(shape: Shape) -> &'static [f32] {
+    static TABLES: [OnceLock<Vec<f32>>; 2] = [OnceLock::new(), OnceLock::new()];
+    TABLES[shape as usize].get_or_init(|| {
         let mut t = vec![0.0f32; TAB_N * TAB_N];
         for i in 0..TAB_N {
             for j in i..TAB_N {
-                let d =
-                    TrowbridgeReitz::new(grid(i, COMPENSATION_ALPHA_MAX), grid(j, COMPENSATION_ALPHA_MAX));
-                let e = albedo_quadrature(&d, Vec3A::Z);
+                let (ax, ay) = (grid(i, COMPENSATION_ALPHA_MAX), grid(j, COMPENSATION_ALPHA_MAX));
+                let e = albedo_quadrature(shape, ax, ay, Vec3A::Z);
                 t[i * TAB_N + j] = e;
                 t[j * TAB_N + i] = e;
             }
@@ -247,17 +275,17 @@ fn e1_table() -> &'static [f32] {
     })
 }
 
-/// E(μ; α) of isotropic GGX over the (α, μ) grid (row-major, α along rows), built once.
-fn e_table() -> &'static [f32] {
-    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
-    TABLE.get_or_init(|| {
+/// E(μ; α) of isotropic `shape` over the (α, μ) grid (row-major, α along rows), built once.
+fn e_table(shape: Shape) -> &'static [f32] {
+    static TABLES: [OnceLock<Vec<f32>>; 2] = [OnceLock::new(), OnceLock::new()];
+    TABLES[shape as usize].get_or_init(|| {
         let mut t = vec![0.0f32; TAB_N * TAB_N];
         for i in 0..TAB_N {
-            let d = TrowbridgeReitz::isotropic(grid(i, COMPENSATION_ALPHA_MAX));
+            let a = grid(i, COMPENSATION_ALPHA_MAX);
             for j in 0..TAB_N {
                 let mu = grid(j, 1.0).max(1e-3);
                 let wo = Vec3A::new((1.0 - mu * mu).sqrt(), 0.0, mu);
-                t[i * TAB_N + j] = albedo_quadrature(&d, wo);
+                t[i * TAB_N + j] = albedo_quadrature(shape, a, a, wo);
             }
         }
         t
@@ -273,19 +301,19 @@ fn bilinear(t: &[f32], (i, fx): (usize, f32), (j, fy): (usize, f32)) -> f32 {
     lo + (hi - lo) * fy
 }
 
-/// GGX's single-scattering albedo at normal incidence with F = 1, E₁(αx, αy), from the table
-/// (module docs; E₁ is symmetric in its two widths).
+/// The single-scattering albedo at normal incidence with F = 1, E₁(αx, αy), of `shape`, from
+/// the table (module docs; E₁ is symmetric in its two widths).
 #[inline]
-pub fn normal_incidence_albedo(alpha_x: f32, alpha_y: f32) -> f32 {
+pub fn normal_incidence_albedo(shape: Shape, alpha_x: f32, alpha_y: f32) -> f32 {
     let m = COMPENSATION_ALPHA_MAX;
-    bilinear(e1_table(), grid_coord(alpha_x, m), grid_coord(alpha_y, m))
+    bilinear(e1_table(shape), grid_coord(alpha_x, m), grid_coord(alpha_y, m))
 }
 
-/// Isotropic GGX's single-scattering albedo E(μ; α) with F = 1 at |cos θo| = `mu`, from the
-/// table (module docs).
+/// The isotropic single-scattering albedo E(μ; α) of `shape` with F = 1 at |cos θo| = `mu`,
+/// from the table (module docs).
 #[inline]
-pub fn directional_albedo(mu: f32, alpha: f32) -> f32 {
-    bilinear(e_table(), grid_coord(alpha, COMPENSATION_ALPHA_MAX), grid_coord(mu.abs(), 1.0))
+pub fn directional_albedo(shape: Shape, mu: f32, alpha: f32) -> f32 {
+    bilinear(e_table(shape), grid_coord(alpha, COMPENSATION_ALPHA_MAX), grid_coord(mu.abs(), 1.0))
 }
 
 /// The widening compensation of a microfacet lobe (module docs): the constant
@@ -293,31 +321,35 @@ pub fn directional_albedo(mu: f32, alpha: f32) -> f32 {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WideningCompensation {
     c: f32,
-    /// The wide lobe's widths and E₁: the bound of its albedo is
-    /// E₁ · max over the two widths of E(μ; αₖ)/E(1; αₖ) (module docs).
+    /// The wide lobe's widths, Beckmann share b and the E₁ of its two parts: the bound of
+    /// its albedo is Σ over the parts of weight · E₁ · max over the two widths of
+    /// E(μ; αₖ)/E(1; αₖ) (module docs).
     ax: f32,
     ay: f32,
-    e1: f32,
+    b: f32,
+    e1: [f32; 2],
 }
 
 impl WideningCompensation {
     /// No compensation (factor 1 everywhere).
-    pub const NONE: Self = Self { c: 1.0, ax: 0.0, ay: 0.0, e1: 1.0 };
+    pub const NONE: Self = Self { c: 1.0, ax: 0.0, ay: 0.0, b: 0.0, e1: [1.0, 1.0] };
 
-    /// The compensation of a lobe widened from `narrow` to `wide` (none when the widths are
-    /// equal or the lobe was not widened).
+    /// The compensation of a GGX lobe widened from `narrow` to the lobe `wide` (GGX or a
+    /// GGX–Beckmann blend; none when nothing was widened).
     #[inline]
-    pub fn new(narrow: &TrowbridgeReitz, wide: &TrowbridgeReitz) -> Self {
-        if narrow == wide {
+    pub fn new(narrow: &TrowbridgeReitz, wide: &MicrofacetLobe) -> Self {
+        let (ax, ay, b) = (wide.alpha_x(), wide.alpha_y(), wide.beckmann_share());
+        if narrow == wide.ggx_part() && b == 0.0 {
             return Self::NONE;
         }
-        let e_n = normal_incidence_albedo(narrow.alpha_x(), narrow.alpha_y());
-        let e_w = normal_incidence_albedo(wide.alpha_x(), wide.alpha_y());
-        let c = e_n / e_w;
+        let e_n = normal_incidence_albedo(Shape::Ggx, narrow.alpha_x(), narrow.alpha_y());
+        let e1g = normal_incidence_albedo(Shape::Ggx, ax, ay);
+        let e1b = if b > 0.0 { normal_incidence_albedo(Shape::Beckmann, ax, ay) } else { 1.0 };
+        let c = e_n / ((1.0 - b) * e1g + b * e1b);
         if !(c.is_finite() && c > 1.0) {
             return Self::NONE;
         }
-        Self { c, ax: wide.alpha_x(), ay: wide.alpha_y(), e1: e_w }
+        Self { c, ax, ay, b, e1: [e1g, e1b] }
     }
 
     /// The constant c (1 when none).
@@ -326,13 +358,20 @@ impl WideningCompensation {
         self.c
     }
 
-    /// An upper bound of the wide lobe's albedo E(μ) with F = 1: its E₁ times the larger of
-    /// the two isotropic shape ratios E(μ; αₖ)/E(1; αₖ) (module docs; checked against direct
-    /// quadrature of anisotropic lobes by the unit tests).
+    /// An upper bound of the wide lobe's albedo E(μ) with F = 1: per part, its E₁ times the
+    /// larger of the two isotropic shape ratios E(μ; αₖ)/E(1; αₖ), blended by the share
+    /// (module docs; checked against direct quadrature of anisotropic lobes by the unit tests).
     #[inline]
     pub fn albedo_bound(&self, mu: f32) -> f32 {
-        let ratio = |a: f32| directional_albedo(mu, a) / directional_albedo(1.0, a);
-        self.e1 * ratio(self.ax).max(ratio(self.ay))
+        let part = |shape: Shape| {
+            let ratio = |a: f32| directional_albedo(shape, mu, a) / directional_albedo(shape, 1.0, a);
+            self.e1[shape as usize] * ratio(self.ax).max(ratio(self.ay))
+        };
+        let g = if self.b < 1.0 { part(Shape::Ggx) } else { 0.0 };
+        if self.b == 0.0 {
+            return g;
+        }
+        (1.0 - self.b) * g + self.b * part(Shape::Beckmann)
     }
 
     /// The factor for a pair: min(c, 1/E_b(|cos θo|), 1/E_b(|cos θi|)) with E_b the
@@ -455,18 +494,21 @@ mod tests {
             [(0.0, 0.0), (0.09, 0.09), (0.3, 0.3), (0.37, 0.28), (0.8, 0.1), (1.0, 1.0), (1.7, 0.5)]
         {
             let want = albedo(&TrowbridgeReitz::new(ax, ay), Vec3A::Z, 512);
-            let got = normal_incidence_albedo(ax, ay);
+            let got = normal_incidence_albedo(Shape::Ggx, ax, ay);
             assert!((got - want).abs() < 2e-3, "E1({ax}, {ay}) = {got}, quadrature {want}");
-            assert!((normal_incidence_albedo(ay, ax) - got).abs() < 1e-6, "symmetric");
+            assert!((normal_incidence_albedo(Shape::Ggx, ay, ax) - got).abs() < 1e-6, "symmetric");
         }
-        assert!(normal_incidence_albedo(1e-4, 1e-4) > 0.999);
+        assert!(normal_incidence_albedo(Shape::Ggx, 1e-4, 1e-4) > 0.999);
         for a in [0.05f32, 0.2, 0.37, 0.7, 1.3] {
             let d = TrowbridgeReitz::isotropic(a);
             for cos in [1.0f32, 0.83, 0.5, 0.21, 0.06] {
-                let (got, want) = (directional_albedo(cos, a), albedo(&d, at(cos, 0.4), 512));
+                let (got, want) = (directional_albedo(Shape::Ggx, cos, a), albedo(&d, at(cos, 0.4), 512));
                 assert!((got - want).abs() < 3e-3, "E({cos}; {a}) = {got}, quadrature {want}");
             }
-            assert!((directional_albedo(1.0, a) - normal_incidence_albedo(a, a)).abs() < 1e-3);
+            assert!(
+                (directional_albedo(Shape::Ggx, 1.0, a) - normal_incidence_albedo(Shape::Ggx, a, a)).abs()
+                    < 1e-3
+            );
         }
     }
 
@@ -475,7 +517,8 @@ mod tests {
         // E_b(μ) ≥ E(μ, φ; αx, αy): the premise of the per-pair bound.
         for (ax, ay) in [(0.37, 0.28), (0.8, 0.2), (0.3, 0.1), (0.5, 0.5)] {
             let d = TrowbridgeReitz::new(ax, ay);
-            let comp = WideningCompensation::new(&TrowbridgeReitz::isotropic(0.01), &d);
+            let comp =
+                WideningCompensation::new(&TrowbridgeReitz::isotropic(0.01), &MicrofacetLobe::ggx(ax, ay));
             for cos in [1.0f32, 0.7, 0.3, 0.08, 0.02] {
                 for phi in [0.0f32, 0.8, 1.6] {
                     let e = albedo(&d, at(cos, phi), 256);
@@ -489,10 +532,11 @@ mod tests {
     #[test]
     fn widening_compensation_restores_the_narrow_albedo() {
         let n = TrowbridgeReitz::isotropic(0.09);
-        assert_eq!(WideningCompensation::new(&n, &n), WideningCompensation::NONE);
+        let lobe = |d: &TrowbridgeReitz| MicrofacetLobe::ggx(d.alpha_x(), d.alpha_y());
+        assert_eq!(WideningCompensation::new(&n, &lobe(&n)), WideningCompensation::NONE);
         assert_eq!(WideningCompensation::NONE.factor(0.3, 0.9), 1.0);
         let w = TrowbridgeReitz::new(0.37, 0.28);
-        let comp = WideningCompensation::new(&n, &w);
+        let comp = WideningCompensation::new(&n, &lobe(&w));
         let c = comp.constant();
         let (e_n, e_w) = (albedo(&n, Vec3A::Z, 512), albedo(&w, Vec3A::Z, 512));
         assert!((c * e_w - e_n).abs() < 3e-3, "c {c}: {} vs {e_n}", c * e_w);
@@ -506,10 +550,10 @@ mod tests {
             assert!(f * comp.albedo_bound(cos) <= 1.0 + 1e-6 && f <= c, "{cos}: {f}");
         }
         // A smooth lobe widened: the narrow albedo is 1.
-        let c = WideningCompensation::new(&TrowbridgeReitz::isotropic(0.0), &w).constant();
+        let c = WideningCompensation::new(&TrowbridgeReitz::isotropic(0.0), &lobe(&w)).constant();
         assert!((c * e_w - 1.0).abs() < 3e-3);
         // Never darkens.
-        assert_eq!(WideningCompensation::new(&w, &n), WideningCompensation::NONE);
+        assert_eq!(WideningCompensation::new(&w, &lobe(&n)), WideningCompensation::NONE);
     }
 
     #[test]
@@ -523,6 +567,58 @@ mod tests {
                 assert!((h.length() - 1.0).abs() < 1e-5 && h.z >= 0.0);
                 assert!(w.dot(h) >= -1e-5, "{h}");
                 assert!(d.sample_visible(-w, u) == h, "mirrored wo sees the same normals");
+            }
+        }
+    }
+
+    /// E(wo) with F = 1 of a Beckmann lobe by a (θ, φ) midpoint rule over wi.
+    fn beckmann_albedo(d: &Beckmann, wo: Vec3A) -> f32 {
+        let e = integrate_hemisphere(1500, 256, |wi| match half_vector(wo, wi) {
+            Some(wm) => (d.reflection_dg(wo, wi, wm) * wi.z) as f64,
+            None => 0.0,
+        });
+        e as f32
+    }
+
+    #[test]
+    fn beckmann_albedo_tables_match_direct_quadrature() {
+        for (ax, ay) in [(0.09, 0.09), (0.37, 0.37), (0.37, 0.28), (0.8, 0.1), (1.3, 1.3)] {
+            let want = beckmann_albedo(&Beckmann::new(ax, ay), Vec3A::Z);
+            let got = normal_incidence_albedo(Shape::Beckmann, ax, ay);
+            assert!((got - want).abs() < 3e-3, "Beckmann E1({ax}, {ay}) = {got}, quadrature {want}");
+        }
+        for a in [0.1f32, 0.37, 0.8] {
+            for cos in [1.0f32, 0.7, 0.35, 0.12] {
+                let want = beckmann_albedo(&Beckmann::new(a, a), at(cos, 0.0));
+                let got = directional_albedo(Shape::Beckmann, cos, a);
+                assert!((got - want).abs() < 6e-3, "Beckmann E({cos}; {a}) = {got}, quadrature {want}");
+            }
+        }
+        // Beckmann's light tail loses less below the horizon than GGX of the same width.
+        assert!(
+            normal_incidence_albedo(Shape::Beckmann, 0.37, 0.37)
+                > normal_incidence_albedo(Shape::Ggx, 0.37, 0.37)
+        );
+    }
+
+    #[test]
+    fn a_blended_lobe_is_compensated_to_the_narrow_albedo_and_bounded() {
+        let n = TrowbridgeReitz::isotropic(0.04);
+        for b in [0.0f32, 0.5, 0.99, 1.0] {
+            let wide = MicrofacetLobe::ggx(0.37, 0.3).with_beckmann_share(b);
+            let comp = WideningCompensation::new(&n, &wide);
+            let e = |wo: Vec3A| {
+                let g = albedo(wide.ggx_part(), wo, 384) as f64;
+                let k = beckmann_albedo(&wide.beckmann_part(), wo) as f64;
+                ((1.0 - b as f64) * g + b as f64 * k) as f32
+            };
+            let e_n = albedo(&n, Vec3A::Z, 512);
+            let got = comp.constant() * e(Vec3A::Z);
+            assert!((got - e_n).abs() < 4e-3, "b {b}: compensated E1 {got} vs narrow {e_n}");
+            for cos in [0.8f32, 0.4, 0.15] {
+                let want = e(at(cos, 0.9));
+                assert!(want <= comp.albedo_bound(cos) + 4e-3, "b {b} cos {cos}: {want} > bound");
+                assert!(comp.factor(cos, 1.0) * want <= 1.0 + 4e-3);
             }
         }
     }

@@ -34,10 +34,13 @@
 //! scales its metal and specular lobes by the widening compensation of [`crate::microfacet`];
 //! the diffuse base is not a microfacet lobe and keeps its value, and the glass lobes are not
 //! compensated (see [`crate::dielectric`]). The lobe probabilities are unchanged (they are
-//! estimates), so is the pdf.
+//! estimates), so is the pdf. Such a widened metal or specular lobe is also a GGX–Beckmann
+//! blend ([`Principled::with_beckmann_share`], [`crate::lobe`]); the glass lobes, reflection
+//! and refraction, keep plain GGX, whose sampler [`Dielectric`] owns.
 
 use crate::dielectric::Dielectric;
 use crate::fresnel::{eta_from_f0, f0_from_eta, fr_dielectric, fr_schlick};
+use crate::lobe::MicrofacetLobe;
 use crate::microfacet::{TrowbridgeReitz, WideningCompensation, half_vector};
 use crate::{BsdfSample, BxdfModel, LobeFlags, Transport};
 use covray_math::float::{COS_GRAZING, PDF_MIN};
@@ -84,7 +87,9 @@ impl Default for PrincipledParams {
 pub struct Principled {
     base: Rgb,
     tint: Rgb,
-    distrib: TrowbridgeReitz,
+    /// The metal and specular lobes' microfacet lobe; the glass keeps plain GGX of the
+    /// same width (`glass`, and `distrib.ggx_part()` for its reflection).
+    distrib: MicrofacetLobe,
     glass: Dielectric,
     eta_spec: f32,
     w_metal: f32,
@@ -116,7 +121,7 @@ impl Principled {
         Self {
             base,
             tint,
-            distrib: TrowbridgeReitz::isotropic(p.alpha),
+            distrib: MicrofacetLobe::ggx(p.alpha, p.alpha),
             glass: Dielectric::new(p.alpha, p.alpha, eta, base),
             eta_spec: eta_from_f0(f0),
             w_metal: m,
@@ -124,6 +129,20 @@ impl Principled {
             w_layer: (1.0 - m) * (1.0 - t),
             energy: WideningCompensation::NONE,
         }
+    }
+
+    /// The same widths, the metal and specular lobes as a GGX–Beckmann blend of Beckmann
+    /// share `b` (normal-map filtering; [`crate::lobe`]); the glass lobes stay GGX. Call
+    /// before [`Principled::with_widening_compensation`].
+    #[inline]
+    pub fn with_beckmann_share(self, b: f32) -> Self {
+        Self { distrib: self.distrib.with_beckmann_share(b), ..self }
+    }
+
+    /// The Beckmann share of the metal and specular lobes.
+    #[inline(always)]
+    pub fn beckmann_share(&self) -> f32 {
+        self.distrib.beckmann_share()
     }
 
     /// The same model, its microfacet lobes scaled so that they keep the normal-incidence
@@ -265,7 +284,8 @@ impl Principled {
         }
         let Some(wm) = half_vector(wo, wi) else { return pd };
         let pr = self.distrib.reflection_pdf(wo, wm);
-        pd + pr * (p.metal + p.spec + p.glass * fr_dielectric(wo.dot(wm), self.glass.eta()))
+        let pr_glass = self.distrib.ggx_part().reflection_pdf(wo, wm);
+        pd + pr * (p.metal + p.spec) + pr_glass * p.glass * fr_dielectric(wo.dot(wm), self.glass.eta())
     }
 }
 
@@ -303,8 +323,10 @@ impl BxdfModel for Principled {
         let compensated = (self.w_metal * fr_schlick(self.base, c)
             + self.tint * (self.w_layer * fr_dielectric(c, self.eta_spec)))
             * self.energy.factor(wo.z, wi.z);
-        let fresnel = compensated + Rgb::splat(self.w_glass * fr_dielectric(wo.dot(wm), self.glass.eta()));
-        diff + fresnel * self.distrib.reflection_dg(wo, wi, wm)
+        let glass = self.w_glass * fr_dielectric(wo.dot(wm), self.glass.eta());
+        let glass_dg =
+            if glass > 0.0 { glass * self.distrib.ggx_part().reflection_dg(wo, wi, wm) } else { 0.0 };
+        diff + compensated * self.distrib.reflection_dg(wo, wi, wm) + Rgb::splat(glass_dg)
     }
 
     #[inline]
@@ -318,7 +340,7 @@ impl BxdfModel for Principled {
         }
         let c_ms = p.metal + p.spec;
         if uc < c_ms {
-            let wm = self.distrib.sample_visible(wo, u);
+            let wm = self.distrib.sample_normal(wo, u);
             let wi = reflect(wo, wm);
             if wo.z * wi.z <= 0.0 {
                 return None;

@@ -13,7 +13,13 @@
 //!    diag(α_x², α_y²)/[`GGX_SLOPE_VAR_DIVISOR`] along the frame's tangents plus Σ_map is
 //!    diagonalized, the frame's tangent is turned to its major axis, and the widths become
 //!    α'ᵢ = √(K λᵢ). Because the BSDF's widths are the widened ones,
-//!    `Bxdf::microfacet_alphas` (which the covariance tracer reads) sees them too.
+//!    `Bxdf::microfacet_alphas` (which the covariance tracer reads) sees them too;
+//! 3. makes the widened conductor and principled (metal, specular) lobes a GGX–Beckmann blend
+//!    of those widths whose Beckmann share is the map's share of the total slope variance,
+//!    tr Σ_map / tr Σ_total (`covray_bsdf::lobe`): the base GGX lobe convolved with Gaussian
+//!    slopes is GGX-like where α dominates and Beckmann-like where Σ_map does. With plain GGX
+//!    the filtered highlight of random bumps had a core 22% too bright and a flank 23% too
+//!    dark; the blend is within 6% (`normal_map_highlight` suite). Glass keeps plain GGX.
 //!
 //! The map from a GGX width to a slope variance, σ² = α²/K with K = [`GGX_SLOPE_VAR_DIVISOR`]
 //! = 2, is the Beckmann one (a Beckmann lobe of width α has slope variance α²/2 per axis,
@@ -257,11 +263,12 @@ fn alphas(roughness: f32, anisotropy: f32) -> (f32, f32) {
 
 /// Widens GGX widths (`ax`, `ay`) along `frame`'s tangents by a slope covariance
 /// `[xx, xy, yy]` in the same axes: the total covariance is diagonalized and the frame turned
-/// to its major axis (module docs). Returns the frame and the new widths.
+/// to its major axis (module docs). Returns the frame, the new widths and the map's share of
+/// the total slope variance (the Beckmann share of the widened lobe, module docs).
 #[inline]
-pub fn widen_lobe(frame: Frame, ax: f32, ay: f32, cov: [f32; 3]) -> (Frame, f32, f32) {
+pub fn widen_lobe(frame: Frame, ax: f32, ay: f32, cov: [f32; 3]) -> (Frame, f32, f32, f32) {
     if cov == [0.0; 3] {
-        return (frame, ax, ay);
+        return (frame, ax, ay, 0.0);
     }
     let k = GGX_SLOPE_VAR_DIVISOR;
     let (a, b, c) = (ax * ax / k + cov[0], cov[1], ay * ay / k + cov[2]);
@@ -270,13 +277,22 @@ pub fn widen_lobe(frame: Frame, ax: f32, ay: f32, cov: [f32; 3]) -> (Frame, f32,
     let hi = mean + r;
     let lo = if hi > 0.0 { ((a * c - b * b) / hi).clamp(0.0, hi) } else { 0.0 };
     if !(hi.is_finite() && lo.is_finite()) {
-        return (frame, ax, ay);
+        return (frame, ax, ay, 0.0);
     }
+    let share = beckmann_share(cov, a + c);
     let phi = 0.5 * (2.0 * b).atan2(a - c);
     let (sin, cos) = phi.sin_cos();
     let s = frame.s * cos + frame.t * sin;
     let turned = Frame { s, t: frame.n.cross(s), n: frame.n };
-    (turned, (k * hi).sqrt(), (k * lo).sqrt())
+    (turned, (k * hi).sqrt(), (k * lo).sqrt(), share)
+}
+
+/// The map's share tr Σ_map / tr Σ_total of a lobe's total slope variance (trace `total`):
+/// the Beckmann share of the widened lobe (module docs).
+#[inline]
+fn beckmann_share(cov: [f32; 3], total: f32) -> f32 {
+    let s = (cov[0] + cov[2]) / total;
+    if s > 0.0 { s.min(1.0) } else { 0.0 }
 }
 
 impl NormalMapSrc {
@@ -357,9 +373,9 @@ impl Material {
             cov = [cov[0] + st.cov[0], cov[1] + w * st.cov[1], cov[2] + st.cov[2]];
         }
         let mut widen = |ax: f32, ay: f32| {
-            let (f, ax, ay) = widen_lobe(frame, ax, ay, cov);
+            let (f, ax, ay, share) = widen_lobe(frame, ax, ay, cov);
             frame = f;
-            (ax, ay)
+            (ax, ay, share)
         };
         let (bxdf, albedo): (Bxdf, Rgb) = match &self.kind {
             MaterialKind::Diffuse { reflectance } => {
@@ -368,7 +384,7 @@ impl Material {
             }
             MaterialKind::Conductor { roughness, anisotropy, fresnel } => {
                 let (ax0, ay0) = alphas(roughness.eval(&ctx, textures), *anisotropy);
-                let (ax, ay) = widen(ax0, ay0);
+                let (ax, ay, share) = widen(ax0, ay0);
                 let (f, albedo) = match fresnel {
                     FresnelSrc::Schlick(f0) => {
                         let f0 = f0.eval(&ctx, textures);
@@ -379,11 +395,13 @@ impl Material {
                         (ConductorFresnel::Complex { eta: *eta, k: *k }, f0)
                     }
                 };
-                (Conductor::new(ax, ay, f).with_widening_compensation(ax0, ay0).into(), albedo)
+                let c = Conductor::new(ax, ay, f).with_beckmann_share(share);
+                (c.with_widening_compensation(ax0, ay0).into(), albedo)
             }
             MaterialKind::Dielectric { roughness, ior, transmittance } => {
                 let (a, _) = alphas(roughness.eval(&ctx, textures), 0.0);
-                let (ax, ay) = widen(a, a);
+                // Glass keeps plain GGX (covray_bsdf::principled docs): no Beckmann share.
+                let (ax, ay, _) = widen(a, a);
                 let t = transmittance.eval(&ctx, textures);
                 (Dielectric::new(ax, ay, *ior, t).with_widening_compensation(a, a).into(), t)
             }
@@ -399,7 +417,9 @@ impl Material {
                 let base = base_color.eval(&ctx, textures);
                 let (a0, _) = alphas(roughness.eval(&ctx, textures), 0.0);
                 // One isotropic width: keep the trace of the total slope covariance.
-                let a = (a0 * a0 + 0.5 * GGX_SLOPE_VAR_DIVISOR * (cov[0] + cov[2])).sqrt();
+                let a2 = a0 * a0 + 0.5 * GGX_SLOPE_VAR_DIVISOR * (cov[0] + cov[2]);
+                let a = a2.sqrt();
+                let share = beckmann_share(cov, 2.0 * a2 / GGX_SLOPE_VAR_DIVISOR);
                 let p = Principled::new(PrincipledParams {
                     base_color: base,
                     metallic: metallic.eval(&ctx, textures),
@@ -409,6 +429,7 @@ impl Material {
                     specular_tint: *specular_tint,
                     transmission: transmission.eval(&ctx, textures),
                 })
+                .with_beckmann_share(share)
                 .with_widening_compensation(a0);
                 (p.into(), base)
             }

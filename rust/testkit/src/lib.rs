@@ -6,6 +6,8 @@
 //! - [`furnace`]: white-furnace energy estimates ∫ f |cos θ| dω of BSDFs.
 //! - [`special`]: the regularized incomplete gamma function behind χ² p-values.
 //! - [`scenes`]: builders of small scenes with known answers.
+//! - [`shading`]: shading points, a normal-mapped metal and Gaussian footprints for tests that
+//!   evaluate materials directly.
 //! - [`trace`]: small helpers for tests that trace paths by hand.
 //! - [`zstat`]: block z-tests of a render against an independent reference image.
 
@@ -13,6 +15,7 @@ pub mod batches;
 pub mod chi2;
 pub mod furnace;
 pub mod scenes;
+pub mod shading;
 pub mod special;
 pub mod trace;
 pub mod zstat;

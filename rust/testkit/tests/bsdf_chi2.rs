@@ -63,6 +63,13 @@ fn cases_diffuse_conductor() -> Vec<Case> {
     v.push(case("conductor-aniso-0.05x0.4-c0.6", Conductor::new(0.05, 0.4, gold()), 0.6, R));
     v.push(case("conductor-aniso-0.6x0.15-c0.2", Conductor::new(0.6, 0.15, gold()), 0.2, R));
     v.push(case("conductor-below-c-0.5", Conductor::new(0.3, 0.3, gold()), -0.5, R));
+    // GGX–Beckmann blends (normal-map filtering): the split sample number, the NDF-sampled
+    // Beckmann part and the blended density.
+    let blend = |ax, ay, b| Conductor::new(ax, ay, gold()).with_beckmann_share(b);
+    v.push(case("conductor-blend0.5-a0.37-c0.9", blend(0.37, 0.37, 0.5), 0.9, R));
+    v.push(case("conductor-blend0.9-a0.37-c0.2", blend(0.37, 0.37, 0.9), 0.2, R));
+    v.push(case("conductor-beckmann-0.4x0.15-c0.6", blend(0.4, 0.15, 1.0), 0.6, R));
+    v.push(case("conductor-blend0.7-below-c-0.5", blend(0.3, 0.3, 0.7), -0.5, R));
     v
 }
 
@@ -93,6 +100,19 @@ fn cases_principled() -> Vec<Case> {
     v.push(case("principled-m0.2-t0.5-a0.8-c0.1", principled(0.2, 0.5, 0.8), 0.1, R));
     v.push(case("principled-m0-t1-a0.3-inside", principled(0.0, 1.0, 0.3), -0.5, I));
     v.push(case("principled-m0-t0.5-a0.3-inside", principled(0.0, 0.5, 0.3), -0.8, R));
+    // Blended metal and specular lobes next to plain-GGX glass.
+    v.push(case(
+        "principled-m0.5-t0.5-a0.35-blend0.7",
+        principled(0.5, 0.5, 0.35).with_beckmann_share(0.7),
+        0.6,
+        R,
+    ));
+    v.push(case(
+        "principled-m0-t0-a0.4-beckmann",
+        principled(0.0, 0.0, 0.4).with_beckmann_share(1.0),
+        0.3,
+        R,
+    ));
     // Smooth: only the diffuse base is non-delta; its χ² also checks the delta probability.
     v.push(case("principled-smooth-m0-t0", principled(0.0, 0.0, 0.0), 0.5, R));
     v.push(case("principled-smooth-m0.3-t0.5", principled(0.3, 0.5, 0.0), 0.3, R));

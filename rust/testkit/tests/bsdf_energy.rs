@@ -289,6 +289,8 @@ fn reciprocity() {
         ("dielectric-aniso", Box::new(Dielectric::new(0.1, 0.6, 1.33, Rgb::ONE)), 1.33),
         ("principled-opaque", Box::new(principled(0.3, 0.0)), 1.5),
         ("principled-glass", Box::new(principled(0.2, 0.6)), 1.5),
+        ("conductor-blend", Box::new(Conductor::new(0.35, 0.2, gold).with_beckmann_share(0.6)), 1.0),
+        ("principled-glass-blend", Box::new(principled(0.2, 0.6).with_beckmann_share(0.8)), 1.5),
     ];
     let mut rng = Pcg32::new(77, 1);
     for (name, m, eta) in &models {
@@ -379,4 +381,42 @@ fn widening_compensation_restores_albedo_without_creating_energy() {
     eprintln!(
         "widening compensation: narrow {e_n:.4}, wide {e_w:.4}, compensated {e_c:.4}; largest albedo {worst:.4}"
     );
+}
+
+/// A GGX–Beckmann blend (covray-bsdf `lobe`): its sampled and uniformly estimated albedos
+/// agree (the blended density matches what is sampled), Beckmann loses less light below the
+/// horizon than GGX of the same widths, and compensated blends restore the narrow lobe's
+/// normal-incidence albedo without exceeding 1 anywhere.
+#[test]
+fn blended_lobes_conserve_energy_and_are_compensated() {
+    let white = ConductorFresnel::Schlick(Rgb::ONE);
+    let narrow =
+        albedo_sampled(&Conductor::new(0.04, 0.04, white), wo(1.0), Transport::Radiance, 128, 3).total().y;
+    let mut prev = 0.0f32;
+    for b in [0.0f32, 0.5, 1.0] {
+        let m = Conductor::new(0.37, 0.3, white).with_beckmann_share(b);
+        for c in [1.0f32, 0.6, 0.2] {
+            let s = albedo_sampled(&m, wo(c), Transport::Radiance, SIDE, 11);
+            let u = albedo_uniform(&m, wo(c), Transport::Radiance, SIDE, 12);
+            assert!(s.total().y <= 1.0 + 4.0 * s.std_err.y, "b {b} cos {c}: {}", s.total().y);
+            assert_close(
+                s.total().y,
+                s.std_err.y + u.std_err.y,
+                u.total().y as f64,
+                1e-3,
+                &format!("blend {b} cos {c}"),
+            );
+            if c == 1.0 {
+                assert!(s.total().y > prev, "b {b}: a larger Beckmann share keeps more light");
+                prev = s.total().y;
+            }
+        }
+        let comp = m.with_widening_compensation(0.04, 0.04);
+        let e = albedo_sampled(&comp, wo(1.0), Transport::Radiance, 128, 13).total().y;
+        assert!((e - narrow).abs() < 6e-3, "b {b}: compensated {e} vs narrow {narrow}");
+        for c in [0.7f32, 0.3, 0.1, 0.03] {
+            let s = albedo_sampled(&comp, wo(c), Transport::Radiance, 128, 14);
+            assert!(s.total().y <= 1.0 + 4.0 * s.std_err.y + 1e-3, "b {b} cos {c}: {}", s.total().y);
+        }
+    }
 }

@@ -37,16 +37,18 @@
 //!   the same widths (both compensated) the error is ≤ 6.4% (8% allowed): the reference's tilted
 //!   normals at 60° lose light below the horizon that flat lobes keep;
 //! - the reflectance of a smooth environment lobe e^{20(wi·d − 1)} around the geometric mirror
-//!   direction d, which sees the lobe's spread and tilt: within 34% (40% allowed). This is the
-//!   lobe *shape*: with the GGX↔slope map K = 2 (core/src/material.rs) the widened GGX lobe is
-//!   too peaked at normal incidence, and the restored energy, spread over the lobe by a
-//!   constant factor, makes the peak brighter (16% before the compensation, while the albedo
-//!   was 14% low). Controls that must fail: the unwidened lobe (mean normal only; off by 290%)
+//!   direction d, which sees the lobe's spread and tilt: within 30% (40% allowed; 34% when the
+//!   widened lobe was plain GGX). This is the lobe *shape*, and here it is not a Gaussian's: a
+//!   footprint of a few texels on this map of eight smooth sinusoids holds a nearly linear
+//!   piece of each, whose slopes spread evenly rather than normally, and no single widened
+//!   lobe fits that (the filtered lobe is too peaked at normal incidence). For random bumps,
+//!   whose slopes are Gaussian, `normal_map_highlight.rs` finds the filtered highlight within
+//!   6%. Controls that must fail: the unwidened lobe (mean normal only; off by 290%)
 //!   and THEORY §4.2's peak-curvature GGX↔slope map K = 4 (off by 50%).
 
 use covray_bsdf::{Bsdf, Bxdf, Conductor, ConductorFresnel, Transport};
 use covray_core::geometry::SurfaceHit;
-use covray_core::material::{FloatSrc, FresnelSrc, Material, MaterialKind, NormalMapSrc};
+use covray_core::material::{FloatSrc, Material, MaterialKind};
 use covray_core::scene::Scene;
 use covray_core::texture::{Image, NormalMap, SlopeStats, TexCtx, Texture, UvCovariance, slope_moments};
 use covray_math::rng::Pcg32;
@@ -56,6 +58,7 @@ use covray_scene::{
     WrapMode,
 };
 use covray_testkit::scenes::{camera_scene, diffuse, instance, quad};
+use covray_testkit::shading::{gaussian_points, hit_at, normal_mapped_conductor};
 use std::f64::consts::TAU;
 
 const RES: u32 = 64;
@@ -233,39 +236,8 @@ fn the_top_of_the_pyramid_is_the_global_slope_distribution() {
     assert!((m[2] - want[2]).abs() < 1e-5);
 }
 
-fn hit_at(uv: Vec2) -> SurfaceHit {
-    SurfaceHit {
-        p: Vec3A::ZERO,
-        p_err: Vec3A::ZERO,
-        t: 1.0,
-        ng: Vec3A::Z,
-        ns: Vec3A::Z,
-        tangent: Vec3A::X,
-        uv,
-        dpdu: Vec3A::X,
-        dpdv: Vec3A::Y,
-        dndu: Vec3A::ZERO,
-        dndv: Vec3A::ZERO,
-        material: 0,
-        light: u32::MAX,
-    }
-}
-
 fn conductor(roughness: f32) -> Material {
-    Material {
-        name: "metal".into(),
-        kind: MaterialKind::Conductor {
-            roughness: FloatSrc::Const(roughness),
-            anisotropy: 0.0,
-            fresnel: FresnelSrc::Schlick(covray_core::material::ColorSrc::Const(Rgb::splat(0.9))),
-        },
-        emission: None,
-        emission_two_sided: false,
-        two_sided: true,
-        normal_map: Some(NormalMapSrc { tex: 0, strength: 1.0 }),
-        sub_dicing: None,
-        opacity: None,
-    }
+    normal_mapped_conductor(roughness, 0.9)
 }
 
 /// (furnace albedo, environment-lobe reflectance) of a world-space BSDF seen from `wo`, by
@@ -287,22 +259,6 @@ fn energy(bsdf: &Bsdf, wo: Vec3A, seed: u64) -> (f64, f64) {
         }
     }
     (a / (n * n) as f64, e / (n * n) as f64)
-}
-
-/// 256 points from N(uv, cov), stratified (16×16 cells through Box-Muller).
-fn gaussian_points(uv: Vec2, cov: UvCovariance, rng: &mut Pcg32) -> Vec<Vec2> {
-    let (hi, lo, e) = cov.eigen();
-    let (s1, s2) = (hi.sqrt(), lo.sqrt());
-    (0..256)
-        .map(|k| {
-            let u1 = ((k % 16) as f64 + rng.next_f32() as f64 + 1e-6) / 16.0;
-            let u2 = ((k / 16) as f64 + rng.next_f32() as f64) / 16.0;
-            let r = (-2.0 * u1.min(1.0).ln()).sqrt();
-            let (z1, z2) = (r * (TAU * u2).cos(), r * (TAU * u2).sin());
-            let (a, b) = (z1 * s1, z2 * s2);
-            Vec2::new(uv.x + (a * e[0] - b * e[1]) as f32, uv.y + (a * e[1] + b * e[0]) as f32)
-        })
-        .collect()
 }
 
 #[test]
@@ -332,7 +288,7 @@ fn normal_mapped_conductor_keeps_its_energy_at_every_footprint() {
         let uv = Vec2::new(rng.next_f32(), rng.next_f32());
         let ctx = TexCtx::with_covariance(uv, *cov);
         let (filtered, _) = mat.bsdf(&hit_at(uv), &textures, &ctx);
-        let pts = gaussian_points(uv, *cov, &mut rng);
+        let pts = gaussian_points(uv, *cov, 16, &mut rng);
         let refs: Vec<Bsdf> =
             pts.iter().map(|&p| mat.bsdf(&hit_at(p), &textures, &TexCtx::point(p)).0).collect();
         // Controls: the mean normal with the base lobe, and the K = 4 slope map.

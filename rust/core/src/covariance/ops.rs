@@ -167,8 +167,16 @@ pub fn add_lobe(s_surf: &Sym4, lobe: &Sym2) -> Sym4 {
 /// peak-curvature-matched slope variance α²/4 per axis, g_h = |(ω_o·h) − η (ω_i·h)|
 /// (2 |ω_i·h| for reflection).
 pub fn ggx_lobe(alpha_x: f64, alpha_y: f64, g_h: f64) -> Sym2 {
-    let g2 = g_h * g_h;
-    Sym2 { a: g2 * alpha_x * alpha_x / 4.0, b: 0.0, c: g2 * alpha_y * alpha_y / 4.0 }
+    blended_lobe(alpha_x, alpha_y, 0.0, g_h)
+}
+
+/// [`ggx_lobe`] for a GGX–Beckmann blend of Beckmann share `b` (covray_bsdf::lobe), by the
+/// same peak-curvature match: the blend's slope density (1 − b)(1 + p²/α²)⁻² + b e^{−p²/α²}
+/// falls as 1 − (2 − b) p²/α² near its peak, the Gaussian of slope variance α²/(2(2 − b)):
+/// α²/4 for GGX (b = 0), Beckmann's exact α²/2 for b = 1.
+pub fn blended_lobe(alpha_x: f64, alpha_y: f64, b: f64, g_h: f64) -> Sym2 {
+    let k = g_h * g_h / (2.0 * (2.0 - b.clamp(0.0, 1.0)));
+    Sym2 { a: k * alpha_x * alpha_x, b: 0.0, c: k * alpha_y * alpha_y }
 }
 
 /// The Lambertian lobe: the cosine lobe is uniform on the unit disk of projected directions,

@@ -22,8 +22,8 @@
 use super::dv;
 use crate::camera::Camera;
 use crate::covariance::ops::{
-    RayCov, SurfaceFrame, add_lobe, footprint, ggx_lobe, lambert_lobe, mat_vec, ray_frame, ray_to_surface,
-    rotate2, scatter, scatter_matrix, shape_operator, surface_to_ray,
+    RayCov, SurfaceFrame, add_lobe, blended_lobe, footprint, lambert_lobe, mat_vec, ray_frame,
+    ray_to_surface, rotate2, scatter, scatter_matrix, shape_operator, surface_to_ray,
 };
 use crate::geometry::SurfaceHit;
 use crate::material::Material;
@@ -130,7 +130,9 @@ fn ggx_lobe_in(bsdf: &Bsdf, f: &SurfaceFrame, wo: Vec3A, wi: Vec3A, etap: Option
             2.0 * wo.dot(h).abs()
         }
     };
-    let l = ggx_lobe(ax as f64, ay as f64, g_h as f64);
+    // Refraction lobes are plain GGX; widened reflection lobes may be a GGX–Beckmann blend.
+    let b = if etap.is_some() { 0.0 } else { bsdf.bxdf.beckmann_share() as f64 };
+    let l = blended_lobe(ax as f64, ay as f64, b, g_h as f64);
     // The BSDF's tangents may differ from the interpolated frame (normal maps): rotate.
     let (t1, t2) = (dv(bsdf.frame.s), dv(bsdf.frame.t));
     let r = [[f.t1.dot(t1), f.t1.dot(t2)], [f.t2.dot(t1), f.t2.dot(t2)]];
