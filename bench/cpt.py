@@ -11,9 +11,11 @@ Every number comes from one run on one machine, side by side:
 2. Equal time and equal error: spp sweeps of `cpt` (1-16), of `pt` with ray differentials
    (1-64) and of `pt` with point lookups (1-64: a normal map's bumps are then sampled, not
    aggregated, as by the paper's PT, which filters no NDF), MSE against a converged unfiltered
-   reference (`pt`, point lookups, `--ref-spp`); pt's MSE at cpt's render time and pt's
-   time to cpt's MSE by log-log interpolation (the 1/t law beyond its sweep). The paper:
-   3.16x lower MSE at 1 spp (TWO PLANES), ~16x faster to equal error (SNAILS).
+   reference (`pt`, point lookups, `--ref-spp`, 4x for SNAILS, in two independent halves, whose difference
+   gives the reference's own noise; it is subtracted from every MSE, class `Reference`);
+   pt's MSE at cpt's render time and pt's time to cpt's MSE by log-log interpolation (the
+   1/t law beyond its sweep). The paper: 3.16x lower MSE at 1 spp (TWO PLANES), ~16x faster
+   to equal error (SNAILS).
 3. No over-blur (scene `smooth`, a texture band-limited far below the pixel rate): `cpt` and
    unfiltered `pt` at 256 spp have the same relMSE against the reference within noise.
 
@@ -39,6 +41,8 @@ from cpt_scenes import SCENES  # noqa: E402
 import covray  # noqa: E402
 
 OUT = os.path.join(HERE, "out", "cpt")
+# SNAILS' reference renders its glints point-sampled, ~15x noisier than cpt per sample: 4x spp.
+REF_SPP_SCALE = {"snails": 4}
 
 
 def render(scene_fn, integrator: str, filt: bool, spp: int, threads: int, seed: int = 0):
@@ -63,21 +67,56 @@ def rel_mse(a: np.ndarray, ref: np.ndarray) -> float:
     return float(np.mean((a - ref) ** 2 / (ref**2 + 1e-2)))
 
 
-def reference(name: str, spp: int, threads: int) -> np.ndarray:
+class Reference:
+    """A converged reference made of two independent halves A and B (different seeds), so that
+    its own noise is known: ref = (A + B)/2 has per-pixel variance E[(A - B)²]/4. A render's
+    error against the true image is estimated without that noise (the reference is independent
+    of the render, so the noise adds to every MSE): MSE(x, ref) - mean((A - B)²)/4. Both
+    integrators get the same correction; without it a 1024-spp reference adds a floor of ~7e-4
+    to SNAILS' errors, a fifth of `cpt`'s at 16 spp."""
+
+    def __init__(self, a: np.ndarray, b: np.ndarray):
+        self.img = 0.5 * (a + b)
+        self.var = 0.25 * mse(a, b)
+        self.rel_var = float(np.mean(0.25 * (a - b) ** 2 / (self.img**2 + 1e-2)))
+
+    def error(self, x: np.ndarray) -> float:
+        """MSE against the true image (floored at 1e-12 so that logarithms stay finite)."""
+        return max(mse(x, self.img) - self.var, 1e-12)
+
+    def rel_error(self, x: np.ndarray) -> float:
+        """relMSE against the true image, the same correction in relMSE units."""
+        return max(rel_mse(x, self.img) - self.rel_var, 1e-12)
+
+
+def _build_key() -> str:
+    """A digest of the renderer's native module: references rendered by other code are stale
+    even when the scene description is unchanged."""
+    native = os.path.join(os.path.dirname(covray.__file__), "_native.abi3.so")
+    if not os.path.exists(native):
+        return "nobuild"
+    with open(native, "rb") as fh:
+        return hashlib.sha1(fh.read()).hexdigest()[:8]
+
+
+def reference(name: str, spp: int, threads: int) -> Reference:
     os.makedirs(OUT, exist_ok=True)
-    key = hashlib.sha1(
-        json.dumps(SCENES[name](integrator="pt", filter_textures=False, spp=spp), sort_keys=True).encode()
-    ).hexdigest()[:10]
-    path = os.path.join(OUT, f"ref_{name}_{spp}_{key}.npy")
+    desc = json.dumps(SCENES[name](integrator="pt", filter_textures=False, spp=spp), sort_keys=True)
+    key = hashlib.sha1((desc + _build_key()).encode()).hexdigest()[:10]
+    path = os.path.join(OUT, f"ref_{name}_{spp}_{key}.npz")
     if os.path.exists(path):
-        return np.load(path)
-    print(f"[{name}] reference: pt, point lookups, {spp} spp ...", file=sys.stderr, flush=True)
-    res, secs, _ = render(SCENES[name], "pt", False, spp, threads, seed=101)
-    img = rgb(res)
-    np.save(path, img)
-    res.write_exr(os.path.join(OUT, f"ref_{name}.exr"))
-    print(f"[{name}] reference done in {secs:.1f} s", file=sys.stderr, flush=True)
-    return img
+        z = np.load(path)
+        return Reference(z["a"], z["b"])
+    print(f"[{name}] reference: pt, point lookups, 2 x {spp // 2} spp ...", file=sys.stderr, flush=True)
+    halves, total = [], 0.0
+    for seed in (101, 102):
+        res, secs, _ = render(SCENES[name], "pt", False, spp // 2, threads, seed=seed)
+        halves.append(rgb(res))
+        total += secs
+    np.savez(path, a=halves[0], b=halves[1])
+    ref = Reference(*halves)
+    print(f"[{name}] reference done in {total:.1f} s; its own MSE {ref.var:.2e}", file=sys.stderr, flush=True)
+    return ref
 
 
 def overhead(name: str, threads: int, spp: int = 16, runs: int = 5) -> dict:
@@ -106,7 +145,7 @@ def overhead(name: str, threads: int, spp: int = 16, runs: int = 5) -> dict:
 
 
 def sweep(
-    name: str, ref: np.ndarray, threads: int, integrator: str, spps: list[int], filt: bool = True
+    name: str, ref: Reference, threads: int, integrator: str, spps: list[int], filt: bool = True
 ) -> list[dict]:
     """(spp, seconds, MSE) over an spp sweep, seeds 0 and 1 averaged."""
     f = SCENES[name]
@@ -117,7 +156,7 @@ def sweep(
         for seed in range(2):
             res, t, _ = render(f, integrator, filt, spp, threads, seed=seed)
             secs.append(t)
-            errs.append(mse(rgb(res), ref))
+            errs.append(ref.error(rgb(res)))
             if seed == 0 and spp in (1, 4, 16):
                 res.write_png(os.path.join(OUT, f"{name}_{tag}_{spp}spp.png"))
         # The faster of the two renders: timings vary far more than the work does.
@@ -150,10 +189,22 @@ def time_at_mse(pts: list[dict], e: float) -> float:
     return float(np.exp(np.interp(np.log(e), es[::-1], ts[::-1])))
 
 
-def equal_time(name: str, ref: np.ndarray, threads: int) -> dict:
-    c = sweep(name, ref, threads, "cpt", [1, 2, 4, 8, 16])
-    p = sweep(name, ref, threads, "pt", [1, 2, 4, 8, 16, 32, 64])
-    q = sweep(name, ref, threads, "pt", [1, 2, 4, 8, 16, 32, 64], filt=False)
+def fit_times(pts: list[dict]) -> list[dict]:
+    """The sweep with each render time replaced by a least-squares line a + b·spp through the
+    sweep's times (kept as `measured_seconds`). Single renders of 0.05-1 s vary by ±30% on a
+    shared 2-core machine, which moved equal-time ratios by as much; the work is linear in
+    spp, and the line uses every render of the sweep to time each point."""
+    spp = np.array([p["spp"] for p in pts], dtype=np.float64)
+    t = np.array([p["seconds"] for p in pts], dtype=np.float64)
+    b, a = np.polyfit(spp, t, 1)
+    a = max(a, 0.0)
+    return [{**p, "measured_seconds": p["seconds"], "seconds": float(a + b * p["spp"])} for p in pts]
+
+
+def equal_time(name: str, ref: Reference, threads: int) -> dict:
+    c = fit_times(sweep(name, ref, threads, "cpt", [1, 2, 4, 8, 16]))
+    p = fit_times(sweep(name, ref, threads, "pt", [1, 2, 4, 8, 16, 32, 64]))
+    q = fit_times(sweep(name, ref, threads, "pt", [1, 2, 4, 8, 16, 32, 64], filt=False))
     rows = []
     for pc in c:
         e_pt = mse_at_time(p, pc["seconds"])
@@ -206,14 +257,14 @@ def texture_free_error(name: str, threads: int, spp: int = 1, ref_spp: int = 256
     return {"spp": spp, "mse": float(np.mean([mse(go("pt", True, spp, s), ref) for s in range(2)]))}
 
 
-def no_overblur(ref: np.ndarray, threads: int, spp: int = 256) -> dict:
+def no_overblur(ref: Reference, threads: int, spp: int = 256) -> dict:
     f = SCENES["smooth"]
     out = {}
     for key, integ, filt in (("cpt", "cpt", True), ("pt_point", "pt", False)):
         errs = []
         for seed in range(2):
             res, _, _ = render(f, integ, filt, spp, threads, seed=seed + 7)
-            errs.append(rel_mse(rgb(res), ref))
+            errs.append(ref.rel_error(rgb(res)))
         out[key] = float(np.mean(errs))
     out["spp"] = spp
     out["ratio_cpt_over_pt"] = out["cpt"] / out["pt_point"]
@@ -229,12 +280,16 @@ def main() -> None:
     os.makedirs(OUT, exist_ok=True)
     results: dict = {"threads": a.threads, "ref_spp": a.ref_spp, "scenes": {}}
     for name in a.scenes.split(","):
-        ref = reference(name, a.ref_spp, a.threads)
+        ref = reference(name, a.ref_spp * REF_SPP_SCALE.get(name, 1), a.threads)
         if name == "smooth":
-            results["scenes"][name] = {"no_overblur": no_overblur(ref, a.threads)}
+            results["scenes"][name] = {"no_overblur": no_overblur(ref, a.threads), "reference_mse": ref.var}
             continue
         ov = overhead(name, a.threads)
-        results["scenes"][name] = {"overhead": ov, "equal_time": equal_time(name, ref, a.threads)}
+        results["scenes"][name] = {
+            "overhead": ov,
+            "equal_time": equal_time(name, ref, a.threads),
+            "reference_mse": ref.var,
+        }
         if name != "snails":  # its only texture is the normal map: nothing to flatten
             results["scenes"][name]["texture_free"] = texture_free_error(name, a.threads)
         print(f"[{name}] done", file=sys.stderr, flush=True)
