@@ -284,7 +284,12 @@ impl Principled {
         }
         let Some(wm) = half_vector(wo, wi) else { return pd };
         let pr = self.distrib.reflection_pdf(wo, wm);
-        let pr_glass = self.distrib.ggx_part().reflection_pdf(wo, wm);
+        // The glass samples plain GGX: the same density unless the other lobes are blended.
+        let pr_glass = if self.distrib.beckmann_share() == 0.0 || p.glass == 0.0 {
+            pr
+        } else {
+            self.distrib.ggx_part().reflection_pdf(wo, wm)
+        };
         pd + pr * (p.metal + p.spec) + pr_glass * p.glass * fr_dielectric(wo.dot(wm), self.glass.eta())
     }
 }
@@ -324,9 +329,13 @@ impl BxdfModel for Principled {
             + self.tint * (self.w_layer * fr_dielectric(c, self.eta_spec)))
             * self.energy.factor(wo.z, wi.z);
         let glass = self.w_glass * fr_dielectric(wo.dot(wm), self.glass.eta());
-        let glass_dg =
-            if glass > 0.0 { glass * self.distrib.ggx_part().reflection_dg(wo, wi, wm) } else { 0.0 };
-        diff + compensated * self.distrib.reflection_dg(wo, wi, wm) + Rgb::splat(glass_dg)
+        let dg = self.distrib.reflection_dg(wo, wi, wm);
+        let dg_glass = if self.distrib.beckmann_share() == 0.0 || !(glass > 0.0) {
+            dg
+        } else {
+            self.distrib.ggx_part().reflection_dg(wo, wi, wm)
+        };
+        diff + compensated * dg + Rgb::splat(glass * dg_glass)
     }
 
     #[inline]
