@@ -258,17 +258,42 @@ fn albedo_quadrature(shape: Shape, ax: f32, ay: f32, wo: Vec3A) -> f32 {
     (sum / (TAB_Q * TAB_Q) as f64) as f32
 }
 
-/// E₁ of `shape` over the (αx, αy) grid (row-major), built once per shape.
+/// A [`TAB_N`]² table whose row i is `row(i)`, the rows computed on all cores: the first
+/// render that needs a table waits for it (every render thread blocks on its `OnceLock`), and
+/// one table is ~2.2 million quadrature samples.
+fn build_table(row: impl Fn(usize) -> [f32; TAB_N] + Sync) -> Vec<f32> {
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(TAB_N);
+    let mut rows = vec![[0.0f32; TAB_N]; TAB_N];
+    std::thread::scope(|scope| {
+        for (w, chunk) in rows.chunks_mut(TAB_N.div_ceil(workers)).enumerate() {
+            let row = &row;
+            scope.spawn(move || {
+                for (k, r) in chunk.iter_mut().enumerate() {
+                    *r = row(w * TAB_N.div_ceil(workers) + k);
+                }
+            });
+        }
+    });
+    rows.concat()
+}
+
+/// E₁ of `shape` over the (αx, αy) grid (row-major; symmetric), built once per shape.
 fn e1_table(shape: Shape) -> &'static [f32] {
     static TABLES: [OnceLock<Vec<f32>>; 2] = [OnceLock::new(), OnceLock::new()];
     TABLES[shape as usize].get_or_init(|| {
-        let mut t = vec![0.0f32; TAB_N * TAB_N];
-        for i in 0..TAB_N {
-            for j in i..TAB_N {
+        let t = build_table(|i| {
+            // The upper triangle (j ≥ i) only; the lower is mirrored below.
+            let mut r = [0.0f32; TAB_N];
+            for (j, e) in r.iter_mut().enumerate().skip(i) {
                 let (ax, ay) = (grid(i, COMPENSATION_ALPHA_MAX), grid(j, COMPENSATION_ALPHA_MAX));
-                let e = albedo_quadrature(shape, ax, ay, Vec3A::Z);
-                t[i * TAB_N + j] = e;
-                t[j * TAB_N + i] = e;
+                *e = albedo_quadrature(shape, ax, ay, Vec3A::Z);
+            }
+            r
+        });
+        let mut t = t;
+        for i in 0..TAB_N {
+            for j in 0..i {
+                t[i * TAB_N + j] = t[j * TAB_N + i];
             }
         }
         t
@@ -279,16 +304,16 @@ fn e1_table(shape: Shape) -> &'static [f32] {
 fn e_table(shape: Shape) -> &'static [f32] {
     static TABLES: [OnceLock<Vec<f32>>; 2] = [OnceLock::new(), OnceLock::new()];
     TABLES[shape as usize].get_or_init(|| {
-        let mut t = vec![0.0f32; TAB_N * TAB_N];
-        for i in 0..TAB_N {
+        build_table(|i| {
             let a = grid(i, COMPENSATION_ALPHA_MAX);
-            for j in 0..TAB_N {
+            let mut r = [0.0f32; TAB_N];
+            for (j, e) in r.iter_mut().enumerate() {
                 let mu = grid(j, 1.0).max(1e-3);
                 let wo = Vec3A::new((1.0 - mu * mu).sqrt(), 0.0, mu);
-                t[i * TAB_N + j] = albedo_quadrature(shape, a, a, wo);
+                *e = albedo_quadrature(shape, a, a, wo);
             }
-        }
-        t
+            r
+        })
     })
 }
 
@@ -321,18 +346,17 @@ pub fn directional_albedo(shape: Shape, mu: f32, alpha: f32) -> f32 {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WideningCompensation {
     c: f32,
-    /// The wide lobe's widths, Beckmann share b and the E₁ of its two parts: the bound of
-    /// its albedo is Σ over the parts of weight · E₁ · max over the two widths of
-    /// E(μ; αₖ)/E(1; αₖ) (module docs).
-    ax: f32,
-    ay: f32,
-    b: f32,
-    e1: [f32; 2],
+    /// The wide lobe's widths on the α grid ([`grid_coord`]), and per shape (GGX, Beckmann)
+    /// and width the factor weight · E₁ / E(1; αₖ), so that the albedo bound at μ is
+    /// Σ over shapes of max over the widths of factor · E(μ; αₖ) (module docs); a zero factor
+    /// skips the shape.
+    alpha: [(usize, f32); 2],
+    k: [[f32; 2]; 2],
 }
 
 impl WideningCompensation {
     /// No compensation (factor 1 everywhere).
-    pub const NONE: Self = Self { c: 1.0, ax: 0.0, ay: 0.0, b: 0.0, e1: [1.0, 1.0] };
+    pub const NONE: Self = Self { c: 1.0, alpha: [(0, 0.0); 2], k: [[0.0; 2]; 2] };
 
     /// The compensation of a GGX lobe widened from `narrow` to the lobe `wide` (GGX or a
     /// GGX–Beckmann blend; none when nothing was widened).
@@ -343,13 +367,28 @@ impl WideningCompensation {
             return Self::NONE;
         }
         let e_n = normal_incidence_albedo(Shape::Ggx, narrow.alpha_x(), narrow.alpha_y());
-        let e1g = normal_incidence_albedo(Shape::Ggx, ax, ay);
-        let e1b = if b > 0.0 { normal_incidence_albedo(Shape::Beckmann, ax, ay) } else { 1.0 };
-        let c = e_n / ((1.0 - b) * e1g + b * e1b);
+        let weights = [1.0 - b, b];
+        let mut e1 = [0.0f32; 2];
+        for shape in [Shape::Ggx, Shape::Beckmann] {
+            if weights[shape as usize] > 0.0 {
+                e1[shape as usize] = normal_incidence_albedo(shape, ax, ay);
+            }
+        }
+        let c = e_n / (weights[0] * e1[0] + weights[1] * e1[1]);
         if !(c.is_finite() && c > 1.0) {
             return Self::NONE;
         }
-        Self { c, ax, ay, b, e1: [e1g, e1b] }
+        let alpha = [grid_coord(ax, COMPENSATION_ALPHA_MAX), grid_coord(ay, COMPENSATION_ALPHA_MAX)];
+        let mut k = [[0.0f32; 2]; 2];
+        for shape in [Shape::Ggx, Shape::Beckmann] {
+            let w = weights[shape as usize];
+            if w > 0.0 {
+                for (kk, &a) in k[shape as usize].iter_mut().zip(&alpha) {
+                    *kk = w * e1[shape as usize] / bilinear(e_table(shape), a, grid_coord(1.0, 1.0));
+                }
+            }
+        }
+        Self { c, alpha, k }
     }
 
     /// The constant c (1 when none).
@@ -363,15 +402,16 @@ impl WideningCompensation {
     /// (module docs; checked against direct quadrature of anisotropic lobes by the unit tests).
     #[inline]
     pub fn albedo_bound(&self, mu: f32) -> f32 {
-        let part = |shape: Shape| {
-            let ratio = |a: f32| directional_albedo(shape, mu, a) / directional_albedo(shape, 1.0, a);
-            self.e1[shape as usize] * ratio(self.ax).max(ratio(self.ay))
-        };
-        let g = if self.b < 1.0 { part(Shape::Ggx) } else { 0.0 };
-        if self.b == 0.0 {
-            return g;
+        let m = grid_coord(mu.abs(), 1.0);
+        let mut bound = 0.0;
+        for shape in [Shape::Ggx, Shape::Beckmann] {
+            let [kx, ky] = self.k[shape as usize];
+            if kx > 0.0 {
+                let t = e_table(shape);
+                bound += (kx * bilinear(t, self.alpha[0], m)).max(ky * bilinear(t, self.alpha[1], m));
+            }
         }
-        (1.0 - self.b) * g + self.b * part(Shape::Beckmann)
+        bound
     }
 
     /// The factor for a pair: min(c, 1/E_b(|cos θo|), 1/E_b(|cos θi|)) with E_b the
