@@ -239,6 +239,21 @@ impl Sym4 {
         Sym4::from_blocks(&a, &c2, &d2)
     }
 
+    /// The 2×2 covariance [K₁ K₂] S [K₁ K₂]ᵀ of K₁ x + K₂ u, for a 2×4 map given as its
+    /// position half `k1` and angle half `k2`: K₁AK₁ᵀ + X + Xᵀ + K₂DK₂ᵀ with X = K₁CK₂ᵀ.
+    /// One block of a 4×4 congruence, for callers that need no other.
+    #[inline]
+    pub fn project(&self, k1: &Mat2d, k2: &Mat2d) -> Sym2 {
+        let (a, c, d) = self.blocks();
+        let x = mul_abt(&mul(k1, &c), k2);
+        let m = add2(&mul_abt(&mul(k1, &a), k1), &mul_abt(&mul(k2, &d), k2));
+        Sym2 {
+            a: m[0][0] + 2.0 * x[0][0],
+            b: 0.5 * (m[0][1] + m[1][0]) + x[0][1] + x[1][0],
+            c: m[1][1] + 2.0 * x[1][1],
+        }
+    }
+
     /// The congruence for free-space travel M = [[I, tI], [0, I]]: A' = A + t(C + Cᵀ) + t²D,
     /// C' = C + tD, D' = D.
     #[inline]

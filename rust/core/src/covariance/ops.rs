@@ -140,6 +140,37 @@ impl RayCov {
     }
 }
 
+/// The spatial footprint, in the surface frame `at` a distance `dist` along the unit
+/// propagation direction `wo`, of the surface-phase-space covariance `s_surf` in frame `f`:
+/// [`RayCov::from_surface`], [`RayCov::travel`], [`RayCov::to_surface`] and [`footprint`]
+/// composed into one 2×4 map, J_pos(at) · [P, dist · Q] with (P, Q) the surface→ray blocks
+/// around `wo`, so that only the 2×2 block the footprint needs is formed. Equal to the
+/// three 4×4 congruences where those need no repair (they clamp entries and repair PSD-ness
+/// of the intermediate 4×4 matrices; here the result is a congruence of `s_surf` itself).
+pub fn footprint_along(s_surf: &Sym4, f: &SurfaceFrame, wo: DVec3, dist: f64, at: &SurfaceFrame) -> Sym2 {
+    let frame = ray_frame(wo);
+    let (p, q) = surface_to_ray_blocks(&frame, f);
+    let (jp, _) = ray_to_surface_blocks(&frame, at);
+    let k1 = mat2_mul(&jp, &p);
+    let mut k2 = mat2_mul(&jp, &q);
+    for row in &mut k2 {
+        for v in row {
+            *v *= dist;
+        }
+    }
+    s_surf.project(&k1, &k2)
+}
+
+fn mat2_mul(a: &Mat2d, b: &Mat2d) -> Mat2d {
+    let mut m = [[0.0; 2]; 2];
+    for i in 0..2 {
+        for j in 0..2 {
+            m[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j];
+        }
+    }
+    m
+}
+
 /// Step 2: the spatial footprint at the vertex, the primal 2×2 marginal S_s[p, p] in (t₁, t₂).
 pub fn footprint(s_surf: &Sym4) -> Sym2 {
     s_surf.block(0)

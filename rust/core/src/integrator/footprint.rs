@@ -22,8 +22,8 @@
 use super::dv;
 use crate::camera::Camera;
 use crate::covariance::ops::{
-    RayCov, SurfaceFrame, add_lobe, blended_lobe, footprint, lambert_lobe, mat_vec, ray_frame,
-    ray_to_surface, rotate2, scatter, scatter_matrix, shape_operator, surface_to_ray,
+    RayCov, SurfaceFrame, add_lobe, blended_lobe, footprint, footprint_along, lambert_lobe, mat_vec,
+    ray_frame, ray_to_surface, rotate2, scatter, scatter_matrix, shape_operator, surface_to_ray,
 };
 use crate::geometry::SurfaceHit;
 use crate::material::Material;
@@ -176,6 +176,21 @@ pub fn scatter_towards(
     d_out: Vec3A,
     lobe_scale: f64,
 ) -> RayCov {
+    let s = scatter_towards_surface(surf, f, w, bsdf, d_in, d_out, lobe_scale);
+    RayCov::from_surface(&s, f, dv(d_out))
+}
+
+/// [`scatter_towards`] before its last step: the scattered covariance still in the surface
+/// phase space of `f` (THEORY.md §3 steps 3–4).
+pub fn scatter_towards_surface(
+    surf: &Sym4,
+    f: &SurfaceFrame,
+    w: [[f64; 2]; 2],
+    bsdf: &Bsdf,
+    d_in: Vec3A,
+    d_out: Vec3A,
+    lobe_scale: f64,
+) -> Sym4 {
     let (din, dout) = (dv(d_in), dv(d_out));
     let transmit = din.dot(f.n) * dout.dot(f.n) > 0.0;
     let eta = if transmit {
@@ -194,7 +209,7 @@ pub fn scatter_towards(
         let k = lobe_scale;
         s = add_lobe(&s, &Sym2 { a: l.a * k, b: l.b * k, c: l.c * k });
     }
-    RayCov::from_surface(&s, f, dout)
+    s
 }
 
 /// Point lookups everywhere; no work at all.
@@ -422,11 +437,17 @@ impl Footprints for CovarianceTracer {
     }
 
     fn toward(&self, bsdf: &Bsdf, d_in: Vec3A, d_out: Vec3A, dist: f64, at: &SurfaceFrame) -> Option<Sym2> {
-        let mut rc =
-            scatter_towards(&self.surf, &self.last_frame, self.last_w, bsdf, d_in, d_out, self.lobe_scale);
-        rc.travel(dist);
-        let fp = footprint(&rc.to_surface(at));
-        (fp.a.is_finite() && fp.b.is_finite() && fp.c.is_finite()).then_some(fp)
+        let f = &self.last_frame;
+        let s = scatter_towards_surface(&self.surf, f, self.last_w, bsdf, d_in, d_out, self.lobe_scale);
+        // Only the footprint at `at` is needed: one 2×4 map instead of three 4×4 congruences.
+        let fp = footprint_along(&s, f, dv(d_out), dist, at);
+        if !(fp.a.is_finite() && fp.b.is_finite() && fp.c.is_finite()) {
+            return None;
+        }
+        // A congruence of a PSD matrix, PSD up to round-off: clamp that away.
+        let (a, c) = (fp.a.max(0.0), fp.c.max(0.0));
+        let lim = (a * c).sqrt();
+        Some(Sym2 { a, b: fp.b.clamp(-lim, lim), c })
     }
 }
 
