@@ -147,13 +147,15 @@ def overhead(name: str, threads: int, spp: int = 16, runs: int = 5) -> dict:
 def sweep(
     name: str, ref: Reference, threads: int, integrator: str, spps: list[int], filt: bool = True
 ) -> list[dict]:
-    """(spp, seconds, MSE) over an spp sweep, seeds 0 and 1 averaged."""
+    """(spp, seconds, MSE) over an spp sweep: the MSE averaged over seeds, the time the
+    fastest of them. Renders of 4 spp or fewer take 0.03-0.3 s, and single timings that short
+    vary by ±30% on a shared 2-core machine, so they get 6 seeds, the others 2."""
     f = SCENES[name]
     tag = integrator if filt else f"{integrator}_point"
     pts = []
     for spp in spps:
         secs, errs = [], []
-        for seed in range(2):
+        for seed in range(6 if spp <= 4 else 2):
             res, t, _ = render(f, integrator, filt, spp, threads, seed=seed)
             secs.append(t)
             errs.append(ref.error(rgb(res)))
@@ -189,22 +191,10 @@ def time_at_mse(pts: list[dict], e: float) -> float:
     return float(np.exp(np.interp(np.log(e), es[::-1], ts[::-1])))
 
 
-def fit_times(pts: list[dict]) -> list[dict]:
-    """The sweep with each render time replaced by a least-squares line a + b·spp through the
-    sweep's times (kept as `measured_seconds`). Single renders of 0.05-1 s vary by ±30% on a
-    shared 2-core machine, which moved equal-time ratios by as much; the work is linear in
-    spp, and the line uses every render of the sweep to time each point."""
-    spp = np.array([p["spp"] for p in pts], dtype=np.float64)
-    t = np.array([p["seconds"] for p in pts], dtype=np.float64)
-    b, a = np.polyfit(spp, t, 1)
-    a = max(a, 0.0)
-    return [{**p, "measured_seconds": p["seconds"], "seconds": float(a + b * p["spp"])} for p in pts]
-
-
 def equal_time(name: str, ref: Reference, threads: int) -> dict:
-    c = fit_times(sweep(name, ref, threads, "cpt", [1, 2, 4, 8, 16]))
-    p = fit_times(sweep(name, ref, threads, "pt", [1, 2, 4, 8, 16, 32, 64]))
-    q = fit_times(sweep(name, ref, threads, "pt", [1, 2, 4, 8, 16, 32, 64], filt=False))
+    c = sweep(name, ref, threads, "cpt", [1, 2, 4, 8, 16])
+    p = sweep(name, ref, threads, "pt", [1, 2, 4, 8, 16, 32, 64])
+    q = sweep(name, ref, threads, "pt", [1, 2, 4, 8, 16, 32, 64], filt=False)
     rows = []
     for pc in c:
         e_pt = mse_at_time(p, pc["seconds"])
