@@ -164,25 +164,11 @@ pub fn lobe_towards(bsdf: &Bsdf, f: &SurfaceFrame, d_in: Vec3A, wi: Vec3A) -> Op
 
 /// The covariance `surf` (surface phase space at a vertex with frame `f` and shape operator
 /// `w`, before scattering) carried through the vertex's BSDF from propagation direction `d_in`
-/// to `d_out` (unit), as a ray covariance around `d_out`: THEORY.md §3 steps 3–5 for a
-/// direction a connection chose rather than one the BSDF sampled. `lobe_scale` as in
-/// [`CovarianceTracer`].
+/// to `d_out` (unit), still in the surface phase space of `f`: THEORY.md §3 steps 3–4 for a
+/// direction a connection chose rather than one the BSDF sampled (step 5,
+/// [`RayCov::from_surface`] around `d_out`, is the caller's, or [`footprint_along`] when
+/// only a footprint further on is needed). `lobe_scale` as in [`CovarianceTracer`].
 pub fn scatter_towards(
-    surf: &Sym4,
-    f: &SurfaceFrame,
-    w: [[f64; 2]; 2],
-    bsdf: &Bsdf,
-    d_in: Vec3A,
-    d_out: Vec3A,
-    lobe_scale: f64,
-) -> RayCov {
-    let s = scatter_towards_surface(surf, f, w, bsdf, d_in, d_out, lobe_scale);
-    RayCov::from_surface(&s, f, dv(d_out))
-}
-
-/// [`scatter_towards`] before its last step: the scattered covariance still in the surface
-/// phase space of `f` (THEORY.md §3 steps 3–4).
-pub fn scatter_towards_surface(
     surf: &Sym4,
     f: &SurfaceFrame,
     w: [[f64; 2]; 2],
@@ -438,7 +424,7 @@ impl Footprints for CovarianceTracer {
 
     fn toward(&self, bsdf: &Bsdf, d_in: Vec3A, d_out: Vec3A, dist: f64, at: &SurfaceFrame) -> Option<Sym2> {
         let f = &self.last_frame;
-        let s = scatter_towards_surface(&self.surf, f, self.last_w, bsdf, d_in, d_out, self.lobe_scale);
+        let s = scatter_towards(&self.surf, f, self.last_w, bsdf, d_in, d_out, self.lobe_scale);
         // Only the footprint at `at` is needed: one 2×4 map instead of three 4×4 congruences.
         let fp = footprint_along(&s, f, dv(d_out), dist, at);
         if !(fp.a.is_finite() && fp.b.is_finite() && fp.c.is_finite()) {

@@ -69,7 +69,8 @@ pub fn merge(e: &Sym2, l: &Sym2) -> Option<Sym2> {
 /// scattered through its own filtered BSDF in the connection's direction.
 fn leaving(v: &Vertex, r: &CovVertex, to: Vec3A, lobe_scale: f64) -> Option<RayCov> {
     let b = r.bsdf.as_ref()?;
-    Some(scatter_towards(&r.surf, &r.frame, r.w, b, -v.wo, to, lobe_scale))
+    let s = scatter_towards(&r.surf, &r.frame, r.w, b, -v.wo, to, lobe_scale);
+    Some(RayCov::from_surface(&s, &r.frame, dv(to)))
 }
 
 /// S_{L|} at eye vertex `x` from light vertex `y` (THEORY.md §7.2). When y scatters
