@@ -14,6 +14,7 @@
 //!   incidence; the Beckmann part of a filtered lobe is wide and seen mostly head-on, and the
 //!   NDF sampler keeps the density in closed form.
 
+use crate::microfacet::{Smith, alpha2_tan2};
 use covray_math::float::ALPHA_SPECULAR;
 use covray_math::{PI, Vec2, Vec3A};
 
@@ -42,36 +43,6 @@ impl Beckmann {
         (-e).exp() / (PI * self.ax * self.ay * z2 * z2)
     }
 
-    /// Smith's Λ(w) by Walter et al.'s rational fit (module docs); ∞ at grazing.
-    #[inline]
-    pub fn lambda(&self, w: Vec3A) -> f32 {
-        let z2 = w.z * w.z;
-        if z2 == 0.0 {
-            return f32::INFINITY;
-        }
-        let a2t2 = (self.ax * self.ax * w.x * w.x + self.ay * self.ay * w.y * w.y) / z2;
-        if !(a2t2 > 0.0) {
-            return 0.0;
-        }
-        let a = 1.0 / a2t2.sqrt();
-        if a >= 1.6 {
-            return 0.0;
-        }
-        (1.0 - 1.259 * a + 0.396 * a * a) / (3.535 * a + 2.181 * a * a)
-    }
-
-    /// Smith masking G1(w) = 1 / (1 + Λ(w)).
-    #[inline]
-    pub fn g1(&self, w: Vec3A) -> f32 {
-        1.0 / (1.0 + self.lambda(w))
-    }
-
-    /// Height-correlated masking-shadowing G2(wo, wi) = 1 / (1 + Λ(wo) + Λ(wi)).
-    #[inline]
-    pub fn g(&self, wo: Vec3A, wi: Vec3A) -> f32 {
-        1.0 / (1.0 + self.lambda(wo) + self.lambda(wi))
-    }
-
     /// A normal drawn with density D(m) cos θ_m (module docs); z > 0.
     #[inline]
     pub fn sample(&self, u: Vec2) -> Vec3A {
@@ -96,6 +67,22 @@ impl Beckmann {
     #[inline]
     pub fn reflection_dg(&self, wo: Vec3A, wi: Vec3A, wm: Vec3A) -> f32 {
         self.d(wm) * self.g(wo, wi) / (4.0 * (wo.z * wi.z).abs())
+    }
+}
+
+impl Smith for Beckmann {
+    /// Smith's Λ(w) by Walter et al.'s rational fit (module docs); ∞ at grazing.
+    #[inline]
+    fn lambda(&self, w: Vec3A) -> f32 {
+        let Some(a2t2) = alpha2_tan2(self.ax, self.ay, w) else { return f32::INFINITY };
+        if !(a2t2 > 0.0) {
+            return 0.0;
+        }
+        let a = 1.0 / a2t2.sqrt();
+        if a >= 1.6 {
+            return 0.0;
+        }
+        (1.0 - 1.259 * a + 0.396 * a * a) / (3.535 * a + 2.181 * a * a)
     }
 }
 

@@ -22,7 +22,7 @@
 //!   glass keeps GGX's single-scattering loss.
 
 use crate::fresnel::fr_dielectric;
-use crate::microfacet::{TrowbridgeReitz, WideningCompensation, half_vector};
+use crate::microfacet::{Smith, TrowbridgeReitz, WideningCompensation, half_vector};
 use crate::{BsdfSample, BxdfModel, LobeFlags, Transport};
 use covray_math::float::{COS_GRAZING, PDF_MIN};
 use covray_math::frame::{reflect, refract};

@@ -37,7 +37,7 @@ pub use conductor::{Conductor, ConductorFresnel};
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
 pub use lobe::MicrofacetLobe;
-pub use microfacet::{TrowbridgeReitz, WideningCompensation};
+pub use microfacet::{Smith, TrowbridgeReitz, WideningCompensation};
 pub use principled::{Principled, PrincipledParams};
 pub use world::{Bsdf, WorldSample};
 

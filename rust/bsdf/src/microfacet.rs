@@ -117,30 +117,6 @@ impl TrowbridgeReitz {
         1.0 / (PI * self.ax * self.ay * t * t)
     }
 
-    /// Smith's Λ(w) (∞ at grazing).
-    #[inline]
-    pub fn lambda(&self, w: Vec3A) -> f32 {
-        let z2 = w.z * w.z;
-        if z2 == 0.0 {
-            return f32::INFINITY;
-        }
-        let a2t2 = (self.ax * self.ax * w.x * w.x + self.ay * self.ay * w.y * w.y) / z2;
-        // (√(1+x) − 1)/2 rewritten as x / (2(√(1+x) + 1)): no cancellation for small α.
-        a2t2 / (2.0 * ((1.0 + a2t2).sqrt() + 1.0))
-    }
-
-    /// Smith masking G1(w) = 1 / (1 + Λ(w)).
-    #[inline]
-    pub fn g1(&self, w: Vec3A) -> f32 {
-        1.0 / (1.0 + self.lambda(w))
-    }
-
-    /// Height-correlated masking-shadowing G2(wo, wi) = 1 / (1 + Λ(wo) + Λ(wi)).
-    #[inline]
-    pub fn g(&self, wo: Vec3A, wi: Vec3A) -> f32 {
-        1.0 / (1.0 + self.lambda(wo) + self.lambda(wi))
-    }
-
     /// Density of visible normals D_w(h) = G1(w) max(0, w·h) D(h) / |cos θ_w|, with `w`
     /// mirrored into the upper hemisphere first (the normals a ray from either side sees).
     #[inline]
@@ -188,6 +164,42 @@ impl TrowbridgeReitz {
     #[inline]
     pub fn reflection_pdf(&self, wo: Vec3A, wm: Vec3A) -> f32 {
         self.visible_pdf(wo, wm) / (4.0 * wo.dot(wm).abs())
+    }
+}
+
+/// Smith masking-shadowing from a distribution's Λ (Heitz 2014 §5), shared by GGX and
+/// Beckmann.
+pub trait Smith {
+    /// Smith's Λ(w) (∞ at grazing).
+    fn lambda(&self, w: Vec3A) -> f32;
+
+    /// Smith masking G1(w) = 1 / (1 + Λ(w)).
+    #[inline]
+    fn g1(&self, w: Vec3A) -> f32 {
+        1.0 / (1.0 + self.lambda(w))
+    }
+
+    /// Height-correlated masking-shadowing G2(wo, wi) = 1 / (1 + Λ(wo) + Λ(wi)).
+    #[inline]
+    fn g(&self, wo: Vec3A, wi: Vec3A) -> f32 {
+        1.0 / (1.0 + self.lambda(wo) + self.lambda(wi))
+    }
+}
+
+/// α(φ)² tan²θ of the direction `w` for widths (`ax`, `ay`) (Heitz 2014 Eq. 86), the
+/// argument of both shapes' Λ; `None` at grazing (Λ = ∞).
+#[inline]
+pub(crate) fn alpha2_tan2(ax: f32, ay: f32, w: Vec3A) -> Option<f32> {
+    let z2 = w.z * w.z;
+    (z2 != 0.0).then(|| (ax * ax * w.x * w.x + ay * ay * w.y * w.y) / z2)
+}
+
+impl Smith for TrowbridgeReitz {
+    #[inline]
+    fn lambda(&self, w: Vec3A) -> f32 {
+        let Some(a2t2) = alpha2_tan2(self.ax, self.ay, w) else { return f32::INFINITY };
+        // (√(1+x) − 1)/2 rewritten as x / (2(√(1+x) + 1)): no cancellation for small α.
+        a2t2 / (2.0 * ((1.0 + a2t2).sqrt() + 1.0))
     }
 }
 
