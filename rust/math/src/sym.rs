@@ -8,8 +8,9 @@ pub type Mat4d = [[f64; 4]; 4];
 /// A 2×2 matrix, row-major.
 pub type Mat2d = [[f64; 2]; 2];
 
+/// The 2×2 product A B.
 #[inline(always)]
-fn mul(a: &Mat2d, b: &Mat2d) -> Mat2d {
+pub fn mul(a: &Mat2d, b: &Mat2d) -> Mat2d {
     [
         [a[0][0] * b[0][0] + a[0][1] * b[1][0], a[0][0] * b[0][1] + a[0][1] * b[1][1]],
         [a[1][0] * b[0][0] + a[1][1] * b[1][0], a[1][0] * b[0][1] + a[1][1] * b[1][1]],
@@ -30,8 +31,9 @@ fn add2(a: &Mat2d, b: &Mat2d) -> Mat2d {
     [[a[0][0] + b[0][0], a[0][1] + b[0][1]], [a[1][0] + b[1][0], a[1][1] + b[1][1]]]
 }
 
+/// k A for a 2×2 A.
 #[inline(always)]
-fn scale2(a: &Mat2d, k: f64) -> Mat2d {
+pub fn scale2(a: &Mat2d, k: f64) -> Mat2d {
     [[a[0][0] * k, a[0][1] * k], [a[1][0] * k, a[1][1] * k]]
 }
 

@@ -1,7 +1,7 @@
 //! The covariance operators, one function each (THEORY.md §3 steps 1–5, §4.2, §10).
 
 use covray_math::DVec3;
-use covray_math::sym::{Mat2d, Mat4d, Sym2, Sym4};
+use covray_math::sym::{Mat2d, Mat4d, Sym2, Sym4, mul, scale2};
 
 /// |n·e_z| is clamped to at least this at grazing incidence (THEORY.md §10).
 pub const COS_MIN: f64 = 1e-3;
@@ -151,24 +151,7 @@ pub fn footprint_along(s_surf: &Sym4, f: &SurfaceFrame, wo: DVec3, dist: f64, at
     let frame = ray_frame(wo);
     let (p, q) = surface_to_ray_blocks(&frame, f);
     let (jp, _) = ray_to_surface_blocks(&frame, at);
-    let k1 = mat2_mul(&jp, &p);
-    let mut k2 = mat2_mul(&jp, &q);
-    for row in &mut k2 {
-        for v in row {
-            *v *= dist;
-        }
-    }
-    s_surf.project(&k1, &k2)
-}
-
-fn mat2_mul(a: &Mat2d, b: &Mat2d) -> Mat2d {
-    let mut m = [[0.0; 2]; 2];
-    for i in 0..2 {
-        for j in 0..2 {
-            m[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j];
-        }
-    }
-    m
+    s_surf.project(&mul(&jp, &p), &scale2(&mul(&jp, &q), dist))
 }
 
 /// Step 2: the spatial footprint at the vertex, the primal 2×2 marginal S_s[p, p] in (t₁, t₂).
