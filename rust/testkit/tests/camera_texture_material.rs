@@ -1,5 +1,6 @@
 //! Renders with known answers for the orthographic camera, texture placement (rotation,
-//! per-axis and black wrap, scale/bias), UDIM sets and opacity.
+//! per-axis and black wrap, scale/bias), UDIM sets, opacity, and checker edges filtered under
+//! sub-check footprints.
 //!
 //! Most scenes are seen by an orthographic camera looking straight down at a 2 × 2 plane it
 //! frames exactly, so pixel (i, j) sees the uv square [i/N, (i+1)/N] × [1 − (j+1)/N, 1 − j/N]:
@@ -313,4 +314,60 @@ fn shadows_see_opacity() {
     assert!(solid < 1e-4, "a solid cutout lets {solid} through");
     let opaque = floor(Some((None, 0.0))) / open;
     assert!(opaque < 1e-4, "an opaque blocker lets {opaque} through");
+}
+
+/// ∫₀ˣ of the square wave ±1 (period 2): the triangle wave.
+fn tri(x: f64) -> f64 {
+    let r = x.rem_euclid(2.0);
+    if r < 1.0 { r } else { 2.0 - r }
+}
+
+#[test]
+fn checker_edges_are_filtered_under_footprints_narrower_than_a_check() {
+    // Squares 5.3 px wide seen at 1 spp: a point sample on an edge pixel is one colour or the
+    // other, while the filtered lookup reads the footprint's share of each. The reference is
+    // each pixel's exact box average (the board is separable, so the average over the pixel's
+    // uv rectangle is a product of triangle-wave differences), not a render.
+    let n = 64usize;
+    let checks = n as f64 / 5.3;
+    let mut d = plane_scene(ortho_camera(3.0), self_lit("c"));
+    d.film.width = n as u32;
+    d.film.height = n as u32;
+    d.textures.push(TextureDesc::Checker {
+        name: "c".into(),
+        color0: [1.0; 3],
+        color1: [0.0; 3],
+        checks: [checks as f32; 2],
+    });
+    d.sampler.spp = 1;
+    let mut exact = vec![0.0f64; n * n];
+    for j in 0..n {
+        for i in 0..n {
+            let (u0, u1) = (i as f64 / n as f64 * checks, (i + 1) as f64 / n as f64 * checks);
+            let (v0, v1) = ((n - 1 - j) as f64 / n as f64 * checks, (n - j) as f64 / n as f64 * checks);
+            let q = (tri(u1) - tri(u0)) / (u1 - u0) * (tri(v1) - tri(v0)) / (v1 - v0);
+            exact[j * n + i] = 0.5 + 0.5 * q;
+        }
+    }
+    let mse = |kind: IntegratorKind, filter: bool| {
+        let mut d = d.clone();
+        d.integrator.kind = kind;
+        d.integrator.filter_textures = filter;
+        let (mut err, mut mean) = (0.0f64, 0.0f64);
+        for seed in 1..=8 {
+            let (c, img) = layer(&d, "beauty", seed);
+            for (p, b) in img.chunks_exact(c).zip(&exact) {
+                err += (p[0] as f64 - b).powi(2);
+                mean += p[0] as f64 - b;
+            }
+        }
+        let m = (8 * n * n) as f64;
+        (err / m, mean / m)
+    };
+    let (point, _) = mse(IntegratorKind::Pt, false);
+    for kind in [IntegratorKind::Pt, IntegratorKind::Cpt] {
+        let (filtered, bias) = mse(kind, true);
+        assert!(filtered < 0.5 * point, "{kind:?}: filtered MSE {filtered:.3e}, point {point:.3e}");
+        assert!(bias.abs() < 5e-3, "{kind:?}: mean moved by {bias:.2e}");
+    }
 }

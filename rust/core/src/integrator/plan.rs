@@ -103,6 +103,9 @@ struct MaterialTexels {
     /// The largest texel density over the material's textures whose lookups use the
     /// footprint (0 when none does).
     max: [f32; 2],
+    /// One of those textures has edges at every scale (the procedural checker): any footprint
+    /// is filtered, not only one wider than a texel.
+    edges: bool,
 }
 
 /// The resolved integrator.
@@ -159,6 +162,7 @@ impl Plan {
                     }
                     if tex.uses_footprint() {
                         t.max = [t.max[0].max(d[0]), t.max[1].max(d[1])];
+                        t.edges |= !tex.smooth_below_texel();
                     }
                 }
                 t
@@ -249,7 +253,9 @@ impl Plan {
 
     /// The lookup context at `hit` for footprint `vf` (none: a point lookup), and whether the
     /// lookup was prefiltered. A footprint narrower than a texel of the material's densest
-    /// footprint-reading texture gives a point lookup (DESIGN.md §6).
+    /// footprint-reading texture gives a point lookup (DESIGN.md §6), unless that texture has
+    /// edges at every scale: a checker's edge aliases under any footprint, and its closed-form
+    /// filter costs about what a point lookup does.
     #[inline]
     pub fn lookup(&self, vf: Option<&VertexFootprint>, hit: &SurfaceHit, material: u32) -> (TexCtx, bool) {
         let point = TexCtx::point(hit.uv);
@@ -265,7 +271,7 @@ impl Plan {
         }
         let uv = uv_covariance(&vf.fp, &vf.frame, dv(hit.dpdu), dv(hit.dpdv));
         // Densest texture: filter once the footprint's 2σ major axis covers a texel.
-        if !(4.0 * in_texels(&uv, t.max).max_eigen() >= 1.0) {
+        if !t.edges && !(4.0 * in_texels(&uv, t.max).max_eigen() >= 1.0) {
             return (point, false);
         }
         (TexCtx::with_covariance(hit.uv, UvCovariance { uu: uv.a, uv: uv.b, vv: uv.c }), true)
@@ -296,7 +302,7 @@ impl Plan {
             return None;
         }
         let c = uv_covariance(fp, frame, dpdu, dpdv);
-        if !(4.0 * in_texels(&c, tex.texels_per_uv()).max_eigen() >= 1.0) {
+        if tex.smooth_below_texel() && !(4.0 * in_texels(&c, tex.texels_per_uv()).max_eigen() >= 1.0) {
             return None;
         }
         Some(TexCtx::with_covariance(uv, UvCovariance { uu: c.a, uv: c.b, vv: c.c }))

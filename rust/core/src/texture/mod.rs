@@ -278,6 +278,14 @@ impl Texture {
         }
     }
 
+    /// True when a footprint narrower than a texel changes a lookup little: images (bilinear
+    /// reconstruction is continuous, so a point lookup is what such a footprint would read).
+    /// False for the checker, whose edges are steps: under any footprint they alias unless
+    /// filtered (DESIGN.md §6's point fallback does not apply to them).
+    pub fn smooth_below_texel(&self) -> bool {
+        !matches!(self, Texture::Checker { .. })
+    }
+
     /// Texels (or checker squares) per uv unit along u and v, for reporting footprints in
     /// texels (the `footprint_texels` pass); a UDIM set reports its densest tile (see
     /// [`Texture::texels_per_uv_at`] for the tile under a point).
