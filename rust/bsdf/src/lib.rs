@@ -24,6 +24,7 @@
 //!   (light-leak guard and the shading-normal adjoint), so models never see it.
 
 pub mod beckmann;
+mod bounded_vndf;
 pub mod conductor;
 pub mod dielectric;
 pub mod diffuse;

@@ -21,8 +21,9 @@
 //! Beckmann alone (measured by 2-D FFT convolution on a 1601² slope grid).
 //!
 //! Sampling picks the part by the first sample number (split, not redrawn, so the sample
-//! stays stratified): GGX by its visible normals, Beckmann by its NDF; the density is the
-//! blend of the two.
+//! stays stratified): GGX by its visible normals (bounded to those that can reflect above the
+//! horizon, Eto & Tokuyoshi 2023, `crate::bounded_vndf`), Beckmann by its NDF; the density is
+//! the blend of the two.
 
 use crate::beckmann::Beckmann;
 use crate::microfacet::TrowbridgeReitz;
@@ -98,7 +99,7 @@ impl MicrofacetLobe {
     /// Density of `wi = reflect(wo, wm)` under [`MicrofacetLobe::sample_normal`].
     #[inline]
     pub fn reflection_pdf(&self, wo: Vec3A, wm: Vec3A) -> f32 {
-        let g = self.ggx.reflection_pdf(wo, wm);
+        let g = self.ggx.bounded_reflection_pdf(wo, wm);
         if self.b == 0.0 {
             return g;
         }
@@ -106,7 +107,8 @@ impl MicrofacetLobe {
     }
 
     /// A microfacet normal to reflect `wo` about (z ≥ 0): from the Beckmann part when
-    /// u.x < b (u.x rescaled), else a visible GGX normal.
+    /// u.x < b (u.x rescaled), else a visible GGX normal from the bounded cap
+    /// (crate::bounded_vndf), which skips most normals that reflect below the horizon.
     #[inline]
     pub fn sample_normal(&self, wo: Vec3A, u: Vec2) -> Vec3A {
         if self.b > 0.0 && u.x < self.b {
@@ -114,9 +116,9 @@ impl MicrofacetLobe {
             return self.beckmann_part().sample(Vec2::new(ux, u.y));
         }
         if self.b == 0.0 {
-            return self.ggx.sample_visible(wo, u);
+            return self.ggx.sample_reflection_normal(wo, u);
         }
         let ux = ((u.x - self.b) / (1.0 - self.b)).clamp(0.0, 1.0 - f32::EPSILON);
-        self.ggx.sample_visible(wo, Vec2::new(ux, u.y))
+        self.ggx.sample_reflection_normal(wo, Vec2::new(ux, u.y))
     }
 }

@@ -8,7 +8,8 @@
 //! - G: the **height-correlated** Smith masking-shadowing G2 = 1 / (1 + Λ(wo) + Λ(wi))
 //!   (Heitz 2014 Eq. 99), used for reflection and refraction alike.
 //! - Visible normals: D_w(h) = G1(w) max(0, w·h) D(h) / cos θ_w (Heitz 2014 Eq. 38), sampled
-//!   with Heitz 2018, "Sampling the GGX Distribution of Visible Normals", JCGT 7(4), §2–3.
+//!   with Heitz 2018, "Sampling the GGX Distribution of Visible Normals", JCGT 7(4), §2–3;
+//!   reflection-only lobes draw them from a bounded spherical cap instead (`crate::bounded_vndf`).
 //!
 //! # Widening compensation
 //!

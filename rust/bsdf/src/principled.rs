@@ -284,12 +284,11 @@ impl Principled {
         }
         let Some(wm) = half_vector(wo, wi) else { return pd };
         let pr = self.distrib.reflection_pdf(wo, wm);
-        // The glass samples plain GGX: the same density unless the other lobes are blended.
-        let pr_glass = if self.distrib.beckmann_share() == 0.0 || p.glass == 0.0 {
-            pr
-        } else {
-            self.distrib.ggx_part().reflection_pdf(wo, wm)
-        };
+        if !(p.glass > 0.0) {
+            return pd + pr * (p.metal + p.spec);
+        }
+        // The glass samples plain GGX visible normals, unbounded (they also serve refraction).
+        let pr_glass = self.distrib.ggx_part().reflection_pdf(wo, wm);
         pd + pr * (p.metal + p.spec) + pr_glass * p.glass * fr_dielectric(wo.dot(wm), self.glass.eta())
     }
 }
