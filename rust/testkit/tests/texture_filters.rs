@@ -120,10 +120,9 @@ fn cov_texels(img: &Image, s_major: f64, s_minor: f64, deg: f64) -> UvCovariance
 /// ε (module docs) of the EWA lookups at `pts` for footprint `cov`, against the reference for
 /// `ref_cov`; the references are cached by the caller.
 fn epsilon(mip: &MipMap, pts: &[Vec2], refs: &[f64], mu: f64, cov: UvCovariance, wrap: [WrapMode; 2]) -> f64 {
-    let ctx = TexCtx::with_covariance(Vec2::ZERO, cov);
     let (mut num, mut den) = (0.0, 0.0);
     for (&p, &r) in pts.iter().zip(refs) {
-        let e = mip.ewa(p, ctx.duvdx, ctx.duvdy, wrap)[0] as f64;
+        let e = mip.ewa_cov(p, &cov, wrap)[0] as f64;
         num += (e - r) * (e - r);
         den += (r - mu) * (r - mu);
     }
@@ -586,7 +585,7 @@ fn zero_and_non_finite_footprints_are_point_lookups() {
         UvCovariance::default(),
     ] {
         let ctx = TexCtx::with_covariance(Vec2::splat(0.3), cov);
-        assert_eq!((ctx.duvdx, ctx.duvdy), (Vec2::ZERO, Vec2::ZERO), "{cov:?}");
+        assert_eq!(ctx.cov, UvCovariance::ZERO, "{cov:?}");
     }
 }
 
@@ -635,11 +634,14 @@ fn texture_eval_applies_the_uv_transform_to_the_footprint() {
     assert_eq!(mip.levels(), 7);
     let Texture::Image(b) = &bil else { unreachable!() };
     assert!(b.mip.is_none(), "bilinear textures need no pyramid");
-    let ctx = TexCtx::with_derivatives(Vec2::new(0.4, 0.6), Vec2::new(0.03, 0.01), Vec2::new(-0.01, 0.02));
+    let (d0, d1) = (Vec2::new(0.03, 0.01), Vec2::new(-0.01, 0.02));
+    let ctx = TexCtx::with_derivatives(Vec2::new(0.4, 0.6), d0, d1);
     let st = ctx.uv * scale + offset;
     let wrap = [WrapMode::Repeat; 2];
-    assert_eq!(ewa.eval(&ctx), mip.ewa(st, ctx.duvdx * scale, ctx.duvdy * scale, wrap));
-    assert_eq!(tri.eval(&ctx), mip.trilinear(st, ctx.duvdx * scale, ctx.duvdy * scale, wrap));
+    // The footprint goes through the placement as the derivatives would (up to rounding).
+    let close = |a: [f32; 4], b: [f32; 4]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-5);
+    assert!(close(ewa.eval(&ctx), mip.ewa(st, d0 * scale, d1 * scale, wrap)));
+    assert!(close(tri.eval(&ctx), mip.trilinear(st, d0 * scale, d1 * scale, wrap)));
     // Nearest and bilinear ignore the footprint.
     assert_eq!(bil.eval(&ctx), img.bilinear(st, wrap));
     assert_eq!(near.eval(&ctx), img.nearest(st, wrap));

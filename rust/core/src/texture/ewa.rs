@@ -35,6 +35,7 @@
 //! that against the errors above.
 
 use super::MipMap;
+use super::footprint::UvCovariance;
 use super::image::fetch_index;
 use covray_math::Vec2;
 use covray_scene::WrapMode;
@@ -78,15 +79,13 @@ struct Setup {
 
 impl MipMap {
     /// Σ in level-0 texels (y down), clamped; `None` when the lookup is bilinear.
-    fn ewa_setup(&self, dst0: Vec2, dst1: Vec2) -> Option<Setup> {
+    fn ewa_setup(&self, cov: &UvCovariance) -> Option<Setup> {
         let base = self.level(0);
         let (bw, bh) = (base.width as f64, base.height as f64);
         // Texel y runs down while v runs up: the off-diagonal changes sign.
-        let (x0, y0) = (dst0.x as f64 * bw, -(dst0.y as f64) * bh);
-        let (x1, y1) = (dst1.x as f64 * bw, -(dst1.y as f64) * bh);
-        let mut a = 0.25 * (x0 * x0 + x1 * x1);
-        let mut b = 0.25 * (x0 * y0 + x1 * y1);
-        let mut c = 0.25 * (y0 * y0 + y1 * y1);
+        let mut a = cov.uu * bw * bw;
+        let mut b = -cov.uv * bw * bh;
+        let mut c = cov.vv * bh * bh;
         if !(a.is_finite() && b.is_finite() && c.is_finite()) {
             return None;
         }
@@ -116,14 +115,19 @@ impl MipMap {
 
     /// The EWA level of detail for a footprint (fractional; 0 also when the lookup is bilinear).
     pub fn ewa_lod(&self, dst0: Vec2, dst1: Vec2) -> f32 {
-        self.ewa_setup(dst0, dst1).map_or(0.0, |s| s.lod as f32)
+        self.ewa_setup(&UvCovariance::from_derivatives(dst0, dst1)).map_or(0.0, |s| s.lod as f32)
     }
 
     /// EWA lookup of the Gaussian with covariance ¼(dst0 dst0ᵀ + dst1 dst1ᵀ) around `st` (uv
     /// units; see the module docs). Under [`EWA_BILINEAR_SIGMA`], or for non-finite input, it is
     /// exactly `Image::bilinear` on level 0; at the top level it is the 1×1 mean.
     pub fn ewa(&self, st: Vec2, dst0: Vec2, dst1: Vec2, wrap: [WrapMode; 2]) -> [f32; 4] {
-        let Some(s) = self.ewa_setup(dst0, dst1).filter(|_| st.is_finite()) else {
+        self.ewa_cov(st, &UvCovariance::from_derivatives(dst0, dst1), wrap)
+    }
+
+    /// EWA lookup of the Gaussian with uv covariance `cov` around `st` (uv units).
+    pub fn ewa_cov(&self, st: Vec2, cov: &UvCovariance, wrap: [WrapMode; 2]) -> [f32; 4] {
+        let Some(s) = self.ewa_setup(cov).filter(|_| st.is_finite()) else {
             return self.level(0).bilinear(st, wrap);
         };
         let n = self.levels();
@@ -143,8 +147,8 @@ impl MipMap {
     /// [`MipMap::ewa`] for the first `C` channels of images with any channel count (the
     /// slope-moment pyramids of normal maps have five): the same footprint, clamps, levels and
     /// weights, so every channel is filtered exactly as a colour channel would be.
-    pub fn ewa_n<const C: usize>(&self, st: Vec2, dst0: Vec2, dst1: Vec2, wrap: [WrapMode; 2]) -> [f32; C] {
-        let Some(s) = self.ewa_setup(dst0, dst1).filter(|_| st.is_finite()) else {
+    pub fn ewa_n<const C: usize>(&self, st: Vec2, cov: &UvCovariance, wrap: [WrapMode; 2]) -> [f32; C] {
+        let Some(s) = self.ewa_setup(cov).filter(|_| st.is_finite()) else {
             return self.level(0).bilinear_n::<C>(st, wrap);
         };
         let n = self.levels();
@@ -423,8 +427,9 @@ mod tests {
             let d1 = Vec2::new(-d0.y, d0.x) * rng.next_f32();
             let wrap = [WrapMode::Repeat, WrapMode::Mirror];
             let a = m.ewa(st, d0, d1, wrap);
-            let b = m.ewa_n::<4>(st, d0, d1, wrap);
-            let c = m.ewa_n::<2>(st, d0, d1, wrap);
+            let cov = crate::texture::UvCovariance::from_derivatives(d0, d1);
+            let b = m.ewa_n::<4>(st, &cov, wrap);
+            let c = m.ewa_n::<2>(st, &cov, wrap);
             for i in 0..4 {
                 assert!((a[i] - b[i]).abs() < 1e-5, "{k}: {a:?} {b:?}");
             }

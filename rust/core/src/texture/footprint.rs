@@ -1,8 +1,10 @@
-//! The uv footprint a lookup filters over, and its two equivalent forms.
+//! The uv footprint a lookup filters over.
 //!
-//! A footprint is carried as two uv derivative vectors, `duv/dx` and `duv/dy`, with pbrt's
-//! meaning: the uv step of one pixel (or one equivalent ray-differential step) along each screen
-//! axis. The Gaussian the prefiltering lookups apply to such a footprint has the uv covariance
+//! A footprint is the Gaussian of a uv covariance Σ_uv (1σ, uv units²), the form the
+//! covariance tracer and the ray-differential tracker both produce and the form every filter
+//! reads (EWA, the checker's box, the normal maps' moments), so it is carried as that.
+//! Derivative vectors `duv/dx`, `duv/dy` (pbrt's meaning: the uv step of one pixel, or one
+//! equivalent ray-differential step, along each screen axis) stand for
 //!
 //! ```text
 //! Σ_uv = ¼ (duvdx duvdxᵀ + duvdy duvdyᵀ),
@@ -11,8 +13,6 @@
 //! i.e. a standard deviation of half the derivative along each axis. That is pbrt-v3's nominal
 //! EWA Gaussian (`MIPMap::EWA`, weight e^{−2r²} with r = 1 on the derivative ellipse), and it
 //! makes σ = 0.5 px camera differentials equal to one-pixel differentials (THEORY §6.4 step 3).
-//! A covariance footprint Σ is turned into derivative vectors `2 √λᵢ eᵢ` along its eigenvectors,
-//! which gives back the same Σ.
 
 use covray_math::Vec2;
 
@@ -28,6 +28,38 @@ pub struct UvCovariance {
 }
 
 impl UvCovariance {
+    /// No footprint.
+    pub const ZERO: UvCovariance = UvCovariance { uu: 0.0, uv: 0.0, vv: 0.0 };
+
+    /// M Σ Mᵀ for the 2×2 matrix M with rows `r0`, `r1`: the covariance of a linearly mapped
+    /// footprint.
+    #[inline]
+    pub fn mapped(&self, r0: [f64; 2], r1: [f64; 2]) -> UvCovariance {
+        let (a, b, c) = (self.uu, self.uv, self.vv);
+        // Σ r for each row r, then the three distinct entries of M Σ Mᵀ.
+        let s0 = [a * r0[0] + b * r0[1], b * r0[0] + c * r0[1]];
+        let s1 = [a * r1[0] + b * r1[1], b * r1[0] + c * r1[1]];
+        UvCovariance {
+            uu: r0[0] * s0[0] + r0[1] * s0[1],
+            uv: r1[0] * s0[0] + r1[1] * s0[1],
+            vv: r1[0] * s1[0] + r1[1] * s1[1],
+        }
+    }
+
+    /// diag(s) Σ diag(s): the footprint in coordinates scaled by `s` per axis.
+    #[inline]
+    pub fn scaled(&self, s: Vec2) -> UvCovariance {
+        let (x, y) = (s.x as f64, s.y as f64);
+        UvCovariance { uu: self.uu * x * x, uv: self.uv * x * y, vv: self.vv * y * y }
+    }
+
+    /// The largest eigenvalue λ₊ (the major axis' variance), 0 for a zero footprint.
+    #[inline]
+    pub fn max_eigenvalue(&self) -> f64 {
+        let (a, b, c) = (self.uu, self.uv, self.vv);
+        (0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt()).max(0.0)
+    }
+
     /// The covariance `¼ (d0 d0ᵀ + d1 d1ᵀ)` that two derivative vectors stand for.
     pub fn from_derivatives(d0: Vec2, d1: Vec2) -> UvCovariance {
         let (x0, y0, x1, y1) = (d0.x as f64, d0.y as f64, d1.x as f64, d1.y as f64);
@@ -79,42 +111,38 @@ impl UvCovariance {
 pub struct TexCtx {
     /// Texture coordinates (v = 0 at the image bottom).
     pub uv: Vec2,
-    /// uv change per pixel step along x (zero for a point lookup).
-    pub duvdx: Vec2,
-    /// uv change per pixel step along y (zero for a point lookup).
-    pub duvdy: Vec2,
+    /// The footprint's uv covariance (zero for a point lookup; always finite).
+    pub cov: UvCovariance,
 }
 
 impl TexCtx {
     /// A lookup at `uv` with no footprint: every filter reduces to its point form.
     #[inline]
     pub fn point(uv: Vec2) -> TexCtx {
-        TexCtx { uv, duvdx: Vec2::ZERO, duvdy: Vec2::ZERO }
+        TexCtx { uv, cov: UvCovariance::ZERO }
     }
 
     /// A lookup with a footprint given as uv derivatives (see the module docs for the Gaussian
     /// they stand for).
     #[inline]
     pub fn with_derivatives(uv: Vec2, duvdx: Vec2, duvdy: Vec2) -> TexCtx {
-        TexCtx { uv, duvdx, duvdy }
+        TexCtx::with_covariance(uv, UvCovariance::from_derivatives(duvdx, duvdy))
     }
 
-    /// A lookup whose filter is the Gaussian of uv covariance `cov`: the derivatives become
-    /// `2√λᵢ eᵢ` along its eigenvectors. A non-finite covariance gives a point lookup.
+    /// A lookup whose filter is the Gaussian of uv covariance `cov`. A non-finite covariance
+    /// gives a point lookup.
+    #[inline]
     pub fn with_covariance(uv: Vec2, cov: UvCovariance) -> TexCtx {
         if !cov.is_finite() {
             return TexCtx::point(uv);
         }
-        let (hi, lo, e) = cov.eigen();
-        let (s0, s1) = (2.0 * hi.sqrt(), 2.0 * lo.sqrt());
-        let duvdx = Vec2::new((s0 * e[0]) as f32, (s0 * e[1]) as f32);
-        let duvdy = Vec2::new((-s1 * e[1]) as f32, (s1 * e[0]) as f32);
-        TexCtx { uv, duvdx, duvdy }
+        TexCtx { uv, cov }
     }
 
     /// The Gaussian covariance of this footprint.
+    #[inline]
     pub fn covariance(&self) -> UvCovariance {
-        UvCovariance::from_derivatives(self.duvdx, self.duvdy)
+        self.cov
     }
 }
 
@@ -123,12 +151,21 @@ mod tests {
     use super::*;
 
     #[test]
-    fn covariance_round_trips_through_derivatives() {
-        let cov = UvCovariance { uu: 3e-4, uv: -1.2e-4, vv: 1e-4 };
-        let back = TexCtx::with_covariance(Vec2::ZERO, cov).covariance();
-        for (x, y) in [(cov.uu, back.uu), (cov.uv, back.uv), (cov.vv, back.vv)] {
-            assert!((x - y).abs() < 1e-9, "{cov:?} {back:?}");
+    fn a_mapped_covariance_is_that_of_the_mapped_derivatives() {
+        let (d0, d1) = (Vec2::new(0.03, -0.01), Vec2::new(0.004, 0.02));
+        let m = [[0.7f32, -1.3], [2.1, 0.4]];
+        let apply = |d: Vec2| Vec2::new(m[0][0] * d.x + m[0][1] * d.y, m[1][0] * d.x + m[1][1] * d.y);
+        let want = UvCovariance::from_derivatives(apply(d0), apply(d1));
+        let row = |r: [f32; 2]| [r[0] as f64, r[1] as f64];
+        let got = UvCovariance::from_derivatives(d0, d1).mapped(row(m[0]), row(m[1]));
+        for (x, y) in [(want.uu, got.uu), (want.uv, got.uv), (want.vv, got.vv)] {
+            assert!((x - y).abs() < 1e-6 * want.uu.max(want.vv), "{want:?} {got:?}");
         }
+        let s = UvCovariance::from_derivatives(d0, d1).scaled(Vec2::new(3.0, -0.5));
+        let want = UvCovariance::from_derivatives(d0 * Vec2::new(3.0, -0.5), d1 * Vec2::new(3.0, -0.5));
+        let tol = 1e-6 * want.uu.max(want.vv);
+        assert!((s.uu - want.uu).abs() < tol && (s.uv - want.uv).abs() < tol && (s.vv - want.vv).abs() < tol);
+        assert!((want.max_eigenvalue() - want.eigen().0).abs() < 1e-15);
     }
 
     #[test]
@@ -168,6 +205,6 @@ mod tests {
     fn non_finite_covariance_is_a_point() {
         let cov = UvCovariance { uu: f64::NAN, uv: 0.0, vv: 1.0 };
         let ctx = TexCtx::with_covariance(Vec2::splat(0.5), cov);
-        assert_eq!((ctx.duvdx, ctx.duvdy), (Vec2::ZERO, Vec2::ZERO));
+        assert_eq!(ctx.cov, UvCovariance::ZERO);
     }
 }

@@ -9,6 +9,7 @@
 //! for every wrap mode; wrap modes apply at lookup, per level.
 
 use super::Image;
+use super::footprint::UvCovariance;
 use covray_math::Vec2;
 use covray_scene::WrapMode;
 use std::sync::Arc;
@@ -52,32 +53,35 @@ impl MipMap {
         &self.levels[0]
     }
 
-    /// Trilinear level of detail: log2 of the footprint width in level-0 texels, where the width
-    /// is the longer of the two derivative vectors measured in texels, clamped to
-    /// [0, levels − 1]. Non-finite footprints give 0.
+    /// Trilinear level of detail: log2 of the footprint width in level-0 texels, the width being
+    /// 2σ along the major axis of the footprint Gaussian (for the orthogonal derivatives of a
+    /// covariance footprint, pbrt's longer derivative vector), clamped to [0, levels − 1].
+    /// Non-finite footprints give 0.
     #[inline]
-    pub fn trilinear_lod(&self, dst0: Vec2, dst1: Vec2) -> f32 {
+    pub fn trilinear_lod_cov(&self, cov: &UvCovariance) -> f32 {
         let base = &self.levels[0];
-        let (w, h) = (base.width as f64, base.height as f64);
-        // In f64 so that a huge finite derivative squares without overflow (f32::MAX × 2¹⁶
-        // texels squared is ~1e86); NaN fails every comparison.
-        let len = |d: Vec2| {
-            let (x, y) = (d.x as f64 * w, d.y as f64 * h);
-            (x * x + y * y).sqrt()
-        };
-        let width = len(dst0).max(len(dst1));
-        if !(width > 1.0) || !(len(dst0) + len(dst1)).is_finite() {
+        // In f64 so that a huge finite footprint stays finite in texels²; NaN fails every
+        // comparison.
+        let t = cov.scaled(Vec2::new(base.width as f32, base.height as f32));
+        let width = 2.0 * t.max_eigenvalue().sqrt();
+        if !(width > 1.0) || !width.is_finite() {
             return 0.0;
         }
         (width.log2() as f32).min((self.levels.len() - 1) as f32)
     }
 
-    /// Trilinear lookup: bilinear at the two levels around [`MipMap::trilinear_lod`], blended
-    /// linearly. A footprint under one texel (or a non-finite one) is one bilinear lookup at
-    /// level 0, exactly `Image::bilinear`.
+    /// [`MipMap::trilinear_lod_cov`] of the footprint of derivatives `dst0`, `dst1`.
     #[inline]
-    pub fn trilinear(&self, st: Vec2, dst0: Vec2, dst1: Vec2, wrap: [WrapMode; 2]) -> [f32; 4] {
-        let lod = self.trilinear_lod(dst0, dst1);
+    pub fn trilinear_lod(&self, dst0: Vec2, dst1: Vec2) -> f32 {
+        self.trilinear_lod_cov(&UvCovariance::from_derivatives(dst0, dst1))
+    }
+
+    /// Trilinear lookup: bilinear at the two levels around [`MipMap::trilinear_lod_cov`],
+    /// blended linearly. A footprint under one texel (or a non-finite one) is one bilinear
+    /// lookup at level 0, exactly `Image::bilinear`.
+    #[inline]
+    pub fn trilinear_cov(&self, st: Vec2, cov: &UvCovariance, wrap: [WrapMode; 2]) -> [f32; 4] {
+        let lod = self.trilinear_lod_cov(cov);
         let l0 = lod.floor();
         let t = lod - l0;
         let l0 = l0 as usize;
@@ -88,19 +92,19 @@ impl MipMap {
         let b = self.levels[l0 + 1].bilinear(st, wrap);
         std::array::from_fn(|c| a[c] + t * (b[c] - a[c]))
     }
+
+    /// [`MipMap::trilinear_cov`] of the footprint of derivatives `dst0`, `dst1`.
+    #[inline]
+    pub fn trilinear(&self, st: Vec2, dst0: Vec2, dst1: Vec2, wrap: [WrapMode; 2]) -> [f32; 4] {
+        self.trilinear_cov(st, &UvCovariance::from_derivatives(dst0, dst1), wrap)
+    }
 }
 
 impl MipMap {
-    /// [`MipMap::trilinear`] for the first `C` channels of images with any channel count.
+    /// [`MipMap::trilinear_cov`] for the first `C` channels of images with any channel count.
     #[inline]
-    pub fn trilinear_n<const C: usize>(
-        &self,
-        st: Vec2,
-        dst0: Vec2,
-        dst1: Vec2,
-        wrap: [WrapMode; 2],
-    ) -> [f32; C] {
-        let lod = self.trilinear_lod(dst0, dst1);
+    pub fn trilinear_n<const C: usize>(&self, st: Vec2, cov: &UvCovariance, wrap: [WrapMode; 2]) -> [f32; C] {
+        let lod = self.trilinear_lod_cov(cov);
         let l0 = lod.floor();
         let t = lod - l0;
         let l0 = l0 as usize;

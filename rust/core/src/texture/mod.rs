@@ -63,6 +63,14 @@ impl UvTransform {
         Vec2::new(c * s.x - sn * s.y, sn * s.x + c * s.y)
     }
 
+    /// The footprint `cov` through the linear part: M Σ Mᵀ.
+    #[inline(always)]
+    pub fn map_covariance(&self, cov: &UvCovariance) -> UvCovariance {
+        let (c, sn) = (self.rotation.x as f64, self.rotation.y as f64);
+        let (sx, sy) = (self.scale.x as f64, self.scale.y as f64);
+        cov.mapped([c * sx, -sn * sy], [sn * sx, c * sy])
+    }
+
     /// The transformed coordinate st of `uv`.
     #[inline(always)]
     pub fn apply(&self, uv: Vec2) -> Vec2 {
@@ -115,14 +123,14 @@ impl ImageTexture {
         self
     }
 
-    /// The filtered value at image coordinate `st` with footprint derivatives `d0`, `d1`,
-    /// both already in image coordinates.
+    /// The filtered value at image coordinate `st` over the footprint `cov`, both already in
+    /// image coordinates.
     #[inline]
-    pub fn lookup(&self, st: Vec2, d0: Vec2, d1: Vec2) -> [f32; 4] {
+    pub fn lookup(&self, st: Vec2, cov: &UvCovariance) -> [f32; 4] {
         match (self.filter, &self.mip) {
             (TexFilter::Nearest, _) => self.image.nearest(st, self.wrap),
-            (TexFilter::Trilinear, Some(m)) => m.trilinear(st, d0, d1, self.wrap),
-            (TexFilter::Ewa, Some(m)) => m.ewa(st, d0, d1, self.wrap),
+            (TexFilter::Trilinear, Some(m)) => m.trilinear_cov(st, cov, self.wrap),
+            (TexFilter::Ewa, Some(m)) => m.ewa_cov(st, cov, self.wrap),
             _ => self.image.bilinear(st, self.wrap),
         }
     }
@@ -130,7 +138,7 @@ impl ImageTexture {
     /// RGBA at `ctx`: the uv placement applied to the point and to the footprint.
     #[inline]
     pub fn eval(&self, ctx: &TexCtx) -> [f32; 4] {
-        self.lookup(self.uv.apply(ctx.uv), self.uv.linear(ctx.duvdx), self.uv.linear(ctx.duvdy))
+        self.lookup(self.uv.apply(ctx.uv), &self.uv.map_covariance(&ctx.cov))
     }
 
     /// Texels per mesh uv unit along u and v.
@@ -197,7 +205,7 @@ impl UdimTexture {
     pub fn eval(&self, ctx: &TexCtx) -> [f32; 4] {
         let st = self.uv.apply(ctx.uv);
         match self.tile_at(st) {
-            Some((t, corner)) => t.lookup(st - corner, self.uv.linear(ctx.duvdx), self.uv.linear(ctx.duvdy)),
+            Some((t, corner)) => t.lookup(st - corner, &self.uv.map_covariance(&ctx.cov)),
             None => self.missing,
         }
     }

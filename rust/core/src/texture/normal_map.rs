@@ -190,10 +190,8 @@ impl NormalMap {
         match self.filter {
             TexFilter::Nearest => m.level(0).nearest_n::<C>(st, wrap),
             TexFilter::Bilinear => m.level(0).bilinear_n::<C>(st, wrap),
-            TexFilter::Trilinear => {
-                m.trilinear_n::<C>(st, ctx.duvdx * self.scale, ctx.duvdy * self.scale, wrap)
-            }
-            TexFilter::Ewa => m.ewa_n::<C>(st, ctx.duvdx * self.scale, ctx.duvdy * self.scale, wrap),
+            TexFilter::Trilinear => m.trilinear_n::<C>(st, &ctx.cov.scaled(self.scale), wrap),
+            TexFilter::Ewa => m.ewa_n::<C>(st, &ctx.cov.scaled(self.scale), wrap),
         }
     }
 
