@@ -26,10 +26,11 @@ pub struct SampleValue {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct FootprintSample {
     /// Footprint at the first hit: 1σ semi-axes (major, minor) in scene units and the major
-    /// axis' angle from the tangent t₁ (radians); `None` on a miss.
-    pub first: Option<[f32; 3]>,
+    /// axis' doubled angle from the tangent t₁ as (cos 2θ, sin 2θ) (orientations average as
+    /// doubled-angle vectors); `None` on a miss.
+    pub first: Option<[f32; 4]>,
     /// The same at the first vertex after a non-specular bounce.
-    pub indirect: Option<[f32; 3]>,
+    pub indirect: Option<[f32; 4]>,
     /// log₂ of the 2σ footprint (minor axis, the mip level a filter would read) in texels of
     /// the material's main texture at the first hit, and major/minor there.
     pub texels_first: Option<[f32; 2]>,
@@ -114,13 +115,12 @@ impl FootprintSums {
     #[inline]
     pub fn add(&mut self, s: &FootprintSample, w: f32) {
         let w = w as f64;
-        let ellipse = |acc: &mut [f64; 5], e: &[f32; 3]| {
-            let th = 2.0 * e[2] as f64;
+        let ellipse = |acc: &mut [f64; 5], e: &[f32; 4]| {
             acc[0] += w;
             acc[1] += w * e[0] as f64;
             acc[2] += w * e[1] as f64;
-            acc[3] += w * th.cos();
-            acc[4] += w * th.sin();
+            acc[3] += w * e[2] as f64;
+            acc[4] += w * e[3] as f64;
         };
         if let Some(e) = &s.first {
             ellipse(&mut self.first, e);

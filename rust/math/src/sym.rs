@@ -62,9 +62,29 @@ impl Sym2 {
         (l0, l1, phi)
     }
 
+    /// The eigenvalues of [`Sym2::eigen`] and the major axis' doubled angle as
+    /// (cos 2φ, sin 2φ) = ((a − c)/2r, b/r), r = √(((a − c)/2)² + b²): what averaging
+    /// orientations needs, without a trigonometric call. (1, 0) when isotropic, as φ = 0 is.
+    #[inline]
+    pub fn eigen_doubled_angle(&self) -> (f64, f64, f64, f64) {
+        let (half_tr, half_diff, r) = self.centre_radius();
+        let (l0, l1) = ((half_tr + r).max(0.0), (half_tr - r).max(0.0));
+        if !(r > 0.0) || !r.is_finite() {
+            return (l0, l1, 1.0, 0.0);
+        }
+        (l0, l1, (half_diff / r).clamp(-1.0, 1.0), (self.b / r).clamp(-1.0, 1.0))
+    }
+
     /// The eigenvalues of [`Sym2::eigen`] without the angle (its `atan2` is most of its cost).
     #[inline]
     pub fn eigenvalues(&self) -> (f64, f64) {
+        let (half_tr, _, r) = self.centre_radius();
+        ((half_tr + r).max(0.0), (half_tr - r).max(0.0))
+    }
+
+    /// (a + c)/2, (a − c)/2 and r = √(((a − c)/2)² + b²): the eigenvalues are centre ± r.
+    #[inline(always)]
+    fn centre_radius(&self) -> (f64, f64, f64) {
         let half_tr = 0.5 * (self.a + self.c);
         let half_diff = 0.5 * (self.a - self.c);
         // √(d² + b²) directly where the squares can neither overflow nor lose precision to
@@ -76,7 +96,7 @@ impl Sym2 {
         } else {
             half_diff.hypot(self.b)
         };
-        ((half_tr + r).max(0.0), (half_tr - r).max(0.0))
+        (half_tr, half_diff, r)
     }
 
     /// G S Gᵀ for a 2×2 `g` (any linear map, not only a rotation), symmetrized.
@@ -434,6 +454,20 @@ impl Sym4 {
 mod tests {
     use super::*;
     use crate::rng::Pcg32;
+
+    #[test]
+    fn the_doubled_angle_is_that_of_the_eigen_angle() {
+        let mut r = Pcg32::new(9, 2);
+        for k in 0..2000 {
+            let (a, c) = (r.next_f32() as f64 * 4.0, r.next_f32() as f64 * 4.0);
+            let b = (r.next_f32() as f64 - 0.5) * 2.0 * (a * c).sqrt();
+            let s = if k == 0 { Sym2 { a: 1.0, b: 0.0, c: 1.0 } } else { Sym2 { a, b, c } };
+            let (l0, l1, phi) = s.eigen();
+            let (m0, m1, c2, s2) = s.eigen_doubled_angle();
+            assert!(l0 == m0 && l1 == m1);
+            assert!((c2 - (2.0 * phi).cos()).abs() < 1e-9 && (s2 - (2.0 * phi).sin()).abs() < 1e-9, "{s:?}");
+        }
+    }
 
     /// G Gᵀ for a random G: positive semi-definite by construction.
     fn random_psd(r: &mut Pcg32) -> Sym4 {

@@ -74,7 +74,7 @@ pub fn li<F: Footprints>(
             let (ctx, filtered) = scene.plan.lookup(vf.as_ref(), &hit, hit.material);
             out.fp.filtered += filtered as u32;
             if first || indirect {
-                let rec = scene.plan.record(vf.as_ref(), &hit, hit.material, filtered);
+                let rec = scene.plan.record(vf.as_ref(), &hit, hit.material, &ctx, filtered);
                 if first {
                     out.fp.first = rec.ellipse;
                     out.fp.texels_first = rec.texels;

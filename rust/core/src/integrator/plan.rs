@@ -127,8 +127,8 @@ pub struct Plan {
 /// What a vertex's lookup decision was, for the footprint passes.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct LookupRecord {
-    /// (major σ, minor σ, angle) of the spatial footprint.
-    pub ellipse: Option<[f32; 3]>,
+    /// (major σ, minor σ, cos 2θ, sin 2θ) of the spatial footprint, θ the major axis' angle.
+    pub ellipse: Option<[f32; 4]>,
     /// (log₂ 2σ_minor in main-texture texels, major/minor).
     pub texels: Option<[f32; 2]>,
     /// The lookup was prefiltered (its footprint covers more than a texel).
@@ -309,26 +309,33 @@ impl Plan {
     }
 
     /// What the footprint passes record at a vertex: the ellipse, and its size in texels of
-    /// the material's main texture (computed only at the vertices the passes report).
+    /// the material's main texture (computed only at the vertices the passes report). `ctx`
+    /// is the vertex's lookup from [`Plan::lookup`]: a filtered one carries the uv footprint
+    /// already.
     pub fn record(
         &self,
         vf: Option<&VertexFootprint>,
         hit: &SurfaceHit,
         material: u32,
+        ctx: &TexCtx,
         filtered: bool,
     ) -> LookupRecord {
         let Some(vf) = vf else {
             return LookupRecord::default();
         };
-        let (l0, l1, phi) = vf.fp.eigen();
+        let (l0, l1, c2, s2) = vf.fp.eigen_doubled_angle();
         let mut rec = LookupRecord {
-            ellipse: Some([l0.sqrt() as f32, l1.sqrt() as f32, phi as f32]),
+            ellipse: Some([l0.sqrt() as f32, l1.sqrt() as f32, c2 as f32, s2 as f32]),
             texels: None,
             filtered,
         };
         let t = self.texels.get(material as usize).copied().unwrap_or_default();
         if t.main != [0.0, 0.0] {
-            let uv = uv_covariance(&vf.fp, &vf.frame, dv(hit.dpdu), dv(hit.dpdv));
+            let uv = if filtered {
+                Sym2 { a: ctx.cov.uu, b: ctx.cov.uv, c: ctx.cov.vv }
+            } else {
+                uv_covariance(&vf.fp, &vf.frame, dv(hit.dpdu), dv(hit.dpdv))
+            };
             let (m0, m1) = in_texels(&uv, t.main).eigenvalues();
             let lod = (2.0 * m1.sqrt()).log2().max(LOD_MIN);
             let aniso = if m1 > 0.0 { (m0 / m1).sqrt().min(ANISO_MAX) } else { ANISO_MAX };

@@ -631,7 +631,7 @@ fn random_walk<T: SubpathCov>(
                 o.fp.filtered += filtered as u32;
                 let indirect = after_rough && !indirect_done;
                 if added == 0 || indirect {
-                    let rec = scene.plan.record(vf.as_ref(), &hit, hit.material, filtered);
+                    let rec = scene.plan.record(vf.as_ref(), &hit, hit.material, &ctx, filtered);
                     if added == 0 {
                         o.fp.first = rec.ellipse;
                         o.fp.texels_first = rec.texels;
