@@ -55,14 +55,26 @@ pub fn sample_direct(
     if scene.occluded(&shadow) {
         return Rgb::ZERO;
     }
-    let li = refilter.and_then(|r| r(light, &ls)).unwrap_or(ls.li);
     let pdf_light = pmf * ls.pdf;
-    if ls.delta {
-        return f * li / pdf_light;
-    }
-    let pdf_bsdf = bsdf.pdf(wo, ls.wi, Transport::Radiance);
-    f * li * (power_heuristic(pdf_light, pdf_bsdf) / pdf_light)
+    let k = if ls.delta {
+        f / pdf_light
+    } else {
+        let pdf_bsdf = bsdf.pdf(wo, ls.wi, Transport::Radiance);
+        f * (power_heuristic(pdf_light, pdf_bsdf) / pdf_light)
+    };
+    // Looking the emission up again over the footprint pays only where the sample carries
+    // weight: a point lookup is an unbiased estimate of the same footprint's mean, and a
+    // sample weighted under REFILTER_MIN_WEIGHT adds at most that fraction of its variance.
+    let refilter = refilter.filter(|_| k.max_element() >= REFILTER_MIN_WEIGHT);
+    let li = refilter.and_then(|r| r(light, &ls)).unwrap_or(ls.li);
+    k * li
 }
+
+/// The MIS-weighted throughput f |cos| w / p of a light sample (per unit emission) under which
+/// next-event estimation keeps the sampled emission instead of filtering it again: glossy
+/// lobes facing a large emitter draw most light samples where the BSDF or the MIS weight is
+/// near zero (on TWO PLANES most of them).
+const REFILTER_MIN_WEIGHT: f32 = 1.0 / 32.0;
 
 /// MIS weight of emission found by BSDF sampling: the light-sampling strategy could have
 /// produced the same point with density `pmf · pdf_li`.
