@@ -58,7 +58,7 @@ pub trait Footprints {
     /// direction `d_in`; called between [`Footprints::at_hit`] and [`Footprints::scatter`].
     /// None: the tracker has no footprint there (point lookups).
     fn toward(
-        &self,
+        &mut self,
         _bsdf: &Bsdf,
         _d_in: Vec3A,
         _d_out: Vec3A,
@@ -341,15 +341,27 @@ impl Footprints for RayDifferentials {
 /// by the whole lobe however many samples are taken, and a filtered render converges to a
 /// doubly blurred image instead of the unfiltered one; with it, CPT is consistent (the
 /// `no over-blur` benchmark) and unchanged at one sample per pixel, where it matters most.
+///
+/// The 4×4 covariance at a hit is formed only when something needs it (a scattering, a
+/// next-event footprint, a bidirectional record): the footprint at the hit itself comes from
+/// the scattered covariance by one 2×4 map ([`footprint_along`]), so the last vertex of a path,
+/// and a scattered ray that escapes, cost no 4×4 congruence (on TWO PLANES, whose paths end at
+/// their second vertex, that is half of the tracer's work).
 pub struct CovarianceTracer {
+    /// The ray covariance, unless `lazy` holds what it would be made from.
     cov: RayCov,
     /// 1/spp: the lobe share of one sample.
     lobe_scale: f64,
-    /// The covariance in the surface phase space at the last hit, before its scattering.
+    /// The covariance in the surface phase space at the last hit, before its scattering
+    /// (unless `lazy` holds what it would be made from).
     surf: Sym4,
     last_frame: SurfaceFrame,
     last_w: [[f64; 2]; 2],
     origin: DVec3,
+    /// The last scattering not yet turned into a ray covariance: the scattered surface
+    /// covariance, its frame and the scattered direction; with the distance travelled to the
+    /// last hit once that hit is reached.
+    lazy: Option<(Sym4, SurfaceFrame, DVec3, Option<f64>)>,
 }
 
 impl CovarianceTracer {
@@ -363,17 +375,31 @@ impl CovarianceTracer {
             last_frame: SurfaceFrame { t1: DVec3::X, t2: DVec3::Y, n: DVec3::Z },
             last_w: [[0.0; 2]; 2],
             origin,
+            lazy: None,
+        }
+    }
+
+    /// Forms the ray covariance (and, once the next hit is reached, the surface covariance
+    /// there) that the last scattering left pending.
+    fn materialize(&mut self) {
+        let Some((s, f, wi, dist)) = self.lazy.take() else { return };
+        self.cov = RayCov::from_surface(&s, &f, wi);
+        if let Some(d) = dist {
+            self.cov.travel(d);
+            self.surf = self.cov.to_surface(&self.last_frame);
         }
     }
 
     /// The covariance in the surface phase space at the last hit (before scattering).
-    pub fn surface_covariance(&self) -> &Sym4 {
+    pub fn surface_covariance(&mut self) -> &Sym4 {
+        self.materialize();
         &self.surf
     }
 
     /// The ray covariance: after [`Footprints::scatter`], around the scattered ray at the
     /// last hit, not yet travelled.
-    pub fn ray_covariance(&self) -> &RayCov {
+    pub fn ray_covariance(&mut self) -> &RayCov {
+        self.materialize();
         &self.cov
     }
 
@@ -404,42 +430,68 @@ impl Footprints for CovarianceTracer {
             last_frame: SurfaceFrame { t1: DVec3::X, t2: DVec3::Y, n: DVec3::Z },
             last_w: [[0.0; 2]; 2],
             origin: dv(camera.position),
+            lazy: None,
         }
     }
 
     fn at_hit(&mut self, _: Vec3A, hit: &SurfaceHit) -> Option<VertexFootprint> {
         let f = surface_frame(hit);
         let p = dv(hit.p);
-        self.cov.travel((p - self.origin).length());
+        let dist = (p - self.origin).length();
         self.origin = p;
-        self.surf = self.cov.to_surface(&f);
         self.last_frame = f;
         self.last_w = hit_shape(hit, &f);
-        Some(VertexFootprint { frame: f, fp: footprint(&self.surf) })
+        let fp = match &mut self.lazy {
+            Some((s, sf, wi, d)) => {
+                *d = Some(dist);
+                clamp_psd2(footprint_along(s, sf, *wi, dist, &f))?
+            }
+            None => {
+                self.cov.travel(dist);
+                self.surf = self.cov.to_surface(&f);
+                footprint(&self.surf)
+            }
+        };
+        Some(VertexFootprint { frame: f, fp })
     }
 
     fn scatter(&mut self, _: &SurfaceHit, bsdf: &Bsdf, d_in: Vec3A, ws: &WorldSample) {
         self.follow(bsdf, d_in, ws);
     }
 
-    fn toward(&self, bsdf: &Bsdf, d_in: Vec3A, d_out: Vec3A, dist: f64, at: &SurfaceFrame) -> Option<Sym2> {
+    fn toward(
+        &mut self,
+        bsdf: &Bsdf,
+        d_in: Vec3A,
+        d_out: Vec3A,
+        dist: f64,
+        at: &SurfaceFrame,
+    ) -> Option<Sym2> {
+        self.materialize();
         let f = &self.last_frame;
         let s = scatter_towards(&self.surf, f, self.last_w, bsdf, d_in, d_out, self.lobe_scale);
         // Only the footprint at `at` is needed: one 2×4 map instead of three 4×4 congruences.
-        let fp = footprint_along(&s, f, dv(d_out), dist, at);
-        if !(fp.a.is_finite() && fp.b.is_finite() && fp.c.is_finite()) {
-            return None;
-        }
-        // A congruence of a PSD matrix, PSD up to round-off: clamp that away.
-        let (a, c) = (fp.a.max(0.0), fp.c.max(0.0));
-        let lim = (a * c).sqrt();
-        Some(Sym2 { a, b: fp.b.clamp(-lim, lim), c })
+        clamp_psd2(footprint_along(&s, f, dv(d_out), dist, at))
     }
 }
 
+/// A footprint from [`footprint_along`] (a congruence of a PSD matrix, PSD up to round-off),
+/// with that round-off clamped away; None when not finite.
+#[inline]
+fn clamp_psd2(fp: Sym2) -> Option<Sym2> {
+    if !(fp.a.is_finite() && fp.b.is_finite() && fp.c.is_finite()) {
+        return None;
+    }
+    let (a, c) = (fp.a.max(0.0), fp.c.max(0.0));
+    let lim = (a * c).sqrt();
+    Some(Sym2 { a, b: fp.b.clamp(-lim, lim), c })
+}
+
 impl CovarianceTracer {
-    /// [`Footprints::scatter`]: the tracer needs only what it took at the last hit.
+    /// [`Footprints::scatter`]: the tracer needs only what it took at the last hit. The
+    /// scattered covariance becomes a ray covariance only when the next hit needs it.
     pub fn follow(&mut self, bsdf: &Bsdf, d_in: Vec3A, ws: &WorldSample) {
+        self.materialize();
         let f = self.last_frame;
         let (g, w, eta) = deterministic(&f, self.last_w, dv(d_in), ws);
         let mut s = scatter(&self.surf, g, w, eta);
@@ -447,6 +499,6 @@ impl CovarianceTracer {
             let k = self.lobe_scale;
             s = add_lobe(&s, &Sym2 { a: l.a * k, b: l.b * k, c: l.c * k });
         }
-        self.cov = RayCov::from_surface(&s, &f, dv(ws.wi));
+        self.lazy = Some((s, f, dv(ws.wi), None));
     }
 }

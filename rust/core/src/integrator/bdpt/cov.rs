@@ -180,7 +180,7 @@ pub trait SubpathCov {
     /// Follows the subpath through the scattering event just sampled at the last hit.
     fn scatter(&mut self, bsdf: &Bsdf, d_in: Vec3A, ws: &WorldSample);
     /// The record of the last hit (`hit` as shaded).
-    fn record(&self, hit: &SurfaceHit, bsdf: Option<Bsdf>, filtered: bool) -> CovVertex;
+    fn record(&mut self, hit: &SurfaceHit, bsdf: Option<Bsdf>, filtered: bool) -> CovVertex;
 }
 
 /// No covariance (`bdpt`).
@@ -194,7 +194,7 @@ impl SubpathCov for NoCov {
     }
     #[inline(always)]
     fn scatter(&mut self, _: &Bsdf, _: Vec3A, _: &WorldSample) {}
-    fn record(&self, hit: &SurfaceHit, bsdf: Option<Bsdf>, filtered: bool) -> CovVertex {
+    fn record(&mut self, hit: &SurfaceHit, bsdf: Option<Bsdf>, filtered: bool) -> CovVertex {
         CovVertex {
             hit: *hit,
             frame: SurfaceFrame { t1: DVec3::X, t2: DVec3::Y, n: DVec3::Z },
@@ -274,8 +274,11 @@ impl SubpathCov for SubpathTracer {
     fn at_hit(&mut self, hit: &SurfaceHit) -> Option<VertexFootprint> {
         let d = (dv(hit.p) - self.inner.origin()).length();
         self.dist = d;
+        // Every bidirectional vertex keeps its 4×4 covariance (connections re-filter with it),
+        // so the tracer's deferred ray covariance is formed now, before the hit.
+        let cov = *self.inner.ray_covariance();
         if self.light {
-            self.prev = self.has_prev.then(|| *self.inner.ray_covariance());
+            self.prev = self.has_prev.then_some(cov);
         }
         // The d_in argument is unused by the covariance tracer.
         self.inner.at_hit(Vec3A::ZERO, hit)
@@ -286,7 +289,7 @@ impl SubpathCov for SubpathTracer {
         self.has_prev = true;
     }
 
-    fn record(&self, hit: &SurfaceHit, bsdf: Option<Bsdf>, filtered: bool) -> CovVertex {
+    fn record(&mut self, hit: &SurfaceHit, bsdf: Option<Bsdf>, filtered: bool) -> CovVertex {
         let (frame, w) = self.inner.last_surface();
         let surf = *self.inner.surface_covariance();
         CovVertex {
