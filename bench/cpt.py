@@ -18,6 +18,9 @@ Every number comes from one run on one machine, side by side:
    to equal error (SNAILS).
 3. No over-blur (scene `smooth`, a texture band-limited far below the pixel rate): `cpt` and
    unfiltered `pt` at 256 spp have the same relMSE against the reference within noise.
+4. The texture-free floor (TWO PLANES, TEXTURE): `pt` with every colour texture replaced by
+   its mean, at each spp of the `cpt` sweep. No prefilter can take the error below it, so
+   pt+raydiff's MSE over it bounds what filtering can gain at equal spp.
 
 Results go to bench/out/cpt.json and a markdown table on stdout; images to bench/out/cpt/.
 """
@@ -233,18 +236,24 @@ def _flatten(desc: dict) -> dict:
     return {**desc, "textures": out}
 
 
-def texture_free_error(name: str, threads: int, spp: int = 1, ref_spp: int = 256) -> dict:
+def texture_free_error(name: str, threads: int, spps=(1, 2, 4, 8, 16), ref_spp: int = 1024) -> dict:
     """The error no texture filter can remove: `pt` on the scene with its colour textures
-    replaced by their means, against its own reference (a control for the equal-time rows:
-    what `cpt` keeps of the error at `spp` is at least this)."""
+    replaced by their means, against its own reference (two halves, its noise subtracted), at
+    each of `spps`. What `cpt` keeps of the error is at least this, so pt+raydiff's MSE over it
+    at equal spp bounds what any prefilter can gain, even at no cost. (It is optimistic: it
+    also drops the directly seen texture's own pixel-jitter noise, which no prefilter removes.)"""
 
     def go(integ: str, filt: bool, n: int, seed: int) -> np.ndarray:
         d = _flatten(SCENES[name](integrator=integ, filter_textures=filt, spp=n))
         d["sampler"]["seed"] = seed
         return rgb(covray.render(covray.Scene.from_dict(d), spp=n, threads=threads))
 
-    ref = go("pt", False, ref_spp, 101)
-    return {"spp": spp, "mse": float(np.mean([mse(go("pt", True, spp, s), ref) for s in range(2)]))}
+    ref = Reference(go("pt", False, ref_spp // 2, 101), go("pt", False, ref_spp // 2, 102))
+    rows = []
+    for n in spps:
+        seeds = range(4 if n <= 4 else 2)
+        rows.append({"spp": n, "mse": float(np.mean([ref.error(go("pt", True, n, s)) for s in seeds]))})
+    return {"rows": rows, "mse": rows[0]["mse"]}
 
 
 def no_overblur(ref: Reference, threads: int, spp: int = 256) -> dict:
@@ -311,12 +320,17 @@ def main() -> None:
                 f"{row['speedup_equal_error_vs_pt_point']:.1f} |"
             )
     print()
+    print(
+        "| scene | spp | texture-free MSE | cpt MSE | pt+raydiff MSE "
+        "| pt+raydiff / texture-free (any filter's ceiling) |"
+    )
+    print("|---|---:|---:|---:|---:|---:|")
     for name, r in results["scenes"].items():
-        if "texture_free" in r:
-            c1 = next(p["mse"] for p in r["equal_time"]["cpt"] if p["spp"] == 1)
-            tf = r["texture_free"]["mse"]
-            share = 100 * tf / c1
-            print(f"{name}: texture-free error at 1 spp {tf:.3e} (cpt keeps {c1:.3e}: {share:.0f}% of it)")
+        for row in r.get("texture_free", {}).get("rows", []):
+            n, tf = row["spp"], row["mse"]
+            c = next((p["mse"] for p in r["equal_time"]["cpt"] if p["spp"] == n), float("nan"))
+            pt = next((p["mse"] for p in r["equal_time"]["pt"] if p["spp"] == n), float("nan"))
+            print(f"| {name} | {n} | {tf:.3e} | {c:.3e} | {pt:.3e} | {pt / tf:.2f} |")
     if "smooth" in results["scenes"]:
         nb = results["scenes"]["smooth"]["no_overblur"]
         print()
