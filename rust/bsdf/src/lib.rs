@@ -23,6 +23,10 @@
 //! - The world-space [`Bsdf`] wrapper owns the two corrections that need the geometric normal
 //!   (light-leak guard and the shading-normal adjoint), so models never see it.
 
+#[cfg(test)]
+mod albedo_quadrature;
+#[rustfmt::skip] // generated (albedo_quadrature.rs tests), one table row per line
+mod albedo_tables;
 pub mod beckmann;
 mod bounded_vndf;
 pub mod conductor;

@@ -49,21 +49,22 @@
 //!
 //! E₁ is tabulated over (αx, αy) ∈ [0, [`COMPENSATION_ALPHA_MAX`]]² and E(μ; α) over
 //! α ∈ [0, α_max] × μ ∈ [0, 1], on grids that are dense at small α and at grazing μ
-//! (x_k = x_max (k/(N−1))², interpolated bilinearly in √x), computed at first use by quadrature
-//! over this module's own visible-normal sampler (the weight of a visible normal is G2/G1(wo);
-//! the radial sample number is warped towards the tail). These are Kulla & Conty's E(μ)
-//! tables; their E_avg is not needed. Widths beyond the table's range use its edge.
+//! (x_k = x_max (k/(N−1))², interpolated bilinearly in √x), computed by quadrature over this
+//! module's own visible-normal sampler (the weight of a visible normal is G2/G1(wo); the radial
+//! sample number is warped towards the tail) and stored in `albedo_tables.rs`, so that no
+//! render waits for them: a test recomputes them, and
+//! `cargo test -p covray-bsdf --release -- --ignored regenerate_albedo_tables` rewrites the
+//! file. These are Kulla & Conty's E(μ) tables; their E_avg is not needed. Widths beyond the
+//! table's range use its edge.
 //!
 //! The tables exist for both shapes, GGX and Beckmann ([`Shape`]; Beckmann's by quadrature
 //! over its NDF sampler). For the GGX–Beckmann blend of [`crate::lobe`], E₁ and the albedo
 //! bound are the blends of the two shapes' values (a sum of bounds bounds the sum).
 
-use crate::beckmann::Beckmann;
+use crate::albedo_tables;
 use crate::lobe::MicrofacetLobe;
 use covray_math::float::ALPHA_SPECULAR;
-use covray_math::frame::reflect;
 use covray_math::{PI, Vec2, Vec3A};
-use std::sync::OnceLock;
 
 /// Below this α (both axes) a lobe is treated as a delta mirror / refractor by its callers.
 pub const SMOOTH_ALPHA: f32 = 1e-3;
@@ -207,18 +208,8 @@ impl Smith for TrowbridgeReitz {
 /// The largest GGX width the widening-compensation tables cover (larger widths use the edge).
 pub const COMPENSATION_ALPHA_MAX: f32 = 2.0;
 /// Grid points per axis of the tables (widths and cosines).
-const TAB_N: usize = 33;
-/// Quadrature points per axis of one table entry.
-const TAB_Q: usize = 64;
-
-/// The k-th grid value x_max (k/(N−1))² (widths: dense at small α; cosines: dense at grazing).
-#[inline]
-fn grid(k: usize, max: f32) -> f32 {
-    let t = k as f32 / (TAB_N - 1) as f32;
-    max * t * t
-}
-
-/// Index and fraction of `x` ∈ [0, max] on [`grid`] (interpolation in √x).
+pub(crate) const TAB_N: usize = 33;
+/// Index and fraction of `x` ∈ [0, max] on the grid x_k = max (k/(N−1))² (interpolation in √x).
 #[inline]
 fn grid_coord(x: f32, max: f32) -> (usize, f32) {
     let x = if x > 0.0 { x.min(max) } else { 0.0 };
@@ -236,98 +227,23 @@ pub enum Shape {
     Beckmann = 1,
 }
 
-/// E(wo) with F = 1 of one distribution of widths (`ax`, `ay`): quadrature over its visible
-/// normals (GGX; weight G2 / G1(wo)) or its NDF (Beckmann; weight G2 |wo·m| / (cos θo cos θm)),
-/// the radial sample number warped as u = 1 − (1 − t)² so that the tail (normals that reflect
-/// below the horizon, at u → 1) is resolved.
-fn albedo_quadrature(shape: Shape, ax: f32, ay: f32, wo: Vec3A) -> f32 {
-    let ggx = TrowbridgeReitz::new(ax, ay);
-    let beckmann = Beckmann::new(ax, ay);
-    let g1 = ggx.g1(wo) as f64;
-    let mut sum = 0.0f64;
-    for i in 0..TAB_Q {
-        let t = (i as f32 + 0.5) / TAB_Q as f32;
-        let ux = 1.0 - (1.0 - t) * (1.0 - t);
-        let w = 2.0 * (1.0 - t) as f64;
-        for j in 0..TAB_Q {
-            let u = Vec2::new(ux, (j as f32 + 0.5) / TAB_Q as f32);
-            let wm = match shape {
-                Shape::Ggx => ggx.sample_visible(wo, u),
-                Shape::Beckmann => beckmann.sample(u),
-            };
-            let wi = reflect(wo, wm);
-            if !(wi.z > 0.0) {
-                continue;
-            }
-            sum += w * match shape {
-                Shape::Ggx => ggx.g(wo, wi) as f64 / g1,
-                Shape::Beckmann => {
-                    let cos_m = wo.dot(wm).max(0.0) as f64;
-                    beckmann.g(wo, wi) as f64 * cos_m / (wo.z as f64 * wm.z as f64)
-                }
-            };
-        }
+/// E₁ of `shape`: the stored table (`albedo_tables.rs`, written from the quadrature in
+/// `albedo_quadrature.rs`, which a test reruns), so no render pays the quadrature.
+#[inline]
+pub(crate) fn e1_table(shape: Shape) -> &'static [f32] {
+    match shape {
+        Shape::Ggx => &albedo_tables::E1_GGX,
+        Shape::Beckmann => &albedo_tables::E1_BECKMANN,
     }
-    (sum / (TAB_Q * TAB_Q) as f64) as f32
 }
 
-/// A [`TAB_N`]² table whose row i is `row(i)`, the rows computed on all cores: the first
-/// render that needs a table waits for it (every render thread blocks on its `OnceLock`), and
-/// one table is ~2.2 million quadrature samples.
-fn build_table(row: impl Fn(usize) -> [f32; TAB_N] + Sync) -> Vec<f32> {
-    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(TAB_N);
-    let mut rows = vec![[0.0f32; TAB_N]; TAB_N];
-    std::thread::scope(|scope| {
-        for (w, chunk) in rows.chunks_mut(TAB_N.div_ceil(workers)).enumerate() {
-            let row = &row;
-            scope.spawn(move || {
-                for (k, r) in chunk.iter_mut().enumerate() {
-                    *r = row(w * TAB_N.div_ceil(workers) + k);
-                }
-            });
-        }
-    });
-    rows.concat()
-}
-
-/// E₁ of `shape` over the (αx, αy) grid (row-major; symmetric), built once per shape.
-fn e1_table(shape: Shape) -> &'static [f32] {
-    static TABLES: [OnceLock<Vec<f32>>; 2] = [OnceLock::new(), OnceLock::new()];
-    TABLES[shape as usize].get_or_init(|| {
-        let t = build_table(|i| {
-            // The upper triangle (j ≥ i) only; the lower is mirrored below.
-            let mut r = [0.0f32; TAB_N];
-            for (j, e) in r.iter_mut().enumerate().skip(i) {
-                let (ax, ay) = (grid(i, COMPENSATION_ALPHA_MAX), grid(j, COMPENSATION_ALPHA_MAX));
-                *e = albedo_quadrature(shape, ax, ay, Vec3A::Z);
-            }
-            r
-        });
-        let mut t = t;
-        for i in 0..TAB_N {
-            for j in 0..i {
-                t[i * TAB_N + j] = t[j * TAB_N + i];
-            }
-        }
-        t
-    })
-}
-
-/// E(μ; α) of isotropic `shape` over the (α, μ) grid (row-major, α along rows), built once.
-fn e_table(shape: Shape) -> &'static [f32] {
-    static TABLES: [OnceLock<Vec<f32>>; 2] = [OnceLock::new(), OnceLock::new()];
-    TABLES[shape as usize].get_or_init(|| {
-        build_table(|i| {
-            let a = grid(i, COMPENSATION_ALPHA_MAX);
-            let mut r = [0.0f32; TAB_N];
-            for (j, e) in r.iter_mut().enumerate() {
-                let mu = grid(j, 1.0).max(1e-3);
-                let wo = Vec3A::new((1.0 - mu * mu).sqrt(), 0.0, mu);
-                *e = albedo_quadrature(shape, a, a, wo);
-            }
-            r
-        })
-    })
+/// E(μ; α) of `shape`: the stored table, as [`e1_table`].
+#[inline]
+pub(crate) fn e_table(shape: Shape) -> &'static [f32] {
+    match shape {
+        Shape::Ggx => &albedo_tables::E_GGX,
+        Shape::Beckmann => &albedo_tables::E_BECKMANN,
+    }
 }
 
 /// Bilinear lookup in a [`TAB_N`]² table at grid coordinates (i, fx), (j, fy).
@@ -457,6 +373,8 @@ pub fn half_vector(wo: Vec3A, wi: Vec3A) -> Option<Vec3A> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::beckmann::Beckmann;
+    use covray_math::frame::reflect;
 
     /// Midpoint quadrature over the hemisphere in (θ, φ): Σ f(h) sinθ dθ dφ.
     fn integrate_hemisphere(n_theta: usize, n_phi: usize, f: impl Fn(Vec3A) -> f64) -> f64 {
