@@ -362,7 +362,7 @@ impl Material {
         {
             // The geometry shows the mean slope of every diced cell; its spread inside the cell
             // (and over the footprint) becomes lobe width. Expressed in the frame's tangents.
-            let f = ctx.covariance();
+            let f = ctx.cov;
             let sum = crate::texture::UvCovariance {
                 uu: f.uu + sd.cell.uu,
                 uv: f.uv + sd.cell.uv,

@@ -358,10 +358,19 @@ pub struct CovarianceTracer {
     last_frame: SurfaceFrame,
     last_w: [[f64; 2]; 2],
     origin: DVec3,
-    /// The last scattering not yet turned into a ray covariance: the scattered surface
-    /// covariance, its frame and the scattered direction; with the distance travelled to the
-    /// last hit once that hit is reached.
-    lazy: Option<(Sym4, SurfaceFrame, DVec3, Option<f64>)>,
+    /// The last scattering, not yet turned into a ray covariance.
+    lazy: Option<Pending>,
+}
+
+/// A scattering whose ray covariance the tracer has not formed yet.
+struct Pending {
+    /// The scattered covariance in the surface phase space of `frame`.
+    s: Sym4,
+    frame: SurfaceFrame,
+    /// The scattered direction.
+    wi: DVec3,
+    /// The distance travelled to the next hit, once that hit is reached.
+    dist: Option<f64>,
 }
 
 impl CovarianceTracer {
@@ -382,9 +391,9 @@ impl CovarianceTracer {
     /// Forms the ray covariance (and, once the next hit is reached, the surface covariance
     /// there) that the last scattering left pending.
     fn materialize(&mut self) {
-        let Some((s, f, wi, dist)) = self.lazy.take() else { return };
-        self.cov = RayCov::from_surface(&s, &f, wi);
-        if let Some(d) = dist {
+        let Some(p) = self.lazy.take() else { return };
+        self.cov = RayCov::from_surface(&p.s, &p.frame, p.wi);
+        if let Some(d) = p.dist {
             self.cov.travel(d);
             self.surf = self.cov.to_surface(&self.last_frame);
         }
@@ -442,9 +451,9 @@ impl Footprints for CovarianceTracer {
         self.last_frame = f;
         self.last_w = hit_shape(hit, &f);
         let fp = match &mut self.lazy {
-            Some((s, sf, wi, d)) => {
-                *d = Some(dist);
-                clamp_psd2(footprint_along(s, sf, *wi, dist, &f))?
+            Some(p) => {
+                p.dist = Some(dist);
+                clamp_psd2(footprint_along(&p.s, &p.frame, p.wi, dist, &f))?
             }
             None => {
                 self.cov.travel(dist);
@@ -499,6 +508,6 @@ impl CovarianceTracer {
             let k = self.lobe_scale;
             s = add_lobe(&s, &Sym2 { a: l.a * k, b: l.b * k, c: l.c * k });
         }
-        self.lazy = Some((s, f, dv(ws.wi), None));
+        self.lazy = Some(Pending { s, frame: f, wi: dv(ws.wi), dist: None });
     }
 }

@@ -64,7 +64,7 @@ pub fn sample_direct(
     };
     // Looking the emission up again over the footprint pays only where the sample carries
     // weight: a point lookup is an unbiased estimate of the same footprint's mean, and a
-    // sample weighted under REFILTER_MIN_WEIGHT adds at most that fraction of its variance.
+    // sample of weight k carries k² of a unit-weight sample's texture variance.
     let refilter = refilter.filter(|_| k.max_element() >= REFILTER_MIN_WEIGHT);
     let li = refilter.and_then(|r| r(light, &ls)).unwrap_or(ls.li);
     k * li

@@ -131,7 +131,8 @@ pub struct LookupRecord {
     pub ellipse: Option<[f32; 4]>,
     /// (log₂ 2σ_minor in main-texture texels, major/minor).
     pub texels: Option<[f32; 2]>,
-    /// The lookup was prefiltered (its footprint covers more than a texel).
+    /// The lookup was prefiltered (its footprint covers more than a texel, or it reads a
+    /// checker, which is filtered under any footprint).
     pub filtered: bool,
 }
 

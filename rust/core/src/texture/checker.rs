@@ -37,7 +37,7 @@ fn q_box(x: f64, w: f64) -> f64 {
 #[inline]
 pub fn eval(c0: Rgb, c1: Rgb, checks: Vec2, ctx: &TexCtx) -> Rgb {
     let (u, v) = ((ctx.uv.x * checks.x) as f64, (ctx.uv.y * checks.y) as f64);
-    let cov = ctx.covariance();
+    let cov = ctx.cov;
     let (kx, ky) = (checks.x as f64, checks.y as f64);
     let wu = 3f64.sqrt() * (cov.uu.max(0.0) * kx * kx).sqrt();
     let wv = 3f64.sqrt() * (cov.vv.max(0.0) * ky * ky).sqrt();

@@ -138,12 +138,6 @@ impl TexCtx {
         }
         TexCtx { uv, cov }
     }
-
-    /// The Gaussian covariance of this footprint.
-    #[inline]
-    pub fn covariance(&self) -> UvCovariance {
-        self.cov
-    }
 }
 
 #[cfg(test)]
