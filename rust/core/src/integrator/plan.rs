@@ -275,7 +275,7 @@ impl Plan {
         if !t.edges && !(4.0 * in_texels(&uv, t.max).max_eigen() >= 1.0) {
             return (point, false);
         }
-        (TexCtx::with_covariance(hit.uv, UvCovariance { uu: uv.a, uv: uv.b, vv: uv.c }), true)
+        (TexCtx::with_covariance(hit.uv, UvCovariance::from_sym2(&uv)), true)
     }
 
     /// Whether lookups of `tex` read footprints in this render (filtering on, and a texture
@@ -306,7 +306,7 @@ impl Plan {
         if tex.smooth_below_texel() && !(4.0 * in_texels(&c, tex.texels_per_uv()).max_eigen() >= 1.0) {
             return None;
         }
-        Some(TexCtx::with_covariance(uv, UvCovariance { uu: c.a, uv: c.b, vv: c.c }))
+        Some(TexCtx::with_covariance(uv, UvCovariance::from_sym2(&c)))
     }
 
     /// What the footprint passes record at a vertex: the ellipse, and its size in texels of
@@ -333,7 +333,7 @@ impl Plan {
         let t = self.texels.get(material as usize).copied().unwrap_or_default();
         if t.main != [0.0, 0.0] {
             let uv = if filtered {
-                Sym2 { a: ctx.cov.uu, b: ctx.cov.uv, c: ctx.cov.vv }
+                ctx.cov.to_sym2()
             } else {
                 uv_covariance(&vf.fp, &vf.frame, dv(hit.dpdu), dv(hit.dpdv))
             };

@@ -15,6 +15,7 @@
 //! makes σ = 0.5 px camera differentials equal to one-pixel differentials (THEORY §6.4 step 3).
 
 use covray_math::Vec2;
+use covray_math::sym::Sym2;
 
 /// A symmetric 2×2 uv covariance (1σ, uv units²), in `f64` as the covariance tracer works.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -31,19 +32,23 @@ impl UvCovariance {
     /// No footprint.
     pub const ZERO: UvCovariance = UvCovariance { uu: 0.0, uv: 0.0, vv: 0.0 };
 
+    /// The same covariance as the tracers' symmetric 2×2 (a = Var(u), b = Cov, c = Var(v)).
+    #[inline]
+    pub fn to_sym2(&self) -> Sym2 {
+        Sym2 { a: self.uu, b: self.uv, c: self.vv }
+    }
+
+    /// The covariance of a tracer's symmetric 2×2 in uv.
+    #[inline]
+    pub fn from_sym2(s: &Sym2) -> UvCovariance {
+        UvCovariance { uu: s.a, uv: s.b, vv: s.c }
+    }
+
     /// M Σ Mᵀ for the 2×2 matrix M with rows `r0`, `r1`: the covariance of a linearly mapped
     /// footprint.
     #[inline]
     pub fn mapped(&self, r0: [f64; 2], r1: [f64; 2]) -> UvCovariance {
-        let (a, b, c) = (self.uu, self.uv, self.vv);
-        // Σ r for each row r, then the three distinct entries of M Σ Mᵀ.
-        let s0 = [a * r0[0] + b * r0[1], b * r0[0] + c * r0[1]];
-        let s1 = [a * r1[0] + b * r1[1], b * r1[0] + c * r1[1]];
-        UvCovariance {
-            uu: r0[0] * s0[0] + r0[1] * s0[1],
-            uv: r1[0] * s0[0] + r1[1] * s0[1],
-            vv: r1[0] * s1[0] + r1[1] * s1[1],
-        }
+        UvCovariance::from_sym2(&self.to_sym2().congruence(&[r0, r1]))
     }
 
     /// diag(s) Σ diag(s): the footprint in coordinates scaled by `s` per axis.
@@ -56,8 +61,7 @@ impl UvCovariance {
     /// The largest eigenvalue λ₊ (the major axis' variance), 0 for a zero footprint.
     #[inline]
     pub fn max_eigenvalue(&self) -> f64 {
-        let (a, b, c) = (self.uu, self.uv, self.vv);
-        (0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt()).max(0.0)
+        self.to_sym2().max_eigen()
     }
 
     /// The covariance `¼ (d0 d0ᵀ + d1 d1ᵀ)` that two derivative vectors stand for.
