@@ -18,7 +18,8 @@ fn grid(k: usize, max: f32) -> f32 {
 }
 
 /// E(wo) with F = 1 of one distribution of widths (`ax`, `ay`): quadrature over its visible
-/// normals (GGX; weight G2 / G1(wo)) or its NDF (Beckmann; weight G2 |wo·m| / (cos θo cos θm)),
+/// normals (GGX; weight G2 / G1(wo)) or, for the normal-map aggregate, over its Beckmann NDF
+/// (weight 1 for facets that face wo and reflect above the horizon),
 /// the radial sample number warped as u = 1 − (1 − t)² so that the tail (normals that reflect
 /// below the horizon, at u → 1) is resolved.
 fn albedo_quadrature(shape: Shape, ax: f32, ay: f32, wo: Vec3A) -> f32 {
@@ -34,7 +35,7 @@ fn albedo_quadrature(shape: Shape, ax: f32, ay: f32, wo: Vec3A) -> f32 {
             let u = Vec2::new(ux, (j as f32 + 0.5) / TAB_Q as f32);
             let wm = match shape {
                 Shape::Ggx => ggx.sample_visible(wo, u),
-                Shape::Beckmann => beckmann.sample(u),
+                Shape::MapAggregate => beckmann.sample(u),
             };
             let wi = reflect(wo, wm);
             if !(wi.z > 0.0) {
@@ -42,10 +43,8 @@ fn albedo_quadrature(shape: Shape, ax: f32, ay: f32, wo: Vec3A) -> f32 {
             }
             sum += w * match shape {
                 Shape::Ggx => ggx.g(wo, wi) as f64 / g1,
-                Shape::Beckmann => {
-                    let cos_m = wo.dot(wm).max(0.0) as f64;
-                    beckmann.g(wo, wi) as f64 * cos_m / (wo.z as f64 * wm.z as f64)
-                }
+                // f cos θi / pdf of the aggregate under its NDF sampler: 1 for facets facing wo.
+                Shape::MapAggregate => f64::from(u8::from(wo.dot(wm) > 0.0)),
             };
         }
     }
@@ -110,9 +109,9 @@ mod tests {
     fn stored_and_computed() -> [(&'static str, &'static [f32], Vec<f32>); 4] {
         [
             ("E1_GGX", e1_table(Shape::Ggx), compute_e1_table(Shape::Ggx)),
-            ("E1_BECKMANN", e1_table(Shape::Beckmann), compute_e1_table(Shape::Beckmann)),
+            ("E1_MAP", e1_table(Shape::MapAggregate), compute_e1_table(Shape::MapAggregate)),
             ("E_GGX", e_table(Shape::Ggx), compute_e_table(Shape::Ggx)),
-            ("E_BECKMANN", e_table(Shape::Beckmann), compute_e_table(Shape::Beckmann)),
+            ("E_MAP", e_table(Shape::MapAggregate), compute_e_table(Shape::MapAggregate)),
         ]
     }
 

@@ -14,6 +14,7 @@
 //!   incidence; the Beckmann part of a filtered lobe is wide and seen mostly head-on, and the
 //!   NDF sampler keeps the density in closed form.
 
+use crate::Transport;
 use crate::microfacet::{Smith, alpha2_tan2};
 use covray_math::float::ALPHA_SPECULAR;
 use covray_math::{PI, Vec2, Vec3A};
@@ -61,6 +62,26 @@ impl Beckmann {
             return 0.0;
         }
         self.d(wm) * wm.z / (4.0 * dot)
+    }
+
+    /// The aggregate of a normal map's narrow lobes whose facet normals have this NDF (F = 1,
+    /// [`crate::lobe`] module docs): every facet mirrors `wo` and is weighted by the area it
+    /// covers on the surface, not by a projected area with Smith masking (a normal map has no
+    /// relief to mask), so f cos θi = D(wm) cos θm / (4 |wo·wm|) for radiance, zero for facets
+    /// that face away from `wo`. The radiance form divides by |cos θi| and its adjoint, for
+    /// importance, by |cos θo| (the aggregate is not reciprocal, like the normal-mapped surface
+    /// it stands for). Sampled exactly by [`Beckmann::sample`]: f |cos θi| / pdf = 1.
+    #[inline]
+    pub fn map_aggregate(&self, wo: Vec3A, wi: Vec3A, wm: Vec3A, mode: Transport) -> f32 {
+        let dot = wo.dot(wm) * wo.z.signum();
+        let cos = match mode {
+            Transport::Radiance => wi.z.abs(),
+            Transport::Importance => wo.z.abs(),
+        };
+        if !(dot > 0.0 && cos > 0.0) {
+            return 0.0;
+        }
+        self.d(wm) * wm.z / (4.0 * dot * cos)
     }
 
     /// D(wm) G2(wo, wi) / (4 |cos θo| |cos θi|) (Walter et al. 2007 Eq. 20 with F = 1).

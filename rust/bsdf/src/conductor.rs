@@ -109,7 +109,7 @@ impl BxdfModel for Conductor {
     }
 
     #[inline]
-    fn eval(&self, wo: Vec3A, wi: Vec3A, _mode: Transport) -> Rgb {
+    fn eval(&self, wo: Vec3A, wi: Vec3A, mode: Transport) -> Rgb {
         if self.distrib.effectively_smooth()
             || wo.z.abs() < COS_GRAZING
             || wi.z.abs() < COS_GRAZING
@@ -119,11 +119,11 @@ impl BxdfModel for Conductor {
         }
         let Some(wm) = half_vector(wo, wi) else { return Rgb::ZERO };
         self.fresnel.eval(wo.dot(wm).abs())
-            * (self.energy.factor(wo.z, wi.z) * self.distrib.reflection_dg(wo, wi, wm))
+            * (self.energy.factor(wo.z, wi.z) * self.distrib.reflection_dg(wo, wi, wm, mode))
     }
 
     #[inline]
-    fn sample(&self, wo: Vec3A, _uc: f32, u: Vec2, _mode: Transport) -> Option<BsdfSample> {
+    fn sample(&self, wo: Vec3A, _uc: f32, u: Vec2, mode: Transport) -> Option<BsdfSample> {
         let cos_o = wo.z.abs();
         if cos_o < COS_GRAZING {
             return None;
@@ -148,7 +148,7 @@ impl BxdfModel for Conductor {
             return None;
         }
         let f = self.fresnel.eval(wo.dot(wm).abs())
-            * (self.energy.factor(wo.z, wi.z) * self.distrib.reflection_dg(wo, wi, wm));
+            * (self.energy.factor(wo.z, wi.z) * self.distrib.reflection_dg(wo, wi, wm, mode));
         Some(BsdfSample { f, wi, pdf, flags: LobeFlags::GLOSSY_REFLECTION, eta: 1.0 })
     }
 

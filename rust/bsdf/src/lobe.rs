@@ -1,5 +1,6 @@
 //! The microfacet reflection lobe of the conductor and principled models: GGX, or, where
-//! normal-map filtering widened it, a blend of GGX and Beckmann of the same widths.
+//! normal-map filtering widened it, a blend of GGX and the map's facet aggregate of the same
+//! widths.
 //!
 //! A filtered normal map stands for the mixture of its narrow lobes around the bumps' normals:
 //! in slope space, the base GGX lobe of width α convolved with the Gaussian of the footprint's
@@ -8,23 +9,35 @@
 //! the widened width α'² = α² + 2Σ is too peaked in its core and far too heavy in its tail
 //! when Σ dominates (at α = 0.04 under slopes of rms 0.25, 0.7x the convolution at slope 0.4
 //! and 15x it at slope 1: a highlight with a dark ring and a glowing skirt). THEORY.md §8.3
-//! recommends the Beckmann lobe that LEAN defines. Both limits are kept by the blend
+//! recommends the Beckmann NDF that LEAN defines. Both limits are kept by the blend
 //!
 //! ```text
-//! f = (1 − b) f_GGX(α') + b f_Beckmann(α'),   b = 2 tr Σ / (tr diag(α²) + 2 tr Σ)
+//! f = (1 − b) f_GGX(α') + b f_map(α'),   b = 2 tr Σ / (tr diag(α²) + 2 tr Σ)
 //! ```
 //!
-//! (b: the map's share of the total slope variance, computed by the material), each term a
-//! full microfacet BRDF with its own Smith masking, so the blend is reciprocal and conserves
-//! energy like its parts. In slope space its distance (L1) to the convolution is 0.03–0.13
-//! over α 0.04–0.5 and slope rms 0.05–0.3, against 0.06–0.38 for GGX alone and 0.03–0.37 for
-//! Beckmann alone (measured by 2-D FFT convolution on a 1601² slope grid).
+//! (b: the map's share of the total slope variance, computed by the material). f_GGX is the
+//! full microfacet BRDF with Smith masking. f_map is what a supersampled normal map converges
+//! to when its facets' normals have the Beckmann NDF D: each facet mirrors wo and counts with
+//! the area it covers on the surface, so f_map cos θi = D(m) cos θm / (4 |wo·m|)
+//! ([`Beckmann::map_aggregate`]). A normal map has no relief, so there is no masking, and
+//! the projected-area weighting of microfacet theory does not apply either: a Smith-masked
+//! Beckmann lobe in its place was right within 6% up to 35° of incidence, but at 60–75° its
+//! skirt was twice the supersampled one (the `normal_map_highlight` suite, now within 5% at
+//! 0–75°). f_map integrates to the share of facets that face wo and reflect above the horizon,
+//! which loses light at grazing incidence just as the supersampled map does. It is not
+//! reciprocal, like the normal-mapped surface: light paths get its adjoint (cos θo in place of
+//! cos θi, selected by [`Transport`]). In slope space the blend's distance (L1) to the
+//! convolution is 0.03–0.13 over α 0.04–0.5 and slope rms 0.05–0.3, against 0.06–0.38 for
+//! GGX alone and 0.03–0.37 for Beckmann alone (measured by 2-D FFT convolution on a 1601²
+//! slope grid).
 //!
 //! Sampling picks the part by the first sample number (split, not redrawn, so the sample
 //! stays stratified): GGX by its visible normals (bounded to those that can reflect above the
-//! horizon, Eto & Tokuyoshi 2023, `crate::bounded_vndf`), Beckmann by its NDF; the density is
-//! the blend of the two.
+//! horizon, Eto & Tokuyoshi 2023, `crate::bounded_vndf`), the map part by its NDF, which
+//! samples it exactly (f_map cos θi / pdf = 1 for radiance); the density is the blend of the
+//! two.
 
+use crate::Transport;
 use crate::beckmann::Beckmann;
 use crate::microfacet::TrowbridgeReitz;
 use covray_math::{Vec2, Vec3A};
@@ -86,14 +99,15 @@ impl MicrofacetLobe {
         self.ggx.effectively_smooth()
     }
 
-    /// D G2 / (4 |cos θo| |cos θi|) of the blend (F = 1).
+    /// f with F = 1: (1 − b) GGX's D G2 / (4 |cos θo| |cos θi|) plus b times the normal map's
+    /// aggregate of Beckmann facets ([`Beckmann::map_aggregate`], whose form depends on `mode`).
     #[inline]
-    pub fn reflection_dg(&self, wo: Vec3A, wi: Vec3A, wm: Vec3A) -> f32 {
+    pub fn reflection_dg(&self, wo: Vec3A, wi: Vec3A, wm: Vec3A, mode: Transport) -> f32 {
         let g = self.ggx.reflection_dg(wo, wi, wm);
         if self.b == 0.0 {
             return g;
         }
-        (1.0 - self.b) * g + self.b * self.beckmann_part().reflection_dg(wo, wi, wm)
+        (1.0 - self.b) * g + self.b * self.beckmann_part().map_aggregate(wo, wi, wm, mode)
     }
 
     /// Density of `wi = reflect(wo, wm)` under [`MicrofacetLobe::sample_normal`].

@@ -57,8 +57,11 @@
 //! file. These are Kulla & Conty's E(μ) tables; their E_avg is not needed. Widths beyond the
 //! table's range use its edge.
 //!
-//! The tables exist for both shapes, GGX and Beckmann ([`Shape`]; Beckmann's by quadrature
-//! over its NDF sampler). For the GGX–Beckmann blend of [`crate::lobe`], E₁ and the albedo
+//! The tables exist for both parts of [`crate::lobe`]'s blend ([`Shape`]): GGX, and the
+//! normal map's aggregate of Beckmann facets (by quadrature over its NDF sampler). The
+//! aggregate keeps all the light its facets mirror above the horizon (E₁ ≈ 1), so where the
+//! map dominates the constant c is below 1: it scales the aggregate down to the narrow lobes'
+//! albedo. For the blend, E₁ and the albedo
 //! bound are the blends of the two shapes' values (a sum of bounds bounds the sum).
 
 use crate::albedo_tables;
@@ -223,8 +226,9 @@ fn grid_coord(x: f32, max: f32) -> (usize, f32) {
 pub enum Shape {
     /// GGX / Trowbridge-Reitz.
     Ggx = 0,
-    /// Beckmann.
-    Beckmann = 1,
+    /// The normal-map aggregate of Beckmann facets ([`crate::beckmann::Beckmann::map_aggregate`]),
+    /// the map's part of a blended lobe.
+    MapAggregate = 1,
 }
 
 /// E₁ of `shape`: the stored table (`albedo_tables.rs`, written from the quadrature in
@@ -233,7 +237,7 @@ pub enum Shape {
 pub(crate) fn e1_table(shape: Shape) -> &'static [f32] {
     match shape {
         Shape::Ggx => &albedo_tables::E1_GGX,
-        Shape::Beckmann => &albedo_tables::E1_BECKMANN,
+        Shape::MapAggregate => &albedo_tables::E1_MAP,
     }
 }
 
@@ -242,7 +246,7 @@ pub(crate) fn e1_table(shape: Shape) -> &'static [f32] {
 pub(crate) fn e_table(shape: Shape) -> &'static [f32] {
     match shape {
         Shape::Ggx => &albedo_tables::E_GGX,
-        Shape::Beckmann => &albedo_tables::E_BECKMANN,
+        Shape::MapAggregate => &albedo_tables::E_MAP,
     }
 }
 
@@ -275,7 +279,7 @@ pub fn directional_albedo(shape: Shape, mu: f32, alpha: f32) -> f32 {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WideningCompensation {
     c: f32,
-    /// The wide lobe's widths on the α grid ([`grid_coord`]), and per shape (GGX, Beckmann)
+    /// The wide lobe's widths on the α grid ([`grid_coord`]), and per shape (GGX, map aggregate)
     /// and width the factor weight · E₁ / E(1; αₖ), so that the albedo bound at μ is
     /// Σ over shapes of max over the widths of factor · E(μ; αₖ) (module docs); a zero factor
     /// skips the shape.
@@ -288,7 +292,7 @@ impl WideningCompensation {
     pub const NONE: Self = Self { c: 1.0, alpha: [(0, 0.0); 2], k: [[0.0; 2]; 2] };
 
     /// The compensation of a GGX lobe widened from `narrow` to the lobe `wide` (GGX or a
-    /// GGX–Beckmann blend; none when nothing was widened).
+    /// blend with the map's aggregate; none when nothing was widened).
     #[inline]
     pub fn new(narrow: &TrowbridgeReitz, wide: &MicrofacetLobe) -> Self {
         let (ax, ay, b) = (wide.alpha_x(), wide.alpha_y(), wide.beckmann_share());
@@ -298,18 +302,20 @@ impl WideningCompensation {
         let e_n = normal_incidence_albedo(Shape::Ggx, narrow.alpha_x(), narrow.alpha_y());
         let weights = [1.0 - b, b];
         let mut e1 = [0.0f32; 2];
-        for shape in [Shape::Ggx, Shape::Beckmann] {
+        for shape in [Shape::Ggx, Shape::MapAggregate] {
             if weights[shape as usize] > 0.0 {
                 e1[shape as usize] = normal_incidence_albedo(shape, ax, ay);
             }
         }
+        // Below 1 when the map's aggregate dominates: it keeps all the light its facets
+        // mirror, and the narrow lobes it stands for do not.
         let c = e_n / (weights[0] * e1[0] + weights[1] * e1[1]);
-        if !(c.is_finite() && c > 1.0) {
+        if !(c.is_finite() && c > 0.0) || c == 1.0 || (c < 1.0 && b == 0.0) {
             return Self::NONE;
         }
         let alpha = [grid_coord(ax, COMPENSATION_ALPHA_MAX), grid_coord(ay, COMPENSATION_ALPHA_MAX)];
         let mut k = [[0.0f32; 2]; 2];
-        for shape in [Shape::Ggx, Shape::Beckmann] {
+        for shape in [Shape::Ggx, Shape::MapAggregate] {
             let w = weights[shape as usize];
             if w > 0.0 {
                 for (kk, &a) in k[shape as usize].iter_mut().zip(&alpha) {
@@ -333,7 +339,7 @@ impl WideningCompensation {
     pub fn albedo_bound(&self, mu: f32) -> f32 {
         let m = grid_coord(mu.abs(), 1.0);
         let mut bound = 0.0;
-        for shape in [Shape::Ggx, Shape::Beckmann] {
+        for shape in [Shape::Ggx, Shape::MapAggregate] {
             let [kx, ky] = self.k[shape as usize];
             if kx > 0.0 {
                 let t = e_table(shape);
@@ -523,7 +529,7 @@ mod tests {
         // A smooth lobe widened: the narrow albedo is 1.
         let c = WideningCompensation::new(&TrowbridgeReitz::isotropic(0.0), &lobe(&w)).constant();
         assert!((c * e_w - 1.0).abs() < 3e-3);
-        // Never darkens.
+        // A GGX lobe is never darkened.
         assert_eq!(WideningCompensation::new(&w, &lobe(&n)), WideningCompensation::NONE);
     }
 
@@ -542,34 +548,39 @@ mod tests {
         }
     }
 
-    /// E(wo) with F = 1 of a Beckmann lobe by a (θ, φ) midpoint rule over wi.
-    fn beckmann_albedo(d: &Beckmann, wo: Vec3A) -> f32 {
+    /// E(wo) with F = 1 of the normal-map aggregate of Beckmann facets by a (θ, φ) midpoint
+    /// rule over wi.
+    fn aggregate_albedo(d: &Beckmann, wo: Vec3A) -> f32 {
         let e = integrate_hemisphere(1500, 256, |wi| match half_vector(wo, wi) {
-            Some(wm) => (d.reflection_dg(wo, wi, wm) * wi.z) as f64,
+            Some(wm) => (d.map_aggregate(wo, wi, wm, crate::Transport::Radiance) * wi.z) as f64,
             None => 0.0,
         });
         e as f32
     }
 
     #[test]
-    fn beckmann_albedo_tables_match_direct_quadrature() {
+    fn map_aggregate_albedo_tables_match_direct_quadrature() {
         for (ax, ay) in [(0.09, 0.09), (0.37, 0.37), (0.37, 0.28), (0.8, 0.1), (1.3, 1.3)] {
-            let want = beckmann_albedo(&Beckmann::new(ax, ay), Vec3A::Z);
-            let got = normal_incidence_albedo(Shape::Beckmann, ax, ay);
-            assert!((got - want).abs() < 3e-3, "Beckmann E1({ax}, {ay}) = {got}, quadrature {want}");
+            let want = aggregate_albedo(&Beckmann::new(ax, ay), Vec3A::Z);
+            let got = normal_incidence_albedo(Shape::MapAggregate, ax, ay);
+            assert!((got - want).abs() < 3e-3, "aggregate E1({ax}, {ay}) = {got}, quadrature {want}");
         }
         for a in [0.1f32, 0.37, 0.8] {
             for cos in [1.0f32, 0.7, 0.35, 0.12] {
-                let want = beckmann_albedo(&Beckmann::new(a, a), at(cos, 0.0));
-                let got = directional_albedo(Shape::Beckmann, cos, a);
-                assert!((got - want).abs() < 6e-3, "Beckmann E({cos}; {a}) = {got}, quadrature {want}");
+                let want = aggregate_albedo(&Beckmann::new(a, a), at(cos, 0.0));
+                let got = directional_albedo(Shape::MapAggregate, cos, a);
+                // The aggregate's cut at the horizon is a step: 1% at grazing incidence.
+                assert!((got - want).abs() < 1e-2, "aggregate E({cos}; {a}) = {got}, quadrature {want}");
             }
         }
-        // Beckmann's light tail loses less below the horizon than GGX of the same width.
-        assert!(
-            normal_incidence_albedo(Shape::Beckmann, 0.37, 0.37)
-                > normal_incidence_albedo(Shape::Ggx, 0.37, 0.37)
-        );
+        // Unmasked facets keep all the light they mirror above the horizon: at normal
+        // incidence only facets tilted past 45° lose it, a share exp(−1/α²) of an isotropic
+        // Beckmann NDF.
+        for a in [0.37f32, 0.8] {
+            let want = 1.0 - (-1.0 / (a * a)).exp();
+            let got = normal_incidence_albedo(Shape::MapAggregate, a, a);
+            assert!((got - want).abs() < 3e-3, "aggregate E1({a}) = {got}, closed form {want}");
+        }
     }
 
     #[test]
@@ -580,7 +591,7 @@ mod tests {
             let comp = WideningCompensation::new(&n, &wide);
             let e = |wo: Vec3A| {
                 let g = albedo(wide.ggx_part(), wo, 384) as f64;
-                let k = beckmann_albedo(&wide.beckmann_part(), wo) as f64;
+                let k = aggregate_albedo(&wide.beckmann_part(), wo) as f64;
                 ((1.0 - b as f64) * g + b as f64 * k) as f32
             };
             let e_n = albedo(&n, Vec3A::Z, 512);

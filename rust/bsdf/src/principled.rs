@@ -328,7 +328,7 @@ impl BxdfModel for Principled {
             + self.tint * (self.w_layer * fr_dielectric(c, self.eta_spec)))
             * self.energy.factor(wo.z, wi.z);
         let glass = self.w_glass * fr_dielectric(wo.dot(wm), self.glass.eta());
-        let dg = self.distrib.reflection_dg(wo, wi, wm);
+        let dg = self.distrib.reflection_dg(wo, wi, wm, mode);
         let dg_glass = if self.distrib.beckmann_share() == 0.0 || !(glass > 0.0) {
             dg
         } else {

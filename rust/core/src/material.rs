@@ -14,12 +14,14 @@
 //!    diagonalized, the frame's tangent is turned to its major axis, and the widths become
 //!    α'ᵢ = √(K λᵢ). Because the BSDF's widths are the widened ones,
 //!    `Bxdf::microfacet_alphas` (which the covariance tracer reads) sees them too;
-//! 3. makes the widened conductor and principled (metal, specular) lobes a GGX–Beckmann blend
-//!    of those widths whose Beckmann share is the map's share of the total slope variance,
-//!    tr Σ_map / tr Σ_total (`covray_bsdf::lobe`): the base GGX lobe convolved with Gaussian
-//!    slopes is GGX-like where α dominates and Beckmann-like where Σ_map does. With plain GGX
-//!    the filtered highlight of random bumps had a core 22% too bright and a flank 23% too
-//!    dark; the blend is within 6% (`normal_map_highlight` suite). Glass keeps plain GGX.
+//! 3. makes the widened conductor and principled (metal, specular) lobes a blend of GGX and
+//!    the map's facet aggregate (Beckmann facets, unmasked) of those widths, whose share is
+//!    the map's share of the total slope variance, tr Σ_map / tr Σ_total (`covray_bsdf::lobe`;
+//!    the "Beckmann share" of the API): the base GGX lobe convolved with Gaussian slopes is
+//!    GGX-like where α dominates and Beckmann-like where Σ_map does. With plain GGX the
+//!    filtered highlight of random bumps had a core 22% too bright and a flank 23% too dark;
+//!    the blend is within 5% at 0–75° of incidence (`normal_map_highlight` suite). Glass keeps
+//!    plain GGX.
 //!
 //! The map from a GGX width to a slope variance, σ² = α²/K with K = [`GGX_SLOPE_VAR_DIVISOR`]
 //! = 2, is the Beckmann one (a Beckmann lobe of width α has slope variance α²/2 per axis,

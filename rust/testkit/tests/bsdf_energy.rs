@@ -268,6 +268,9 @@ fn principled_limits_are_the_plain_models() {
 /// f(wo, wi) = f(wi, wo) for reflection pairs; for refraction in radiance mode the generalized
 /// reciprocity f(wo, wi)/η_o² = f(wi, wo)/η_i² (Veach 1997 Eq. 5.14, η_o, η_i the indices on
 /// the sides of wo, wi), and the importance BSDF is the adjoint f_imp(wo, wi) = f_rad(wi, wo).
+/// The blends of normal-map filtering are not reciprocal (their map part stands for a
+/// normal-mapped surface, which is not; covray-bsdf `lobe` docs): for them only the adjoint
+/// is checked, and the radiance pair must differ somewhere, so that the exemption is needed.
 #[test]
 fn reciprocity() {
     let gold =
@@ -294,7 +297,7 @@ fn reciprocity() {
     ];
     let mut rng = Pcg32::new(77, 1);
     for (name, m, eta) in &models {
-        let (mut n_refl, mut n_trans) = (0, 0);
+        let (mut n_refl, mut n_trans, mut non_reciprocal) = (0, 0, false);
         for _ in 0..20_000 {
             let a = square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32()));
             let b = square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32()));
@@ -326,7 +329,12 @@ fn reciprocity() {
             let (l, r) = (fab / sa, fba / sb);
             // (An absolute 10⁻⁷ covers pairs on the edge of a microfacet's sign conditions.)
             let err = (l - r).abs().max_element();
-            assert!(err <= tol * l.max_element().max(r.max_element()) + 1e-7, "{name} {a} {b}: {l} vs {r}");
+            let within = err <= tol * l.max_element().max(r.max_element()) + 1e-7;
+            if name.ends_with("-blend") {
+                non_reciprocal |= !within;
+            } else {
+                assert!(within, "{name} {a} {b}: {l} vs {r}");
+            }
             let imp = m.eval(a, b, Transport::Importance);
             assert!(
                 (imp - fba).abs().max_element() <= tol * scale + 1e-7,
@@ -334,6 +342,7 @@ fn reciprocity() {
             );
         }
         assert!(n_refl > 1000 && (n_trans > 1000) == (*eta != 1.0 && !name.contains("opaque")), "{name}");
+        assert_eq!(non_reciprocal, name.ends_with("-blend"), "{name}: radiance pairs (non-)reciprocal");
     }
 }
 

@@ -10,16 +10,18 @@
 //! that what is compared is the bumps' statistics, not the few bump tops one footprint holds
 //! (those alone make the highlight's centre of a single footprint vary by ~15%). Compared: f(wo, wi) |wi·ns| for wi on rings around the
 //! mirror direction at offsets of 0–0.8 rad (a small light seen in the highlight's core, its
-//! flank and its skirt), averaged over 8 azimuths, at normal incidence and at 35°.
+//! flank and its skirt), averaged over 8 azimuths, at incidences of 0°, 35°, 60° and 75°.
 //!
-//! The filtered lobe is the GGX–Beckmann blend of covray-bsdf's `lobe` module. Its control,
-//! the plain GGX lobe of the same widths and compensation (what filtering produced before
-//! the blend), must fail: its core is too peaked and its flank and skirt too dark.
+//! The filtered lobe is the blend of covray-bsdf's `lobe` module: GGX for the base lobe's
+//! share, and for the map's share the unmasked aggregate of its facets. Its control, the plain
+//! GGX lobe of the same widths and compensation, must fail: its core is too peaked and its
+//! flank and skirt too dark.
 //!
 //! Measured (errors relative to the reference, or to a tenth of its peak where that is
-//! larger): the blend within 5.8% at every offset and both incidences (10% allowed), the
-//! GGX-only control off by 25% (22% too bright at the centre, 23% too dark at 0.65 rad; it
-//! must exceed 20%).
+//! larger): the blend within 4.6% at every offset and incidence (10% allowed), the GGX-only
+//! control off by 55% (it must exceed 20%). The blend's map part was a Smith-masked Beckmann
+//! lobe before: within 5.8% up to 35°, but its skirt was 1.8x the reference's at 60° and 2x at
+//! 75° (masking weighs facets by their projected area, which a normal map does not have).
 
 use covray_bsdf::{Bsdf, Conductor, ConductorFresnel, Transport};
 use covray_core::texture::{NormalMap, TexCtx, Texture, UvCovariance};
@@ -123,7 +125,7 @@ fn a_filtered_random_bump_map_keeps_the_highlight_shape() {
         |bs: &[Bsdf], wo: Vec3A, d: f32| bs.iter().map(|b| ring(b, wo, d)).sum::<f64>() / bs.len() as f64;
     let offsets = [0.0f32, 0.1, 0.2, 0.3, 0.4, 0.5, 0.65, 0.8];
     let (mut worst, mut worst_ggx) = (0.0f64, 0.0f64);
-    for theta in [0.0f32, 35.0] {
+    for theta in [0.0f32, 35.0, 60.0, 75.0] {
         let (s, c) = theta.to_radians().sin_cos();
         let wo = Vec3A::new(s * 0.6, s * 0.8, c);
         let reference: Vec<f64> = offsets
