@@ -7,8 +7,12 @@ Main scenes (written as USD stages by ``stage_io.write_stage``, read back by ``c
   dense bump map, roughness 0.12), over a dark floor: the paper's ASTRONAUT-like case, where a
   glossy reflection of tiny lights is all high-frequency lighting.
 - ``caustic``: a bumpy glass slab (a displaced heightfield, closed, smooth normals) under a
-  small area light, casting a caustic onto a textured floor, seen next to a glossy
-  normal-mapped ball that reflects it: the bidirectional integrators' scene.
+  small area light, casting a caustic onto a textured floor, seen next to a glittery ball
+  that reflects it (the paper's CAUSTIC has a glittery normal-mapped spoon): a near-mirror
+  metal (GGX alpha 0.01) under random bumps about a tenth of a pixel across (1024 around the
+  ball), so a pixel sees their aggregate glint. The bidirectional integrators' scene: the
+  caustic reaches the camera through the ball only by connections at the ball, whose
+  unfiltered BSDF is a near-mirror at a random bump normal.
 - ``cornell``: a diffuse Cornell-box-like room lit by a ceiling quad, the control where texture
   prefiltering has nothing to act on.
 
@@ -184,15 +188,15 @@ def caustic(res: int = 256) -> dict:
     floor_tex = cpt_scenes._floor_texture("checker")
     floor_tex["checks"] = [24, 24]
     floor_tex["color0"], floor_tex["color1"] = [0.7, 0.7, 0.65], [0.25, 0.25, 0.3]
-    d["textures"] += [floor_tex, cpt_scenes._bumpy_normal_map(n=256, freq=12, amp=0.25)]
+    d["textures"] += [floor_tex, cpt_scenes._random_normal_map(n=512, cells=128, rms_slope=0.25)]
     d["materials"].append(
         {"name": "floor", "bsdf": {"type": "diffuse", "reflectance": {"texture": "floor_tex"}}}
     )
     _place(d, quad("floor", [(-3, -3, 0), (3, -3, 0), (3, 3, 0), (-3, 3, 0)]), "floor")
     d["materials"].append({"name": "glass", "bsdf": {"type": "dielectric", "roughness": 0.0, "ior": 1.5}})
     _place(d, heightfield_slab("slab", (-0.35, 0.4, 0.9), (1.1, 1.1), 0.12, 48, 0.025, 2.0), "glass")
-    d["materials"].append(_normal_mapped_metal("ball", 0.18, [0.95, 0.95, 0.95]))
-    _place(d, cpt_scenes.uv_sphere("ball", (0.85, 0.1, 0.45), 0.45, 48, 96, uv_repeat=4.0), "ball")
+    d["materials"].append(_normal_mapped_metal("ball", 0.1, [0.95, 0.95, 0.95]))
+    _place(d, cpt_scenes.uv_sphere("ball", (0.85, 0.1, 0.45), 0.45, 48, 96, uv_repeat=8.0), "ball")
     # A small light above the slab: 0.2 m square, facing down (light meshes emit toward their
     # front face, counter-clockwise seen from below).
     d["materials"].append(_emitter("lamp", [400.0, 380.0, 340.0]))
