@@ -83,7 +83,10 @@ def test_broken_and_cyclic_references_are_reported(tmp_path):
     assert tr.summary.has_missing
     text = "\n".join(tr.summary.lines())
     assert "broken composition arcs" in text
+    # Both arcs are named, each under its own prim (Pcp reports them in no fixed order).
     assert "does_not_exist.usda" in text
+    assert "/ref (" in text, text
+    assert "/cycle (" in text, text
     r = cli("render", tmp_path / "s.usda", "-o", tmp_path / "out.exr", "--res", 8, 8, "--spp", 1)
     assert r.returncode == 2, r.stderr
 

@@ -295,8 +295,11 @@ def _display_color(prim: Any, time: Any) -> Any:
 
 
 def _composition_errors(stage: Any, summary: Summary) -> None:
+    # Each Pcp error names the prim whose arc failed by its root site (`rootSite.path`).
+    # Without it every error would be listed under "/", and a summary keeps one detail per
+    # prim: only the first of several broken arcs would be named.
     for err in stage.GetCompositionErrors():
-        site = err.GetSite() if hasattr(err, "GetSite") else None
+        site = getattr(err, "rootSite", None)
         path = getattr(site, "path", None) if site is not None else None
         summary.missing(
             "broken composition arcs (references, payloads, sublayers not found)",
