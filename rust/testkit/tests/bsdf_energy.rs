@@ -392,9 +392,10 @@ fn widening_compensation_restores_albedo_without_creating_energy() {
     );
 }
 
-/// A GGX–Beckmann blend (covray-bsdf `lobe`): its sampled and uniformly estimated albedos
-/// agree (the blended density matches what is sampled), Beckmann loses less light below the
-/// horizon than GGX of the same widths, and compensated blends restore the narrow lobe's
+/// A blend of GGX and the map's facet aggregate (covray-bsdf `lobe`): its sampled and
+/// uniformly estimated albedos agree, for radiance and for the adjoint (the blended density
+/// matches what is sampled), the unmasked aggregate keeps more light than GGX of the same
+/// widths, and compensated blends restore the narrow lobe's
 /// normal-incidence albedo without exceeding 1 anywhere.
 #[test]
 fn blended_lobes_conserve_energy_and_are_compensated() {
@@ -416,9 +417,19 @@ fn blended_lobes_conserve_energy_and_are_compensated() {
                 &format!("blend {b} cos {c}"),
             );
             if c == 1.0 {
-                assert!(s.total().y > prev, "b {b}: a larger Beckmann share keeps more light");
+                assert!(s.total().y > prev, "b {b}: a larger map share keeps more light");
                 prev = s.total().y;
             }
+            // The adjoint (light paths) is sampled consistently too; it is not bounded by 1.
+            let si = albedo_sampled(&m, wo(c), Transport::Importance, SIDE, 15);
+            let ui = albedo_uniform(&m, wo(c), Transport::Importance, SIDE, 16);
+            assert_close(
+                si.total().y,
+                si.std_err.y + ui.std_err.y,
+                ui.total().y as f64,
+                1e-3,
+                &format!("blend {b} cos {c}, importance"),
+            );
         }
         let comp = m.with_widening_compensation(0.04, 0.04);
         let e = albedo_sampled(&comp, wo(1.0), Transport::Radiance, 128, 13).total().y;
