@@ -406,30 +406,20 @@ fn blended_lobes_conserve_energy_and_are_compensated() {
     for b in [0.0f32, 0.5, 1.0] {
         let m = Conductor::new(0.37, 0.3, white).with_beckmann_share(b);
         for c in [1.0f32, 0.6, 0.2] {
-            let s = albedo_sampled(&m, wo(c), Transport::Radiance, SIDE, 11);
-            let u = albedo_uniform(&m, wo(c), Transport::Radiance, SIDE, 12);
-            assert!(s.total().y <= 1.0 + 4.0 * s.std_err.y, "b {b} cos {c}: {}", s.total().y);
-            assert_close(
-                s.total().y,
-                s.std_err.y + u.std_err.y,
-                u.total().y as f64,
-                1e-3,
-                &format!("blend {b} cos {c}"),
-            );
-            if c == 1.0 {
-                assert!(s.total().y > prev, "b {b}: a larger map share keeps more light");
-                prev = s.total().y;
+            // Radiance, and the adjoint of light paths (which is not bounded by 1).
+            for (mode, seed) in [(Transport::Radiance, 11), (Transport::Importance, 15)] {
+                let s = albedo_sampled(&m, wo(c), mode, SIDE, seed);
+                let u = albedo_uniform(&m, wo(c), mode, SIDE, seed + 1);
+                let what = format!("blend {b} cos {c}, {mode:?}");
+                assert_close(s.total().y, s.std_err.y + u.std_err.y, u.total().y as f64, 1e-3, &what);
+                if mode == Transport::Radiance {
+                    assert!(s.total().y <= 1.0 + 4.0 * s.std_err.y, "{what}: {}", s.total().y);
+                    if c == 1.0 {
+                        assert!(s.total().y > prev, "b {b}: a larger map share keeps more light");
+                        prev = s.total().y;
+                    }
+                }
             }
-            // The adjoint (light paths) is sampled consistently too; it is not bounded by 1.
-            let si = albedo_sampled(&m, wo(c), Transport::Importance, SIDE, 15);
-            let ui = albedo_uniform(&m, wo(c), Transport::Importance, SIDE, 16);
-            assert_close(
-                si.total().y,
-                si.std_err.y + ui.std_err.y,
-                ui.total().y as f64,
-                1e-3,
-                &format!("blend {b} cos {c}, importance"),
-            );
         }
         let comp = m.with_widening_compensation(0.04, 0.04);
         let e = albedo_sampled(&comp, wo(1.0), Transport::Radiance, 128, 13).total().y;
