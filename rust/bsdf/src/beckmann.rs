@@ -4,18 +4,16 @@
 //! - D: Beckmann & Spizzichino 1963, in slope space a Gaussian: with slopes x̃ = −m_x/m_z,
 //!   ỹ = −m_y/m_z, P₂₂(x̃, ỹ) = exp(−x̃²/αx² − ỹ²/αy²) / (π αx αy) and D(m) = P₂₂ / cos⁴θ_m
 //!   (Walter et al. 2007 Eq. 25; Heitz 2014 Eq. 80). Per axis the slope variance is α²/2.
-//! - Λ: Smith's for Beckmann, Λ(a) = (erf(a) − 1)/2 + e^{−a²}/(2a√π) with
-//!   a = 1/(α(φ) tan θ), replaced by Walter et al. 2007's rational fit (their Eq. 27, in Λ
-//!   form): Λ ≈ (1 − 1.259a + 0.396a²)/(3.535a + 2.181a²) for a < 1.6, else 0. The unit test
-//!   checks the projected-area identity ∫ G1(w) ⟨w, m⟩ D(m) dm = cos θ_w it implies.
+//! - The facet aggregate of a normal map ([`Beckmann::map_aggregate`]): no masking term, since
+//!   a normal map has no relief (the Smith-masked Beckmann BRDF this module had before doubled
+//!   the filtered highlight's skirt at 60–75° of incidence).
 //! - Sampling: the NDF itself, m ~ D(m) cos θ_m, by the Gaussian slopes
 //!   (x̃, ỹ) = (αx r cos φ, αy r sin φ), r = √(−ln(1 − u₁)), φ = 2π u₂ (Walter et al. 2007
 //!   Eq. 28–29, anisotropic). Visible-normal sampling would waste fewer samples at grazing
-//!   incidence; the Beckmann part of a filtered lobe is wide and seen mostly head-on, and the
-//!   NDF sampler keeps the density in closed form.
+//!   incidence, but the aggregate weighs facets by area, not visibility, and the NDF sampler
+//!   samples it exactly.
 
 use crate::Transport;
-use crate::microfacet::{Smith, alpha2_tan2};
 use covray_math::float::ALPHA_SPECULAR;
 use covray_math::{PI, Vec2, Vec3A};
 
@@ -73,37 +71,11 @@ impl Beckmann {
     /// it stands for). Sampled exactly by [`Beckmann::sample`]: f |cos θi| / pdf = 1.
     #[inline]
     pub fn map_aggregate(&self, wo: Vec3A, wi: Vec3A, wm: Vec3A, mode: Transport) -> f32 {
-        let dot = wo.dot(wm) * wo.z.signum();
         let cos = match mode {
             Transport::Radiance => wi.z.abs(),
             Transport::Importance => wo.z.abs(),
         };
-        if !(dot > 0.0 && cos > 0.0) {
-            return 0.0;
-        }
-        self.d(wm) * wm.z / (4.0 * dot * cos)
-    }
-
-    /// D(wm) G2(wo, wi) / (4 |cos θo| |cos θi|) (Walter et al. 2007 Eq. 20 with F = 1).
-    #[inline]
-    pub fn reflection_dg(&self, wo: Vec3A, wi: Vec3A, wm: Vec3A) -> f32 {
-        self.d(wm) * self.g(wo, wi) / (4.0 * (wo.z * wi.z).abs())
-    }
-}
-
-impl Smith for Beckmann {
-    /// Smith's Λ(w) by Walter et al.'s rational fit (module docs); ∞ at grazing.
-    #[inline]
-    fn lambda(&self, w: Vec3A) -> f32 {
-        let Some(a2t2) = alpha2_tan2(self.ax, self.ay, w) else { return f32::INFINITY };
-        if !(a2t2 > 0.0) {
-            return 0.0;
-        }
-        let a = 1.0 / a2t2.sqrt();
-        if a >= 1.6 {
-            return 0.0;
-        }
-        (1.0 - 1.259 * a + 0.396 * a * a) / (3.535 * a + 2.181 * a * a)
+        if cos > 0.0 { self.reflection_pdf(wo, wm) / cos } else { 0.0 }
     }
 }
 
@@ -132,18 +104,11 @@ mod tests {
     }
 
     #[test]
-    fn projected_area_is_one_and_visible_area_is_cos_theta() {
+    fn projected_area_is_one() {
         for (ax, ay) in [(0.1, 0.1), (0.37, 0.37), (0.2, 0.6), (0.9, 0.9)] {
             let d = Beckmann::new(ax, ay);
             let area = hemisphere(600, |m| d.d(m) as f64 * m.z as f64);
             assert!((area - 1.0).abs() < 2e-3, "({ax}, {ay}): ∫ D cos = {area}");
-            for c in [1.0f32, 0.6, 0.25] {
-                let s = (1.0 - c * c).sqrt();
-                let w = Vec3A::new(s * 0.8, s * 0.6, c);
-                let vis = hemisphere(600, |m| (d.g1(w) * w.dot(m).max(0.0) * d.d(m)) as f64);
-                // Walter et al.'s fit of Λ errs by well under 1%.
-                assert!((vis / c as f64 - 1.0).abs() < 0.01, "({ax}, {ay}) cos {c}: {vis}");
-            }
         }
     }
 

@@ -172,8 +172,7 @@ impl TrowbridgeReitz {
     }
 }
 
-/// Smith masking-shadowing from a distribution's Λ (Heitz 2014 §5), shared by GGX and
-/// Beckmann.
+/// Smith masking-shadowing from a distribution's Λ (Heitz 2014 §5).
 pub trait Smith {
     /// Smith's Λ(w) (∞ at grazing).
     fn lambda(&self, w: Vec3A) -> f32;
