@@ -18,7 +18,6 @@ and over the ball; then, for each `cbdpt` point, the time `bdpt` needs for the s
 from __future__ import annotations
 
 import argparse
-import itertools
 import math
 import sys
 from pathlib import Path
@@ -29,6 +28,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import bench_scenes  # noqa: E402
+import metrics  # noqa: E402
 
 import covray  # noqa: E402
 
@@ -60,18 +60,6 @@ def sphere_mask(desc: dict, center, radius: float) -> np.ndarray:
     oc = eye - np.asarray(center, float)
     b = (d * oc).sum(-1)
     return b * b - (oc @ oc - radius * radius) > 0
-
-
-def time_to(points: list[tuple[float, float]], target: float) -> tuple[float, bool]:
-    """Seconds at which a sweep of (seconds, mse) reaches `target` (log-log interpolation;
-    past the end MSE ∝ 1/t). Returns (seconds, extrapolated)."""
-    pts = sorted(p for p in points if p[1] > 0)
-    for (t0, e0), (t1, e1) in itertools.pairwise(pts):
-        if min(e0, e1) <= target <= max(e0, e1) and e0 != e1:
-            f = math.log(target / e0) / math.log(e1 / e0)
-            return t0 * (t1 / t0) ** f, False
-    t_end, e_end = pts[-1] if target < pts[-1][1] else pts[0]
-    return t_end * e_end / target, True
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -121,12 +109,16 @@ def main(argv: list[str] | None = None) -> int:
     print("\nequal error: the time bdpt needs for cbdpt's MSE (* extrapolated)")
     print(f"{'spp':>5s} {'region':>6s} {'cbdpt s':>8s} {'bdpt s':>9s} {'speedup':>8s}")
     for k, region in ((1, "image"), (2, "ball")):
-        base = [(row[0], row[k]) for row in sweeps["bdpt"]]
+        base = [{"seconds": row[0], "mse": row[k]} for row in sweeps["bdpt"]]
         for spp, row in zip(spps, sweeps["cbdpt"], strict=True):
             if row[k] <= 0:
                 print(f"{spp:5d} {region:>6s} {row[0]:8.2f}  (MSE below the reference's noise)")
                 continue
-            tb, extra = time_to(base, row[k])
+            # Past the end of bdpt's sweep, MSE ∝ 1/t (unbiased estimators).
+            tb, extra = metrics.time_to_error(base, row[k], "mse", tail_slope=-1.0)
+            if tb is None:
+                print(f"{spp:5d} {region:>6s} {row[0]:8.2f}  (beyond 100x bdpt's sweep)")
+                continue
             star = "*" if extra else ""
             print(f"{spp:5d} {region:>6s} {row[0]:8.2f} {tb:8.2f}{star} {tb / row[0]:8.2f}")
     return 0

@@ -66,11 +66,14 @@ def error_at_time(points: Sequence[dict], t: float, key: str = "rmse") -> tuple[
     return float(math.exp(es[i] + slope * (lt - ts[i]))), True
 
 
-def time_to_error(points: Sequence[dict], target: float, key: str = "rmse") -> tuple[float | None, bool]:
+def time_to_error(
+    points: Sequence[dict], target: float, key: str = "rmse", tail_slope: float | None = None
+) -> tuple[float | None, bool]:
     """The time at which a sweep reaches error `target`: log-log interpolation between the two
     points around it (the first crossing in time), else the nearest segment extended when it
-    decreases. Returns (seconds, or None when the sweep does not decrease there or the figure
-    would lie beyond 100x its longest render; extrapolated)."""
+    decreases, or, with `tail_slope`, the nearest end point extended with that log-log slope
+    (-1: error ∝ 1/t). Returns (seconds, or None when the sweep does not decrease there or the
+    figure would lie beyond 100x its longest render; extrapolated)."""
     ts, es = _loglog(points, key)
     lg = math.log(target)
     for i in range(len(ts) - 1):
@@ -81,11 +84,15 @@ def time_to_error(points: Sequence[dict], target: float, key: str = "rmse") -> t
     if len(ts) == 1:
         slope = -1.0 if key in ("mse", "relmse") else -0.5
         return float(math.exp(ts[0] + (lg - es[0]) / slope)), True
-    i = 0 if lg > es[0] else len(ts) - 2
-    de, dt = es[i + 1] - es[i], ts[i + 1] - ts[i]
-    if de >= 0 or dt <= 0:
-        return None, True
-    t = math.exp(ts[i] + (lg - es[i]) * dt / de)
+    if tail_slope is not None:
+        k = 0 if lg > es[0] else len(ts) - 1
+        t = math.exp(ts[k] + (lg - es[k]) / tail_slope)
+    else:
+        i = 0 if lg > es[0] else len(ts) - 2
+        de, dt = es[i + 1] - es[i], ts[i + 1] - ts[i]
+        if de >= 0 or dt <= 0:
+            return None, True
+        t = math.exp(ts[i] + (lg - es[i]) * dt / de)
     # Beyond 100x the sweep's longest render the extrapolation says nothing: no figure.
     return (float(t), True) if t <= 100.0 * math.exp(ts[-1]) else (None, True)
 

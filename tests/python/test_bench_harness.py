@@ -54,6 +54,14 @@ def test_time_to_error_interpolates_and_extrapolates() -> None:
     flat = [{"spp": 1, "seconds": 1.0, "rmse": 0.1}, {"spp": 2, "seconds": 2.0, "rmse": 0.1}]
     assert metrics.time_to_error(flat, 0.01)[0] is None  # no decrease: no figure
     assert metrics.time_to_error(pts, 1e-9)[0] is None  # far beyond 100x the sweep
+    # With a tail law, the nearest end point is extended with it, not the nearest segment:
+    # MSE ∝ 1/t from (8, 0.4/sqrt(8)) and from (1, 0.4).
+    t, extra = metrics.time_to_error(pts, 0.1, tail_slope=-1.0)
+    assert extra
+    assert t == pytest.approx(8.0 * 0.4 * 8.0**-0.5 / 0.1, rel=1e-9)
+    t, _ = metrics.time_to_error(pts, 0.8, tail_slope=-1.0)
+    assert t == pytest.approx(0.5, rel=1e-9)
+    assert metrics.time_to_error(pts, 1e-9, tail_slope=-1.0)[0] is None
 
 
 def test_error_at_time_and_equal_time_rows() -> None:
