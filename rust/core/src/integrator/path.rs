@@ -113,10 +113,12 @@ pub fn li<F: Footprints>(
             }
             hit.flip();
         }
-        let (bsdf, albedo) = mat.bsdf(&hit, &scene.textures, &ctx);
+        // Borrowed in place: moving the 272-byte BSDF out of the pair was a memcpy per vertex.
+        let built = mat.bsdf(&hit, &scene.textures, &ctx);
+        let bsdf = &built.0;
         let non_specular = bsdf.flags().is_non_specular();
         if !albedo_done && non_specular {
-            out.albedo = albedo;
+            out.albedo = built.1;
             albedo_done = true;
         }
 
@@ -133,12 +135,12 @@ pub fn li<F: Footprints>(
                     return None;
                 }
                 let frame = light_frame(dv(dpdu), dv(n))?;
-                let fp = fpt.toward(&bsdf, d_in, ls.wi, (ls.p_light - p).length() as f64, &frame)?;
+                let fp = fpt.toward(bsdf, d_in, ls.wi, (ls.p_light - p).length() as f64, &frame)?;
                 let ctx = scene.plan.emission_lookup(tex, ls.uv, &fp, &frame, dv(dpdu), dv(dpdv))?;
                 Some(light.le_area(-ls.wi, &ctx, &scene.textures))
             };
             let refilter = (F::ACTIVE && scene.plan.filter).then_some(refilter);
-            l += beta * sample_direct(scene, &hit, &bsdf, wo, sampler, counters, refilter);
+            l += beta * sample_direct(scene, &hit, bsdf, wo, sampler, counters, refilter);
         }
 
         // --- Sample the BSDF for the next direction ---
@@ -149,7 +151,7 @@ pub fn li<F: Footprints>(
         };
         let bs = ws.local;
         if F::ACTIVE {
-            fpt.scatter(&hit, &bsdf, ray.d, &ws);
+            fpt.scatter(&hit, bsdf, ray.d, &ws);
             after_rough |= !bs.is_specular();
         }
         beta *= ws.weight();

@@ -117,7 +117,7 @@ pub const MAX_PASS_THROUGH: usize = 64;
 
 impl Scene {
     /// The closest surface along `ray`, fully reconstructed in world space.
-    #[inline]
+    #[inline(always)]
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
         let h = self.accel.intersect(ray)?;
         if h.geom == WORLD_GEOM {

@@ -26,7 +26,7 @@ pub struct TriangleMesh {
 
 /// Reconstructs a [`SurfaceHit`] on triangle `tri` at barycentrics (b1, b2). Material and light
 /// are left for the caller to fill in.
-#[inline]
+#[inline(always)]
 pub fn surface_hit(m: &TriangleMesh, tri: u32, b1: f32, b2: f32, t: f32) -> SurfaceHit {
     let [i0, i1, i2] = m.tris[tri as usize];
     let (i0, i1, i2) = (i0 as usize, i1 as usize, i2 as usize);
