@@ -13,7 +13,9 @@
 use crate::geometry::Ray;
 #[cfg(test)]
 use crate::shape::intersect_triangle;
-use crate::shape::{RayShear, TriHit, TriSoa, TriangleMesh, intersect_triangle_soa};
+use crate::shape::{
+    RayShear, TriHit, TriPack4, TriSoa, TriangleMesh, intersect_triangle_soa, intersect_triangles4, occludes4,
+};
 use covray_math::{Mat4, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
@@ -32,11 +34,11 @@ pub const WORLD_GEOM: u32 = u32::MAX;
 /// tests use the true ray, and distances handed to obvhs are shifted by the same amount.
 const NODE_T_MIN: f32 = 1e-4;
 
-/// A BLAS of at most this many triangles is searched by testing every triangle in leaf
-/// order: for a handful of triangles obvhs' traversal (ray setup, node decoding, the stack)
-/// costs more instructions than the triangle tests it would save (callgrind on the
+/// A BLAS of at most this many triangles is searched by testing every triangle, four at a
+/// time ([`TriPack4`]): for a handful of triangles obvhs' traversal (ray setup, node decoding,
+/// the stack) costs more instructions than the triangle tests it would save (callgrind on the
 /// glossy-checker bench scene, 6 triangles: ~1050 instructions per closest-hit query through
-/// the CWBVH, ~350 by the loop).
+/// the CWBVH, ~350 by a loop testing one triangle at a time).
 const LINEAR_MAX: usize = 8;
 
 /// The closest hit found by [`Accel::intersect`].
@@ -57,6 +59,8 @@ pub struct Blas {
     tris: Vec<TriSoa>,
     /// Leaf slot → triangle index in the mesh.
     prims: Vec<u32>,
+    /// A small BLAS's triangles in leaf order, four per pack (empty when the BVH is searched).
+    packs: Vec<TriPack4>,
 }
 
 impl Blas {
@@ -74,14 +78,16 @@ impl Blas {
         let bvh =
             build_cwbvh_from_tris(&obvhs_tris, BvhBuildParams::medium_build(), &mut Duration::default());
         let prims = bvh.primitive_indices.clone();
-        let tris = prims
+        let corners: Vec<[Vec3A; 3]> = prims
             .iter()
             .map(|&i| {
                 let t = &obvhs_tris[i as usize];
-                TriSoa::new(&[t.v0, t.v1, t.v2])
+                [t.v0, t.v1, t.v2]
             })
             .collect();
-        Blas { bvh, tris, prims }
+        let tris = corners.iter().map(TriSoa::new).collect();
+        let packs = if corners.len() <= LINEAR_MAX { TriPack4::pack_all(&corners) } else { Vec::new() };
+        Blas { bvh, tris, prims, packs }
     }
 
     /// Bounds of the mesh.
@@ -94,10 +100,10 @@ impl Blas {
         let shear = RayShear::new(o, d);
         let mut best: Option<(u32, TriHit)> = None;
         let mut best_t = t_max;
-        if self.tris.len() <= LINEAR_MAX {
-            for (slot, tri) in self.tris.iter().enumerate() {
-                if let Some(h) = intersect_triangle_soa(&shear, tri, best_t) {
-                    best = Some((self.prims[slot], h));
+        if !self.packs.is_empty() {
+            for (k, pack) in self.packs.iter().enumerate() {
+                if let Some((lane, h)) = intersect_triangles4(&shear, pack, best_t) {
+                    best = Some((self.prims[4 * k + lane], h));
                     best_t = h.t;
                 }
             }
@@ -120,8 +126,8 @@ impl Blas {
     #[inline]
     fn any(&self, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
         let shear = RayShear::new(o, d);
-        if self.tris.len() <= LINEAR_MAX {
-            return self.tris.iter().any(|tri| intersect_triangle_soa(&shear, tri, t_max).is_some());
+        if !self.packs.is_empty() {
+            return self.packs.iter().any(|pack| occludes4(&shear, pack, t_max));
         }
         !self.bvh.ray_traverse_miss(traversal_ray(o, d, t_max), |_, slot| {
             intersect_triangle_soa(&shear, &self.tris[slot], t_max)

@@ -60,6 +60,18 @@ impl RayShear {
         }
     }
 
+    /// Source axes of the permuted x, y, z.
+    #[inline(always)]
+    pub(crate) fn axes(&self) -> [usize; 3] {
+        self.axes
+    }
+
+    /// The permuted origin and the shear (sx, sy, sz) of [`RayShear::transform`].
+    #[inline(always)]
+    pub(crate) fn origin_and_shear(&self) -> (Vec3A, Vec3A) {
+        (Vec3A::new(self.ox.x, self.oy.x, self.oz.x), Vec3A::new(self.sx, self.sy, self.sz))
+    }
+
     #[inline(always)]
     fn transform(&self, p: Vec3A) -> Vec3A {
         let q = permute(p - self.o, self.kz);
