@@ -35,11 +35,12 @@ pub const WORLD_GEOM: u32 = u32::MAX;
 const NODE_T_MIN: f32 = 1e-4;
 
 /// A BLAS of at most this many triangles is searched by testing every triangle, four at a
-/// time ([`TriPack4`]): for a handful of triangles obvhs' traversal (ray setup, node decoding,
-/// the stack) costs more instructions than the triangle tests it would save (callgrind on the
-/// glossy-checker bench scene, 6 triangles: ~1050 instructions per closest-hit query through
-/// the CWBVH, ~350 by a loop testing one triangle at a time).
-const LINEAR_MAX: usize = 8;
+/// time ([`TriPack4`]): for small meshes obvhs' traversal (ray setup, node decoding, the
+/// stack) costs more than the triangle tests it would save. Measured on bumpy patches, one
+/// thread (`accel_timings`, rust/testkit/tests/accel_timings.rs), closest-hit / shadow query:
+/// 8 triangles 37 / 40 ns by packs against 64 / 61 ns through the BVH, 32 triangles 82 / 73
+/// against 95 / 90 ns, 48 triangles 124 / 104 against 117 / 79 ns.
+const LINEAR_MAX: usize = 32;
 
 /// The closest hit found by [`Accel::intersect`].
 #[derive(Clone, Copy, Debug)]
@@ -66,6 +67,13 @@ pub struct Blas {
 impl Blas {
     /// Builds over every triangle of `mesh` (positions in the mesh's own space).
     pub fn build(mesh: &TriangleMesh) -> Blas {
+        Blas::build_searching(mesh, LINEAR_MAX)
+    }
+
+    /// [`Blas::build`], with meshes of at most `linear_max` triangles searched by testing them
+    /// all (packs of four) instead of through the BVH: the threshold's timing
+    /// (`accel_timings` in rust/testkit/tests/accel_timings.rs) builds both sides of it.
+    pub fn build_searching(mesh: &TriangleMesh, linear_max: usize) -> Blas {
         let obvhs_tris: Vec<Triangle> = mesh
             .tris
             .iter()
@@ -86,7 +94,7 @@ impl Blas {
             })
             .collect();
         let tris = corners.iter().map(TriSoa::new).collect();
-        let packs = if corners.len() <= LINEAR_MAX { TriPack4::pack_all(&corners) } else { Vec::new() };
+        let packs = if corners.len() <= linear_max { TriPack4::pack_all(&corners) } else { Vec::new() };
         Blas { bvh, tris, prims, packs }
     }
 
@@ -95,8 +103,9 @@ impl Blas {
         (self.bvh.total_aabb.min, self.bvh.total_aabb.max)
     }
 
+    /// The closest triangle hit by o + t d in (0, t_max): (triangle index in the mesh, hit).
     #[inline]
-    fn closest(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<(u32, TriHit)> {
+    pub fn closest(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<(u32, TriHit)> {
         let shear = RayShear::new(o, d);
         let mut best: Option<(u32, TriHit)> = None;
         let mut best_t = t_max;
@@ -123,8 +132,9 @@ impl Blas {
         best
     }
 
+    /// True when o + t d hits any triangle in (0, t_max).
     #[inline]
-    fn any(&self, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
+    pub fn any(&self, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
         let shear = RayShear::new(o, d);
         if !self.packs.is_empty() {
             return self.packs.iter().any(|pack| occludes4(&shear, pack, t_max));
