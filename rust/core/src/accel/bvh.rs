@@ -6,6 +6,8 @@
 //! - a mesh placed several times keeps one object-space BLAS, shared by its instances, and a
 //!   TLAS over the instances' world bounds transforms rays into object space;
 //! - the triangle test is covray's own watertight one ([`intersect_triangle`](crate::shape::intersect_triangle), in its SIMD form);
+//!   a BLAS of at most [`LINEAR_MAX`] triangles skips the BVH and tests them all, four at a time
+//!   ([`intersect_triangles4`]);
 //! - shadow rays use obvhs' early-out miss traversal.
 //!
 //! No obvhs type leaves this module.
