@@ -67,8 +67,9 @@ fn accel_timings() {
         let packs = Blas::build_searching(&mesh, usize::MAX);
         let bvh = Blas::build_searching(&mesh, 0);
         for &(o, d) in &rays[..5_000] {
-            let a = packs.closest(o, d, f32::INFINITY).map(|(i, h)| (i, h.t));
-            let b = bvh.closest(o, d, f32::INFINITY).map(|(i, h)| (i, h.t));
+            // Distances only: on a shared edge the two may pick different neighbours.
+            let a = packs.closest(o, d, f32::INFINITY).map(|(_, h)| h.t);
+            let b = bvh.closest(o, d, f32::INFINITY).map(|(_, h)| h.t);
             assert_eq!(a, b, "{n} triangles: the two searches disagree");
             assert_eq!(packs.any(o, d, f32::INFINITY), b.is_some());
             assert_eq!(bvh.any(o, d, f32::INFINITY), b.is_some());

@@ -39,9 +39,9 @@ const NODE_T_MIN: f32 = 1e-4;
 /// A BLAS of at most this many triangles is searched by testing every triangle, four at a
 /// time ([`TriPack4`]): for small meshes obvhs' traversal (ray setup, node decoding, the
 /// stack) costs more than the triangle tests it would save. Measured on bumpy patches, one
-/// thread (`accel_timings`, rust/testkit/tests/accel_timings.rs), closest-hit / shadow query:
-/// 8 triangles 37 / 40 ns by packs against 64 / 61 ns through the BVH, 32 triangles 82 / 73
-/// against 95 / 90 ns, 48 triangles 124 / 104 against 117 / 79 ns.
+/// thread (`accel_timings`, rust/testkit/tests/accel_timings.rs, two runs), closest-hit /
+/// shadow query: 8 triangles 37 / 37–40 ns by packs against 64 / 60–61 ns through the BVH,
+/// 32 triangles 65–82 / 60–73 against 77–95 / 71–90 ns; at 48 about even, at 64 the BVH wins.
 const LINEAR_MAX: usize = 32;
 
 /// The closest hit found by [`Accel::intersect`].
@@ -95,8 +95,12 @@ impl Blas {
                 [t.v0, t.v1, t.v2]
             })
             .collect();
-        let tris = corners.iter().map(TriSoa::new).collect();
-        let packs = if corners.len() <= linear_max { TriPack4::pack_all(&corners) } else { Vec::new() };
+        // One layout per BLAS: packs for a small one, per-triangle SoA for the BVH's leaves.
+        let (tris, packs) = if corners.len() <= linear_max {
+            (Vec::new(), TriPack4::pack_all(&corners))
+        } else {
+            (corners.iter().map(TriSoa::new).collect(), Vec::new())
+        };
         Blas { bvh, tris, prims, packs }
     }
 
@@ -298,6 +302,11 @@ mod tests {
             assert!((h.hit.t - z).abs() < 1e-3 * z);
             assert!(accel.occluded(&Ray { t_max: 2.0 * z, ..ray }));
             assert!(!accel.occluded(&Ray { t_max: 0.5 * z, ..ray }), "blocked before the triangle at {z}");
+            // The same through the CWBVH, which a mesh this small would skip.
+            let bvh = Blas::build_searching(&world, 0);
+            let h = bvh.closest(ray.o, ray.d, f32::INFINITY).unwrap_or_else(|| panic!("BVH missed at {z}"));
+            assert!((h.1.t - z).abs() < 1e-3 * z);
+            assert!(bvh.any(ray.o, ray.d, 2.0 * z) && !bvh.any(ray.o, ray.d, 0.5 * z), "BVH shadow at {z}");
             let shared = Blas::build(&tri_mesh(z, 10.0 * z));
             let inst = AccelInstance {
                 blas: 0,
@@ -340,6 +349,18 @@ mod tests {
                 assert_eq!(got, want, "{n} triangles");
                 assert_eq!(blas.any(o, d, f32::INFINITY), want.is_some(), "{n} triangles");
             }
+        }
+    }
+
+    /// Directions with −0.0 components hit through the CWBVH itself, which small meshes skip
+    /// (`accel_negative_zero` covers whole scenes).
+    #[test]
+    fn negative_zero_directions_traverse_the_bvh() {
+        let bvh = Blas::build_searching(&tri_mesh(0.0, 1.0), 0);
+        let o = Vec3A::new(0.0, 0.0, 1.0);
+        for d in [Vec3A::new(0.0, -0.0, -1.0), Vec3A::new(-0.0, 0.0, -1.0), Vec3A::new(-0.0, -0.0, -1.0)] {
+            assert!(bvh.closest(o, d, f32::INFINITY).is_some(), "missed along {d:?}");
+            assert!(bvh.any(o, d, f32::INFINITY), "shadow missed along {d:?}");
         }
     }
 

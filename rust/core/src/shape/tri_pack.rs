@@ -1,12 +1,13 @@
 //! The watertight ray-triangle test of [`super::triangle`] on four triangles at once, one per
 //! SIMD lane.
 //!
-//! Meshes of a few triangles (ground planes, cards, area lights, instanced leaves) are searched
-//! without a BVH: every triangle is tested. One triangle per call decides a miss in a few
-//! instructions but through data-dependent branches, one per triangle; four per call run the
-//! whole test branch-free in the lanes and branch once per pack. Every lane performs the IEEE
-//! operations of [`intersect_triangle_scalar`](super::triangle::intersect_triangle_scalar) in
-//! its order, so hits, distances and barycentrics are bit-identical to it (tested).
+//! Small BLASes (an instanced mesh of a few triangles, a leaf or a card, or a whole scene that
+//! small) are searched without a BVH: every triangle is tested. One triangle per call decides a
+//! miss in a few instructions but through data-dependent branches, one per triangle; four per
+//! call run the test in the lanes and take a few branches per pack. Every lane performs the
+//! IEEE operations of [`intersect_triangle_scalar`](super::triangle::intersect_triangle_scalar)
+//! in its order, so hits, distances and barycentrics are bit-identical to it for finite rays
+//! (tested); rays that give NaN (zero or non-finite directions) miss in both.
 
 use super::triangle::{RayShear, TriHit};
 use covray_math::float::gamma;
@@ -22,8 +23,8 @@ pub struct TriPack4 {
 
 impl TriPack4 {
     /// Packs `tris` (one to four triangles, corners p0, p1, p2).
-    pub fn new(tris: &[[Vec3A; 3]]) -> TriPack4 {
-        assert!(!tris.is_empty() && tris.len() <= 4, "a pack holds one to four triangles");
+    fn new(tris: &[[Vec3A; 3]]) -> TriPack4 {
+        debug_assert!(!tris.is_empty() && tris.len() <= 4, "a pack holds one to four triangles");
         let mut c = [[[f32::NAN; 4]; 3]; 3];
         for (lane, tri) in tris.iter().enumerate() {
             for (k, p) in tri.iter().enumerate() {
@@ -202,5 +203,24 @@ mod tests {
             multi += (mask.count_ones() > 1) as u32;
         }
         assert!(hits > 30_000 && multi > 1_000, "{hits} hits, {multi} multi-lane: too few exercised");
+    }
+
+    /// Rays that give NaN in the test (zero or non-finite directions, NaN origins) hit no lane.
+    #[test]
+    fn degenerate_rays_miss() {
+        let tri = [Vec3A::new(-1.0, -1.0, 0.0), Vec3A::new(1.0, -1.0, 0.0), Vec3A::new(0.0, 1.0, 0.0)];
+        let pack = TriPack4::new(&[tri, tri]);
+        let z = Vec3A::new(0.0, 0.0, 1.0);
+        for (o, d) in [
+            (z, Vec3A::ZERO),
+            (z, Vec3A::new(0.0, 0.0, f32::NAN)),
+            (z, Vec3A::new(0.0, f32::INFINITY, -1.0)),
+            (Vec3A::new(f32::NAN, 0.0, 1.0), -z),
+            (Vec3A::new(0.0, 0.0, f32::INFINITY), -z),
+        ] {
+            let shear = RayShear::new(o, d);
+            assert!(intersect_triangles4(&shear, &pack, f32::INFINITY).is_none(), "{o} {d}");
+            assert!(!occludes4(&shear, &pack, f32::INFINITY), "{o} {d}");
+        }
     }
 }

@@ -177,7 +177,8 @@ pub fn intersect_triangle_soa(r: &RayShear, tri: &TriSoa, t_max: f32) -> Option<
     let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
     let max_e = e.abs().max_element();
     let delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
-    if t <= delta_t {
+    // Written to reject a NaN t too (a zero or non-finite direction gives one).
+    if !(t > delta_t) {
         return None;
     }
     Some(TriHit { t, b1: e.y * inv_det, b2: e.z * inv_det })
@@ -226,7 +227,8 @@ pub fn intersect_triangle_scalar(r: &RayShear, p: &[Vec3A; 3], t_max: f32) -> Op
     let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
     let max_e = e0.abs().max(e1.abs()).max(e2.abs());
     let delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
-    if t <= delta_t {
+    // Written to reject a NaN t too (a zero or non-finite direction gives one).
+    if !(t > delta_t) {
         return None;
     }
     Some(TriHit { t, b1: e1 * inv_det, b2: e2 * inv_det })
@@ -280,6 +282,25 @@ mod tests {
             hits += a.is_some() as u32;
         }
         assert!(hits > 50_000, "only {hits} hits: the test exercises too few");
+    }
+
+    /// Rays that cannot hit anything (zero, NaN or infinite directions, NaN origins) miss in
+    /// both forms instead of returning a NaN distance.
+    #[test]
+    fn degenerate_rays_miss() {
+        let tri = [Vec3A::new(-1.0, -1.0, 0.0), Vec3A::new(1.0, -1.0, 0.0), Vec3A::new(0.0, 1.0, 0.0)];
+        let z = Vec3A::new(0.0, 0.0, 1.0);
+        for (o, d) in [
+            (z, Vec3A::ZERO),
+            (z, Vec3A::new(0.0, 0.0, f32::NAN)),
+            (z, Vec3A::new(0.0, f32::INFINITY, -1.0)),
+            (Vec3A::new(f32::NAN, 0.0, 1.0), -z),
+            (Vec3A::new(0.0, 0.0, f32::INFINITY), -z),
+        ] {
+            let shear = RayShear::new(o, d);
+            assert!(intersect_triangle_scalar(&shear, &tri, f32::INFINITY).is_none(), "{o} {d}");
+            assert!(intersect_triangle_soa(&shear, &TriSoa::new(&tri), f32::INFINITY).is_none(), "{o} {d}");
+        }
     }
 
     #[test]
