@@ -208,16 +208,9 @@ mod tests {
     /// Rays that give NaN in the test (zero or non-finite directions, NaN origins) hit no lane.
     #[test]
     fn degenerate_rays_miss() {
-        let tri = [Vec3A::new(-1.0, -1.0, 0.0), Vec3A::new(1.0, -1.0, 0.0), Vec3A::new(0.0, 1.0, 0.0)];
+        let (tri, rays) = crate::shape::triangle::tests::degenerate_rays();
         let pack = TriPack4::new(&[tri, tri]);
-        let z = Vec3A::new(0.0, 0.0, 1.0);
-        for (o, d) in [
-            (z, Vec3A::ZERO),
-            (z, Vec3A::new(0.0, 0.0, f32::NAN)),
-            (z, Vec3A::new(0.0, f32::INFINITY, -1.0)),
-            (Vec3A::new(f32::NAN, 0.0, 1.0), -z),
-            (Vec3A::new(0.0, 0.0, f32::INFINITY), -z),
-        ] {
+        for (o, d) in rays {
             let shear = RayShear::new(o, d);
             assert!(intersect_triangles4(&shear, &pack, f32::INFINITY).is_none(), "{o} {d}");
             assert!(!occludes4(&shear, &pack, f32::INFINITY), "{o} {d}");

@@ -235,7 +235,7 @@ pub fn intersect_triangle_scalar(r: &RayShear, p: &[Vec3A; 3], t_max: f32) -> Op
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use covray_math::rng::Pcg32;
 
@@ -284,19 +284,26 @@ mod tests {
         assert!(hits > 50_000, "only {hits} hits: the test exercises too few");
     }
 
-    /// Rays that cannot hit anything (zero, NaN or infinite directions, NaN origins) miss in
-    /// both forms instead of returning a NaN distance.
-    #[test]
-    fn degenerate_rays_miss() {
+    /// A triangle under (0, 0, 1), and rays towards it that cannot hit anything: zero, NaN or
+    /// infinite directions, NaN or infinite origins (each makes the test's arithmetic NaN).
+    pub(crate) fn degenerate_rays() -> ([Vec3A; 3], [(Vec3A, Vec3A); 5]) {
         let tri = [Vec3A::new(-1.0, -1.0, 0.0), Vec3A::new(1.0, -1.0, 0.0), Vec3A::new(0.0, 1.0, 0.0)];
-        let z = Vec3A::new(0.0, 0.0, 1.0);
-        for (o, d) in [
+        let z = Vec3A::Z;
+        let rays = [
             (z, Vec3A::ZERO),
             (z, Vec3A::new(0.0, 0.0, f32::NAN)),
             (z, Vec3A::new(0.0, f32::INFINITY, -1.0)),
             (Vec3A::new(f32::NAN, 0.0, 1.0), -z),
             (Vec3A::new(0.0, 0.0, f32::INFINITY), -z),
-        ] {
+        ];
+        (tri, rays)
+    }
+
+    /// Rays that cannot hit anything miss in both forms instead of returning a NaN distance.
+    #[test]
+    fn degenerate_rays_miss() {
+        let (tri, rays) = degenerate_rays();
+        for (o, d) in rays {
             let shear = RayShear::new(o, d);
             assert!(intersect_triangle_scalar(&shear, &tri, f32::INFINITY).is_none(), "{o} {d}");
             assert!(intersect_triangle_soa(&shear, &TriSoa::new(&tri), f32::INFINITY).is_none(), "{o} {d}");
