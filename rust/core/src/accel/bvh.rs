@@ -58,7 +58,8 @@ pub struct PrimHit {
 /// A bottom-level BVH over one mesh's triangles.
 pub struct Blas {
     bvh: CwBvh,
-    /// Triangle corners in BVH leaf order, so the traversal reads them sequentially.
+    /// Triangle corners in BVH leaf order, so the traversal reads them sequentially (empty
+    /// for a small BLAS, which keeps `packs` instead).
     tris: Vec<TriSoa>,
     /// Leaf slot → triangle index in the mesh.
     prims: Vec<u32>,
