@@ -38,3 +38,16 @@ rm -rf target/blender-wheel  # the extension's wheel: manylinux_2_28, linked by 
 .venv/bin/python blender_addon/build.py --zig yes --wheel-only target/blender-wheel
 .venv-blender/bin/python -m pip install -q --disable-pip-version-check --force-reinstall --no-deps target/blender-wheel/covray-*.whl
 .venv-blender/bin/python -m pytest -q tests/blender
+
+# The LTS releases the manifest supports (4.2+): the exit tests, which a headless Blender that
+# registered covray failed there (4.5 hung at exit, 4.2 crashed); docs/blender.md says why.
+for lts in 4.2.23 4.5.18; do
+  step "Blender ${lts} LTS (.venv-blender-${lts}): a headless Blender with covray exits"
+  venv=".venv-blender-${lts}"
+  if [ ! -x "$venv/bin/python" ]; then
+    python3 -m venv "$venv"
+  fi
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check "bpy==${lts}" "numpy<2" pytest
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check --force-reinstall --no-deps target/blender-wheel/covray-*.whl
+  "$venv/bin/python" -m pytest -q tests/blender/test_exit.py
+done
