@@ -259,6 +259,17 @@ def _write(result: Any, job: Job, args: argparse.Namespace) -> list[str]:
     return warnings
 
 
+def _lookup_summary(st: dict[str, Any]) -> str:
+    """Texture lookups per sample by kind, and the taps an EWA lookup weighs on average."""
+    per = max(int(st.get("samples", 0)), 1)
+    ewa = int(st.get("lookups_ewa", 0))
+    taps = int(st.get("ewa_taps", 0)) / max(ewa, 1)
+    kinds = ", ".join(
+        f"{int(st.get('lookups_' + k, 0)) / per:.2f} {k}" for k in ("trilinear", "bilinear", "nearest")
+    )
+    return f"texture lookups per sample: {ewa / per:.2f} EWA ({taps:.1f} taps each), {kinds}"
+
+
 def _usd_jobs(args: argparse.Namespace, stage_path: Path, frames: list[float | None]) -> list[Job]:
     try:
         from covray import usd
@@ -399,6 +410,8 @@ def run_render(args: argparse.Namespace) -> int:
                 f"{label}: {st['samples']} samples in {st['seconds']:.2f}s "
                 f"({time.perf_counter() - t0:.2f}s with output); wrote {job.output}",
             )
+            if args.verbose:
+                _log(args, f"{label}: {_lookup_summary(st)}")
         if job.missing or scene.warnings or aov_warnings:
             exit_code = EXIT_MISSING
     return exit_code

@@ -109,6 +109,8 @@ def test_frames_write_one_file_per_frame_with_the_stage_at_that_time(tmp_path):
     assert r.returncode == 0, r.stderr
     for f in (1, 2, 3):
         assert (tmp_path / f"f.{f:04d}.exr").is_file()
+    # -v reports each frame's texture lookups by kind.
+    assert r.stderr.count("texture lookups per sample: ") == 3, r.stderr
     r = run("render", stage, "--frames", "1:3", "-o", tmp_path / "single.exr")
     assert r.returncode == 1
     assert "frame token" in r.stderr

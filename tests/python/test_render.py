@@ -82,6 +82,7 @@ def test_stats_count_samples_and_rays(plane_dict):
         "seconds", "samples", "samples_per_second", "threads", "cancelled",
         "camera_rays", "extension_rays", "shadow_rays", "rejected",
         "refiltered_connections", "psd_repairs", "clamped_covariances",
+        "lookups_nearest", "lookups_bilinear", "lookups_trilinear", "lookups_ewa", "ewa_taps",
     }  # fmt: skip
     # pt traces no covariance and re-filters nothing.
     assert s["refiltered_connections"] == s["psd_repairs"] == s["clamped_covariances"] == 0
@@ -90,6 +91,34 @@ def test_stats_count_samples_and_rays(plane_dict):
     assert s["cancelled"] is False
     assert s["seconds"] > 0
     assert s["samples_per_second"] > 0
+    # An untextured scene makes no texture lookup.
+    assert s["lookups_nearest"] == s["lookups_bilinear"] == s["lookups_trilinear"] == 0
+    assert s["lookups_ewa"] == s["ewa_taps"] == 0
+
+
+def test_stats_count_texture_lookups_by_kind(plane_dict):
+    """One reflectance texture, seen at 2 spp through a pinhole: every camera hit looks it up
+    once (more lookups follow at bounces). A 16x16 image over the 1000-unit plane is magnified
+    far past a texel per pixel, so EWA falls back to bilinear; nearest filtering counts as
+    nearest."""
+    texels = np.linspace(0.1, 0.9, 16 * 16 * 3, dtype=np.float32).tolist()
+    plane_dict["textures"] = [
+        {
+            "type": "image",
+            "name": "t",
+            "source": {"inline": {"width": 16, "height": 16, "channels": 3, "data": texels}},
+            "color_space": "linear",
+            "filter": "ewa",
+        }
+    ]
+    plane_dict["materials"][0]["bsdf"]["reflectance"] = {"texture": "t"}
+    s = covray.render(covray.Scene.from_dict(plane_dict), spp=2, threads=1).stats
+    assert s["lookups_bilinear"] >= s["camera_rays"]
+    assert s["lookups_ewa"] == s["ewa_taps"] == s["lookups_nearest"] == 0
+    plane_dict["textures"][0]["filter"] = "nearest"
+    s = covray.render(covray.Scene.from_dict(plane_dict), spp=2, threads=1).stats
+    assert s["lookups_nearest"] >= s["camera_rays"]
+    assert s["lookups_bilinear"] == s["lookups_ewa"] == 0
 
 
 def test_equal_seeds_give_equal_images_whatever_the_thread_count(plane_dict):

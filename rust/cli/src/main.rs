@@ -97,6 +97,18 @@ fn run(a: &RenderArgs) -> Result<ExitCode, String> {
         if c.psd_repairs + c.clamped > 0 {
             eprintln!("covray: covariance safeguards: {} PSD repairs, {} clamped", c.psd_repairs, c.clamped);
         }
+        if c.lookups.total() > 0 {
+            let per = |n: u64| n as f64 / stats.samples.max(1) as f64;
+            let l = &c.lookups;
+            eprintln!(
+                "covray: texture lookups per sample: {:.2} EWA ({:.1} taps each), {:.2} trilinear, {:.2} bilinear, {:.2} nearest",
+                per(l.ewa),
+                l.ewa_taps as f64 / l.ewa.max(1) as f64,
+                per(l.trilinear),
+                per(l.bilinear),
+                per(l.nearest)
+            );
+        }
         if c.refiltered > 0 {
             eprintln!("covray: {} connection ends re-filtered with the merged footprint", c.refiltered);
         }

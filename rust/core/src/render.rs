@@ -328,7 +328,7 @@ pub fn render_into(
                 let mut c = Counters::default();
                 let stop = || cancelled.load(Ordering::Relaxed) || progress.cancelled();
                 let tile = render_tile(scene, t, first, count, spp, seed, &mut c, &stop);
-                c.take_covariance_events();
+                c.take_thread_events();
                 let Some((sums, fsums)) = tile else {
                     cancelled.store(true, Ordering::Relaxed);
                     return None;
@@ -416,7 +416,7 @@ fn render_into_bidir<T: StartCov>(
                     let mut splats = Vec::new();
                     let (sums, fsums) =
                         render_tile_bdpt::<T>(scene, &cam, t, start, n_pass, spp, seed, &mut c, &mut splats);
-                    c.take_covariance_events();
+                    c.take_thread_events();
                     let n = done.fetch_add(1, Ordering::Relaxed) + 1;
                     progress.update(n as f64 / total as f64);
                     let samples = sums.len() as u64 * n_pass as u64;

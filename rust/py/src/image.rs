@@ -90,6 +90,12 @@ pub fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, 
     d.set_item("refiltered_connections", s.counters.refiltered)?;
     d.set_item("psd_repairs", s.counters.psd_repairs)?;
     d.set_item("clamped_covariances", s.counters.clamped)?;
+    let l = &s.counters.lookups;
+    d.set_item("lookups_nearest", l.nearest)?;
+    d.set_item("lookups_bilinear", l.bilinear)?;
+    d.set_item("lookups_trilinear", l.trilinear)?;
+    d.set_item("lookups_ewa", l.ewa)?;
+    d.set_item("ewa_taps", l.ewa_taps)?;
     Ok(d)
 }
 
@@ -120,7 +126,9 @@ impl RenderResult {
     /// Sampling time and counts: `seconds`, `samples`, `samples_per_second`, `threads`,
     /// `cancelled`, `camera_rays`, `extension_rays`, `shadow_rays`, `rejected`,
     /// `refiltered_connections` (cbdpt), `psd_repairs` and `clamped_covariances` (covariance
-    /// safeguards that fired).
+    /// safeguards that fired), and texture lookups by the kind they ended up as:
+    /// `lookups_nearest`, `lookups_bilinear`, `lookups_trilinear`, `lookups_ewa`, and
+    /// `ewa_taps`, the texels the EWA lookups weighted.
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         stats_dict(py, &self.stats)

@@ -35,6 +35,8 @@ pub struct Counters {
     pub psd_repairs: u64,
     /// Covariances with non-finite or out-of-range entries, clamped.
     pub clamped: u64,
+    /// Texture lookups by kind.
+    pub lookups: crate::texture::stats::LookupCounts,
 }
 
 impl Counters {
@@ -47,12 +49,15 @@ impl Counters {
         self.refiltered += o.refiltered;
         self.psd_repairs += o.psd_repairs;
         self.clamped += o.clamped;
+        self.lookups.merge(&o.lookups);
     }
 
-    /// Adds the covariance safeguards that fired on this thread since the last call.
-    pub fn take_covariance_events(&mut self) {
+    /// Adds the covariance safeguards that fired and the texture lookups made on this thread
+    /// since the last call.
+    pub fn take_thread_events(&mut self) {
         let (r, c) = crate::covariance::ops::take_events();
         self.psd_repairs += r;
         self.clamped += c;
+        self.lookups.merge(&crate::texture::stats::take_counts());
     }
 }

@@ -37,6 +37,7 @@
 use super::MipMap;
 use super::footprint::UvCovariance;
 use super::image::fetch_index;
+use super::stats::{self, Kind};
 use covray_math::Vec2;
 use covray_scene::WrapMode;
 use std::sync::LazyLock;
@@ -128,19 +129,23 @@ impl MipMap {
     /// EWA lookup of the Gaussian with uv covariance `cov` around `st` (uv units).
     pub fn ewa_cov(&self, st: Vec2, cov: &UvCovariance, wrap: [WrapMode; 2]) -> [f32; 4] {
         let Some(s) = self.ewa_setup(cov).filter(|_| st.is_finite()) else {
+            stats::count(Kind::Bilinear);
             return self.level(0).bilinear(st, wrap);
         };
         let n = self.levels();
         let l0 = s.lod.floor() as usize;
         if l0 + 1 >= n {
+            stats::count(Kind::Nearest);
             return self.level(n - 1).texel(0, 0);
         }
         let t = (s.lod - l0 as f64) as f32;
-        let va = self.ewa_level(l0, st, &s, wrap);
+        let (va, taps_a) = self.ewa_level(l0, st, &s, wrap);
         if t == 0.0 {
+            stats::count(Kind::Ewa(taps_a));
             return va;
         }
-        let vb = self.ewa_level(l0 + 1, st, &s, wrap);
+        let (vb, taps_b) = self.ewa_level(l0 + 1, st, &s, wrap);
+        stats::count(Kind::Ewa(taps_a + taps_b));
         std::array::from_fn(|k| va[k] + t * (vb[k] - va[k]))
     }
 
@@ -149,59 +154,45 @@ impl MipMap {
     /// weights, so every channel is filtered exactly as a colour channel would be.
     pub fn ewa_n<const C: usize>(&self, st: Vec2, cov: &UvCovariance, wrap: [WrapMode; 2]) -> [f32; C] {
         let Some(s) = self.ewa_setup(cov).filter(|_| st.is_finite()) else {
+            stats::count(Kind::Bilinear);
             return self.level(0).bilinear_n::<C>(st, wrap);
         };
         let n = self.levels();
         let l0 = s.lod.floor() as usize;
         if l0 + 1 >= n {
+            stats::count(Kind::Nearest);
             return self.level(n - 1).texel_n::<C>(0, 0);
         }
         let t = (s.lod - l0 as f64) as f32;
-        let va = self.ewa_level_n::<C>(l0, st, &s, wrap);
+        let (va, taps_a) = self.ewa_level_n::<C>(l0, st, &s, wrap);
         if t == 0.0 {
+            stats::count(Kind::Ewa(taps_a));
             return va;
         }
-        let vb = self.ewa_level_n::<C>(l0 + 1, st, &s, wrap);
+        let (vb, taps_b) = self.ewa_level_n::<C>(l0 + 1, st, &s, wrap);
+        stats::count(Kind::Ewa(taps_a + taps_b));
         std::array::from_fn(|k| va[k] + t * (vb[k] - va[k]))
     }
 
-    fn ewa_level_n<const C: usize>(&self, l: usize, st: Vec2, s: &Setup, wrap: [WrapMode; 2]) -> [f32; C] {
+    fn ewa_level_n<const C: usize>(
+        &self,
+        l: usize,
+        st: Vec2,
+        s: &Setup,
+        wrap: [WrapMode; 2],
+    ) -> ([f32; C], u32) {
         let img = self.level(l);
         let (px, py, q, ey) = self.level_kernel(l, st, s);
-        let (sum, wsum) = gauss_sum_strided::<C>(img, px, py, q, ey, wrap, &GAUSS_LUT);
+        let (sum, wsum, taps) = gauss_sum_strided::<C>(img, px, py, q, ey, wrap, &GAUSS_LUT);
         if !(wsum > 0.0) {
-            return img.bilinear_n::<C>(st, wrap);
+            return (img.bilinear_n::<C>(st, wrap), taps);
         }
-        sum.map(|v| v / wsum)
+        (sum.map(|v| v / wsum), taps)
     }
 
     /// Level `l`'s kernel: the texel-space centre, the inverse covariance (with the level's
     /// reconstruction term) and the half height of the ellipse's bounding box.
     fn level_kernel(&self, l: usize, st: Vec2, s: &Setup) -> (f64, f64, [f64; 3], f64) {
-        let base = self.level(0);
-        let img = self.level(l);
-        let (w, h) = (img.width as f64, img.height as f64);
-        let sx = w / base.width as f64;
-        let sy = h / base.height as f64;
-        let (mut a, mut b, mut c) = (s.a * sx * sx, s.b * sx * sy, s.c * sy * sy);
-        let kx = (w / a.sqrt()).min(1.0);
-        let ky = (h / c.sqrt()).min(1.0);
-        a *= kx * kx;
-        b *= kx * ky;
-        c *= ky * ky;
-        a += (1.0 + sx * sx) / 12.0;
-        c += (1.0 + sy * sy) / 12.0;
-        let det = a * c - b * b;
-        let q = [c / det, -b / det, a / det];
-        let px = st.x as f64 * w - 0.5;
-        let py = (1.0 - st.y as f64) * h - 0.5;
-        let ey = EWA_RADIUS as f64 * c.sqrt();
-        (px, py, q, ey)
-    }
-
-    /// The truncated Gaussian of the footprint, with level `l`'s reconstruction term, summed
-    /// over level `l`'s texels.
-    fn ewa_level(&self, l: usize, st: Vec2, s: &Setup, wrap: [WrapMode; 2]) -> [f32; 4] {
         let base = self.level(0);
         let img = self.level(l);
         let (w, h) = (img.width as f64, img.height as f64);
@@ -224,23 +215,31 @@ impl MipMap {
         let px = st.x as f64 * w - 0.5;
         let py = (1.0 - st.y as f64) * h - 0.5;
         let ey = EWA_RADIUS as f64 * c.sqrt();
+        (px, py, q, ey)
+    }
+
+    /// The truncated Gaussian of the footprint, with level `l`'s reconstruction term, summed
+    /// over level `l`'s texels; also the number of texels weighted.
+    fn ewa_level(&self, l: usize, st: Vec2, s: &Setup, wrap: [WrapMode; 2]) -> ([f32; 4], u32) {
+        let img = self.level(l);
+        let (px, py, q, ey) = self.level_kernel(l, st, s);
         let lut = &*GAUSS_LUT;
         // 1 and 3 channels put the weight sum in alpha, which the division makes 1.
-        let (sum, wsum) = match img.channels {
+        let (sum, wsum, taps) = match img.channels {
             1 => {
-                let (v, ws) = gauss_sum::<1>(img, px, py, q, ey, wrap, lut);
-                ([v[0], v[0], v[0], ws], ws)
+                let (v, ws, n) = gauss_sum::<1>(img, px, py, q, ey, wrap, lut);
+                ([v[0], v[0], v[0], ws], ws, n)
             }
             3 => {
-                let (v, ws) = gauss_sum::<3>(img, px, py, q, ey, wrap, lut);
-                ([v[0], v[1], v[2], ws], ws)
+                let (v, ws, n) = gauss_sum::<3>(img, px, py, q, ey, wrap, lut);
+                ([v[0], v[1], v[2], ws], ws, n)
             }
             _ => gauss_sum::<4>(img, px, py, q, ey, wrap, lut),
         };
         if !(wsum > 0.0) {
-            return img.bilinear(st, wrap);
+            return (img.bilinear(st, wrap), taps);
         }
-        sum.map(|v| v / wsum)
+        (sum.map(|v| v / wsum), taps)
     }
 }
 
@@ -269,13 +268,14 @@ fn gauss_sum<const C: usize>(
     ey: f64,
     wrap: [WrapMode; 2],
     lut: &[f32; LUT_SIZE],
-) -> ([f32; C], f32) {
+) -> ([f32; C], f32, u32) {
     let [qa, qb, qc] = q;
     let inv_qa = 1.0 / qa;
     let r2max = (EWA_RADIUS * EWA_RADIUS) as f64;
     let to_bin = LUT_BINS as f32 / r2max as f32;
     let (w, h) = (img.width, img.height);
     let stride = w as usize * C;
+    let mut taps = 0u32;
     let mut sum = [0.0f32; C];
     let mut wsum = 0.0f32;
     for y in ceil_i64(py - ey)..floor_i64(py + ey) + 1 {
@@ -290,6 +290,7 @@ fn gauss_sum<const C: usize>(
         if xa > xb {
             continue;
         }
+        taps += (xb - xa + 1) as u32;
         let yi = if (0..h as i64).contains(&y) {
             Some(y as usize)
         } else {
@@ -331,7 +332,7 @@ fn gauss_sum<const C: usize>(
             }
         }
     }
-    (sum, wsum)
+    (sum, wsum, taps)
 }
 
 /// [`gauss_sum`] over the first `C` channels of an image whose texels may have more.
@@ -344,13 +345,14 @@ fn gauss_sum_strided<const C: usize>(
     ey: f64,
     wrap: [WrapMode; 2],
     lut: &[f32; LUT_SIZE],
-) -> ([f32; C], f32) {
+) -> ([f32; C], f32, u32) {
     let [qa, qb, qc] = q;
     let inv_qa = 1.0 / qa;
     let r2max = (EWA_RADIUS * EWA_RADIUS) as f64;
     let to_bin = LUT_BINS as f32 / r2max as f32;
     let (w, h) = (img.width, img.height);
     let ch = img.channels as usize;
+    let mut taps = 0u32;
     let stride = w as usize * ch;
     let mut sum = [0.0f32; C];
     let mut wsum = 0.0f32;
@@ -366,6 +368,7 @@ fn gauss_sum_strided<const C: usize>(
         if xa > xb {
             continue;
         }
+        taps += (xb - xa + 1) as u32;
         let yi = if (0..h as i64).contains(&y) {
             Some(y as usize)
         } else {
@@ -394,7 +397,7 @@ fn gauss_sum_strided<const C: usize>(
             dr2 += ddr2;
         }
     }
-    (sum, wsum)
+    (sum, wsum, taps)
 }
 
 #[cfg(test)]
@@ -435,6 +438,32 @@ mod tests {
             }
             assert!((a[1] - c[1]).abs() < 1e-5);
         }
+    }
+
+    #[test]
+    fn lookups_are_counted_by_kind_with_their_taps() {
+        use super::super::Image;
+        use super::super::stats::take_counts;
+        use std::sync::Arc;
+        let m = MipMap::new(Arc::new(Image::from_linear(64, 64, 1, vec![0.5; 64 * 64]).0));
+        let wrap = [WrapMode::Repeat; 2];
+        let st = Vec2::new(0.5, 0.5);
+        let _ = take_counts();
+        // Under EWA_BILINEAR_SIGMA: bilinear, no taps.
+        m.ewa(st, Vec2::new(0.001, 0.0), Vec2::new(0.0, 0.001), wrap);
+        let c = take_counts();
+        assert_eq!((c.bilinear, c.ewa, c.ewa_taps), (1, 0, 0));
+        // σ = 0.5 texel on level 0 (lod 0, one level): the kernel's variance is σ² + 1/6, and
+        // the taps are the texels inside r = EWA_RADIUS of it, π R² (σ² + 1/6) ≈ 11.8.
+        let d = 2.0 * 0.5 / 64.0;
+        m.ewa(st, Vec2::new(d, 0.0), Vec2::new(0.0, d), wrap);
+        let c = take_counts();
+        let want = std::f64::consts::PI * 9.0 * (0.25 + 1.0 / 6.0);
+        assert_eq!(c.ewa, 1);
+        assert!((c.ewa_taps as f64 - want).abs() < 0.35 * want, "{} taps, ~{want:.1}", c.ewa_taps);
+        // A footprint wider than the image reads the 1×1 top level: one texel.
+        m.ewa(st, Vec2::new(100.0, 0.0), Vec2::new(0.0, 100.0), wrap);
+        assert_eq!(take_counts().nearest, 1);
     }
 
     #[test]

@@ -10,6 +10,7 @@
 
 use super::Image;
 use super::footprint::UvCovariance;
+use super::stats::{self, Kind};
 use covray_math::Vec2;
 use covray_scene::WrapMode;
 use std::sync::Arc;
@@ -87,8 +88,10 @@ impl MipMap {
         let l0 = l0 as usize;
         let a = self.levels[l0].bilinear(st, wrap);
         if t == 0.0 || l0 + 1 >= self.levels.len() {
+            stats::count(Kind::Bilinear);
             return a;
         }
+        stats::count(Kind::Trilinear);
         let b = self.levels[l0 + 1].bilinear(st, wrap);
         std::array::from_fn(|c| a[c] + t * (b[c] - a[c]))
     }
@@ -110,8 +113,10 @@ impl MipMap {
         let l0 = l0 as usize;
         let a = self.levels[l0].bilinear_n::<C>(st, wrap);
         if t == 0.0 || l0 + 1 >= self.levels.len() {
+            stats::count(Kind::Bilinear);
             return a;
         }
+        stats::count(Kind::Trilinear);
         let b = self.levels[l0 + 1].bilinear_n::<C>(st, wrap);
         std::array::from_fn(|c| a[c] + t * (b[c] - a[c]))
     }

@@ -17,6 +17,7 @@ mod footprint;
 mod image;
 mod mipmap;
 mod normal_map;
+pub mod stats;
 
 pub use ewa::{EWA_BILINEAR_SIGMA, EWA_MAX_ANISOTROPY, EWA_MINOR_TEXELS, EWA_RADIUS};
 pub use footprint::{TexCtx, UvCovariance};
@@ -26,6 +27,7 @@ pub use normal_map::{NZ_MIN, NormalMap, SlopeStats, slope_moments, texel_slope, 
 
 use covray_math::{Rgb, Vec2};
 use covray_scene::{TexFilter, WrapMode};
+use stats::Kind;
 use std::sync::Arc;
 
 /// Texel index `i` wrapped into `0..n` by `wrap` (for readers of raw texels).
@@ -128,10 +130,16 @@ impl ImageTexture {
     #[inline]
     pub fn lookup(&self, st: Vec2, cov: &UvCovariance) -> [f32; 4] {
         match (self.filter, &self.mip) {
-            (TexFilter::Nearest, _) => self.image.nearest(st, self.wrap),
+            (TexFilter::Nearest, _) => {
+                stats::count(Kind::Nearest);
+                self.image.nearest(st, self.wrap)
+            }
             (TexFilter::Trilinear, Some(m)) => m.trilinear_cov(st, cov, self.wrap),
             (TexFilter::Ewa, Some(m)) => m.ewa_cov(st, cov, self.wrap),
-            _ => self.image.bilinear(st, self.wrap),
+            _ => {
+                stats::count(Kind::Bilinear);
+                self.image.bilinear(st, self.wrap)
+            }
         }
     }
 

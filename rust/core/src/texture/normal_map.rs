@@ -188,8 +188,14 @@ impl NormalMap {
         let wrap = [self.wrap; 2];
         let m = &self.pyramid;
         match self.filter {
-            TexFilter::Nearest => m.level(0).nearest_n::<C>(st, wrap),
-            TexFilter::Bilinear => m.level(0).bilinear_n::<C>(st, wrap),
+            TexFilter::Nearest => {
+                super::stats::count(super::stats::Kind::Nearest);
+                m.level(0).nearest_n::<C>(st, wrap)
+            }
+            TexFilter::Bilinear => {
+                super::stats::count(super::stats::Kind::Bilinear);
+                m.level(0).bilinear_n::<C>(st, wrap)
+            }
             TexFilter::Trilinear => m.trilinear_n::<C>(st, &ctx.cov.scaled(self.scale), wrap),
             TexFilter::Ewa => m.ewa_n::<C>(st, &ctx.cov.scaled(self.scale), wrap),
         }
