@@ -556,6 +556,39 @@ fn lookups_are_continuous_across_levels() {
     }
 }
 
+/// Crossing the bilinear cut-over changes the result continuously too: a footprint that grows
+/// through a texel blends from the point (bilinear) lookup into EWA, with no step at any size,
+/// for magnified textures seen at every distance.
+#[test]
+fn lookups_are_continuous_across_the_bilinear_cut_over() {
+    let img = noise(64, 64, 1, 31);
+    let mu = mean(&img, 0);
+    let mip = MipMap::new(Arc::new(img));
+    let pts = points(POINTS, 32, 0.0, 1.0);
+    let wrap = [WrapMode::Repeat; 2];
+    let at = |sigma: f64, aniso: f32| -> Vec<f32> {
+        let s = (2.0 * sigma / 64.0) as f32;
+        let (d0, d1) = (Vec2::new(0.6, 0.8) * s, Vec2::new(-0.8, 0.6) * s / aniso);
+        pts.iter().map(|&p| mip.ewa(p, d0, d1, wrap)[0]).collect()
+    };
+    let spread: f64 = at(0.0, 1.0).iter().map(|&a| (a as f64 - mu).powi(2)).sum();
+    let mut worst = (0.0f64, 0.0f64);
+    // Major σ in texels, through the cut-over and a little past it, in 0.2% steps.
+    let mut sigma = 0.5 * EWA_BILINEAR_SIGMA;
+    while sigma < 4.0 * EWA_BILINEAR_SIGMA {
+        for aniso in [1.0f32, 3.0] {
+            let (lo, hi) = (at(sigma, aniso), at(sigma * 1.002, aniso));
+            let jump: f64 = lo.iter().zip(&hi).map(|(a, b)| ((a - b) as f64).powi(2)).sum();
+            let r = (jump / spread).sqrt();
+            if r > worst.0 {
+                worst = (r, sigma);
+            }
+        }
+        sigma *= 1.002;
+    }
+    assert!(worst.0 < 0.01, "jump {:.3} of the spread at σ = {:.3} texel", worst.0, worst.1);
+}
+
 // ---- Bad inputs ----
 
 #[test]

@@ -50,6 +50,9 @@ pub const EWA_RADIUS: f32 = 3.0;
 pub const EWA_MAX_ANISOTROPY: f64 = 8.0;
 /// Major-axis σ, in level-0 texels, under which a lookup is plain bilinear: on white noise
 /// bilinear and the level-0 EWA are equally far from the Gaussian-filtered texture there.
+/// From there to twice that σ the lookup blends linearly (in σ) from bilinear into EWA, so a
+/// footprint growing through a texel changes the result continuously: a hard switch stepped
+/// by a tenth of the texture's contrast, a seam on magnified textures.
 pub const EWA_BILINEAR_SIGMA: f64 = 0.15;
 
 /// Bins of the weight table over r² ∈ [0, R²].
@@ -70,12 +73,14 @@ fn lut_index(x: f32) -> usize {
     (((x + 8_388_608.0).to_bits() & 0x7f_ffff) as usize).min(LUT_SIZE - 1)
 }
 
-/// The footprint after the clamps: Σ in level-0 texels² and the level of detail.
+/// The footprint after the clamps: Σ in level-0 texels², the level of detail, and the weight of
+/// EWA against the bilinear lookup (1 past the cut-over band).
 struct Setup {
     a: f64,
     b: f64,
     c: f64,
     lod: f64,
+    blend: f32,
 }
 
 impl MipMap {
@@ -111,7 +116,8 @@ impl MipMap {
         }
         let top = (self.levels() - 1) as f64;
         let lod = (0.5 * lo.log2() - EWA_MINOR_TEXELS.log2()).clamp(0.0, top);
-        Some(Setup { a, b, c, lod })
+        let blend = ((hi.sqrt() - EWA_BILINEAR_SIGMA) / EWA_BILINEAR_SIGMA).min(1.0) as f32;
+        Some(Setup { a, b, c, lod, blend })
     }
 
     /// The EWA level of detail for a footprint (fractional; 0 also when the lookup is bilinear).
@@ -142,6 +148,10 @@ impl MipMap {
         let (va, taps_a) = self.ewa_level(l0, st, &s, wrap);
         if t == 0.0 {
             stats::count(Kind::Ewa(taps_a));
+            if s.blend < 1.0 {
+                let b = self.level(0).bilinear(st, wrap);
+                return std::array::from_fn(|k| b[k] + s.blend * (va[k] - b[k]));
+            }
             return va;
         }
         let (vb, taps_b) = self.ewa_level(l0 + 1, st, &s, wrap);
@@ -167,6 +177,10 @@ impl MipMap {
         let (va, taps_a) = self.ewa_level_n::<C>(l0, st, &s, wrap);
         if t == 0.0 {
             stats::count(Kind::Ewa(taps_a));
+            if s.blend < 1.0 {
+                let b = self.level(0).bilinear_n::<C>(st, wrap);
+                return std::array::from_fn(|k| b[k] + s.blend * (va[k] - b[k]));
+            }
             return va;
         }
         let (vb, taps_b) = self.ewa_level_n::<C>(l0 + 1, st, &s, wrap);
