@@ -16,6 +16,7 @@ BENCH = Path(__file__).resolve().parents[2] / "bench"
 sys.path.insert(0, str(BENCH))
 
 import bench_scenes  # noqa: E402
+import block_world  # noqa: E402
 import metrics  # noqa: E402
 import report  # noqa: E402
 import stage_io  # noqa: E402
@@ -156,3 +157,20 @@ def test_auto_row_against_the_best_fixed_integrator() -> None:
     assert report.auto_row(sweeps, ee)["meets_bar"] is False
     ee["bdpt"] = {"seconds": 1e-4, "extrapolated": True}  # far below its sweep: not the best
     assert report.auto_row(sweeps, ee)["best_fixed"] == "cpt"
+
+
+def test_block_world_is_read_with_its_textures_and_cutouts(tmp_path) -> None:
+    """BLOCK WORLD (bench/textured_assets.py's default stage) reads back through covray.usd:
+    every mesh bound to its material, three 16x16 maps each, the plants cut out by alpha."""
+    from covray.usd import read_stage
+
+    stage = block_world.write_block_world(tmp_path, blocks=3, seed=2)
+    t = read_stage(stage, resolution=(32, 24))
+    d = t.desc
+    assert len(d["meshes"]) == 1 + 3 + 6
+    assert len(d["textures"]) == 3 * (1 + 3 + 6)
+    cutouts = [m for m in d["materials"] if "opacity" in m]
+    assert len(cutouts) == 6
+    assert all(m.get("opacity_threshold") == 0.5 for m in cutouts)
+    assert [lt["type"] for lt in d["lights"]] == ["distant"]
+    assert d["lights"][0]["irradiance"] == pytest.approx([3.0] * 3)
