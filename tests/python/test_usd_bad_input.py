@@ -7,6 +7,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from pxr import Sdf, UsdGeom, UsdShade
 
@@ -114,6 +115,94 @@ def test_missing_texture_and_unknown_shader_exit_2_naming_the_prims(tmp_path):
     assert "missing.png" in r.stderr
     assert "/osl/shader" in r.stderr
     assert "PxrSurface" in r.stderr
+
+
+@pytest.mark.parametrize(
+    ("node", "name", "type_name", "value", "words"),
+    [
+        ("pbs", "roughness", Sdf.ValueTypeNames.String, "rough", "str 'rough', expected a finite float"),
+        ("pbs", "ior", Sdf.ValueTypeNames.Float, float("nan"), "expected a finite float"),
+        ("pbs", "metallic", Sdf.ValueTypeNames.Bool, True, "bool True, expected a finite float"),
+        ("pbs", "diffuseColor", Sdf.ValueTypeNames.Float, 0.5, "expected float3"),
+        ("pbs", "emissiveColor", Sdf.ValueTypeNames.Color3f, (1.0, float("inf"), 0.0), "finite"),
+        ("pbs", "useSpecularWorkflow", Sdf.ValueTypeNames.String, "yes", "expected an int"),
+        ("tex", "scale", Sdf.ValueTypeNames.String, "big", "expected float4"),
+        ("tex", "wrapS", Sdf.ValueTypeNames.Float, 3.0, "expected a token"),
+        ("tex", "file", Sdf.ValueTypeNames.Float, 1.0, "expected an asset"),
+    ],
+)
+def test_inputs_of_another_type_than_the_spec_use_its_fallback_and_exit_2(
+    tmp_path, node, name, type_name, value, words
+):
+    """A shader input authored with another type than the UsdPreviewSurface spec's (or with a
+    non-finite component) is named with its attribute path and the spec's fallback is used; the
+    render completes with exit code 2 and a finite image, not a traceback."""
+    import OpenImageIO as oiio
+
+    s = good_stage(tmp_path / "s.usda")
+    mat = UsdShade.Material.Define(s, "/mat")
+    sh = UsdShade.Shader.Define(s, "/mat/pbs")
+    sh.CreateIdAttr("UsdPreviewSurface")
+    tex = UsdShade.Shader.Define(s, "/mat/tex")
+    tex.CreateIdAttr("UsdUVTexture")
+    png = oiio.ImageOutput.create(str(tmp_path / "t.png"))
+    png.open(str(tmp_path / "t.png"), oiio.ImageSpec(2, 2, 4, "uint8"))
+    png.write_image(np.full((2, 2, 4), 200, np.uint8))
+    png.close()
+    if name != "file":
+        tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set("./t.png")
+    sh.CreateInput("opacity", Sdf.ValueTypeNames.Float).ConnectToSource(tex.ConnectableAPI(), "a")
+    mat.CreateSurfaceOutput().ConnectToSource(sh.ConnectableAPI(), "surface")
+    bind(s.GetPrimAtPath("/ok"), mat)
+    prim = (sh if node == "pbs" else tex).GetPrim()
+    prim.CreateAttribute(f"inputs:{name}", type_name).Set(value)
+    s.Save()
+    out = tmp_path / "out.exr"
+    r = cli("render", tmp_path / "s.usda", "-o", out, "--res", 8, 8, "--spp", 1)
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr
+    assert f"/mat/{node}.inputs:{name}" in r.stderr, r.stderr
+    assert words in r.stderr, r.stderr
+    img = oiio.ImageInput.open(str(out))
+    pixels = img.read_image("float")
+    img.close()
+    assert np.isfinite(pixels).all()
+
+
+@pytest.mark.parametrize(
+    ("attr", "authored", "words"),
+    [
+        ("points", "int points = 7", "points holds int, not point3f[]"),
+        ("points", "int[] points = [0, 1, 2, 3, 4, 5, 6, 7, 8]", "points holds IntArray"),
+        ("points", "point3f points = (0, 0, 0)", "points holds Vec3f"),
+        ("faceVertexCounts", "float[] faceVertexCounts = [3]", "faceVertexCounts holds FloatArray"),
+        ("faceVertexIndices", 'string faceVertexIndices = "0 1 2"', "faceVertexIndices holds str"),
+    ],
+)
+def test_mesh_attributes_of_another_type_skip_the_mesh_naming_it(tmp_path, attr, authored, words):
+    """Mesh data authored with another type than the schema's (as in the public usd-wg
+    points_types and normals_types test assets; the USD API refuses to author it, a .usda file
+    can) skips that mesh with a message naming what it holds, instead of a TypeError traceback.
+    Points authored as color3f[] are valid numbers and render."""
+    good_stage(tmp_path / "s.usda").Save()
+    lines = {
+        "points": "point3f[] points = [(0, 0, 0), (1, 0, 0), (1, 1, 0)]",
+        "faceVertexCounts": "int[] faceVertexCounts = [3]",
+        "faceVertexIndices": "int[] faceVertexIndices = [0, 1, 2]",
+    }
+    bad = "\n".join(f"    {authored if k == attr else v}" for k, v in lines.items())
+    colours = "\n".join(f"    {v}" for v in lines.values()).replace("point3f[]", "color3f[]")
+    path = tmp_path / "s.usda"
+    path.write_text(
+        path.read_text() + f'\ndef Mesh "bad"\n{{\n{bad}\n}}\n\ndef Mesh "colours"\n{{\n{colours}\n}}\n'
+    )
+    tr = usd.read_stage(str(path), resolution=(8, 8))
+    assert sorted(i["name"] for i in tr.desc["instances"]) == ["/colours", "/ok"]
+    (line,) = [ln for ln in tr.summary.lines() if "/bad" in ln]
+    assert words in line, line
+    r = cli("render", path, "-o", tmp_path / "out.exr", "--res", 8, 8, "--spp", 1)
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr
 
 
 def test_unreadable_stages_and_bad_flags_exit_1(tmp_path):

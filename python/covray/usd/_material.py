@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from pxr import Sdf, UsdShade
 
+from covray.usd._inputs import checked
 from covray.usd._summary import Summary
 
 # Formats covray-core decodes from a path (rust/core's image crate features).
@@ -44,6 +45,7 @@ CORE_FORMATS = frozenset({".png", ".jpg", ".jpeg", ".tif", ".tiff", ".hdr", ".ex
 FLOAT_FORMATS = frozenset({".exr", ".hdr"})
 
 DEFAULT_MATERIAL = "covray:default"
+BAD_INPUT = "shader inputs of another type than the spec's, or not finite (the spec's fallback used)"
 _MAX_DEPTH = 32
 
 
@@ -134,15 +136,25 @@ class Materials:
 
     # ---- network walking -----------------------------------------------------------------------
 
-    def _source(self, inp: Any, depth: int = 0) -> tuple[str, Any, str] | None:
-        """Follows `inp`'s connection: ("value", v, "") or ("shader", shader, output) or None."""
+    def _source(
+        self, inp: Any, depth: int = 0, consumer: tuple[str, str] | None = None
+    ) -> tuple[str, Any, str] | None:
+        """Follows `inp`'s connection: ("value", v, "") or ("shader", shader, output) or None.
+        A value is checked against the spec's type of the input it feeds (`consumer`: the
+        node's id and the input's name); one that does not fit is recorded and gives None."""
         if depth > _MAX_DEPTH:
             return None
+        if consumer is None:
+            consumer = (str(UsdShade.Shader(inp.GetPrim()).GetShaderId() or ""), inp.GetBaseName())
         sources, _invalid = inp.GetConnectedSources()
         if not sources:
             if inp.GetAttr().HasValue():
                 v = inp.Get(self.time)
                 if v is not None:
+                    v, why = checked(*consumer, v)
+                    if why is not None:
+                        self.summary.missing(BAD_INPUT, inp.GetAttr().GetPath(), why)
+                        return None
                     return ("value", v, "")
             return None
         src = sources[0]
@@ -158,7 +170,7 @@ class Materials:
                 if srcs and srcs[0].source.GetPrim().IsA(UsdShade.Shader):
                     return ("shader", UsdShade.Shader(srcs[0].source.GetPrim()), str(srcs[0].sourceName))
             return None
-        return self._source(up, depth + 1)
+        return self._source(up, depth + 1, consumer)
 
     def _find_varname(self, material: Any) -> str | None:
         for prim in _descendants(material.GetPrim()):

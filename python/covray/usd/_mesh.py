@@ -93,6 +93,34 @@ def _per_corner(
     return None
 
 
+def _vectors(raw: Any, width: int) -> np.ndarray | None:
+    """An array value as (N, width) float64, or None when it is not an array of float tuples
+    of that width (a scalar, an int[] or a float2[] where float3[] is read)."""
+    try:
+        a = np.asarray(raw)
+    except (TypeError, ValueError):
+        return None
+    if a.ndim != 2 or a.shape[1] != width or a.dtype.kind not in "fiu":
+        return None
+    return a.astype(np.float64)
+
+
+def _held(raw: Any) -> str:
+    """What an authored value is, for messages: its USD value type (``IntArray``, ``Vec3f``)."""
+    return type(raw).__name__
+
+
+def _integers(raw: Any) -> np.ndarray | None:
+    """An int[] value as int64, or None when it is anything else."""
+    try:
+        a = np.asarray(raw)
+    except (TypeError, ValueError):
+        return None
+    if a.ndim != 1 or a.dtype.kind not in "iu":
+        return None
+    return a.astype(np.int64)
+
+
 def _read_primvar(
     prim: Any, name: str, time: Any, width: int, summary: Summary
 ) -> tuple[np.ndarray, str] | None:
@@ -103,7 +131,14 @@ def _read_primvar(
     raw = pv.Get(time)
     if raw is None:
         return None
-    vals = np.asarray(raw, dtype=np.float64).reshape(-1, width)
+    vals = _vectors(raw, width)
+    if vals is None:
+        summary.missing(
+            f"primvars of another type than float{width}[] (primvar ignored)",
+            prim.GetPath(),
+            f"primvars:{name} holds {_held(raw)}",
+        )
+        return None
     if pv.IsIndexed():
         idx = np.asarray(pv.GetIndices(time), dtype=np.int64)
         if idx.size and (idx.min() < 0 or idx.max() >= len(vals)):
@@ -122,11 +157,17 @@ def read_mesh(prim: Any, time: Any, uv_name: str, summary: Summary) -> tuple[Mes
     pts = mesh.GetPointsAttr().Get(time)
     counts = mesh.GetFaceVertexCountsAttr().Get(time)
     fvi = mesh.GetFaceVertexIndicesAttr().Get(time)
-    if pts is None or counts is None or fvi is None or len(pts) == 0 or len(counts) == 0:
+    if pts is None or counts is None or fvi is None:
         raise MeshError(f"mesh {path}: no points or faces at this time")
-    points = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
-    counts_a = np.asarray(counts, dtype=np.int64)
-    fvi_a = np.asarray(fvi, dtype=np.int64)
+    points = _vectors(pts, 3)
+    if points is None:
+        raise MeshError(f"mesh {path}: points holds {_held(pts)}, not point3f[]")
+    counts_a, fvi_a = _integers(counts), _integers(fvi)
+    for name, raw, a in (("faceVertexCounts", counts, counts_a), ("faceVertexIndices", fvi, fvi_a)):
+        if a is None:
+            raise MeshError(f"mesh {path}: {name} holds {_held(raw)}, not int[]")
+    if len(points) == 0 or len(counts_a) == 0:
+        raise MeshError(f"mesh {path}: no points or faces at this time")
     if not np.all(np.isfinite(points)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(points), axis=1))[0])
         raise MeshError(f"mesh {path}: point {bad} is not finite ({points[bad].tolist()})")
@@ -155,8 +196,15 @@ def read_mesh(prim: Any, time: Any, uv_name: str, summary: Summary) -> tuple[Mes
     if normals is None:
         n_attr = mesh.GetNormalsAttr()
         raw = n_attr.Get(time) if n_attr.HasAuthoredValue() else None
-        if raw is not None and len(raw):
-            normals = (np.asarray(raw, dtype=np.float32).reshape(-1, 3), str(mesh.GetNormalsInterpolation()))
+        vals = _vectors(raw, 3) if raw is not None else None
+        if raw is not None and vals is None:
+            summary.missing(
+                "normals of another type than normal3f[] (computed from the faces instead)",
+                path,
+                f"normals holds {_held(raw)}",
+            )
+        elif vals is not None and len(vals):
+            normals = (vals.astype(np.float32), str(mesh.GetNormalsInterpolation()))
     uv = _read_primvar(prim, uv_name, time, 2, summary) if uv_name else None
     tangents = _read_tangents(prim, time, summary)
 
