@@ -205,6 +205,65 @@ def test_mesh_attributes_of_another_type_skip_the_mesh_naming_it(tmp_path, attr,
     assert "Traceback" not in r.stderr
 
 
+def _finite_image(path) -> bool:
+    import OpenImageIO as oiio
+
+    img = oiio.ImageInput.open(str(path))
+    pixels = img.read_image("float")
+    img.close()
+    return bool(np.isfinite(pixels).all())
+
+
+@pytest.mark.parametrize(
+    ("damage", "words"),
+    [
+        ("rect_scale_inf", "lights with non-finite transforms"),
+        ("rect_scale_1e30", "beyond 1e+12 scene units (light skipped)"),
+        ("rect_intensity_1e30", "light intensities beyond covray's bound (clamped to 1e+18)"),
+        ("rect_intensity_max", "light intensities beyond covray's bound"),
+        ("rect_intensity_string", "light inputs of another type"),
+        ("prim_scale_1e30", "prims placed beyond 1e+12 scene units (prim skipped)"),
+        ("sphere_radius_max", "geometry beyond 1e+12 scene units (prim skipped)"),
+    ],
+)
+def test_damaged_lights_and_placements_are_skipped_or_clamped(tmp_path, damage, words):
+    """The damage a mutation fuzzer found to crash the reader (numpy's SVD on an infinite light
+    transform), the BVH build (a prim scaled 1e30, a Sphere of radius 3.4e38) or the film (a
+    RectLight of intensity 1e30 or 3.4e38: NaN/Inf pixels): each is named, skipped or clamped,
+    and the render completes with exit 2 and a finite image."""
+    from pxr import Gf, UsdLux
+
+    s = good_stage(tmp_path / "s.usda")
+    rect = UsdLux.RectLight.Define(s, "/rect")
+    UsdGeom.XformCommonAPI(rect).SetTranslate(Gf.Vec3d(0, 0, 0.5))
+    rect.CreateIntensityAttr(5.0)
+    if damage == "rect_scale_inf":
+        UsdGeom.Xformable(rect).AddScaleOp(UsdGeom.XformOp.PrecisionDouble, "s").Set(Gf.Vec3d(float("inf")))
+    elif damage == "rect_scale_1e30":
+        UsdGeom.Xformable(rect).AddScaleOp(UsdGeom.XformOp.PrecisionDouble, "s").Set(Gf.Vec3d(1e30))
+    elif damage == "rect_intensity_1e30":
+        rect.GetIntensityAttr().Set(1e30)
+    elif damage == "rect_intensity_max":
+        rect.GetIntensityAttr().Set(3.4e38)
+    elif damage == "prim_scale_1e30":
+        UsdGeom.Xformable(s.GetPrimAtPath("/ok")).AddScaleOp().Set(Gf.Vec3f(1e30))
+    elif damage == "sphere_radius_max":
+        UsdGeom.Sphere.Define(s, "/ball").CreateRadiusAttr(3.4e38)
+    s.Save()
+    if damage == "rect_intensity_string":
+        path = tmp_path / "s.usda"
+        path.write_text(
+            path.read_text().replace("float inputs:intensity = 5", 'string inputs:intensity = "bright"')
+        )
+    out = tmp_path / "out.exr"
+    r = cli("render", tmp_path / "s.usda", "-o", out, "--res", 8, 8, "--spp", 2)
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr, r.stderr
+    assert "panicked" not in r.stderr, r.stderr
+    assert words in r.stderr, r.stderr
+    assert _finite_image(out)
+
+
 def test_unreadable_stages_and_bad_flags_exit_1(tmp_path):
     (tmp_path / "junk.usda").write_text("#usda 1.0\ndef Xform {{{ not usd\n")
     r = cli("render", tmp_path / "junk.usda", "-o", tmp_path / "o.exr")

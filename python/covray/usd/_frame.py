@@ -11,6 +11,7 @@ Matrices here are numpy 4x4 arrays for column vectors (covray's convention); USD
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -52,6 +53,22 @@ class StageFrame:
             f"stage upAxis {self.up_axis}, metersPerUnit {self.meters_per_unit:g}; "
             "covray scene units are metres, Z up"
         )
+
+
+# covray_scene's bounds (rust/scene/src/validate.rs): scene coordinates and radiances beyond
+# them are errors in the SceneDesc; the reader skips or clamps what would exceed them, naming
+# the prim, so that a damaged stage still renders (exit 2).
+MAX_COORDINATE = 1e12
+MAX_RADIANCE = 1e18
+
+
+def reach(m: Mat4, radius: float) -> float:
+    """How far from the origin a world-from-object matrix `m` places points within `radius` of
+    the object's origin (an upper bound, row by row): inf for a non-finite matrix."""
+    a = np.asarray(m, dtype=np.float64)
+    if not np.all(np.isfinite(a)):
+        return math.inf
+    return float((np.abs(a[:3, :3]).sum(axis=1) * radius + np.abs(a[:3, 3])).max())
 
 
 def row_major(m: Mat4) -> list[float]:

@@ -21,6 +21,7 @@ Units follow the UsdLux spec ("Quantities and Units"): the emitted radiance is
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -29,7 +30,7 @@ import numpy as np
 from pxr import Sdf, UsdLux
 
 from covray.usd import _mesh
-from covray.usd._frame import StageFrame, decompose, row_major
+from covray.usd._frame import MAX_COORDINATE, MAX_RADIANCE, StageFrame, decompose, reach, row_major
 from covray.usd._material import CORE_FORMATS, _image_info, _read_with_oiio, blackbody_rgb
 from covray.usd._summary import Summary
 
@@ -51,21 +52,59 @@ class LightOutput:
     world: dict[str, Any] | None = None
 
 
-def _get(prim: Any, name: str, time: Any, default: Any) -> Any:
+BAD_LIGHT_INPUT = "light inputs of another type than the schema's, or not finite (the schema's fallback used)"
+
+
+def _get(summary: Summary, prim: Any, time: Any, name: str, default: Any) -> Any:
+    """The attribute's value, checked against the type of the schema fallback `default` (a
+    finite float, a bool, a token or asset, a float triple); a value of another type is
+    recorded in `summary` and the fallback is used."""
     a = prim.GetAttribute(name)
     if not a:
         return default
     v = a.Get(time)
-    return default if v is None else v
+    if v is None:
+        return default
+    ok = _fits(v, default)
+    if not ok:
+        text = repr(v) if len(repr(v)) <= 40 else repr(v)[:37] + "..."
+        summary.missing(BAD_LIGHT_INPUT, a.GetPath(), f"{type(v).__name__} {text}, fallback {default!r}")
+        return default
+    return v
 
 
-def base_radiance(prim: Any, time: Any) -> np.ndarray:
+def _fmt3(v: Any) -> str:
+    return "(" + ", ".join(f"{float(x):.3g}" for x in v) + ")"
+
+
+def _fits(v: Any, default: Any) -> bool:
+    def number(x: Any) -> bool:
+        return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+    if default is None:
+        return True
+    if isinstance(default, bool):
+        return isinstance(v, bool)
+    if isinstance(default, (int, float)):
+        return number(v)
+    if isinstance(default, str):
+        return isinstance(v, (str, Sdf.AssetPath))
+    if isinstance(default, tuple):
+        try:
+            return len(v) == len(default) and all(number(x) for x in v) and not isinstance(v, str)
+        except TypeError:
+            return False
+    return True
+
+
+def base_radiance(prim: Any, time: Any, summary: Summary) -> np.ndarray:
     """intensity * 2^exposure * color * colorTemperature, before normalisation."""
-    intensity = float(_get(prim, "inputs:intensity", time, 1.0))
-    exposure = float(_get(prim, "inputs:exposure", time, 0.0))
-    color = np.array(_get(prim, "inputs:color", time, (1.0, 1.0, 1.0)), dtype=np.float64)
-    if bool(_get(prim, "inputs:enableColorTemperature", time, False)):
-        color = color * np.array(blackbody_rgb(float(_get(prim, "inputs:colorTemperature", time, 6500.0))))
+    get = functools.partial(_get, summary, prim, time)
+    intensity = float(get("inputs:intensity", 1.0))
+    exposure = float(get("inputs:exposure", 0.0))
+    color = np.array(get("inputs:color", (1.0, 1.0, 1.0)), dtype=np.float64)
+    if bool(get("inputs:enableColorTemperature", False)):
+        color = color * np.array(blackbody_rgb(float(get("inputs:colorTemperature", 6500.0))))
     return intensity * 2.0**exposure * color
 
 
@@ -90,27 +129,40 @@ def translate_light(
     prim: Any, world: np.ndarray, frame: StageFrame, time: Any, summary: Summary, out: LightOutput
 ) -> None:
     """Adds the light at `prim` (stage world matrix `world`, column vectors) to `out`."""
+    get = functools.partial(_get, summary, prim, time)
     t = str(prim.GetTypeName())
     path = str(prim.GetPath())
-    L = base_radiance(prim, time)
-    normalize = bool(_get(prim, "inputs:normalize", time, False))
+    L = base_radiance(prim, time, summary)
+    if not np.all(L <= MAX_RADIANCE):
+        summary.missing(
+            f"light intensities beyond covray's bound (clamped to {MAX_RADIANCE:g})", path, _fmt3(L)
+        )
+        L = np.minimum(L, MAX_RADIANCE)
+    normalize = bool(get("inputs:normalize", False))
     cw = frame.matrix(world)  # covray world-from-light, metres
+    directional = t in ("DomeLight", "DomeLight_1", "DistantLight")
+    if not np.all(np.isfinite(cw)) or (not directional and reach(cw, 1.0) > MAX_COORDINATE):
+        summary.missing(
+            f"lights with non-finite transforms or beyond {MAX_COORDINATE:g} scene units (light skipped)",
+            path,
+        )
+        return
     if prim.GetRelationship("light:filters") and prim.GetRelationship("light:filters").GetTargets():
         summary.unsupported("light filters (ignored)", path)
     for api in ("ShadowAPI",):
-        if prim.HasAPI(getattr(UsdLux, api)) and not bool(_get(prim, "inputs:shadow:enable", time, True)):
+        if prim.HasAPI(getattr(UsdLux, api)) and not bool(get("inputs:shadow:enable", True)):
             summary.unsupported("lights with shadows disabled (shadows rendered)", path)
-    if prim.GetAttribute("inputs:shaping:ies:file") and _get(prim, "inputs:shaping:ies:file", time, None):
+    if prim.GetAttribute("inputs:shaping:ies:file") and get("inputs:shaping:ies:file", None):
         summary.unsupported("IES profiles (ignored)", path)
-    focus = float(_get(prim, "inputs:shaping:focus", time, 0.0))
+    focus = float(get("inputs:shaping:focus", 0.0))
     if focus > 0:
         summary.unsupported("shaping focus (ignored)", path)
-    cone = float(_get(prim, "inputs:shaping:cone:angle", time, 180.0))
+    cone = float(get("inputs:shaping:cone:angle", 180.0))
     if t in ("DomeLight", "DomeLight_1"):
         _dome(prim, world, frame, time, summary, out, L, t)
         return
     if t == "DistantLight":
-        angle = max(float(_get(prim, "inputs:angle", time, 0.53)), 0.0)
+        angle = max(float(get("inputs:angle", 0.53)), 0.0)
         if angle >= MAX_DISTANT_ANGLE:
             summary.unsupported(
                 f"DistantLight angles of {MAX_DISTANT_ANGLE:g} deg or more (rendered at that angle)",
@@ -131,8 +183,8 @@ def translate_light(
         return
     sx, sy, sz = _area_scale(cw)
     if t == "SphereLight":
-        r = float(_get(prim, "inputs:radius", time, 0.5))
-        point = bool(_get(prim, "treatAsPoint", time, False)) or r <= 0.0
+        r = float(get("inputs:radius", 0.5))
+        point = bool(get("treatAsPoint", False)) or r <= 0.0
         rw = max(r, 0.0) * max(sx, sy, sz)
         if max(sx, sy, sz) - min(sx, sy, sz) > 1e-6 * max(sx, sy, sz) and not point:
             summary.unsupported("non-uniformly scaled sphere lights (the largest scale used)", path)
@@ -145,7 +197,7 @@ def translate_light(
             "radius": 0.0 if point else rw,
         }
         if cone < 180.0:
-            soft = min(max(float(_get(prim, "inputs:shaping:cone:softness", time, 0.0)), 0.0), 1.0)
+            soft = min(max(float(get("inputs:shaping:cone:softness", 0.0)), 0.0), 1.0)
             axis = cw[:3, :3] @ np.array([0.0, 0.0, -1.0])
             light.update(
                 type="spot", direction=_unit(axis), cone_angle_deg=2.0 * cone, cone_delta_deg=soft * cone
@@ -157,8 +209,8 @@ def translate_light(
     if cone < 180.0:
         summary.unsupported("shaping cones on area lights (ignored)", path)
     if t == "RectLight":
-        w = float(_get(prim, "inputs:width", time, 1.0))
-        h = float(_get(prim, "inputs:height", time, 1.0))
+        w = float(get("inputs:width", 1.0))
+        h = float(get("inputs:height", 1.0))
         p = np.array(
             [[-w / 2, -h / 2, 0], [w / 2, -h / 2, 0], [w / 2, h / 2, 0], [-w / 2, h / 2, 0]], dtype=np.float32
         )
@@ -171,7 +223,7 @@ def translate_light(
         _emitter(path, md, cw, L / area if normalize else L, out, tex)
         return
     if t == "DiskLight":
-        r = float(_get(prim, "inputs:radius", time, 0.5))
+        r = float(get("inputs:radius", 0.5))
         n = _DISK_SEGMENTS
         # Polygon radius chosen so the polygon's area is the disk's.
         rp = r * math.sqrt(2 * math.pi / (n * math.sin(2 * math.pi / n)))
@@ -185,8 +237,8 @@ def translate_light(
         _emitter(path, md, cw, L / area if normalize else L, out)
         return
     if t == "CylinderLight":
-        r = float(_get(prim, "inputs:radius", time, 0.5))
-        length = float(_get(prim, "inputs:length", time, 1.0))
+        r = float(get("inputs:radius", 0.5))
+        length = float(get("inputs:length", 1.0))
         md = _mesh._assemble([_mesh._tube_part(r, r, -length / 2, length / 2)], "X")
         area = _mesh_area(md, cw)
         _emitter(path, md, cw, L / area if normalize else L, out)
@@ -229,7 +281,8 @@ def _emitter(
 
 
 def _light_texture(prim: Any, time: Any, summary: Summary, out: LightOutput) -> str | None:
-    asset = _get(prim, "inputs:texture:file", time, None)
+    get = functools.partial(_get, summary, prim, time)
+    asset = get("inputs:texture:file", None)
     if asset is None or not str(getattr(asset, "path", "")):
         return None
     path = str(asset.resolvedPath or "")
@@ -291,11 +344,12 @@ def _dome(
     L: np.ndarray,
     t: str,
 ) -> None:
+    get = functools.partial(_get, summary, prim, time)
     path = prim.GetPath()
     if out.world is not None:
         summary.unsupported("more than one DomeLight (the first used)", path)
         return
-    asset = _get(prim, "inputs:texture:file", time, None)
+    asset = get("inputs:texture:file", None)
     if asset is None or not str(getattr(asset, "path", "")):
         out.world = {"type": "constant", "radiance": [float(x) for x in L]}
         return
@@ -305,7 +359,7 @@ def _dome(
         summary.missing("missing textures (dome rendered as its colour)", path, str(asset.path))
         out.world = {"type": "constant", "radiance": [float(x) for x in L]}
         return
-    fmt = str(_get(prim, "inputs:texture:format", time, "automatic"))
+    fmt = str(get("inputs:texture:format", "automatic"))
     if fmt not in ("automatic", "latlong"):
         summary.unsupported("dome texture formats other than latlong (read as latlong)", path, fmt)
     if max(L) - min(L) > 1e-6 * max(max(L), 1e-30):
@@ -314,7 +368,7 @@ def _dome(
     _, r, _ = decompose(frame.rotation @ world)
     pole = np.eye(3)
     if t == "DomeLight_1":
-        axis = str(_get(prim, "poleAxis", time, "scene"))
+        axis = str(get("poleAxis", "scene"))
         if axis == "Z" or (axis == "scene" and frame.up_axis == "Z"):
             pole = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=np.float64)  # +90 deg about X
     m = _USD_DOME_TO_COVRAY_ENV @ (r @ pole).T

@@ -12,7 +12,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdLux, UsdShade
 
 from covray.usd import _camera, _lights, _mesh
-from covray.usd._frame import StageFrame, from_gf, row_major
+from covray.usd._frame import MAX_COORDINATE, StageFrame, from_gf, reach, row_major
 from covray.usd._material import Materials
 from covray.usd._summary import Summary
 
@@ -98,6 +98,7 @@ class _Reader:
         self.unique_triangles = 0
         self.placed_triangles = 0
         self.tri_count: dict[str, int] = {}
+        self.mesh_radius: dict[str, float] = {}  # largest |object-space coordinate|
 
     def world(self, prim: Any) -> np.ndarray:
         return from_gf(self.xf.GetLocalToWorldTransform(prim))
@@ -188,7 +189,17 @@ class _Reader:
                 self.summary.missing("invalid meshes (skipped)", path, str(e).split(": ", 1)[-1])
                 self.meshes[key] = ""
                 return
+            radius = float(np.abs(md.positions).max(initial=0.0))
+            if not radius <= MAX_COORDINATE:
+                self.summary.missing(
+                    f"geometry beyond {MAX_COORDINATE:g} scene units (prim skipped)",
+                    path,
+                    f"|p| up to {radius:.3g}",
+                )
+                self.meshes[key] = ""
+                return
             if mesh_name not in self.tri_count:
+                self.mesh_radius[mesh_name] = radius
                 self.mesh_descs.append(md.desc(mesh_name))
                 self.tri_count[mesh_name] = md.triangle_count
                 self.unique_triangles += md.triangle_count
@@ -203,6 +214,12 @@ class _Reader:
         w = self.frame.matrix(stage_world)
         if not np.all(np.isfinite(w)) or abs(np.linalg.det(w[:3, :3])) < 1e-30:
             self.summary.missing("singular or non-finite transforms (prim skipped)", path)
+            return
+        far = reach(w, self.mesh_radius.get(mesh_name, 0.0))
+        if far > MAX_COORDINATE:
+            self.summary.missing(
+                f"prims placed beyond {MAX_COORDINATE:g} scene units (prim skipped)", path, f"up to {far:.3g}"
+            )
             return
         self.instances.append(
             {"name": str(path), "mesh": mesh_name, "materials": names, "world_from_object": row_major(w)}

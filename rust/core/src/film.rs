@@ -280,6 +280,10 @@ impl Film {
 
     /// Beauty (RGBA), albedo, normal, depth and per-sample variance of beauty.
     pub fn develop(&self) -> Vec<Layer> {
+        // The f64 sums go to f32 saturated: within the SceneDesc's radiance bound
+        // (covray_scene::MAX_RADIANCE) nothing reaches f32::MAX, and nothing out of range may
+        // become an infinity in the image.
+        let saturate = |x: f64| x.clamp(-f32::MAX as f64, f32::MAX as f64) as f32;
         let n = self.pixels.len();
         let mut beauty = Vec::with_capacity(n * 4);
         let mut albedo = Vec::with_capacity(n * 3);
@@ -298,7 +302,7 @@ impl Film {
             let splat = self.splats.as_ref().map_or([0.0; 3], |sp| sp.l[i]);
             for c in 0..3 {
                 let mean = p.l[c] * inv;
-                beauty.push((mean + splat[c] * splat_scale) as f32);
+                beauty.push(saturate(mean + splat[c] * splat_scale));
                 albedo.push((p.albedo[c] * inv) as f32);
                 normal.push((p.normal[c] * inv) as f32);
                 // Unbiased sample variance of L (weighted; exact for unit weights).
@@ -307,7 +311,7 @@ impl Film {
                 } else {
                     0.0
                 };
-                variance.push(var as f32);
+                variance.push(saturate(var));
             }
             beauty.push((p.alpha * inv) as f32);
             depth.push((p.depth * inv) as f32);

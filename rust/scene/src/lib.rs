@@ -11,4 +11,6 @@ mod validate;
 
 pub use desc::*;
 pub use io::{LoadError, from_json_str, load_json, to_json_string};
-pub use validate::{Diagnostic, Report, Severity, degenerate_triangles, is_degenerate, validate};
+pub use validate::{
+    Diagnostic, MAX_COORDINATE, MAX_RADIANCE, Report, Severity, degenerate_triangles, is_degenerate, validate,
+};

@@ -8,6 +8,21 @@ use crate::*;
 use std::collections::HashMap;
 use std::fmt;
 
+/// Largest distance from the origin, in scene units, that geometry, lights and instance
+/// placements may reach. f32 positions that far apart keep 5 significant digits at most, and
+/// the traversal's quantized node bounds overflow long before f32 does (a 1e30 scale crashed
+/// the BVH conversion); a scene that needs more is out of range, not merely imprecise.
+pub const MAX_COORDINATE: f32 = 1e12;
+
+/// Largest emitted radiance, light intensity or irradiance (and world radiance or environment
+/// strength): a sample's estimate and its square for the variance pass stay far inside f32
+/// and f64 with the geometry and BSDF factors on top (1e30 overflowed on its way to the film).
+pub const MAX_RADIANCE: f32 = 1e18;
+
+fn bounded(v: &[f32], max: f32) -> bool {
+    v.iter().all(|x| x.abs() <= max)
+}
+
 /// How bad a finding is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Severity {
@@ -114,8 +129,11 @@ pub fn validate(desc: &SceneDesc) -> Report {
     for (i, m) in desc.meshes.iter().enumerate() {
         check_mesh(m, &format!("/meshes/{i}"), &mut r);
     }
+    // Each mesh's largest |coordinate|, once (instances may place a mesh millions of times).
+    let radii: Vec<f64> =
+        desc.meshes.iter().map(|m| m.positions.iter().fold(0.0f64, |a, x| a.max(x.abs() as f64))).collect();
     for (i, inst) in desc.instances.iter().enumerate() {
-        check_instance(desc, inst, &format!("/instances/{i}"), &meshes, &materials, &mut r);
+        check_instance(desc, inst, &format!("/instances/{i}"), (&meshes, &radii), &materials, &mut r);
     }
     for (i, l) in desc.lights.iter().enumerate() {
         check_light(l, &format!("/lights/{i}"), &mut r);
@@ -407,6 +425,23 @@ fn check_material(m: &MaterialDesc, at: &str, tex: &HashMap<&str, usize>, r: &mu
     if !(m.emission_strength >= 0.0 && m.emission_strength.is_finite()) {
         r.error(format!("{at}/emission_strength"), "must be finite and >= 0".into());
     }
+    let peak = match &m.emission {
+        Some(ColorInput::Grey(v)) => v.abs(),
+        Some(ColorInput::Rgb(v)) => v.iter().fold(0.0f32, |a, x| a.max(x.abs())),
+        Some(ColorInput::Texture { scale, bias, .. }) => {
+            scale.iter().zip(bias).fold(0.0f32, |a, (s, b)| a.max(s.abs() + b.abs()))
+        }
+        None => 0.0,
+    };
+    if peak as f64 * m.emission_strength as f64 > MAX_RADIANCE as f64 {
+        r.error(
+            format!("{at}/emission"),
+            format!(
+                "material `{}`: emission {peak:e} x strength {} is beyond covray's bound of {MAX_RADIANCE:e}",
+                m.name, m.emission_strength
+            ),
+        );
+    }
 }
 
 /// The image texture a normal or height map names, or an error at `at`.
@@ -508,6 +543,15 @@ fn check_mesh(m: &MeshDesc, at: &str, r: &mut Report) {
             format!("{at}/positions/{i}"),
             format!("mesh `{name}`: vertex {} has a NaN or infinite coordinate", i / 3),
         );
+    } else if let Some(i) = m.positions.iter().position(|x| x.abs() > MAX_COORDINATE) {
+        r.error(
+            format!("{at}/positions/{i}"),
+            format!(
+                "mesh `{name}`: vertex {} has coordinate {:e}, beyond covray's bound of {MAX_COORDINATE:e} scene units",
+                i / 3,
+                m.positions[i]
+            ),
+        );
     }
     let attr = |len: Option<usize>, per: usize, field: &str, r: &mut Report| {
         if let Some(len) = len
@@ -577,7 +621,7 @@ fn check_instance(
     desc: &SceneDesc,
     inst: &InstanceDesc,
     at: &str,
-    meshes: &HashMap<&str, usize>,
+    (meshes, radii): (&HashMap<&str, usize>, &[f64]),
     materials: &HashMap<&str, usize>,
     r: &mut Report,
 ) {
@@ -619,7 +663,25 @@ fn check_instance(
             ),
         );
     }
-    check_matrix(&inst.world_from_object, &format!("{at}/world_from_object"), r);
+    let m = &inst.world_from_object;
+    check_matrix(m, &format!("{at}/world_from_object"), r);
+    let radius = radii[mi];
+    // |world coordinate| ≤ Σ_j |m_ij| max|p| + |t_i|, row by row.
+    let reach = (0..3)
+        .map(|i| {
+            (0..3).map(|j| (m[i * 4 + j] as f64).abs()).sum::<f64>() * radius + (m[i * 4 + 3] as f64).abs()
+        })
+        .fold(0.0f64, f64::max);
+    if finite(m) && reach > MAX_COORDINATE as f64 {
+        r.error(
+            format!("{at}/world_from_object"),
+            format!(
+                "instance `{label}` places mesh `{}` up to {reach:.2e} scene units from the origin, beyond \
+                 covray's bound of {MAX_COORDINATE:e}",
+                inst.mesh
+            ),
+        );
+    }
 }
 
 fn check_light(l: &LightDesc, at: &str, r: &mut Report) {
@@ -652,6 +714,23 @@ fn check_light(l: &LightDesc, at: &str, r: &mut Report) {
     };
     if !ok {
         r.error(at.into(), "light has non-finite or negative values, or a zero direction".into());
+        return;
+    }
+    let (power, position, radius): (&[f32], &[f32], f32) = match l {
+        LightDesc::Point { position, intensity, radius } => (intensity, position, *radius),
+        LightDesc::Spot { position, intensity, radius, .. } => (intensity, position, *radius),
+        LightDesc::Distant { irradiance, .. } => (irradiance, &[], 0.0),
+    };
+    if !bounded(power, MAX_RADIANCE) {
+        r.error(at.into(), format!("light intensity {power:?} is beyond covray's bound of {MAX_RADIANCE:e}"));
+    }
+    if !bounded(position, MAX_COORDINATE) || radius > MAX_COORDINATE {
+        r.error(
+            at.into(),
+            format!(
+                "light position {position:?} or radius {radius} is beyond {MAX_COORDINATE:e} scene units"
+            ),
+        );
     }
 }
 
@@ -661,15 +740,20 @@ fn nonzero(v: &[f32; 3]) -> bool {
 
 fn check_world(w: &WorldDesc, textures: &HashMap<&str, usize>, r: &mut Report) {
     match w {
-        WorldDesc::Constant { radiance } if !non_negative(radiance) => {
-            r.error("/world/radiance".into(), "radiance must be finite and >= 0".into())
-        }
+        WorldDesc::Constant { radiance } if !non_negative(radiance) || !bounded(radiance, MAX_RADIANCE) => r
+            .error(
+                "/world/radiance".into(),
+                format!("radiance must be finite, >= 0 and <= {MAX_RADIANCE:e}"),
+            ),
         WorldDesc::Environment { texture, strength, rotation_deg } => {
             if !textures.contains_key(texture.as_str()) {
                 r.error("/world/texture".into(), format!("unknown texture `{texture}`"));
             }
-            if !(*strength >= 0.0 && strength.is_finite() && rotation_deg.is_finite()) {
-                r.error("/world".into(), "strength must be >= 0 and rotation finite".into());
+            if !(*strength >= 0.0 && *strength <= MAX_RADIANCE && rotation_deg.is_finite()) {
+                r.error(
+                    "/world".into(),
+                    format!("strength must be in [0, {MAX_RADIANCE:e}] and rotation finite"),
+                );
             }
         }
         _ => {}
@@ -706,6 +790,48 @@ mod tests {
         let e = rep.errors().next().unwrap();
         assert_eq!(e.at, "/meshes/0/positions/4");
         assert!(e.message.contains("`quad`") && e.message.contains("vertex 1"), "{e}");
+    }
+
+    #[test]
+    fn geometry_placements_and_emitters_beyond_the_bounds_are_errors() {
+        // Each of these crashed the BVH build or overflowed on its way to the film.
+        let mut s = scene();
+        s.meshes[0].positions[3] = 3.4e38;
+        let rep = validate(&s);
+        let e = rep.errors().next().unwrap();
+        assert_eq!(e.at, "/meshes/0/positions/3");
+        assert!(e.message.contains("beyond covray's bound"), "{e}");
+        // A mesh of unit size scaled 1e30 (the positions are fine, the placement is not).
+        let mut s = scene();
+        s.instances[0].world_from_object[0] = 1e30;
+        s.instances[0].world_from_object[5] = 1e30;
+        s.instances[0].world_from_object[10] = 1e30;
+        let rep = validate(&s);
+        assert!(
+            rep.errors().any(|e| e.at == "/instances/0/world_from_object" && e.message.contains("1.00e30")),
+            "{rep}"
+        );
+        // At the bound itself the scene is fine.
+        let mut s = scene();
+        s.instances[0].world_from_object[3] = MAX_COORDINATE - 1.0e6;
+        assert!(!validate(&s).has_errors(), "{}", validate(&s));
+        let mut s = scene();
+        s.materials[0].emission = Some(ColorInput::Rgb([1e30, 0.0, 0.0]));
+        assert!(validate(&s).errors().any(|e| e.at == "/materials/0/emission"));
+        s.materials[0].emission = Some(ColorInput::Rgb([1e9, 0.0, 0.0]));
+        s.materials[0].emission_strength = 1e10;
+        assert!(validate(&s).errors().any(|e| e.at == "/materials/0/emission"));
+        s.materials[0].emission_strength = 1.0;
+        assert!(!validate(&s).has_errors());
+        s.lights.push(LightDesc::Distant {
+            direction: [0.0, 0.0, 1.0],
+            irradiance: [3.4e38; 3],
+            angle_deg: 0.5,
+        });
+        s.lights.push(LightDesc::Point { position: [1e13, 0.0, 0.0], intensity: [1.0; 3], radius: 0.0 });
+        s.world = WorldDesc::Constant { radiance: [1e19, 0.0, 0.0] };
+        let at: Vec<String> = validate(&s).errors().map(|e| e.at.clone()).collect();
+        assert_eq!(at, ["/lights/0", "/lights/1", "/world/radiance"], "{at:?}");
     }
 
     #[test]
