@@ -19,6 +19,7 @@ import numpy as np
 from pxr import Usd, UsdGeom, UsdRender
 
 from covray.usd._frame import StageFrame, decompose, from_gf, row_major
+from covray.usd._inputs import read
 from covray.usd._summary import Summary
 
 
@@ -61,20 +62,17 @@ def find_settings(stage: Any, explicit: str | None, summary: Summary) -> RenderS
         cams = base.GetCameraRel().GetForwardedTargets()
         if cams:
             out.camera = str(cams[0])
-        res = base.GetResolutionAttr()
-        if res.HasAuthoredValue():
-            r = res.Get()
-            out.resolution = (int(r[0]), int(r[1]))
-        dw = base.GetDataWindowNDCAttr()
-        if dw.HasAuthoredValue():
-            v = tuple(float(x) for x in dw.Get())
-            if v != (0.0, 0.0, 1.0, 1.0):
-                out.crop_ndc = v  # type: ignore[assignment]
-        pol = base.GetAspectRatioConformPolicyAttr()
-        if pol.HasAuthoredValue():
-            out.conform = str(pol.Get())
-        par = base.GetPixelAspectRatioAttr()
-        if par.HasAuthoredValue() and abs(float(par.Get()) - 1.0) > 1e-6:
+        r = read(base.GetResolutionAttr(), Usd.TimeCode.Default(), ("int", 2), summary)
+        if r is not None:
+            out.resolution = (r[0], r[1])
+        v = read(base.GetDataWindowNDCAttr(), Usd.TimeCode.Default(), ("float", 4), summary)
+        if v is not None and tuple(v) != (0.0, 0.0, 1.0, 1.0):
+            out.crop_ndc = tuple(v)  # type: ignore[assignment]
+        pol = read(base.GetAspectRatioConformPolicyAttr(), Usd.TimeCode.Default(), "token", summary)
+        if pol is not None:
+            out.conform = pol
+        par = read(base.GetPixelAspectRatioAttr(), Usd.TimeCode.Default(), "float", summary)
+        if par is not None and abs(par - 1.0) > 1e-6:
             summary.unsupported("pixelAspectRatio other than 1 (square pixels used)", base.GetPath())
 
     apply(rs)
@@ -120,10 +118,10 @@ def translate_camera(
     path = prim.GetPath()
 
     def get(attr: Any, default: float) -> float:
-        v = attr.Get(time)
-        return float(default if v is None else v)
+        v = read(attr, time, "float", summary)
+        return default if v is None else v
 
-    ortho = cam.GetProjectionAttr().Get(time) == UsdGeom.Tokens.orthographic
+    ortho = read(cam.GetProjectionAttr(), time, "token", summary) == UsdGeom.Tokens.orthographic
     f = get(cam.GetFocalLengthAttr(), 50.0)
     ha = get(cam.GetHorizontalApertureAttr(), 20.955)
     va = get(cam.GetVerticalApertureAttr(), 15.2908)
@@ -152,7 +150,7 @@ def translate_camera(
     placement = np.eye(4)
     placement[:3, :3] = r
     placement[:3, 3] = t
-    clip = cam.GetClippingRangeAttr().Get(time)
+    clip = read(cam.GetClippingRangeAttr(), time, ("float", 2), summary) or (1.0, 1e6)
     desc: dict[str, Any] = {
         "placement": {"matrix": row_major(placement)},
         "fov_deg": fov,

@@ -79,30 +79,43 @@ def checked(shader_id: str, name: str, value: Any) -> tuple[Any, str | None]:
     kind = SPEC.get(shader_id, {}).get(name)
     if kind is None:
         return value, None
+    if kind == ("float", 4) and name in _ALPHA_PAD and hasattr(value, "__len__") and len(value) == 3:
+        value = [*value, _ALPHA_PAD[name]]
+    return conform(value, kind)
+
+
+def conform(value: Any, kind: Any) -> tuple[Any, str | None]:
+    """``(value, None)`` when ``value`` is of `kind` ("float", "int", "bool", "token",
+    "asset", or ("float", n) / ("int", n) for tuples), converted to plain Python; otherwise
+    ``(None, why)``. Floats must be finite."""
     if kind == "float":
         f = _number(value)
         return (f, None) if f is not None else (None, _why("a finite float", value))
     if kind == "int":
         ok = isinstance(value, int) and not isinstance(value, bool)
         return (int(value), None) if ok else (None, _why("an int", value))
+    if kind == "bool":
+        return (value, None) if isinstance(value, bool) else (None, _why("a bool", value))
     if kind == "token":
         return (str(value), None) if isinstance(value, str) else (None, _why("a token", value))
     if kind == "asset":
         if isinstance(value, Sdf.AssetPath):
             return value, None
         return (Sdf.AssetPath(value), None) if isinstance(value, str) else (None, _why("an asset", value))
-    _, n = kind
+    elem, n = kind
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
-        return None, _why(f"float{n}", value)
+        return None, _why(f"{elem}{n}", value)
     try:
-        comps = [_number(x) for x in value]
+        comps = list(value)
     except TypeError:
-        return None, _why(f"float{n}", value)
-    if n == 4 and len(comps) == 3 and name in _ALPHA_PAD:
-        comps.append(_ALPHA_PAD[name])
-    if len(comps) != n or any(c is None for c in comps):
+        return None, _why(f"{elem}{n}", value)
+    if elem == "int":
+        ok = len(comps) == n and all(isinstance(c, int) and not isinstance(c, bool) for c in comps)
+        return ([int(c) for c in comps], None) if ok else (None, _why(f"int{n}", value))
+    nums = [_number(c) for c in comps]
+    if len(nums) != n or any(c is None for c in nums):
         return None, _why(f"float{n} with finite components", value)
-    return comps, None
+    return nums, None
 
 
 def _why(expected: str, value: Any) -> str:
@@ -110,3 +123,21 @@ def _why(expected: str, value: Any) -> str:
     if len(text) > 40:
         text = text[:37] + "..."
     return f"{type(value).__name__} {text}, expected {expected}"
+
+
+BAD_ATTRIBUTE = "attributes of another type than the schema's, or not finite (the schema's fallback used)"
+
+
+def read(attr: Any, time: Any, kind: Any, summary: Any) -> Any:
+    """The authored value of `attr` at `time` conformed to `kind` (see :func:`conform`), or None
+    when nothing is authored or what is authored does not fit (recorded in `summary`)."""
+    if not attr or not attr.HasAuthoredValue():
+        return None
+    v = attr.Get(time)
+    if v is None:
+        return None
+    v, why = conform(v, kind)
+    if why is not None:
+        summary.missing(BAD_ATTRIBUTE, attr.GetPath(), why)
+        return None
+    return v

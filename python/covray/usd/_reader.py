@@ -9,10 +9,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pxr import Sdf, Usd, UsdGeom, UsdLux, UsdShade
+from pxr import Sdf, Tf, Usd, UsdGeom, UsdLux, UsdShade
 
 from covray.usd import _camera, _lights, _mesh
 from covray.usd._frame import MAX_COORDINATE, StageFrame, from_gf, reach, row_major
+from covray.usd._inputs import BAD_ATTRIBUTE, conform
 from covray.usd._material import Materials
 from covray.usd._summary import Summary
 
@@ -101,7 +102,28 @@ class _Reader:
         self.mesh_radius: dict[str, float] = {}  # largest |object-space coordinate|
 
     def world(self, prim: Any) -> np.ndarray:
-        return from_gf(self.xf.GetLocalToWorldTransform(prim))
+        """The prim's stage world matrix; NaN (which every consumer skips) when USD cannot
+        compute it, as for an xformOp authored with a value of another type."""
+        try:
+            return from_gf(self.xf.GetLocalToWorldTransform(prim))
+        except Tf.ErrorException as e:
+            self.summary.missing(
+                "transforms USD cannot compute (prim skipped)", prim.GetPath(), _first_line(e)
+            )
+            return np.full((4, 4), np.nan)
+
+    def relative(self, prim: Any, ancestor: Any) -> np.ndarray:
+        """The prim's matrix relative to `ancestor` (the ancestor's own transform excluded), by
+        composing the transforms between them rather than inverting the ancestor's, which may
+        be singular; NaN when USD cannot compute it."""
+        try:
+            m, _reset = self.xf.ComputeRelativeTransform(prim, ancestor)
+            return from_gf(m)
+        except Tf.ErrorException as e:
+            self.summary.missing(
+                "transforms USD cannot compute (prim skipped)", prim.GetPath(), _first_line(e)
+            )
+            return np.full((4, 4), np.nan)
 
     # ---- traversal -----------------------------------------------------------------------------
 
@@ -158,7 +180,7 @@ class _Reader:
         material = self.materials.bound(prim)
         uv_name = self.materials.uv_name(material)
         double_sided = bool(UsdGeom.Gprim(prim).GetDoubleSidedAttr().Get(self.time))
-        display = _display_color(prim, self.time)
+        display = _display_color(prim, self.time, self.summary)
         subsets: list[Any] = []
         if prim.IsA(UsdGeom.Mesh):
             subsets = [
@@ -267,9 +289,8 @@ class _Reader:
             if not root:
                 self.summary.missing("point instancer prototypes that do not exist", path, str(pp))
             else:
-                inv_root = np.linalg.inv(self.world(root))
                 for g in self._proto_gprims(root):
-                    gl.append((g, inv_root @ self.world(g)))
+                    gl.append((g, self.relative(g, root)))
             proto_gprims.append(gl)
         mats = np.array(xforms, dtype=np.float64).reshape(-1, 4, 4).transpose(0, 2, 1)
         for i, k in enumerate(idx):
@@ -299,16 +320,21 @@ class _Reader:
         return out
 
 
-def _display_color(prim: Any, time: Any) -> Any:
+def _display_color(prim: Any, time: Any, summary: Summary) -> Any:
     pv = UsdGeom.Gprim(prim).GetDisplayColorPrimvar()
     if not pv or not pv.HasAuthoredValue():
         return None
     v = pv.Get(time)
-    if v is None or len(v) == 0:
+    if v is None or not hasattr(v, "__len__") or isinstance(v, str) or len(v) == 0:
+        if v is not None:
+            summary.missing(BAD_ATTRIBUTE, pv.GetAttr().GetPath(), f"{type(v).__name__}, expected color3f[]")
         return None
     if len(v) > 1 and pv.GetInterpolation() != UsdGeom.Tokens.constant:
         return None
-    return v[0]
+    c, why = conform(v[0], ("float", 3))
+    if why is not None:
+        summary.missing(BAD_ATTRIBUTE, pv.GetAttr().GetPath(), why)
+    return c
 
 
 def _composition_errors(stage: Any, summary: Summary) -> None:

@@ -111,18 +111,27 @@ fn cancellation_takes_effect_inside_a_tile() {
 
 #[test]
 fn infinite_radiance_never_reaches_the_film() {
-    // An emitter bright enough to overflow f32 once multiplied along a path.
+    // An emitter bright enough to overflow f32 once multiplied along a path is refused by
+    // validation (covray_scene::MAX_RADIANCE), naming the material; one at the bound renders,
+    // and no layer of the film holds a non-finite value (the squares of the variance pass
+    // included).
+    let lamp = |d: &mut SceneDesc, e: f32, strength: f32| {
+        let mut hot = diffuse("hot", 0.0);
+        hot.emission = Some(ColorInput::Grey(e));
+        hot.emission_strength = strength;
+        d.materials.push(hot);
+        d.meshes.push(quad("lamp", [[-0.5, -0.5, 2.0], [-0.5, 0.5, 2.0], [0.5, 0.5, 2.0], [0.5, -0.5, 2.0]]));
+        d.instances.push(instance("lamp", "hot", identity16()));
+    };
     let mut d = small_scene();
-    let mut hot = diffuse("hot", 0.0);
-    hot.emission = Some(ColorInput::Grey(3.0e38));
-    hot.emission_strength = 10.0;
-    d.materials.push(hot);
-    d.meshes.push(quad("lamp", [[-0.5, -0.5, 2.0], [-0.5, 0.5, 2.0], [0.5, 0.5, 2.0], [0.5, -0.5, 2.0]]));
-    d.instances.push(instance("lamp", "hot", identity16()));
+    lamp(&mut d, 3.0e38, 10.0);
+    let err = Scene::build(&d).err().expect("an emission of 3e39 must be refused").to_string();
+    assert!(err.contains("/materials/1/emission") && err.contains("`hot`"), "{err}");
+    let mut d = small_scene();
+    lamp(&mut d, MAX_RADIANCE, 1.0);
     let scene = Scene::build(&d).unwrap();
-    let (film, stats) =
+    let (film, _) =
         render(&scene, &RenderOptions { spp: Some(4), threads: 0, seed: None }, &NoProgress).unwrap();
-    assert!(stats.counters.rejected > 0, "the overflow was not detected");
     for layer in film.develop() {
         assert!(layer.data.iter().all(|v| v.is_finite()), "layer {} has non-finite values", layer.name);
     }
