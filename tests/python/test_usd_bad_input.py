@@ -205,6 +205,42 @@ def test_mesh_attributes_of_another_type_skip_the_mesh_naming_it(tmp_path, attr,
     assert "Traceback" not in r.stderr
 
 
+def test_geom_subset_indices_of_another_type_ignore_the_subset(tmp_path):
+    """Found by the fuzzer (seed 1082): GeomSubset indices re-authored as a string raised a
+    ValueError; the subset is ignored, named, and the mesh renders with its own material."""
+    good_stage(tmp_path / "s.usda").Save()
+    path = tmp_path / "s.usda"
+    path.write_text(
+        path.read_text()
+        + """
+def Mesh "tri" (prepend apiSchemas = ["MaterialBindingAPI"])
+{
+    point3f[] points = [(0, 0, 0), (1, 0, 0), (1, 1, 0)]
+    int[] faceVertexCounts = [3]
+    int[] faceVertexIndices = [0, 1, 2]
+    def GeomSubset "part" (prepend apiSchemas = ["MaterialBindingAPI"])
+    {
+        uniform token elementType = "face"
+        uniform token familyName = "materialBind"
+        string indices = "garbage"
+        rel material:binding = </Looks/M>
+    }
+}
+def Scope "Looks"
+{
+    def Material "M"
+    {
+    }
+}
+"""
+    )
+    r = cli("render", path, "-o", tmp_path / "out.exr", "--res", 8, 8, "--spp", 1)
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr
+    assert "/tri/part" in r.stderr, r.stderr
+    assert "indices holds str" in r.stderr, r.stderr
+
+
 def _finite_image(path) -> bool:
     import OpenImageIO as oiio
 

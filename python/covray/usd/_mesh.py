@@ -110,7 +110,7 @@ def _held(raw: Any) -> str:
     return type(raw).__name__
 
 
-def _integers(raw: Any) -> np.ndarray | None:
+def int_array(raw: Any) -> np.ndarray | None:
     """An int[] value as int64, or None when it is anything else."""
     try:
         a = np.asarray(raw)
@@ -162,7 +162,7 @@ def read_mesh(prim: Any, time: Any, uv_name: str, summary: Summary) -> tuple[Mes
     points = _vectors(pts, 3)
     if points is None:
         raise MeshError(f"mesh {path}: points holds {_held(pts)}, not point3f[]")
-    counts_a, fvi_a = _integers(counts), _integers(fvi)
+    counts_a, fvi_a = int_array(counts), int_array(fvi)
     for name, raw, a in (("faceVertexCounts", counts, counts_a), ("faceVertexIndices", fvi, fvi_a)):
         if a is None:
             raise MeshError(f"mesh {path}: {name} holds {_held(raw)}, not int[]")

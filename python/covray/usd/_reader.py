@@ -252,7 +252,15 @@ class _Reader:
         n_faces = len(UsdGeom.Mesh(prim).GetFaceVertexCountsAttr().Get(self.time))
         face_mat = np.zeros(n_faces, dtype=np.uint32)
         for k, s in enumerate(subsets):
-            idx = np.asarray(s.GetIndicesAttr().Get(self.time) or [], dtype=np.int64)
+            raw = s.GetIndicesAttr().Get(self.time)
+            idx = _mesh.int_array(raw) if raw is not None else np.zeros(0, dtype=np.int64)
+            if idx is None:
+                self.summary.missing(
+                    "GeomSubset indices of another type than int[] (subset ignored)",
+                    s.GetPrim().GetPath(),
+                    f"indices holds {type(raw).__name__}",
+                )
+                continue
             bad = (idx < 0) | (idx >= n_faces)
             if np.any(bad):
                 self.summary.missing("GeomSubset face indices out of range (ignored)", s.GetPrim().GetPath())
