@@ -38,6 +38,26 @@ def good_stage(path):
     return s
 
 
+def textured_material(s):
+    """/mat: a UsdPreviewSurface (/mat/pbs) and a UsdUVTexture (/mat/tex) with no file yet."""
+    mat = UsdShade.Material.Define(s, "/mat")
+    sh = UsdShade.Shader.Define(s, "/mat/pbs")
+    sh.CreateIdAttr("UsdPreviewSurface")
+    tex = UsdShade.Shader.Define(s, "/mat/tex")
+    tex.CreateIdAttr("UsdUVTexture")
+    mat.CreateSurfaceOutput().ConnectToSource(sh.ConnectableAPI(), "surface")
+    return mat, sh, tex
+
+
+def finite_image(path) -> bool:
+    import OpenImageIO as oiio
+
+    img = oiio.ImageInput.open(str(path))
+    pixels = img.read_image("float")
+    img.close()
+    return bool(np.isfinite(pixels).all())
+
+
 @pytest.mark.parametrize(
     ("breakage", "words"),
     [
@@ -94,14 +114,9 @@ def test_broken_and_cyclic_references_are_reported(tmp_path):
 
 def test_missing_texture_and_unknown_shader_exit_2_naming_the_prims(tmp_path):
     s = good_stage(tmp_path / "s.usda")
-    mat = UsdShade.Material.Define(s, "/mat")
-    sh = UsdShade.Shader.Define(s, "/mat/pbs")
-    sh.CreateIdAttr("UsdPreviewSurface")
-    tex = UsdShade.Shader.Define(s, "/mat/tex")
-    tex.CreateIdAttr("UsdUVTexture")
+    mat, sh, tex = textured_material(s)
     tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set("./missing.png")
     sh.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(tex.ConnectableAPI(), "rgb")
-    mat.CreateSurfaceOutput().ConnectToSource(sh.ConnectableAPI(), "surface")
     bind(s.GetPrimAtPath("/ok"), mat)
     other = UsdShade.Material.Define(s, "/osl")
     osl = UsdShade.Shader.Define(s, "/osl/shader")
@@ -140,11 +155,7 @@ def test_inputs_of_another_type_than_the_spec_use_its_fallback_and_exit_2(
     import OpenImageIO as oiio
 
     s = good_stage(tmp_path / "s.usda")
-    mat = UsdShade.Material.Define(s, "/mat")
-    sh = UsdShade.Shader.Define(s, "/mat/pbs")
-    sh.CreateIdAttr("UsdPreviewSurface")
-    tex = UsdShade.Shader.Define(s, "/mat/tex")
-    tex.CreateIdAttr("UsdUVTexture")
+    mat, sh, tex = textured_material(s)
     png = oiio.ImageOutput.create(str(tmp_path / "t.png"))
     png.open(str(tmp_path / "t.png"), oiio.ImageSpec(2, 2, 4, "uint8"))
     png.write_image(np.full((2, 2, 4), 200, np.uint8))
@@ -152,7 +163,6 @@ def test_inputs_of_another_type_than_the_spec_use_its_fallback_and_exit_2(
     if name != "file":
         tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set("./t.png")
     sh.CreateInput("opacity", Sdf.ValueTypeNames.Float).ConnectToSource(tex.ConnectableAPI(), "a")
-    mat.CreateSurfaceOutput().ConnectToSource(sh.ConnectableAPI(), "surface")
     bind(s.GetPrimAtPath("/ok"), mat)
     prim = (sh if node == "pbs" else tex).GetPrim()
     prim.CreateAttribute(f"inputs:{name}", type_name).Set(value)
@@ -163,10 +173,7 @@ def test_inputs_of_another_type_than_the_spec_use_its_fallback_and_exit_2(
     assert "Traceback" not in r.stderr
     assert f"/mat/{node}.inputs:{name}" in r.stderr, r.stderr
     assert words in r.stderr, r.stderr
-    img = oiio.ImageInput.open(str(out))
-    pixels = img.read_image("float")
-    img.close()
-    assert np.isfinite(pixels).all()
+    assert finite_image(out)
 
 
 @pytest.mark.parametrize(
@@ -241,15 +248,6 @@ def Scope "Looks"
     assert "indices holds str" in r.stderr, r.stderr
 
 
-def _finite_image(path) -> bool:
-    import OpenImageIO as oiio
-
-    img = oiio.ImageInput.open(str(path))
-    pixels = img.read_image("float")
-    img.close()
-    return bool(np.isfinite(pixels).all())
-
-
 @pytest.mark.parametrize(
     ("damage", "words"),
     [
@@ -297,7 +295,7 @@ def test_damaged_lights_and_placements_are_skipped_or_clamped(tmp_path, damage, 
     assert "Traceback" not in r.stderr, r.stderr
     assert "panicked" not in r.stderr, r.stderr
     assert words in r.stderr, r.stderr
-    assert _finite_image(out)
+    assert finite_image(out)
 
 
 def test_unreadable_stages_and_bad_flags_exit_1(tmp_path):
