@@ -4,7 +4,7 @@
 
 use crate::light::Emission;
 use crate::material::{ColorSrc, FloatSrc, FresnelSrc, Material, MaterialKind, NormalMapSrc, OpacitySrc};
-use crate::texture::{Image, ImageTexture, NormalMap, Texture, UdimTexture, UvTransform};
+use crate::texture::{Image, ImageTexture, MAX_TEXEL, NormalMap, Texture, UdimTexture, UvTransform};
 use covray_math::{Rgb, Vec2};
 use covray_scene::ColorSpace;
 use covray_scene::{
@@ -83,7 +83,9 @@ fn load_image(source: &ImageSource, cs: ColorSpace, what: &str, warn: &mut Vec<S
     match loaded {
         Ok((img, bad)) => {
             if bad > 0 {
-                warn.push(format!("{what} had {bad} NaN/Inf texel value(s), read as 0"));
+                warn.push(format!(
+                    "{what} had {bad} NaN/Inf texel value(s), read as 0, or beyond ±{MAX_TEXEL:e}, clamped"
+                ));
             }
             Arc::new(img)
         }
@@ -173,9 +175,9 @@ pub type NormalMapKey = (String, bool, NormalFiltering);
 
 /// Reads a data texture (normal or height map) raw, whatever its `color_space`, with
 /// non-finite values **kept** (the normal-map and displacement readers replace them by their
-/// neutral value) and counted.
+/// neutral value) and counted, and values beyond ±[`MAX_TEXEL`] clamped and counted.
 pub fn load_raw(t: &TextureDesc) -> Result<(Image, usize), String> {
-    let img = match t {
+    let mut img = match t {
         TextureDesc::Image { source: ImageSource::Path(p), .. } => {
             Image::read(Path::new(p)).map_err(|e| e.to_string())?.0
         }
@@ -188,7 +190,17 @@ pub fn load_raw(t: &TextureDesc) -> Result<(Image, usize), String> {
         TextureDesc::Checker { .. } => return Err("a checker is not an image".into()),
         TextureDesc::Udim { .. } => return Err("a UDIM set is not a single image".into()),
     };
-    let bad = img.data.iter().filter(|v| !v.is_finite()).count();
+    // Non-finite texels are counted (their readers substitute their own value); finite ones
+    // beyond the texel bound are clamped to it and counted too.
+    let mut bad = 0;
+    for v in &mut img.data {
+        if !v.is_finite() {
+            bad += 1;
+        } else if v.abs() > MAX_TEXEL {
+            *v = v.clamp(-MAX_TEXEL, MAX_TEXEL);
+            bad += 1;
+        }
+    }
     Ok((img, bad))
 }
 
@@ -243,7 +255,7 @@ pub fn normal_maps(desc: &SceneDesc, table: &mut Vec<Texture>) -> (HashMap<Norma
                 Ok((img, bad)) => {
                     if bad > 0 {
                         warn.push(format!(
-                            "{at}: normal map `{name}` (material `{material}`) had {bad} NaN/Inf value(s); \
+                            "{at}: normal map `{name}` (material `{material}`) had {bad} NaN/Inf or out-of-range value(s); \
                              those texels read as unperturbed"
                         ));
                     }

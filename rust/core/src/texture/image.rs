@@ -8,6 +8,9 @@ use covray_math::spectrum::srgb_to_linear;
 use covray_scene::{ColorSpace, WrapMode};
 use std::path::Path;
 
+/// Largest |texel| kept: the SceneDesc's radiance bound ([`covray_scene::MAX_RADIANCE`]).
+pub const MAX_TEXEL: f32 = covray_scene::MAX_RADIANCE;
+
 /// A linear float image, row 0 at the top, 1, 3 or 4 channels per texel.
 #[derive(Clone, Debug)]
 pub struct Image {
@@ -34,12 +37,18 @@ impl std::fmt::Display for ImageError {
 impl std::error::Error for ImageError {}
 
 impl Image {
-    /// Wraps decoded texels; non-finite texels become 0 and the count of them is returned.
+    /// Wraps decoded texels; non-finite texels become 0, texels beyond ±[`MAX_TEXEL`] are
+    /// clamped to it, and the count of both is returned.
     pub fn from_linear(width: u32, height: u32, channels: u32, mut data: Vec<f32>) -> (Image, usize) {
         let mut bad = 0;
         for v in &mut data {
             if !v.is_finite() {
                 *v = 0.0;
+                bad += 1;
+            } else if v.abs() > MAX_TEXEL {
+                // A texel's filtered sums and a path's throughput must stay finite (a 3.4e38
+                // texel made an infinite albedo pass).
+                *v = v.clamp(-MAX_TEXEL, MAX_TEXEL);
                 bad += 1;
             }
         }

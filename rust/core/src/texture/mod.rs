@@ -21,7 +21,7 @@ pub mod stats;
 
 pub use ewa::{EWA_BILINEAR_SIGMA, EWA_MAX_ANISOTROPY, EWA_MINOR_TEXELS, EWA_RADIUS};
 pub use footprint::{TexCtx, UvCovariance};
-pub use image::{Image, ImageError};
+pub use image::{Image, ImageError, MAX_TEXEL};
 pub use mipmap::{MipMap, downsample};
 pub use normal_map::{NZ_MIN, NormalMap, SlopeStats, slope_moments, texel_slope, toksvig};
 
