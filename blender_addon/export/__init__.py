@@ -5,6 +5,7 @@ viewport can reuse it. Each part lives in its own module: ``camera``, ``mesh``, 
 ``textures``, ``light``, ``world``. Approximations are collected in ``ExportResult.report``.
 """
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -67,8 +68,24 @@ def _is_holdout(ob: Any, view_layer: Any) -> bool:
         return False
 
 
+def _placeable(matrix: Any) -> bool:
+    """Finite and not singular: what SceneDesc validation accepts as a placement."""
+    m = [[float(matrix[r][c]) for c in range(4)] for r in range(4)]
+    if not all(math.isfinite(x) for row in m for x in row):
+        return False
+    det = (
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    )
+    return abs(det) >= 1e-30
+
+
 def _instance(inst: Any, depsgraph: Any, ctx: ExportContext, stats: dict[str, int]) -> None:
     ob = inst.object
+    if (ob.type in GEOMETRY or ob.type == "LIGHT") and not _placeable(inst.matrix_world):
+        ctx.report.warn(f"object '{ob.name}'", "non-finite or singular transforms (object skipped)")
+        return
     if ob.type == "LIGHT":
         export_light(ob, inst.matrix_world.copy(), ctx)
         return

@@ -1046,3 +1046,54 @@ def extended_lights_vs_cycles(out: Path, spp: int = 256, res: tuple[int, int] = 
         "in_view_px": [p.x * res[0], (1.0 - p.y) * res[1]],
         "reports": list(covray_engine.last_reports),
     }
+
+
+# -- checks: damaged data -----------------------------------------------------------------
+
+
+def damaged_export(out: Path) -> dict[str, Any]:
+    """A scene of the damage Blender files carry: an empty mesh, an object at a NaN location,
+    zero-size lights, unlinked and half-linked sockets, a node group without an output, an image
+    without pixels. The render must complete with warnings, not an internal error."""
+    scene = demo_scene(spp=2, res=(16, 12))
+    output(scene, out / "damaged.exr", multilayer=False)
+    empty = bpy.data.meshes.new("EmptyMesh")
+    scene.collection.objects.link(bpy.data.objects.new("Empty", empty))
+    nan_ob = quad("NaNQuad", 1.0, None, z=0.2)
+    nan_ob.location = (float("nan"), 0.0, 0.0)
+    for kind in ("AREA", "POINT", "SPOT", "SUN"):
+        ld = bpy.data.lights.new(f"Zero{kind}", kind)
+        if kind == "AREA":
+            ld.size = 0.0
+            ld.size_y = 0.0
+        elif kind != "SUN":
+            ld.shadow_soft_size = 0.0
+        ld.energy = 0.0 if kind == "POINT" else 10.0
+        lo = bpy.data.objects.new(f"Zero{kind}", ld)
+        lo.location = (0.0, 0.0, 2.0)
+        scene.collection.objects.link(lo)
+    mat, nt, out_node = new_material("Damaged")
+    bsdf = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    nt.links.new(bsdf.outputs[0], out_node.inputs["Surface"])
+    nt.nodes.new("ShaderNodeNormalMap")  # unlinked
+    tex = nt.nodes.new("ShaderNodeTexImage")  # no image at all
+    nt.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+    blank = nt.nodes.new("ShaderNodeTexImage")
+    blank.image = bpy.data.images.new("NoPixels", 1, 1)
+    blank.image.source = "GENERATED"
+    nt.links.new(blank.outputs["Color"], bsdf.inputs["Roughness"])
+    group = bpy.data.node_groups.new("NoOutput", "ShaderNodeTree")
+    group.nodes.new("NodeGroupInput")
+    gnode = nt.nodes.new("ShaderNodeGroup")
+    gnode.node_tree = group
+    quad("DamagedQuad", 1.0, mat, z=0.05)
+    errors, _ = render(scene)
+    import OpenImageIO as oiio
+
+    finite = False
+    path = out / "damaged.exr"
+    if path.exists():
+        img = oiio.ImageInput.open(str(path))
+        finite = bool(np.isfinite(img.read_image("float")).all())
+        img.close()
+    return {"errors": errors, "reports": list(covray_engine.last_reports), "finite": finite}

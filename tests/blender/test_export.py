@@ -157,3 +157,14 @@ def test_lights_camera_world_and_region(run_blender):
     assert math.isclose(spot["cone_delta_deg"], 30.0 - inner, rel_tol=1e-4)
     np.testing.assert_allclose(spot["direction"], [0, 0, -1], atol=1e-6)
     np.testing.assert_allclose(r["world"]["radiance"], [0.2, 0.4, 0.6], rtol=1e-5)
+
+
+def test_damaged_blender_data_renders_with_warnings(run_blender):
+    """Empty meshes, NaN transforms, zero-size lights, unlinked sockets, a node group without an
+    output and an image without pixels: the render completes and writes a finite image; no
+    report is an internal error (an exporter exception)."""
+    r = run_blender("damaged_export")
+    assert r["errors"] == [], r["errors"]
+    internal = [m for kind, m in r["reports"] if "internal error" in m]
+    assert internal == [], internal
+    assert r["finite"]
