@@ -31,6 +31,7 @@ from pxr import Sdf, UsdLux
 
 from covray.usd import _mesh
 from covray.usd._frame import MAX_COORDINATE, MAX_RADIANCE, StageFrame, decompose, reach, row_major
+from covray.usd._inputs import conform
 from covray.usd._material import CORE_FORMATS, _image_info, _read_with_oiio, blackbody_rgb
 from covray.usd._summary import Summary
 
@@ -65,36 +66,31 @@ def _get(summary: Summary, prim: Any, time: Any, name: str, default: Any) -> Any
     v = a.Get(time)
     if v is None:
         return default
-    ok = _fits(v, default)
-    if not ok:
-        text = repr(v) if len(repr(v)) <= 40 else repr(v)[:37] + "..."
-        summary.missing(BAD_LIGHT_INPUT, a.GetPath(), f"{type(v).__name__} {text}, fallback {default!r}")
+    kind = _kind(default)
+    if kind is None:
+        return v
+    v, why = conform(v, kind)
+    if why is not None:
+        summary.missing(BAD_LIGHT_INPUT, a.GetPath(), f"{why}; fallback {default!r}")
         return default
     return v
 
 
+def _kind(default: Any) -> Any:
+    """The value kind of :func:`conform` that a schema fallback stands for (None: unchecked)."""
+    if isinstance(default, bool):
+        return "bool"
+    if isinstance(default, (int, float)):
+        return "float"
+    if isinstance(default, str):
+        return "token"
+    if isinstance(default, tuple):
+        return ("float", len(default))
+    return None
+
+
 def _fmt3(v: Any) -> str:
     return "(" + ", ".join(f"{float(x):.3g}" for x in v) + ")"
-
-
-def _fits(v: Any, default: Any) -> bool:
-    def number(x: Any) -> bool:
-        return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-    if default is None:
-        return True
-    if isinstance(default, bool):
-        return isinstance(v, bool)
-    if isinstance(default, (int, float)):
-        return number(v)
-    if isinstance(default, str):
-        return isinstance(v, (str, Sdf.AssetPath))
-    if isinstance(default, tuple):
-        try:
-            return len(v) == len(default) and all(number(x) for x in v) and not isinstance(v, str)
-        except TypeError:
-            return False
-    return True
 
 
 def base_radiance(prim: Any, time: Any, summary: Summary) -> np.ndarray:
