@@ -298,6 +298,35 @@ def test_damaged_lights_and_placements_are_skipped_or_clamped(tmp_path, damage, 
     assert finite_image(out)
 
 
+@pytest.mark.parametrize(
+    ("extra", "code", "words"),
+    [
+        # Fuzzer seed 2013: a TypeError on len() of an asset.
+        (
+            'def PointInstancer "pi"\n{\n    asset protoIndices = @x.usda@\n    rel prototypes = </ok>\n}\n',
+            2,
+            "/pi (protoIndices holds AssetPath)",
+        ),
+        # Fuzzer seed 2147: Tf.ErrorException from the camera's transform.
+        (
+            'over "cam"\n{\n    string xformOp:translate = "garbage"\n}\n',
+            1,
+            "camera /cam: USD cannot compute its transform",
+        ),
+    ],
+)
+def test_point_instancer_and_camera_of_another_type(tmp_path, extra, code, words):
+    good_stage(tmp_path / "s.usda").Save()
+    # A stronger layer over the good stage: its opinions may have another type than the
+    # weaker layer's, which one layer cannot hold.
+    path = tmp_path / "top.usda"
+    path.write_text("#usda 1.0\n(\n    subLayers = [@./s.usda@]\n)\n\n" + extra)
+    r = cli("render", path, "-o", tmp_path / "out.exr", "--res", 8, 8, "--spp", 1)
+    assert r.returncode == code, r.stderr
+    assert "Traceback" not in r.stderr
+    assert words in r.stderr, r.stderr
+
+
 def test_unreadable_stages_and_bad_flags_exit_1(tmp_path):
     (tmp_path / "junk.usda").write_text("#usda 1.0\ndef Xform {{{ not usd\n")
     r = cli("render", tmp_path / "junk.usda", "-o", tmp_path / "o.exr")

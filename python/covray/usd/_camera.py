@@ -16,11 +16,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from pxr import Usd, UsdGeom, UsdRender
+from pxr import Tf, Usd, UsdGeom, UsdRender
 
 from covray.usd._frame import StageFrame, decompose, from_gf, row_major
 from covray.usd._inputs import read
-from covray.usd._summary import Summary
+from covray.usd._summary import Summary, first_line
 
 
 @dataclass
@@ -142,7 +142,10 @@ def translate_camera(
         keep_h = img <= ap
     extent = ha if keep_h else va
     fov = math.degrees(2.0 * math.atan(extent / (2.0 * f)))
-    xf = UsdGeom.XformCache(time).GetLocalToWorldTransform(prim)
+    try:
+        xf = UsdGeom.XformCache(time).GetLocalToWorldTransform(prim)
+    except Tf.ErrorException as e:
+        raise ValueError(f"camera {path}: USD cannot compute its transform ({first_line(e)})") from e
     m = frame.matrix(from_gf(xf))
     t, r, s = decompose(m)
     if np.any(np.abs(s / max(float(s.max()), 1e-30) - 1.0) > 1e-3):

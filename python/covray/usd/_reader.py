@@ -15,7 +15,7 @@ from covray.usd import _camera, _lights, _mesh
 from covray.usd._frame import MAX_COORDINATE, StageFrame, from_gf, reach, row_major
 from covray.usd._inputs import BAD_ATTRIBUTE, conform
 from covray.usd._material import Materials
-from covray.usd._summary import Summary
+from covray.usd._summary import Summary, first_line
 
 # Gprim types covray cannot render yet, named for the summary.
 _OTHER_GPRIMS = {
@@ -61,19 +61,10 @@ def open_stage(source: Any) -> Any:
     try:
         stage = Usd.Stage.Open(str(path))
     except Exception as e:  # pxr raises Tf.ErrorException
-        raise UsdReadError(f"{path}: cannot open the stage: {_first_line(e)}") from e
+        raise UsdReadError(f"{path}: cannot open the stage: {first_line(e)}") from e
     if stage is None:
         raise UsdReadError(f"{path}: cannot open the stage")
     return stage
-
-
-def _first_line(e: BaseException) -> str:
-    text = str(e).strip()
-    for line in text.splitlines():
-        line = line.strip()
-        if line and not line.startswith("Error in") and not line.startswith("Warning"):
-            return line
-    return text
 
 
 def _time_code(stage: Any, time: float | None) -> Any:
@@ -108,7 +99,7 @@ class _Reader:
             return from_gf(self.xf.GetLocalToWorldTransform(prim))
         except Tf.ErrorException as e:
             self.summary.missing(
-                "transforms USD cannot compute (prim skipped)", prim.GetPath(), _first_line(e)
+                "transforms USD cannot compute (prim skipped)", prim.GetPath(), first_line(e)
             )
             return np.full((4, 4), np.nan)
 
@@ -121,7 +112,7 @@ class _Reader:
             return from_gf(m)
         except Tf.ErrorException as e:
             self.summary.missing(
-                "transforms USD cannot compute (prim skipped)", prim.GetPath(), _first_line(e)
+                "transforms USD cannot compute (prim skipped)", prim.GetPath(), first_line(e)
             )
             return np.full((4, 4), np.nan)
 
@@ -274,13 +265,29 @@ class _Reader:
         pi = UsdGeom.PointInstancer(prim)
         path = prim.GetPath()
         protos = pi.GetPrototypesRel().GetForwardedTargets()
-        indices = pi.GetProtoIndicesAttr().Get(self.time)
+        raw = pi.GetProtoIndicesAttr().Get(self.time)
+        indices = _mesh.int_array(raw) if raw is not None else None
+        if raw is not None and indices is None:
+            self.summary.missing(
+                "point instancers with arrays of another type than the schema's (ignored)",
+                path,
+                f"protoIndices holds {type(raw).__name__}",
+            )
+            return
         if not protos or indices is None or len(indices) == 0:
             self.summary.unsupported("point instancers without prototypes or instances (ignored)", path)
             return
-        xforms = pi.ComputeInstanceTransformsAtTime(
-            self.time, self.time, UsdGeom.PointInstancer.IncludeProtoXform, UsdGeom.PointInstancer.IgnoreMask
-        )
+        try:
+            xforms = pi.ComputeInstanceTransformsAtTime(
+                self.time,
+                self.time,
+                UsdGeom.PointInstancer.IncludeProtoXform,
+                UsdGeom.PointInstancer.IgnoreMask,
+            )
+        except Tf.ErrorException as e:
+            kind = "point instancers with arrays of another type than the schema's (ignored)"
+            self.summary.missing(kind, path, first_line(e))
+            return
         if xforms is None or len(xforms) != len(indices):
             self.summary.missing("point instancers with inconsistent arrays (ignored)", path)
             return
@@ -355,7 +362,7 @@ def _composition_errors(stage: Any, summary: Summary) -> None:
         summary.missing(
             "broken composition arcs (references, payloads, sublayers not found)",
             path or Sdf.Path.absoluteRootPath,
-            _first_line(Exception(err.GetErrorText() if hasattr(err, "GetErrorText") else str(err))),
+            first_line(Exception(err.GetErrorText() if hasattr(err, "GetErrorText") else str(err))),
         )
 
 

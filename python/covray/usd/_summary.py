@@ -94,3 +94,13 @@ class Summary:
             e.kind: {"severity": e.severity, "paths": list(e.paths), "details": dict(e.details)}
             for e in self._entries.values()
         }
+
+
+def first_line(e: BaseException) -> str:
+    """The message of a USD error without its "Error in <function> at line ..." preamble."""
+    text = str(e).strip()
+    for line in text.splitlines():
+        line = line.strip()
+        if line and not line.startswith("Error in") and not line.startswith("Warning"):
+            return line
+    return text
