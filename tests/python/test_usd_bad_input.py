@@ -332,6 +332,10 @@ def test_unreadable_stages_and_bad_flags_exit_1(tmp_path):
     r = cli("render", tmp_path / "junk.usda", "-o", tmp_path / "o.exr")
     assert r.returncode == 1
     assert "junk.usda" in r.stderr
+    # USD's own message, without its "Error in <function> at line ..." preamble: where the
+    # parse failed.
+    assert "junk.usda:2:" in r.stderr, r.stderr
+    assert "Error in" not in r.stderr, r.stderr
     r = cli("render", tmp_path / "nothing.usda")
     assert r.returncode == 1
     assert "nothing.usda" in r.stderr

@@ -97,8 +97,13 @@ class Summary:
 
 
 def first_line(e: BaseException) -> str:
-    """The message of a USD error without its "Error in <function> at line ..." preamble."""
+    """The message of a USD error without its "Error in <function> at line ... : " preamble:
+    the first error's own text, on one line."""
     text = str(e).strip()
+    if text.startswith("Error in") and " : '" in text:
+        first = text.split("Error in ")[1]
+        msg = first.split(" : '", 1)[1].strip().rstrip("'").strip()
+        return " ".join(msg.split()) or text
     for line in text.splitlines():
         line = line.strip()
         if line and not line.startswith("Error in") and not line.startswith("Warning"):
