@@ -307,6 +307,8 @@ def test_damaged_lights_and_placements_are_skipped_or_clamped(tmp_path, damage, 
             2,
             "/pi (protoIndices holds AssetPath)",
         ),
+        # Fuzzer seed 3363: a ValueError converting an implicit shape's size.
+        ('def Cube "box"\n{\n    float3[] size = [(1, 2, 3)]\n}\n', 2, "/box (size holds Vec3fArray"),
         # Fuzzer seed 2147: Tf.ErrorException from the camera's transform.
         (
             'over "cam"\n{\n    string xformOp:translate = "garbage"\n}\n',
@@ -315,7 +317,7 @@ def test_damaged_lights_and_placements_are_skipped_or_clamped(tmp_path, damage, 
         ),
     ],
 )
-def test_point_instancer_and_camera_of_another_type(tmp_path, extra, code, words):
+def test_instancers_shapes_and_cameras_of_another_type(tmp_path, extra, code, words):
     good_stage(tmp_path / "s.usda").Save()
     # A stronger layer over the good stage: its opinions may have another type than the
     # weaker layer's, which one layer cannot hold.

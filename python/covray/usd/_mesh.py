@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from pxr import UsdGeom
 
+from covray.usd._inputs import conform
 from covray.usd._summary import Summary
 
 
@@ -471,7 +472,12 @@ def implicit_shape(prim: Any, time: Any) -> tuple[MeshData, tuple[Any, ...]] | N
     def get(name: str, default: float) -> float:
         a = prim.GetAttribute(name)
         v = a.Get(time) if a else None
-        return float(default if v is None else v)
+        if v is None:
+            return default
+        f, why = conform(v, "float")
+        if why is not None:
+            raise MeshError(f"{prim.GetTypeName()} {prim.GetPath()}: {name} holds {why}")
+        return f
 
     def axis() -> str:
         a = prim.GetAttribute("axis")
