@@ -648,7 +648,7 @@ def _diffuse(grey: float) -> Any:
 
 
 def _cycles_settings(scene: Any, bounces: int) -> None:
-    """Cycles set up to be unbiased and comparable (see /work/shared/peers: the defaults blur
+    """Cycles set up to be unbiased and comparable (Cycles' defaults blur
     glossy paths, clamp indirect light and use a wider filter)."""
     c = scene.cycles
     c.device = "CPU"
