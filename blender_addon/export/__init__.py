@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from . import bounds
 from .camera import export_camera, render_region, render_size
 from .context import ExportContext, Options
 from .light import export_light
@@ -116,8 +117,11 @@ def _instance(inst: Any, depsgraph: Any, ctx: ExportContext, stats: dict[str, in
     mesh = export_mesh(ob, depsgraph, key, tangents, ctx)
     if mesh is None:
         return
-    stats["instances"] += 1
     m = inst.matrix_world
+    if bounds.reach(m, ctx.mesh_extent.get(mesh, 0.0)) > bounds.MAX_COORDINATE:
+        ctx.report.warn(where, f"placed beyond {bounds.MAX_COORDINATE:g} units (object skipped)")
+        return
+    stats["instances"] += 1
     ctx.instances.append(
         {
             "name": ob.name if not inst.is_instance else f"{inst.parent.name}/{ob.name}",

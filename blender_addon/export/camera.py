@@ -5,6 +5,7 @@ from typing import Any
 
 import numpy as np
 
+from . import bounds
 from .context import ExportContext
 from .report import ExportError
 
@@ -35,13 +36,30 @@ def render_region(render: Any, width: int, height: int) -> tuple[int, int, int, 
     return x0, y0, x1, y1
 
 
-def _unscaled(matrix: Any) -> list[float]:
-    """``matrix`` with unit axes (a scaled camera must not change its rays), row-major."""
+def _unscaled(matrix: Any, where: str) -> list[float]:
+    """``matrix`` with unit axes (a scaled camera must not change its rays), row-major. An axis
+    scaled to zero is rebuilt from the other two, as the view through the camera shows it."""
     m = np.array(matrix, dtype=np.float64)
+    if not np.all(np.isfinite(m)) or np.max(np.abs(m[:3, 3])) > bounds.MAX_COORDINATE:
+        raise ExportError(
+            f"{where} has a non-finite transform or lies beyond {bounds.MAX_COORDINATE:g} units"
+        )
+    axes = m[:3, :3].T.copy()  # rows: the camera's x, y and z axes
+    norms = np.linalg.norm(axes, axis=1)
+    flat = [c for c in range(3) if not norms[c] > 1e-30]
+    if len(flat) > 1:
+        raise ExportError(f"{where} is scaled to zero along more than one axis")
     for c in range(3):
-        n = np.linalg.norm(m[:3, c])
-        if n > 0:
-            m[:3, c] /= n
+        if c not in flat:
+            axes[c] /= norms[c]
+    if flat:
+        c = flat[0]
+        axes[c] = np.cross(axes[(c + 1) % 3], axes[(c + 2) % 3])
+        n = np.linalg.norm(axes[c])
+        if not n > 1e-12:
+            raise ExportError(f"{where} is scaled to zero along more than one axis")
+        axes[c] /= n
+    m[:3, :3] = axes.T
     return [float(x) for x in m.ravel()]
 
 
@@ -59,8 +77,10 @@ def export_camera(scene: Any, cam_ob: Any, width: int, height: int, ctx: ExportC
     fit = cd.sensor_fit
     sensor = cd.sensor_height if fit == "VERTICAL" else cd.sensor_width
     fov = 2.0 * math.atan(0.5 * sensor / cd.lens)
+    if not cd.clip_start < cd.clip_end:
+        raise ExportError(f"{where}: Clip Start ({cd.clip_start:g}) is not before Clip End ({cd.clip_end:g})")
     desc: dict[str, Any] = {
-        "placement": {"matrix": _unscaled(cam_ob.matrix_world)},
+        "placement": {"matrix": _unscaled(cam_ob.matrix_world, where)},
         "fov_deg": math.degrees(fov),
         "fov_axis": FIT[fit],
         "shift": [float(cd.shift_x), float(cd.shift_y)],

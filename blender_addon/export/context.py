@@ -32,8 +32,11 @@ class ExportContext:
     material_names: dict[Any, str] = field(default_factory=dict)
     mesh_names: dict[Any, str | None] = field(default_factory=dict)
     mesh_digests: dict[str, str] = field(default_factory=dict)
+    mesh_extent: dict[str, float] = field(default_factory=dict)  # max |coordinate| per mesh
     # materials that use a normal map need tangents on their meshes
     needs_tangents: set[str] = field(default_factory=set)
+    # shader nodes on the path being mapped (a cyclic link must not recurse for ever)
+    visiting: set[int] = field(default_factory=set)
     _used_names: set[str] = field(default_factory=set)
 
     def unique_name(self, base: str) -> str:

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from . import bounds
 from .context import ExportContext
 
 DISK_SEGMENTS = 64
@@ -60,9 +61,12 @@ def _area(ob: Any, light: Any, matrix: Any, ctx: ExportContext, where: str) -> N
     indices = np.array([[0, k, k + 1] for k in range(1, n - 1)], dtype=np.uint32)
     m = np.array(matrix, dtype=np.float64)
     world = outline @ m[:3, :3].T + m[:3, 3]
+    if not bounds.coordinates_ok(outline) or not bounds.coordinates_ok(world):
+        ctx.report.warn(where, f"an area light beyond {bounds.MAX_COORDINATE:g} units is skipped")
+        return
     tri = world[indices]
     area = 0.5 * float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum())
-    if area <= 0.0:
+    if not area > 0.0:
         ctx.report.warn(where, "an area light of zero size is skipped")
         return
     if getattr(light, "spread", math.pi) < math.pi - 1e-4:
@@ -70,7 +74,14 @@ def _area(ob: Any, light: Any, matrix: Any, ctx: ExportContext, where: str) -> N
     # Radiance from the polygon's own area keeps the light's total power exact (a 64-gon is
     # 0.16% smaller than its ellipse).
     normalize = getattr(light, "normalize", True)
-    radiance = _power(light) / (math.pi * (area if normalize else 1.0))
+    radiance = bounds.radiance(
+        ctx.color.rgb(list(_power(light) / (math.pi * (area if normalize else 1.0)))),
+        ctx.report,
+        where,
+        "power",
+    )
+    if radiance is None:
+        return
     mesh = ctx.unique_name(f"light:{ob.name}")
     ctx.meshes.append({"name": mesh, "positions": outline.astype(np.float32), "indices": indices.ravel()})
     mat = ctx.unique_name(f"light:{ob.name}")
@@ -78,7 +89,7 @@ def _area(ob: Any, light: Any, matrix: Any, ctx: ExportContext, where: str) -> N
         {
             "name": mat,
             "bsdf": {"type": "diffuse", "reflectance": 0.0},
-            "emission": ctx.color.rgb(list(radiance)),
+            "emission": radiance,
             "emission_two_sided": False,
         }
     )
@@ -112,12 +123,17 @@ def export_light(ob: Any, matrix: Any, ctx: ExportContext) -> None:
         ctx.report.warn(where, "light node trees are not supported (colour and power used)")
     position, direction = _axes(matrix)
     _visibility(ob, light, where, ctx)
+    if light.type != "SUN" and not bounds.coordinates_ok(np.array(position)):
+        ctx.report.warn(where, f"a light beyond {bounds.MAX_COORDINATE:g} units is skipped")
+        return
     if light.type == "AREA":
         _area(ob, light, matrix, ctx, where)
         return
     if light.type == "SUN":
-        irradiance = ctx.color.rgb(list(_power(light)))
-        angle = math.degrees(max(float(light.angle), 0.0))
+        irradiance = bounds.radiance(ctx.color.rgb(list(_power(light))), ctx.report, where, "strength")
+        if irradiance is None:
+            return
+        angle = math.degrees(float(light.angle)) if float(light.angle) > 0.0 else 0.0  # NaN too
         if angle > MAX_SUN_ANGLE_DEG:
             ctx.report.warn(where, f"sun Angle above {MAX_SUN_ANGLE_DEG:g}° is rendered at that angle")
             angle = MAX_SUN_ANGLE_DEG
@@ -125,8 +141,12 @@ def export_light(ob: Any, matrix: Any, ctx: ExportContext) -> None:
             {"type": "distant", "direction": direction, "irradiance": irradiance, "angle_deg": angle}
         )
         return
-    intensity = ctx.color.rgb(list(_power(light) / (4.0 * math.pi)))
-    radius = max(float(light.shadow_soft_size), 0.0)
+    intensity = bounds.radiance(
+        ctx.color.rgb(list(_power(light) / (4.0 * math.pi))), ctx.report, where, "power"
+    )
+    if intensity is None:
+        return
+    radius = bounds.length(light.shadow_soft_size, ctx.report, where, "Radius")
     if radius > 0.0 and getattr(light, "use_soft_falloff", False):
         ctx.report.warn(
             where,
@@ -137,9 +157,13 @@ def export_light(ob: Any, matrix: Any, ctx: ExportContext) -> None:
         ctx.lights.append({"type": "point", "position": position, "intensity": intensity, "radius": radius})
     elif light.type == "SPOT":
         half = 0.5 * float(light.spot_size)
+        blend = float(light.spot_blend)
+        if not (0.0 < half <= 0.5 * math.pi and 0.0 <= blend <= 1.0):  # NaN too
+            ctx.report.warn(where, "a spot Size or Blend out of range (light skipped)")
+            return
         cos_half = math.cos(half)
         # Cycles smooths over cos θ in [cos_half, cos_half + (1 - cos_half) · blend].
-        inner = math.acos(min(1.0, cos_half + (1.0 - cos_half) * float(light.spot_blend)))
+        inner = math.acos(min(1.0, cos_half + (1.0 - cos_half) * blend))
         ctx.lights.append(
             {
                 "type": "spot",

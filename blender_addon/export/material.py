@@ -15,6 +15,7 @@ with the normal below it).
 from dataclasses import dataclass
 from typing import Any
 
+from . import bounds
 from .context import ExportContext
 from .nodes import constant_float, input_named, upstream, value
 from .textures import checker_texture, image_texture
@@ -85,12 +86,26 @@ def export_material(mat: Any, ctx: ExportContext) -> str:
         desc["emission"] = shader.emission
         desc["emission_strength"] = shader.strength
         desc["emission_two_sided"] = True  # Blender emits from both faces
+    bounds.conform_material(desc, ctx.report, where)
     ctx.materials.append(desc)
     return name
 
 
 def surface(node: Any, ctx: ExportContext, where: str) -> Shader:
-    """Maps the shader node plugged into the material output's Surface."""
+    """Maps the shader node plugged into the material output's Surface. A node reached again
+    through its own output (a cyclic link Blender has not yet marked invalid) renders black."""
+    key = node.as_pointer()
+    if key in ctx.visiting:
+        ctx.report.warn(f"{where}: node '{node.name}'", "cyclic shader links (black used)")
+        return Shader(None)
+    ctx.visiting.add(key)
+    try:
+        return _surface(node, ctx, where)
+    finally:
+        ctx.visiting.discard(key)
+
+
+def _surface(node: Any, ctx: ExportContext, where: str) -> Shader:
     kind = node.bl_idname
     mapper = _SHADERS.get(kind)
     if mapper is not None:

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from . import bounds
 from .context import ExportContext
 
 
@@ -100,6 +101,12 @@ def export_mesh(ob: Any, depsgraph: Any, key: Any, with_tangents: bool, ctx: Exp
             arrays = mesh_arrays(me, with_tangents)
         finally:
             ob.to_mesh_clear()
+        if arrays is not None and not bounds.coordinates_ok(arrays["positions"]):
+            ctx.report.warn(
+                f"object '{ob.name}'",
+                f"vertices that are not finite or beyond {bounds.MAX_COORDINATE:g} units (object skipped)",
+            )
+            arrays = None
         if arrays is not None:
             # Geometry Nodes hand out a fresh copy of an instanced mesh: equal content, one mesh.
             digest = _digest(arrays)
@@ -109,5 +116,6 @@ def export_mesh(ob: Any, depsgraph: Any, key: Any, with_tangents: bool, ctx: Exp
                 name = ctx.unique_name(f"mesh:{base}")
                 ctx.mesh_digests[digest] = name
                 ctx.meshes.append({"name": name, **arrays})
+                ctx.mesh_extent[name] = float(np.abs(arrays["positions"]).max())
     ctx.mesh_names[cache_key] = name
     return name

@@ -1088,12 +1088,90 @@ def damaged_export(out: Path) -> dict[str, Any]:
     gnode.node_tree = group
     quad("DamagedQuad", 1.0, mat, z=0.05)
     errors, _ = render(scene)
+    return {
+        "errors": errors,
+        "reports": list(covray_engine.last_reports),
+        "finite": _finite(out / "damaged.exr"),
+    }
+
+
+def damaged_values(out: Path) -> dict[str, Any]:
+    """Values Blender accepts and covray's bounds do not: non-finite and huge light powers, a
+    huge light radius, NaN and huge vertices, an object scaled 1e30, a camera scaled to zero
+    along one axis, a NaN world strength. Each is skipped or clamped with a warning naming it."""
+    scene = demo_scene(spp=2, res=(16, 12))
+    output(scene, out / "values.exr", multilayer=False)
+    for name, kind, energy, color in (
+        ("MinusInf", "POINT", -math.inf, (1, 1, 1)),
+        ("Huge", "SPOT", 1e30, (3.4e38, 1, 1)),
+        ("NaNSun", "SUN", 1.0, (math.nan, 1, 1)),
+    ):
+        ld = bpy.data.lights.new(name, kind)
+        ld.energy, ld.color = energy, color
+        if kind == "SPOT":
+            ld.shadow_soft_size = 3.4e38
+        lo = bpy.data.objects.new(name, ld)
+        lo.location = (0.0, 0.0, 3.0)
+        scene.collection.objects.link(lo)
+    nan_mesh = quad("NaNVertex", 1.0)
+    nan_mesh.data.vertices[0].co = (math.nan, 0.0, 0.0)
+    quad("HugeVertex", 1.0).data.vertices[1].co = (1e30, 0.0, 0.0)
+    quad("Scaled", 1.0).scale = (1e30, 1.0, 1.0)
+    scene.camera.scale = (1.0, 0.0, 1.0)
+    bg = next(n for n in scene.world.node_tree.nodes if n.bl_idname == "ShaderNodeBackground")
+    bg.inputs["Strength"].default_value = math.nan
+    errors, _ = render(scene)
+    return {
+        "errors": errors,
+        "reports": list(covray_engine.last_reports),
+        "finite": _finite(out / "values.exr"),
+    }
+
+
+def bad_clipping(out: Path) -> dict[str, Any]:
+    """A camera whose Clip Start lies beyond its Clip End: nothing can be seen."""
+    scene = demo_scene(spp=1, res=(16, 12))
+    output(scene, out / "clip.exr", multilayer=False)
+    scene.camera.data.clip_start, scene.camera.data.clip_end = 50.0, 1.0
+    errors, _ = render(scene)
+    return {"errors": errors, "reports": list(covray_engine.last_reports)}
+
+
+def _finite(path: Path) -> bool:
     import OpenImageIO as oiio
 
-    finite = False
-    path = out / "damaged.exr"
-    if path.exists():
-        img = oiio.ImageInput.open(str(path))
-        finite = bool(np.isfinite(img.read_image("float")).all())
-        img.close()
-    return {"errors": errors, "reports": list(covray_engine.last_reports), "finite": finite}
+    if not path.exists():
+        return False
+    img = oiio.ImageInput.open(str(path))
+    finite = bool(np.isfinite(img.read_image("float")).all())
+    img.close()
+    return finite
+
+
+def damaged_shaders(out: Path) -> dict[str, Any]:
+    """Socket values SceneDesc refuses (roughness 1e30, IOR -inf, a NaN colour, a negative
+    emission strength) and a Mix Shader linked into itself, which Blender marks invalid only on
+    the tree's next update."""
+    scene = demo_scene(spp=2, res=(16, 12))
+    output(scene, out / "shaders.exr", multilayer=False)
+    mat, nt, out_node = new_material("OutOfRange")
+    p = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    p.inputs["Roughness"].default_value = 1e30
+    p.inputs["IOR"].default_value = -math.inf
+    p.inputs["Base Color"].default_value = (math.nan, 0.5, 0.5, 1.0)
+    p.inputs["Emission Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+    p.inputs["Emission Strength"].default_value = -5.0
+    nt.links.new(p.outputs[0], out_node.inputs["Surface"])
+    quad("OutOfRange", 1.0, mat, z=0.05)
+    loop, lt, lout = new_material("Loop")
+    mix = lt.nodes.new("ShaderNodeMixShader")
+    lt.links.new(lt.nodes.new("ShaderNodeBsdfDiffuse").outputs[0], mix.inputs[1])
+    lt.links.new(mix.outputs[0], mix.inputs[2])
+    lt.links.new(mix.outputs[0], lout.inputs["Surface"])
+    quad("Loop", 1.0, loop, z=0.1)
+    errors, _ = render(scene)
+    return {
+        "errors": errors,
+        "reports": list(covray_engine.last_reports),
+        "finite": _finite(out / "shaders.exr"),
+    }

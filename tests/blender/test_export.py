@@ -168,3 +168,48 @@ def test_damaged_blender_data_renders_with_warnings(run_blender):
     internal = [m for kind, m in r["reports"] if "internal error" in m]
     assert internal == [], internal
     assert r["finite"]
+
+
+def test_values_beyond_covrays_bounds_are_skipped_or_clamped_by_name(run_blender):
+    """Found by tests/fuzz/blender_fuzz.py: each of these made SceneDesc validation refuse the
+    whole exported scene."""
+    r = run_blender("damaged_values")
+    assert r["errors"] == [], r["errors"]
+    assert r["finite"]
+    text = "\n".join(m for _, m in r["reports"])
+    assert not any(kind == "ERROR" for kind, _ in r["reports"]), text
+    for needle in (
+        "light 'MinusInf': non-finite power (skipped)",
+        "light 'NaNSun': non-finite strength (skipped)",
+        "light 'Huge': power beyond covray's bound of 1e+18 (clamped)",
+        "light 'Huge': Radius beyond covray's bound of 1e+12 (clamped)",
+        "world 'World': non-finite Background Strength (skipped)",
+        "placed beyond 1e+12 units (object skipped)",
+    ):
+        assert needle in text, f"{needle!r} not in:\n{text}"
+    skipped = next(m for _, m in r["reports"] if "vertices that are not finite" in m)
+    assert "'NaNVertex'" in skipped, skipped
+    assert "'HugeVertex'" in skipped, skipped
+
+
+def test_clip_start_beyond_clip_end_is_a_one_line_error_naming_the_camera(run_blender):
+    r = run_blender("bad_clipping")
+    errors = [m for kind, m in r["reports"] if kind == "ERROR"]
+    assert errors == ["covray: camera 'Camera': Clip Start (50) is not before Clip End (1)"], errors
+
+
+def test_shader_values_out_of_range_and_cyclic_links_render_with_warnings(run_blender):
+    """Found by tests/fuzz/blender_fuzz.py: out-of-range socket values made validation refuse
+    the scene, and a shader cycle made the exporter recurse until Python gave up."""
+    r = run_blender("damaged_shaders")
+    assert r["errors"] == [], r["errors"]
+    assert r["finite"]
+    text = "\n".join(m for _, m in r["reports"])
+    assert not any(kind == "ERROR" for kind, _ in r["reports"]), text
+    for needle in (
+        "material 'OutOfRange': roughness outside [0, 1] (clamped)",
+        "material 'OutOfRange': ior outside [0.001, 1e+06] (clamped)",  # Blender stores -inf as 0
+        "material 'OutOfRange': a non-finite base color (Blender's default grey used)",
+        "cyclic shader links (black used)",
+    ):
+        assert needle in text, f"{needle!r} not in:\n{text}"
