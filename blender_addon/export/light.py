@@ -171,7 +171,7 @@ def export_light(ob: Any, matrix: Any, ctx: ExportContext) -> None:
                 "direction": direction,
                 "intensity": intensity,
                 "cone_angle_deg": math.degrees(2.0 * half),
-                "cone_delta_deg": math.degrees(half - inner),
+                "cone_delta_deg": max(math.degrees(half - inner), 0.0),  # acos(cos x) may round below x
                 "radius": radius,
             }
         )

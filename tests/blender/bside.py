@@ -1110,6 +1110,7 @@ def damaged_values(out: Path) -> dict[str, Any]:
         ld.energy, ld.color = energy, color
         if kind == "SPOT":
             ld.shadow_soft_size = 3.4e38
+            ld.spot_blend = 0.0  # acos(cos(x)) rounded below x: a negative cone_delta_deg
         lo = bpy.data.objects.new(name, ld)
         lo.location = (0.0, 0.0, 3.0)
         scene.collection.objects.link(lo)

@@ -137,6 +137,8 @@ def test_missing_texture_and_unknown_shader_exit_2_naming_the_prims(tmp_path):
     [
         ("pbs", "roughness", Sdf.ValueTypeNames.String, "rough", "str 'rough', expected a finite float"),
         ("pbs", "ior", Sdf.ValueTypeNames.Float, float("nan"), "expected a finite float"),
+        # fuzzer seed 20587: an ior of -1 divided by zero on its way to the specular level
+        ("pbs", "ior", Sdf.ValueTypeNames.Float, -1.0, "an ior that is not above 0"),
         ("pbs", "metallic", Sdf.ValueTypeNames.Bool, True, "bool True, expected a finite float"),
         ("pbs", "diffuseColor", Sdf.ValueTypeNames.Float, 0.5, "expected float3"),
         ("pbs", "emissiveColor", Sdf.ValueTypeNames.Color3f, (1.0, float("inf"), 0.0), "finite"),

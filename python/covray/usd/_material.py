@@ -260,8 +260,14 @@ class Materials:
         ior_src = self._input(sh, "ior")
         ior = 1.5
         if ior_src is not None:
-            if ior_src[0] == "value":
+            if ior_src[0] == "value" and float(ior_src[1]) > 0.0:
                 ior = float(ior_src[1])
+            elif ior_src[0] == "value":
+                self.summary.missing(
+                    "an ior that is not above 0 (the spec's fallback 1.5 used)",
+                    f"{path}.inputs:ior",
+                    f"ior = {ior_src[1]}",
+                )
             else:
                 self.summary.unsupported("textured ior (the default 1.5 used)", path)
         spec_src = self._input(sh, "useSpecularWorkflow")
