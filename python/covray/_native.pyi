@@ -97,3 +97,13 @@ def write_exr(
     default_layer: str | None = "beauty",
 ) -> None: ...
 def _test_panic(kind: str) -> RenderSession | None: ...
+def _evaluate_pattern(
+    nodes_json: str,
+    output_json: str,
+    n: int,
+    uv: npt.NDArray[np.float32] | None = None,
+    position: npt.NDArray[np.float32] | None = None,
+    normal: npt.NDArray[np.float32] | None = None,
+    uv_cov: npt.NDArray[np.float32] | None = None,
+    position_cov: npt.NDArray[np.float32] | None = None,
+) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...

@@ -22,6 +22,7 @@ pub mod integrator;
 pub mod light;
 pub mod material;
 pub mod output;
+pub mod pattern;
 pub mod render;
 pub mod sampler;
 pub mod scene;

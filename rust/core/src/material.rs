@@ -45,6 +45,7 @@
 
 use crate::geometry::SurfaceHit;
 use crate::light::Emission;
+use crate::pattern::{MAX_OUTPUTS, PatternCtx, Program, Reg};
 use crate::shape::tangents::bitangent_sign;
 use crate::texture::{SlopeStats, TexCtx, Texture};
 use covray_bsdf::{
@@ -67,6 +68,8 @@ pub enum ColorSrc {
         /// Offset added after the multiplier.
         bias: Rgb,
     },
+    /// Output `k` of the material's pattern program (negative components read as 0).
+    Node(u16),
 }
 
 /// A scalar parameter.
@@ -85,6 +88,9 @@ pub enum FloatSrc {
         /// Offset added after the multiplier.
         bias: f32,
     },
+    /// Output `k` of the material's pattern program, clamped to [0, 1] (the range of every
+    /// scalar material input).
+    Node(u16),
 }
 
 /// Conductor Fresnel parameters.
@@ -179,10 +185,11 @@ pub struct OpacitySrc {
 
 impl OpacitySrc {
     /// True when the hit lets the path through: a cutout compares α with the threshold; a
-    /// fractional coverage passes with probability 1 − α, decided by `u` ∈ [0, 1).
+    /// fractional coverage passes with probability 1 − α, decided by `u` ∈ [0, 1). `outs` are
+    /// the material's pattern outputs at the hit (empty without a program).
     #[inline]
-    pub fn passes(&self, ctx: &TexCtx, textures: &[Texture], u: f32) -> bool {
-        let a = self.alpha.eval(ctx, textures).clamp(0.0, 1.0);
+    pub fn passes(&self, ctx: &TexCtx, textures: &[Texture], outs: &[Reg], u: f32) -> bool {
+        let a = self.alpha.eval(ctx, textures, outs).clamp(0.0, 1.0);
         if self.threshold > 0.0 { a < self.threshold } else { u >= a }
     }
 }
@@ -224,25 +231,35 @@ pub struct Material {
     pub sub_dicing: Option<SubDicingSrc>,
     /// Coverage (absent = opaque).
     pub opacity: Option<OpacitySrc>,
+    /// The compiled pattern graph whose outputs `ColorSrc::Node` and `FloatSrc::Node` read.
+    pub program: Option<std::sync::Arc<Program>>,
 }
 
 impl ColorSrc {
     #[inline]
-    fn eval(&self, ctx: &TexCtx, textures: &[Texture]) -> Rgb {
+    fn eval(&self, ctx: &TexCtx, textures: &[Texture], outs: &[Reg]) -> Rgb {
         match self {
             ColorSrc::Const(c) => *c,
             ColorSrc::Tex { tex, scale, bias } => textures[*tex as usize].eval_rgb(ctx) * *scale + *bias,
+            ColorSrc::Node(k) => {
+                let m = outs.get(*k as usize).map_or([0.0; 3], |r| r.m);
+                // max() also turns NaN into 0.
+                Rgb::new(m[0].max(0.0), m[1].max(0.0), m[2].max(0.0))
+            }
         }
     }
 }
 
 impl FloatSrc {
     #[inline]
-    fn eval(&self, ctx: &TexCtx, textures: &[Texture]) -> f32 {
+    fn eval(&self, ctx: &TexCtx, textures: &[Texture], outs: &[Reg]) -> f32 {
         match self {
             FloatSrc::Const(v) => *v,
             FloatSrc::Tex { tex, channel, scale, bias } => {
                 textures[*tex as usize].eval(ctx)[*channel as usize] * *scale + *bias
+            }
+            FloatSrc::Node(k) => {
+                outs.get(*k as usize).map_or(0.0, |r| if r.m[0] > 0.0 { r.m[0].min(1.0) } else { 0.0 })
             }
         }
     }
@@ -318,6 +335,42 @@ impl NormalMapSrc {
 }
 
 impl Material {
+    /// Runs the material's pattern program at `hit` over the footprint in `ctx` into `buf`;
+    /// the outputs that `ColorSrc::Node` and `FloatSrc::Node` index (empty without a program).
+    #[inline]
+    pub fn pattern_outputs<'a>(
+        &self,
+        hit: &SurfaceHit,
+        ctx: &TexCtx,
+        buf: &'a mut [Reg; MAX_OUTPUTS],
+    ) -> &'a [Reg] {
+        let Some(p) = &self.program else {
+            return &[];
+        };
+        let pc = PatternCtx {
+            uv: ctx.uv,
+            uv_cov: [ctx.cov.uu as f32, ctx.cov.uv as f32, ctx.cov.vv as f32],
+            p: hit.p,
+            p_cov: ctx.p_cov,
+            n: hit.ns,
+        };
+        let n = p.run_outputs(&pc, buf);
+        &buf[..n]
+    }
+
+    /// True when the path passes through the surface at `hit` (its opacity; see
+    /// [`OpacitySrc::passes`]), with the pattern evaluated at the point.
+    #[inline]
+    pub fn passes_through(&self, hit: &SurfaceHit, textures: &[Texture]) -> bool {
+        let Some(o) = &self.opacity else {
+            return false;
+        };
+        let ctx = TexCtx::point(hit.uv);
+        let mut buf = [Reg::default(); MAX_OUTPUTS];
+        let outs = self.pattern_outputs(hit, &ctx, &mut buf);
+        o.passes(&ctx, textures, outs, pass_through_number(hit))
+    }
+
     /// True when the model can transmit light (so back faces are not mirrored to the front).
     /// Opacity does not count: the null BSDF passes straight through from either side.
     pub fn is_transmissive(&self) -> bool {
@@ -348,8 +401,10 @@ impl Material {
     /// straight as a specular event, and the albedo is 0.
     #[inline]
     pub fn bsdf(&self, hit: &SurfaceHit, textures: &[Texture], ctx: &TexCtx) -> (Bsdf, Rgb) {
+        let mut outs = [Reg::default(); MAX_OUTPUTS];
+        let outs = self.pattern_outputs(hit, ctx, &mut outs);
         if let Some(o) = &self.opacity
-            && o.passes(ctx, textures, pass_through_number(hit))
+            && o.passes(ctx, textures, outs, pass_through_number(hit))
         {
             let null = Dielectric::new(0.0, 0.0, 1.0, Rgb::ONE);
             return (Bsdf::new(Self::shading_frame(hit), hit.ng, null.into()), Rgb::ZERO);
@@ -381,15 +436,15 @@ impl Material {
         };
         let (bxdf, albedo): (Bxdf, Rgb) = match &self.kind {
             MaterialKind::Diffuse { reflectance } => {
-                let r = reflectance.eval(&ctx, textures);
+                let r = reflectance.eval(&ctx, textures, outs);
                 (Diffuse::new(r).into(), r)
             }
             MaterialKind::Conductor { roughness, anisotropy, fresnel } => {
-                let (ax0, ay0) = alphas(roughness.eval(&ctx, textures), *anisotropy);
+                let (ax0, ay0) = alphas(roughness.eval(&ctx, textures, outs), *anisotropy);
                 let (ax, ay, share) = widen(ax0, ay0);
                 let (f, albedo) = match fresnel {
                     FresnelSrc::Schlick(f0) => {
-                        let f0 = f0.eval(&ctx, textures);
+                        let f0 = f0.eval(&ctx, textures, outs);
                         (ConductorFresnel::Schlick(f0), f0)
                     }
                     FresnelSrc::Complex { eta, k } => {
@@ -401,10 +456,10 @@ impl Material {
                 (c.with_widening_compensation(ax0, ay0).into(), albedo)
             }
             MaterialKind::Dielectric { roughness, ior, transmittance } => {
-                let (a, _) = alphas(roughness.eval(&ctx, textures), 0.0);
+                let (a, _) = alphas(roughness.eval(&ctx, textures, outs), 0.0);
                 // Glass keeps plain GGX (covray_bsdf::principled docs): no Beckmann share.
                 let (ax, ay, _) = widen(a, a);
-                let t = transmittance.eval(&ctx, textures);
+                let t = transmittance.eval(&ctx, textures, outs);
                 (Dielectric::new(ax, ay, *ior, t).with_widening_compensation(a, a).into(), t)
             }
             MaterialKind::Principled {
@@ -416,20 +471,20 @@ impl Material {
                 specular_tint,
                 transmission,
             } => {
-                let base = base_color.eval(&ctx, textures);
-                let (a0, _) = alphas(roughness.eval(&ctx, textures), 0.0);
+                let base = base_color.eval(&ctx, textures, outs);
+                let (a0, _) = alphas(roughness.eval(&ctx, textures, outs), 0.0);
                 // One isotropic width: keep the trace of the total slope covariance.
                 let a2 = a0 * a0 + 0.5 * GGX_SLOPE_VAR_DIVISOR * (cov[0] + cov[2]);
                 let a = a2.sqrt();
                 let share = beckmann_share(cov, 2.0 * a2 / GGX_SLOPE_VAR_DIVISOR);
                 let p = Principled::new(PrincipledParams {
                     base_color: base,
-                    metallic: metallic.eval(&ctx, textures),
+                    metallic: metallic.eval(&ctx, textures, outs),
                     alpha: a,
                     eta: *ior,
                     specular: *specular,
                     specular_tint: *specular_tint,
-                    transmission: transmission.eval(&ctx, textures),
+                    transmission: transmission.eval(&ctx, textures, outs),
                 })
                 .with_beckmann_share(share)
                 .with_widening_compensation(a0);
@@ -445,7 +500,7 @@ impl ColorSrc {
     pub fn texture(&self) -> Option<u32> {
         match self {
             ColorSrc::Tex { tex, .. } => Some(*tex),
-            ColorSrc::Const(_) => None,
+            ColorSrc::Const(_) | ColorSrc::Node(_) => None,
         }
     }
 }
@@ -455,7 +510,7 @@ impl FloatSrc {
     pub fn texture(&self) -> Option<u32> {
         match self {
             FloatSrc::Tex { tex, .. } => Some(*tex),
-            FloatSrc::Const(_) => None,
+            FloatSrc::Const(_) | FloatSrc::Node(_) => None,
         }
     }
 }

@@ -7,6 +7,7 @@
 
 mod errors;
 mod image;
+mod pattern;
 mod scene;
 mod session;
 
@@ -23,6 +24,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(session::render, m)?)?;
     m.add_function(wrap_pyfunction!(image::write_exr_images, m)?)?;
     m.add_function(wrap_pyfunction!(session::_test_panic, m)?)?;
+    m.add_function(wrap_pyfunction!(pattern::_evaluate_pattern, m)?)?;
     m.add("SceneError", py.get_type::<errors::SceneError>())?;
     m.add("FileError", py.get_type::<errors::FileError>())?;
     m.add("RenderError", py.get_type::<errors::RenderError>())?;

@@ -520,6 +520,8 @@ pub enum ColorInput {
         #[serde(default, skip_serializing_if = "is_zero3")]
         bias: [f32; 3],
     },
+    /// An output of the material's pattern graph (`crate::graph`).
+    Node(crate::graph::LinkDesc),
 }
 
 /// A scalar material input: a constant or one channel of a texture.
@@ -542,6 +544,8 @@ pub enum FloatInput {
         #[serde(default, skip_serializing_if = "is_zero")]
         bias: f32,
     },
+    /// An output of the material's pattern graph (`crate::graph`).
+    Node(crate::graph::LinkDesc),
 }
 
 /// Conductor Fresnel parameters.
@@ -654,6 +658,9 @@ pub struct MaterialDesc {
     /// Cutout threshold (UsdPreviewSurface opacityThreshold); 0 = fractional opacity.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub opacity_threshold: f32,
+    /// The pattern graph the inputs may link to (`crate::graph`; empty = none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub nodes: Vec<crate::graph::NodeDesc>,
 }
 
 /// A tangent-space normal map (docs/conventions.md, "Normal maps").

@@ -6,10 +6,13 @@
 //! element by its JSON pointer and, where it has one, its name.
 
 mod desc;
+pub mod graph;
+mod graph_check;
 mod io;
 mod validate;
 
 pub use desc::*;
+pub use graph_check::validate_nodes;
 pub use io::{LoadError, from_json_str, load_json, to_json_string};
 pub use validate::{
     Diagnostic, MAX_COORDINATE, MAX_RADIANCE, Report, Severity, degenerate_triangles, is_degenerate, validate,

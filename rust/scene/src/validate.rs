@@ -63,10 +63,10 @@ impl Report {
     pub fn warnings(&self) -> impl Iterator<Item = &Diagnostic> {
         self.diagnostics.iter().filter(|d| d.severity == Severity::Warning)
     }
-    fn error(&mut self, at: String, message: String) {
+    pub(crate) fn error(&mut self, at: String, message: String) {
         self.diagnostics.push(Diagnostic { severity: Severity::Error, at, message });
     }
-    fn warn(&mut self, at: String, message: String) {
+    pub(crate) fn warn(&mut self, at: String, message: String) {
         self.diagnostics.push(Diagnostic { severity: Severity::Warning, at, message });
     }
 }
@@ -333,7 +333,16 @@ fn check_texture(t: &TextureDesc, at: &str, r: &mut Report) {
     }
 }
 
-fn check_color(c: &ColorInput, at: &str, textures: &HashMap<&str, usize>, r: &mut Report) {
+/// What a material input may refer to: the scene's textures and the material's own nodes.
+struct Refs<'a> {
+    textures: &'a HashMap<&'a str, usize>,
+    material: &'a str,
+    nodes: &'a [crate::graph::NodeDesc],
+    ids: HashMap<&'a str, usize>,
+}
+
+fn check_color(c: &ColorInput, at: &str, refs: &Refs<'_>, r: &mut Report) {
+    let textures = refs.textures;
     match c {
         ColorInput::Grey(v) if !(v.is_finite() && *v >= 0.0) => {
             r.error(at.into(), format!("value {v} must be finite and >= 0"))
@@ -349,11 +358,15 @@ fn check_color(c: &ColorInput, at: &str, textures: &HashMap<&str, usize>, r: &mu
                 r.error(format!("{at}/scale"), "scale and bias must be finite".into());
             }
         }
+        ColorInput::Node(link) => {
+            crate::graph_check::check_link(refs.material, link, refs.nodes, &refs.ids, at, r)
+        }
         _ => {}
     }
 }
 
-fn check_float(f: &FloatInput, at: &str, range: (f32, f32), textures: &HashMap<&str, usize>, r: &mut Report) {
+fn check_float(f: &FloatInput, at: &str, range: (f32, f32), refs: &Refs<'_>, r: &mut Report) {
+    let textures = refs.textures;
     match f {
         FloatInput::Value(v) if !(*v >= range.0 && *v <= range.1) => {
             r.error(at.into(), format!("value {v} must be in [{}, {}]", range.0, range.1))
@@ -366,11 +379,16 @@ fn check_float(f: &FloatInput, at: &str, range: (f32, f32), textures: &HashMap<&
                 r.error(at.into(), "channel must be 0..3 and scale and bias finite".into());
             }
         }
+        FloatInput::Node(link) => {
+            crate::graph_check::check_link(refs.material, link, refs.nodes, &refs.ids, at, r)
+        }
         _ => {}
     }
 }
 
-fn check_material(m: &MaterialDesc, at: &str, tex: &HashMap<&str, usize>, r: &mut Report) {
+fn check_material(m: &MaterialDesc, at: &str, textures: &HashMap<&str, usize>, r: &mut Report) {
+    let ids = crate::graph_check::check_nodes(&m.name, &m.nodes, &format!("{at}/nodes"), r);
+    let tex = &Refs { textures, material: &m.name, nodes: &m.nodes, ids };
     let b = format!("{at}/bsdf");
     match &m.bsdf {
         BsdfDesc::Diffuse { reflectance } => check_color(reflectance, &format!("{b}/reflectance"), tex, r),
@@ -414,6 +432,12 @@ fn check_material(m: &MaterialDesc, at: &str, tex: &HashMap<&str, usize>, r: &mu
         }
     }
     if let Some(e) = &m.emission {
+        if matches!(e, ColorInput::Node(_)) {
+            r.error(
+                format!("{at}/emission"),
+                format!("material `{}`: emission cannot be linked to a pattern node yet", m.name),
+            );
+        }
         check_color(e, &format!("{at}/emission"), tex, r);
     }
     if let Some(o) = &m.opacity {
@@ -431,7 +455,7 @@ fn check_material(m: &MaterialDesc, at: &str, tex: &HashMap<&str, usize>, r: &mu
         Some(ColorInput::Texture { scale, bias, .. }) => {
             scale.iter().zip(bias).fold(0.0f32, |a, (s, b)| a.max(s.abs() + b.abs()))
         }
-        None => 0.0,
+        Some(ColorInput::Node(_)) | None => 0.0,
     };
     if peak as f64 * m.emission_strength as f64 > MAX_RADIANCE as f64 {
         r.error(

@@ -66,6 +66,7 @@ pub fn diffuse(name: &str, albedo: f32) -> MaterialDesc {
         displacement: None,
         opacity: None,
         opacity_threshold: 0.0,
+        nodes: Vec::new(),
     }
 }
 

@@ -106,6 +106,9 @@ struct MaterialTexels {
     /// One of those textures has edges at every scale (the procedural checker): any footprint
     /// is filtered, not only one wider than a texel.
     edges: bool,
+    /// The material's pattern graph reads world positions: lookups carry the footprint's
+    /// tangent-plane covariance in world space too.
+    position: bool,
 }
 
 /// The resolved integrator.
@@ -165,6 +168,13 @@ impl Plan {
                         t.max = [t.max[0].max(d[0]), t.max[1].max(d[1])];
                         t.edges |= !tex.smooth_below_texel();
                     }
+                }
+                // A pattern graph band-limits its procedurals to any footprint (docs/pattern_graph.md):
+                // filterable, and filtered at every size, as the checker is.
+                if let Some(p) = m.program.as_ref().filter(|p| p.reads_footprint) {
+                    t.max = [t.max[0].max(1.0), t.max[1].max(1.0)];
+                    t.edges = true;
+                    t.position = p.reads_position;
                 }
                 t
             })
@@ -275,7 +285,11 @@ impl Plan {
         if !t.edges && !(4.0 * in_texels(&uv, t.max).max_eigen() >= 1.0) {
             return (point, false);
         }
-        (TexCtx::with_covariance(hit.uv, UvCovariance::from_sym2(&uv)), true)
+        let mut ctx = TexCtx::with_covariance(hit.uv, UvCovariance::from_sym2(&uv));
+        if t.position {
+            ctx.p_cov = world_covariance(&vf.fp, &vf.frame);
+        }
+        (ctx, true)
     }
 
     /// Whether lookups of `tex` read footprints in this render (filtering on, and a texture
@@ -344,6 +358,17 @@ impl Plan {
         }
         rec
     }
+}
+
+/// The tangent-plane covariance `fp` (in the frame's t₁, t₂) as a world-space 3×3 covariance
+/// F Σ Fᵀ with F = [t₁ t₂]: xx, xy, xz, yy, yz, zz (zero if not finite).
+fn world_covariance(fp: &Sym2, frame: &SurfaceFrame) -> [f32; 6] {
+    let (t1, t2) = (frame.t1, frame.t2);
+    let e = |i: usize, j: usize| {
+        fp.a * t1[i] * t1[j] + fp.b * (t1[i] * t2[j] + t2[i] * t1[j]) + fp.c * t2[i] * t2[j]
+    };
+    let c = [e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2)];
+    if c.iter().all(|x| x.is_finite()) { c.map(|x| x as f32) } else { [0.0; 6] }
 }
 
 /// A uv covariance measured in texels of a texture with `d` texels per uv unit.

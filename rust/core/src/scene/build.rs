@@ -186,8 +186,12 @@ impl Scene {
         warnings.extend(tex_warn);
         let (nmap_index, nmap_warn) = convert::normal_maps(desc, &mut textures);
         warnings.extend(nmap_warn);
-        let mut materials: Vec<_> =
-            desc.materials.iter().map(|m| convert::material(m, &tex_index, &nmap_index)).collect();
+        let mut materials = Vec::with_capacity(desc.materials.len());
+        for m in &desc.materials {
+            let (m, w) = convert::material(m, &tex_index, &nmap_index);
+            materials.push(m);
+            warnings.extend(w);
+        }
         let mat_index: HashMap<&str, u32> =
             desc.materials.iter().enumerate().map(|(i, m)| (m.name.as_str(), i as u32)).collect();
         let mesh_index: HashMap<&str, usize> =

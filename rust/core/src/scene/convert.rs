@@ -290,47 +290,66 @@ pub fn normal_maps(desc: &SceneDesc, table: &mut Vec<Texture>) -> (HashMap<Norma
     (index, warnings)
 }
 
-fn color(c: &ColorInput, tex: &HashMap<String, u32>) -> ColorSrc {
+/// The material inputs linked to pattern nodes, in the order their sources index the
+/// program's outputs.
+type Wanted = Vec<(covray_scene::graph::LinkDesc, covray_scene::graph::SocketType)>;
+
+fn color(c: &ColorInput, tex: &HashMap<String, u32>, wanted: &mut Wanted) -> ColorSrc {
+    if let ColorInput::Node(link) = c {
+        wanted.push((link.clone(), covray_scene::graph::SocketType::Color));
+        return ColorSrc::Node((wanted.len() - 1) as u16);
+    }
     match c {
         ColorInput::Grey(v) => ColorSrc::Const(Rgb::splat(*v)),
         ColorInput::Rgb(v) => ColorSrc::Const(Rgb::from(*v)),
         ColorInput::Texture { texture, scale, bias } => {
             ColorSrc::Tex { tex: tex[texture], scale: Rgb::from(*scale), bias: Rgb::from(*bias) }
         }
+        ColorInput::Node(_) => unreachable!(),
     }
 }
 
-fn float(f: &FloatInput, tex: &HashMap<String, u32>) -> FloatSrc {
+fn float(f: &FloatInput, tex: &HashMap<String, u32>, wanted: &mut Wanted) -> FloatSrc {
+    if let FloatInput::Node(link) = f {
+        wanted.push((link.clone(), covray_scene::graph::SocketType::Float));
+        return FloatSrc::Node((wanted.len() - 1) as u16);
+    }
     match f {
         FloatInput::Value(v) => FloatSrc::Const(*v),
         FloatInput::Texture { texture, channel, scale, bias } => {
             FloatSrc::Tex { tex: tex[texture], channel: (*channel).min(3) as u8, scale: *scale, bias: *bias }
         }
+        FloatInput::Node(_) => unreachable!(),
     }
 }
 
-/// Converts one material description.
+/// Converts one material description, compiling its pattern graph; the warning says why a
+/// graph could not be compiled (its inputs then read 0).
 pub fn material(
     m: &MaterialDesc,
     tex: &HashMap<String, u32>,
     nmaps: &HashMap<NormalMapKey, u32>,
-) -> Material {
+) -> (Material, Option<String>) {
+    let mut wanted = Wanted::new();
+    let w = &mut wanted;
     let kind = match &m.bsdf {
-        BsdfDesc::Diffuse { reflectance } => MaterialKind::Diffuse { reflectance: color(reflectance, tex) },
+        BsdfDesc::Diffuse { reflectance } => {
+            MaterialKind::Diffuse { reflectance: color(reflectance, tex, w) }
+        }
         BsdfDesc::Conductor { roughness, anisotropy, fresnel } => MaterialKind::Conductor {
-            roughness: float(roughness, tex),
+            roughness: float(roughness, tex, w),
             anisotropy: *anisotropy,
             fresnel: match fresnel {
-                ConductorFresnel::Schlick(c) => FresnelSrc::Schlick(color(c, tex)),
+                ConductorFresnel::Schlick(c) => FresnelSrc::Schlick(color(c, tex, w)),
                 ConductorFresnel::Complex { eta, k } => {
                     FresnelSrc::Complex { eta: Rgb::from(*eta), k: Rgb::from(*k) }
                 }
             },
         },
         BsdfDesc::Dielectric { roughness, ior, transmittance } => MaterialKind::Dielectric {
-            roughness: float(roughness, tex),
+            roughness: float(roughness, tex, w),
             ior: *ior,
-            transmittance: color(transmittance, tex),
+            transmittance: color(transmittance, tex, w),
         },
         BsdfDesc::Principled {
             base_color,
@@ -341,18 +360,18 @@ pub fn material(
             specular_tint,
             transmission,
         } => MaterialKind::Principled {
-            base_color: color(base_color, tex),
-            metallic: float(metallic, tex),
-            roughness: float(roughness, tex),
+            base_color: color(base_color, tex, w),
+            metallic: float(metallic, tex, w),
+            roughness: float(roughness, tex, w),
             ior: *ior,
             specular: *specular,
             specular_tint: *specular_tint,
-            transmission: float(transmission, tex),
+            transmission: float(transmission, tex, w),
         },
     };
     let emission = m.emission.as_ref().and_then(|e| {
         let s = m.emission_strength;
-        match color(e, tex) {
+        match color(e, tex, &mut Wanted::new()) {
             ColorSrc::Const(c) => {
                 let c = c * s;
                 (c.max_element() > 0.0).then_some(Emission::Const(c))
@@ -360,9 +379,26 @@ pub fn material(
             ColorSrc::Tex { tex, scale, .. } => {
                 (s > 0.0).then_some(Emission::Texture { tex, scale: scale * s })
             }
+            ColorSrc::Node(_) => None, // validation refuses a linked emission
         }
     });
-    Material {
+    let opacity =
+        m.opacity.as_ref().map(|o| OpacitySrc { alpha: float(o, tex, w), threshold: m.opacity_threshold });
+    let (program, warning) = if wanted.is_empty() {
+        (None, None)
+    } else {
+        match crate::pattern::compile(&m.nodes, &wanted) {
+            Ok(p) => (Some(std::sync::Arc::new(p)), None),
+            Err(e) => (
+                None,
+                Some(format!(
+                    "material `{}`: node `{}`: {} (its linked inputs read 0)",
+                    m.name, e.node, e.message
+                )),
+            ),
+        }
+    };
+    let material = Material {
         name: m.name.clone(),
         kind,
         emission,
@@ -373,9 +409,8 @@ pub fn material(
             strength: nm.strength,
         }),
         sub_dicing: None,
-        opacity: m
-            .opacity
-            .as_ref()
-            .map(|o| OpacitySrc { alpha: float(o, tex), threshold: m.opacity_threshold }),
-    }
+        opacity,
+        program,
+    };
+    (material, warning)
 }

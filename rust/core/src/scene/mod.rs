@@ -14,7 +14,7 @@ use crate::light::{Light, LightSampler, SceneSphere};
 use crate::material::Material;
 use crate::shape::TriangleMesh;
 use crate::shape::mesh::{surface_hit, transform_hit};
-use crate::texture::{TexCtx, Texture};
+use crate::texture::Texture;
 use covray_math::Mat4;
 use covray_scene::{FilmDesc, IntegratorDesc, SamplerDesc};
 
@@ -155,9 +155,7 @@ impl Scene {
         for _ in 0..MAX_PASS_THROUGH {
             let Some(hit) = self.intersect(&r) else { return false };
             let m = &self.materials[hit.material as usize];
-            let through = m.opacity.as_ref().is_some_and(|o| {
-                o.passes(&TexCtx::point(hit.uv), &self.textures, crate::material::pass_through_number(&hit))
-            });
+            let through = m.passes_through(&hit, &self.textures);
             if !through {
                 return true;
             }

@@ -117,13 +117,16 @@ pub struct TexCtx {
     pub uv: Vec2,
     /// The footprint's uv covariance (zero for a point lookup; always finite).
     pub cov: UvCovariance,
+    /// The footprint on the tangent plane as a world-space covariance (xx, xy, xz, yy, yz,
+    /// zz), for pattern nodes that read positions; zero unless the integrator computed it.
+    pub p_cov: [f32; 6],
 }
 
 impl TexCtx {
     /// A lookup at `uv` with no footprint: every filter reduces to its point form.
     #[inline]
     pub fn point(uv: Vec2) -> TexCtx {
-        TexCtx { uv, cov: UvCovariance::ZERO }
+        TexCtx { uv, cov: UvCovariance::ZERO, p_cov: [0.0; 6] }
     }
 
     /// A lookup with a footprint given as uv derivatives (see the module docs for the Gaussian
@@ -140,7 +143,7 @@ impl TexCtx {
         if !cov.is_finite() {
             return TexCtx::point(uv);
         }
-        TexCtx { uv, cov }
+        TexCtx { uv, cov, p_cov: [0.0; 6] }
     }
 }
 

@@ -1,0 +1,365 @@
+//! Pattern graphs at render time: a material's nodes compiled once into a flat program of
+//! register operations ([`Program`]), run at each shading point over the point's footprint.
+//!
+//! Every register holds a value as a Gaussian over the footprint ([`Reg`]): its mean and the
+//! covariance of its (up to three) components. A coordinate node starts the chain with the
+//! point and the footprint itself (the uv covariance for `uv`, its image on the tangent plane
+//! in world space for `position`); linear nodes (Mapping, separate/combine, the linear Math
+//! operations and blend modes) carry mean and covariance exactly; a texture node turns the
+//! footprint of its coordinate into a band-limited value and the variance it averaged away;
+//! a nonlinear node (Color Ramp, the other Math operations) returns the expectation of its
+//! output under the Gaussian of its input (docs/pattern_graph.md; Heitz et al. 2013). With no
+//! footprint every covariance is zero and each node evaluates at the point, as Cycles does.
+
+mod color;
+mod compile;
+mod gauss;
+mod math;
+mod noise;
+
+pub use color::{Blend, Ramp, RampMode, blend};
+pub use compile::{CompileError, compile};
+pub use math::MathOp;
+pub use noise::{Fbm, Moments, NoiseFootprint, OCTAVE_BLUR_A, SNOISE_VARIANCE, noise_texture, snoise};
+
+use covray_math::{Vec2, Vec3A};
+
+/// A symmetric 3×3 covariance: xx, xy, xz, yy, yz, zz.
+pub type Sym3 = [f32; 6];
+
+/// A value over the footprint: mean components and their covariance (a float uses the first
+/// component and `c[0]`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reg {
+    /// Mean.
+    pub m: [f32; 3],
+    /// Covariance.
+    pub c: Sym3,
+}
+
+impl Reg {
+    /// A constant.
+    pub const fn constant(m: [f32; 3]) -> Reg {
+        Reg { m, c: [0.0; 6] }
+    }
+
+    /// The first component as (mean, variance).
+    #[inline]
+    pub fn scalar(&self) -> Moments {
+        Moments { mean: self.m[0], var: self.c[0] }
+    }
+
+    /// A float register.
+    #[inline]
+    pub fn from_scalar(x: Moments) -> Reg {
+        Reg { m: [x.mean, 0.0, 0.0], c: [x.var, 0.0, 0.0, 0.0, 0.0, 0.0] }
+    }
+
+    /// Component `k` as (mean, variance).
+    #[inline]
+    pub fn component(&self, k: usize) -> Moments {
+        Moments { mean: self.m[k], var: self.c[[0, 3, 5][k]] }
+    }
+
+    /// Three independent components.
+    #[inline]
+    pub fn from_components(x: [Moments; 3]) -> Reg {
+        Reg { m: x.map(|v| v.mean), c: [x[0].var, 0.0, 0.0, x[1].var, 0.0, x[2].var] }
+    }
+
+    /// w · x for a weight row `w`: mean and variance wᵀ C w.
+    #[inline]
+    pub fn dot(&self, w: [f32; 3]) -> Moments {
+        let c = &self.c;
+        let var = w[0] * w[0] * c[0]
+            + w[1] * w[1] * c[3]
+            + w[2] * w[2] * c[5]
+            + 2.0 * (w[0] * w[1] * c[1] + w[0] * w[2] * c[2] + w[1] * w[2] * c[4]);
+        Moments { mean: w[0] * self.m[0] + w[1] * self.m[1] + w[2] * self.m[2], var: var.max(0.0) }
+    }
+
+    /// A x + t for the 3×3 matrix `a` (rows): mean and A C Aᵀ.
+    pub fn affine(&self, a: [[f32; 3]; 3], t: [f32; 3]) -> Reg {
+        let m =
+            std::array::from_fn(|r| a[r][0] * self.m[0] + a[r][1] * self.m[1] + a[r][2] * self.m[2] + t[r]);
+        let full = sym_full(&self.c);
+        // (A C Aᵀ)_ij = Σ_kl A_ik C_kl A_jl
+        let mut ac = [[0.0f32; 3]; 3];
+        for (i, row) in ac.iter_mut().enumerate() {
+            for (l, x) in row.iter_mut().enumerate() {
+                *x = (0..3).map(|k| a[i][k] * full[k][l]).sum();
+            }
+        }
+        let e = |i: usize, j: usize| (0..3).map(|l| ac[i][l] * a[j][l]).sum::<f32>();
+        Reg { m, c: [e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2)] }
+    }
+
+    /// The largest eigenvalue of the covariance (its major axis' variance), from the
+    /// characteristic polynomial (Smith 1961), in f64.
+    pub fn max_variance(&self) -> f32 {
+        let [a, b, c, d, e, f] = self.c.map(|x| x as f64);
+        let p1 = b * b + c * c + e * e;
+        if p1 == 0.0 {
+            return a.max(d).max(f).max(0.0) as f32;
+        }
+        let q = (a + d + f) / 3.0;
+        let p2 = (a - q).powi(2) + (d - q).powi(2) + (f - q).powi(2) + 2.0 * p1;
+        let p = (p2 / 6.0).sqrt();
+        if !(p > 0.0) {
+            return q.max(0.0) as f32;
+        }
+        let bm = [[(a - q) / p, b / p, c / p], [b / p, (d - q) / p, e / p], [c / p, e / p, (f - q) / p]];
+        let det = bm[0][0] * (bm[1][1] * bm[2][2] - bm[1][2] * bm[2][1])
+            - bm[0][1] * (bm[1][0] * bm[2][2] - bm[1][2] * bm[2][0])
+            + bm[0][2] * (bm[1][0] * bm[2][1] - bm[1][1] * bm[2][0]);
+        let r = (0.5 * det).clamp(-1.0, 1.0);
+        let phi = r.acos() / 3.0;
+        (q + 2.0 * p * phi.cos()).max(0.0) as f32
+    }
+}
+
+fn sym_full(c: &Sym3) -> [[f32; 3]; 3] {
+    [[c[0], c[1], c[2]], [c[1], c[3], c[4]], [c[2], c[4], c[5]]]
+}
+
+/// Where a program runs: the shading point and its footprint.
+#[derive(Clone, Copy, Debug)]
+pub struct PatternCtx {
+    /// Texture coordinates.
+    pub uv: Vec2,
+    /// Their footprint covariance (uu, uv, vv).
+    pub uv_cov: [f32; 3],
+    /// World-space position.
+    pub p: Vec3A,
+    /// The footprint on the tangent plane, in world space.
+    pub p_cov: Sym3,
+    /// Unit shading normal.
+    pub n: Vec3A,
+}
+
+impl PatternCtx {
+    /// A point evaluation (no footprint) at `uv`, `p` with normal `n`.
+    pub fn point(uv: Vec2, p: Vec3A, n: Vec3A) -> PatternCtx {
+        PatternCtx { uv, uv_cov: [0.0; 3], p, p_cov: [0.0; 6], n }
+    }
+}
+
+/// Most registers a program may use (values on the stack of each evaluation).
+pub const MAX_REGS: usize = 96;
+
+/// Most outputs a program has: the material inputs that can be linked.
+pub const MAX_OUTPUTS: usize = 8;
+
+/// One operation of a program (register indices are `u16`).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum Op {
+    /// uv, position and normal into three registers.
+    Coords { uv: u16, position: u16, normal: u16 },
+    /// out = A x + t (Mapping of a point, texture or vector).
+    Affine { x: u16, a: [[f32; 3]; 3], t: [f32; 3], out: u16 },
+    /// Mapping of a normal: normalize(A x).
+    MapNormal { x: u16, a: [[f32; 3]; 3], out: u16 },
+    /// A Mapping whose location, rotation or scale is linked: its matrix per point.
+    MappingDynamic { kind: u8, x: u16, loc: u16, rot: u16, scale: u16, out: u16 },
+    /// Noise Texture.
+    Noise { fbm: Fbm, dims_in: u8, ins: [u16; 7], fac: u16, color: u16 },
+    /// Math.
+    Math { op: MathOp, clamp: bool, a: u16, b: u16, c: u16, out: u16 },
+    /// Mix of colours.
+    Mix { blend: Blend, clamp_factor: bool, clamp_result: bool, t: u16, a: u16, b: u16, out: u16 },
+    /// Color Ramp.
+    Ramp { ramp: std::sync::Arc<Ramp>, t: u16, color: u16, alpha: u16 },
+    /// Map Range (interpolation 0 linear, 1 stepped, 2 smoothstep, 3 smootherstep).
+    MapRange { mode: u8, clamp: bool, ins: [u16; 6], out: u16 },
+    /// Clamp (range mode swaps reversed bounds).
+    Clamp { range: bool, x: u16, lo: u16, hi: u16, out: u16 },
+    /// Invert: mix(c, 1 − c, fac).
+    Invert { fac: u16, c: u16, out: u16 },
+    /// Component `k` of a 3-wide register.
+    Component { x: u16, k: u8, out: u16 },
+    /// Three floats into one 3-wide register.
+    Combine { x: [u16; 3], out: u16 },
+    /// A 3-wide register to a float: w · x (luminance or mean).
+    Dot { x: u16, w: [f32; 3], out: u16 },
+    /// A float broadcast to three components.
+    Splat { x: u16, out: u16 },
+}
+
+/// A compiled pattern graph.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Program {
+    /// Register file at the start: constants in place, the rest zero.
+    pub(crate) init: Vec<Reg>,
+    /// Operations in order.
+    pub(crate) ops: Vec<Op>,
+    /// The registers of the material inputs, in the order they were requested.
+    pub outputs: Vec<u16>,
+    /// True when some operation reads the footprint (a texture or coordinate node feeds an
+    /// output): the material is filterable.
+    pub reads_footprint: bool,
+    /// True when some operation reads world positions (its footprint is the tangent-plane
+    /// covariance, which the integrator then computes).
+    pub reads_position: bool,
+}
+
+impl Program {
+    /// Registers used.
+    pub fn len(&self) -> usize {
+        self.init.len()
+    }
+
+    /// True for a program of no registers.
+    pub fn is_empty(&self) -> bool {
+        self.init.is_empty()
+    }
+
+    /// Runs the program at `ctx`, leaving every register in `regs` (at least `len()` long).
+    pub fn run(&self, ctx: &PatternCtx, regs: &mut [Reg]) {
+        regs[..self.init.len()].copy_from_slice(&self.init);
+        for op in &self.ops {
+            exec(op, ctx, regs);
+        }
+    }
+
+    /// Runs the program at `ctx` and copies its outputs to `out`; returns how many.
+    #[inline]
+    pub fn run_outputs(&self, ctx: &PatternCtx, out: &mut [Reg; MAX_OUTPUTS]) -> usize {
+        let mut regs = [Reg::default(); MAX_REGS];
+        self.run(ctx, &mut regs);
+        let n = self.outputs.len().min(MAX_OUTPUTS);
+        for (o, &r) in out.iter_mut().zip(&self.outputs[..n]) {
+            *o = regs[r as usize];
+        }
+        n
+    }
+}
+
+/// Rec.709 luminance weights: colour to float.
+pub const LUMINANCE: [f32; 3] = [0.2126, 0.7152, 0.0722];
+
+fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
+    match op {
+        Op::Coords { uv, position, normal } => {
+            let [uu, uvc, vv] = ctx.uv_cov;
+            r[*uv as usize] = Reg { m: [ctx.uv.x, ctx.uv.y, 0.0], c: [uu, uvc, 0.0, vv, 0.0, 0.0] };
+            r[*position as usize] = Reg { m: ctx.p.to_array(), c: ctx.p_cov };
+            r[*normal as usize] = Reg::constant(ctx.n.to_array());
+        }
+        Op::Affine { x, a, t, out } => r[*out as usize] = r[*x as usize].affine(*a, *t),
+        Op::MapNormal { x, a, out } => {
+            let v = r[*x as usize].affine(*a, [0.0; 3]);
+            let len = (v.m[0] * v.m[0] + v.m[1] * v.m[1] + v.m[2] * v.m[2]).sqrt();
+            let m = if len > 0.0 { v.m.map(|c| c / len) } else { v.m };
+            r[*out as usize] = Reg::constant(m);
+        }
+        Op::MappingDynamic { kind, x, loc, rot, scale, out } => {
+            let (x, l, ro, s) =
+                (r[*x as usize], r[*loc as usize].m, r[*rot as usize].m, r[*scale as usize].m);
+            r[*out as usize] = compile::mapping_apply(*kind, &x, l, ro, s);
+        }
+        Op::Noise { fbm, dims_in, ins, fac, color } => {
+            let v = r[ins[0] as usize];
+            let [w, scale, detail, rough, lac, dist] = [1, 2, 3, 4, 5, 6].map(|k| r[ins[k] as usize].m[0]);
+            let f = Fbm { detail, roughness: rough, lacunarity: lac, ..*fbm };
+            // The footprint in noise space: the coordinate's covariance times the scale², over
+            // the dimensions the noise reads (W as one more axis).
+            let wvar = r[ins[1] as usize].c[0] * scale * scale;
+            let c = &v.c;
+            let fp = match *dims_in {
+                1 => NoiseFootprint::POINT.with_axis(wvar),
+                2 => NoiseFootprint::from_sym3(&[c[0], c[1], 0.0, c[3], 0.0, 0.0], scale),
+                3 => NoiseFootprint::from_sym3(c, scale),
+                _ => NoiseFootprint::from_sym3(c, scale).with_axis(wvar),
+            };
+            let p = [v.m[0] * scale, v.m[1] * scale, v.m[2] * scale, w * scale];
+            let out = noise_texture(&f, p, dist, &fp);
+            r[*fac as usize] = Reg::from_scalar(out[0]);
+            r[*color as usize] = Reg::from_components(out);
+        }
+        Op::Math { op, clamp, a, b, c, out } => {
+            let mut v = math::filtered(
+                *op,
+                r[*a as usize].scalar(),
+                r[*b as usize].scalar(),
+                r[*c as usize].scalar(),
+            );
+            if *clamp {
+                v = math::clamp(v, 0.0, 1.0);
+            }
+            r[*out as usize] = Reg::from_scalar(v);
+        }
+        Op::Mix { blend: mode, clamp_factor, clamp_result, t, a, b, out } => {
+            let mut t = r[*t as usize].scalar();
+            if *clamp_factor {
+                t = math::clamp(t, 0.0, 1.0);
+            }
+            let (ra, rb) = (r[*a as usize], r[*b as usize]);
+            let mean = blend(*mode, t.mean, ra.m, rb.m);
+            // First-order spread per channel from each input's variance (exact for the
+            // linear modes with independent inputs).
+            let vars: [f32; 3] = std::array::from_fn(|k| {
+                let h = |v: f32| v.max(0.0).sqrt().max(1e-6);
+                let d = |dt: f32, da: f32, db: f32| {
+                    let mut a2 = ra.m;
+                    let mut b2 = rb.m;
+                    a2[k] += da;
+                    b2[k] += db;
+                    blend(*mode, t.mean + dt, a2, b2)[k]
+                };
+                let mut s = 0.0;
+                for (var, which) in [(t.var, 0), (ra.component(k).var, 1), (rb.component(k).var, 2)] {
+                    if var > 0.0 {
+                        let e = h(var);
+                        let (p, n) = match which {
+                            0 => (d(e, 0.0, 0.0), d(-e, 0.0, 0.0)),
+                            1 => (d(0.0, e, 0.0), d(0.0, -e, 0.0)),
+                            _ => (d(0.0, 0.0, e), d(0.0, 0.0, -e)),
+                        };
+                        s += 0.25 * (p - n) * (p - n);
+                    }
+                }
+                s
+            });
+            let mut res: [Moments; 3] = std::array::from_fn(|k| Moments { mean: mean[k], var: vars[k] });
+            if *clamp_result {
+                res = res.map(|x| math::clamp(x, 0.0, 1.0));
+            }
+            r[*out as usize] = Reg::from_components(res);
+        }
+        Op::Ramp { ramp, t, color, alpha } => {
+            let v = ramp.filtered(r[*t as usize].scalar());
+            r[*color as usize] = Reg::from_components([v[0], v[1], v[2]]);
+            r[*alpha as usize] = Reg::from_scalar(v[3]);
+        }
+        Op::MapRange { mode, clamp, ins, out } => {
+            let [x, fmin, fmax, tmin, tmax, steps] = ins.map(|k| r[k as usize].scalar());
+            r[*out as usize] =
+                Reg::from_scalar(compile::map_range(*mode, *clamp, x, [fmin, fmax, tmin, tmax, steps]));
+        }
+        Op::Clamp { range, x, lo, hi, out } => {
+            let (mut l, mut h) = (r[*lo as usize].m[0], r[*hi as usize].m[0]);
+            if *range && l > h {
+                std::mem::swap(&mut l, &mut h);
+            }
+            r[*out as usize] = Reg::from_scalar(math::clamp(r[*x as usize].scalar(), l, h));
+        }
+        Op::Invert { fac, c, out } => {
+            let f = r[*fac as usize].m[0];
+            let x = r[*c as usize];
+            // (1 − f) c + f (1 − c) = f + (1 − 2f) c: affine per channel.
+            let k = 1.0 - 2.0 * f;
+            r[*out as usize] = x.affine([[k, 0.0, 0.0], [0.0, k, 0.0], [0.0, 0.0, k]], [f; 3]);
+        }
+        Op::Component { x, k, out } => {
+            r[*out as usize] = Reg::from_scalar(r[*x as usize].component(*k as usize))
+        }
+        Op::Combine { x, out } => {
+            r[*out as usize] = Reg::from_components(x.map(|k| r[k as usize].scalar()));
+        }
+        Op::Dot { x, w, out } => r[*out as usize] = Reg::from_scalar(r[*x as usize].dot(*w)),
+        Op::Splat { x, out } => {
+            let v = r[*x as usize].scalar();
+            r[*out as usize] = Reg { m: [v.mean; 3], c: [v.var; 6] };
+        }
+    }
+}

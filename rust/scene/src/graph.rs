@@ -1,0 +1,412 @@
+//! Pattern graphs: the nodes a material's inputs can be linked to, as plain data.
+//!
+//! A material may carry `nodes`, a list of pattern nodes, each with an `id`, a `type` from
+//! [`NODES`], constant or linked `inputs` and `params`. A material input (a colour, a float)
+//! takes `{"node": id, "output": name}` instead of a constant; `output` defaults to the node's
+//! first output. Sockets have one of three types ([`SocketType`]) and any output may feed any
+//! input with the conversions Blender applies: a float becomes a grey colour or the vector
+//! (f, f, f); a colour or vector becomes a float by the Rec.709 luminance (colour) or the
+//! mean of its components (vector); colour and vector convert component-wise.
+//!
+//! ```json
+//! "nodes": [
+//!   {"id": "uv", "type": "texture_coordinate"},
+//!   {"id": "n", "type": "noise", "inputs": {"vector": {"node": "uv", "output": "uv"}, "scale": 40}},
+//!   {"id": "r", "type": "color_ramp", "inputs": {"fac": {"node": "n"}},
+//!    "params": {"stops": [[0.4, 0.1, 0.1, 0.1, 1], [0.6, 0.8, 0.7, 0.5, 1]]}}
+//! ],
+//! "bsdf": {"type": "diffuse", "reflectance": {"node": "r", "output": "color"}}
+//! ```
+//!
+//! The node set and each node's sockets, defaults and parameters are the table [`NODES`];
+//! docs/pattern_graph.md describes what each node computes and how it is prefiltered.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// A pattern node of a material's graph.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NodeDesc {
+    /// Unique within the material; links name it.
+    pub id: String,
+    /// One of [`NODES`]' kinds.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Input sockets by name; absent ones take the table's default.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub inputs: BTreeMap<String, SocketValue>,
+    /// Parameters by name (choices, switches, colour-ramp stops); absent ones take defaults.
+    #[serde(default, skip_serializing_if = "serde_json::Map::is_empty")]
+    pub params: serde_json::Map<String, serde_json::Value>,
+}
+
+/// What feeds an input socket.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum SocketValue {
+    /// A number (broadcast to every component of a colour or vector socket).
+    Number(f32),
+    /// One number per component.
+    Components(Vec<f32>),
+    /// Another node's output.
+    Link(LinkDesc),
+}
+
+/// A link to a node's output.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LinkDesc {
+    /// The node's id.
+    pub node: String,
+    /// The output's name (default: the node's first output).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub output: Option<String>,
+}
+
+/// The type of a socket.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SocketType {
+    /// One number.
+    Float,
+    /// Linear Rec.709 RGB.
+    Color,
+    /// A point, direction or coordinate.
+    Vector,
+}
+
+impl SocketType {
+    /// Components: 1 or 3.
+    pub fn width(self) -> usize {
+        match self {
+            SocketType::Float => 1,
+            _ => 3,
+        }
+    }
+
+    /// The name used in messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            SocketType::Float => "float",
+            SocketType::Color => "colour",
+            SocketType::Vector => "vector",
+        }
+    }
+}
+
+/// An input socket: name, type and default.
+#[derive(Clone, Copy, Debug)]
+pub struct SocketSpec {
+    /// Name in `inputs`.
+    pub name: &'static str,
+    /// Type.
+    pub ty: SocketType,
+    /// Value when unset (floats use the first component).
+    pub default: [f32; 3],
+}
+
+/// The kind of a parameter.
+#[derive(Clone, Copy, Debug)]
+pub enum ParamKind {
+    /// One of these strings; the first is the default.
+    Choice(&'static [&'static str]),
+    /// A switch with its default.
+    Bool(bool),
+    /// Colour-ramp stops: `[[position, r, g, b, a], ...]`, 1 to [`MAX_STOPS`], positions in
+    /// [0, 1] (sorted by the compiler; default black at 0, white at 1).
+    Stops,
+}
+
+/// A parameter: name and kind.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamSpec {
+    /// Name in `params`.
+    pub name: &'static str,
+    /// Kind and default.
+    pub kind: ParamKind,
+}
+
+/// A node type.
+#[derive(Clone, Copy, Debug)]
+pub struct NodeSpec {
+    /// The `type` string.
+    pub kind: &'static str,
+    /// Input sockets.
+    pub inputs: &'static [SocketSpec],
+    /// Output sockets (the first is the default of a link).
+    pub outputs: &'static [(&'static str, SocketType)],
+    /// Parameters.
+    pub params: &'static [ParamSpec],
+}
+
+/// Most stops a colour ramp takes.
+pub const MAX_STOPS: usize = 32;
+
+/// Blender's scalar Math operations (ShaderNodeMath), in lower case.
+pub const MATH_OPS: &[&str] = &[
+    "add",
+    "subtract",
+    "multiply",
+    "divide",
+    "multiply_add",
+    "power",
+    "logarithm",
+    "sqrt",
+    "inverse_sqrt",
+    "absolute",
+    "exponent",
+    "minimum",
+    "maximum",
+    "less_than",
+    "greater_than",
+    "sign",
+    "compare",
+    "smooth_min",
+    "smooth_max",
+    "round",
+    "floor",
+    "ceil",
+    "truncate",
+    "fraction",
+    "modulo",
+    "floored_modulo",
+    "wrap",
+    "snap",
+    "pingpong",
+    "sine",
+    "cosine",
+    "tangent",
+    "arcsine",
+    "arccosine",
+    "arctangent",
+    "arctan2",
+    "sinh",
+    "cosh",
+    "tanh",
+    "radians",
+    "degrees",
+];
+
+/// Blender's colour blend modes (the Mix node in colour mode), in lower case.
+pub const BLEND_MODES: &[&str] = &[
+    "mix",
+    "darken",
+    "multiply",
+    "burn",
+    "lighten",
+    "screen",
+    "dodge",
+    "add",
+    "overlay",
+    "soft_light",
+    "linear_light",
+    "difference",
+    "exclusion",
+    "subtract",
+    "divide",
+    "hue",
+    "saturation",
+    "color",
+    "value",
+];
+
+const fn f(name: &'static str, v: f32) -> SocketSpec {
+    SocketSpec { name, ty: SocketType::Float, default: [v; 3] }
+}
+const fn c(name: &'static str, v: [f32; 3]) -> SocketSpec {
+    SocketSpec { name, ty: SocketType::Color, default: v }
+}
+const fn v(name: &'static str, v: [f32; 3]) -> SocketSpec {
+    SocketSpec { name, ty: SocketType::Vector, default: v }
+}
+const fn choice(name: &'static str, options: &'static [&'static str]) -> ParamSpec {
+    ParamSpec { name, kind: ParamKind::Choice(options) }
+}
+const fn flag(name: &'static str, default: bool) -> ParamSpec {
+    ParamSpec { name, kind: ParamKind::Bool(default) }
+}
+
+const F: SocketType = SocketType::Float;
+const C: SocketType = SocketType::Color;
+const V: SocketType = SocketType::Vector;
+
+/// Every node type. An unlinked `vector` input of a texture node reads the surface's uv
+/// (u, v, 0).
+pub const NODES: &[NodeSpec] = &[
+    NodeSpec {
+        kind: "texture_coordinate",
+        inputs: &[],
+        outputs: &[("uv", V), ("position", V), ("normal", V)],
+        params: &[],
+    },
+    NodeSpec {
+        kind: "mapping",
+        inputs: &[
+            v("vector", [0.0; 3]),
+            v("location", [0.0; 3]),
+            v("rotation", [0.0; 3]),
+            v("scale", [1.0; 3]),
+        ],
+        outputs: &[("vector", V)],
+        params: &[choice("type", &["point", "texture", "vector", "normal"])],
+    },
+    NodeSpec {
+        kind: "noise",
+        inputs: &[
+            v("vector", [0.0; 3]),
+            f("w", 0.0),
+            f("scale", 5.0),
+            f("detail", 2.0),
+            f("roughness", 0.5),
+            f("lacunarity", 2.0),
+            f("distortion", 0.0),
+        ],
+        outputs: &[("fac", F), ("color", C)],
+        params: &[choice("dimensions", &["3d", "1d", "2d", "4d"]), flag("normalize", true)],
+    },
+    NodeSpec {
+        kind: "math",
+        inputs: &[f("a", 0.5), f("b", 0.5), f("c", 0.5)],
+        outputs: &[("value", F)],
+        params: &[choice("operation", MATH_OPS), flag("clamp", false)],
+    },
+    NodeSpec {
+        kind: "mix",
+        inputs: &[f("factor", 0.5), c("a", [0.5; 3]), c("b", [0.5; 3])],
+        outputs: &[("result", C)],
+        params: &[choice("blend", BLEND_MODES), flag("clamp_factor", true), flag("clamp_result", false)],
+    },
+    NodeSpec {
+        kind: "color_ramp",
+        inputs: &[f("fac", 0.5)],
+        outputs: &[("color", C), ("alpha", F)],
+        params: &[
+            choice("interpolation", &["linear", "constant", "ease"]),
+            ParamSpec { name: "stops", kind: ParamKind::Stops },
+        ],
+    },
+    NodeSpec {
+        kind: "map_range",
+        inputs: &[
+            f("value", 1.0),
+            f("from_min", 0.0),
+            f("from_max", 1.0),
+            f("to_min", 0.0),
+            f("to_max", 1.0),
+            f("steps", 4.0),
+        ],
+        outputs: &[("result", F)],
+        params: &[
+            choice("interpolation", &["linear", "stepped", "smoothstep", "smootherstep"]),
+            flag("clamp", true),
+        ],
+    },
+    NodeSpec {
+        kind: "clamp",
+        inputs: &[f("value", 1.0), f("min", 0.0), f("max", 1.0)],
+        outputs: &[("result", F)],
+        params: &[choice("mode", &["min_max", "range"])],
+    },
+    NodeSpec {
+        kind: "invert",
+        inputs: &[f("fac", 1.0), c("color", [0.0; 3])],
+        outputs: &[("color", C)],
+        params: &[],
+    },
+    NodeSpec {
+        kind: "separate_xyz",
+        inputs: &[v("vector", [0.0; 3])],
+        outputs: &[("x", F), ("y", F), ("z", F)],
+        params: &[],
+    },
+    NodeSpec {
+        kind: "combine_xyz",
+        inputs: &[f("x", 0.0), f("y", 0.0), f("z", 0.0)],
+        outputs: &[("vector", V)],
+        params: &[],
+    },
+    NodeSpec {
+        kind: "separate_rgb",
+        inputs: &[c("color", [0.8; 3])],
+        outputs: &[("r", F), ("g", F), ("b", F)],
+        params: &[],
+    },
+    NodeSpec {
+        kind: "combine_rgb",
+        inputs: &[f("r", 0.0), f("g", 0.0), f("b", 0.0)],
+        outputs: &[("color", C)],
+        params: &[],
+    },
+];
+
+/// The node type `kind`, if there is one.
+pub fn node_spec(kind: &str) -> Option<&'static NodeSpec> {
+    NODES.iter().find(|n| n.kind == kind)
+}
+
+impl NodeSpec {
+    /// The input socket `name`.
+    pub fn input(&self, name: &str) -> Option<(usize, &'static SocketSpec)> {
+        self.inputs.iter().enumerate().find(|(_, s)| s.name == name)
+    }
+
+    /// The output `name` (None: the first).
+    pub fn output(&self, name: Option<&str>) -> Option<(usize, SocketType)> {
+        match name {
+            None => self.outputs.first().map(|o| (0, o.1)),
+            Some(n) => self.outputs.iter().position(|o| o.0 == n).map(|i| (i, self.outputs[i].1)),
+        }
+    }
+}
+
+impl NodeDesc {
+    /// The parameter `name` as a choice (its default when unset or not a string).
+    pub fn choice(&self, spec: &NodeSpec, name: &str) -> &str {
+        let options = spec.params.iter().find_map(|p| match p.kind {
+            ParamKind::Choice(o) if p.name == name => Some(o),
+            _ => None,
+        });
+        let set = self.params.get(name).and_then(|v| v.as_str());
+        match (options, set) {
+            (Some(o), Some(s)) if o.contains(&s) => s,
+            (Some(o), _) => o[0],
+            (None, _) => "",
+        }
+    }
+
+    /// The parameter `name` as a switch (its default when unset).
+    pub fn flag(&self, spec: &NodeSpec, name: &str) -> bool {
+        let default = spec.params.iter().find_map(|p| match p.kind {
+            ParamKind::Bool(d) if p.name == name => Some(d),
+            _ => None,
+        });
+        self.params.get(name).and_then(|v| v.as_bool()).or(default).unwrap_or(false)
+    }
+
+    /// Colour-ramp stops `[position, r, g, b, a]`, sorted by position (the default ramp, black
+    /// to white, when unset or malformed; validation reports malformed stops).
+    pub fn stops(&self) -> Vec<[f32; 5]> {
+        let parsed: Option<Vec<[f32; 5]>> = self.params.get("stops").and_then(|v| {
+            v.as_array()?
+                .iter()
+                .map(|s| {
+                    let a = s.as_array()?;
+                    let mut out = [0.0, 0.0, 0.0, 0.0, 1.0];
+                    if a.len() != 4 && a.len() != 5 {
+                        return None;
+                    }
+                    for (k, x) in a.iter().enumerate() {
+                        out[k] = x.as_f64()? as f32;
+                    }
+                    Some(out)
+                })
+                .collect()
+        });
+        let mut stops = match parsed {
+            Some(s) if !s.is_empty() => s,
+            _ => vec![[0.0, 0.0, 0.0, 0.0, 1.0], [1.0, 1.0, 1.0, 1.0, 1.0]],
+        };
+        stops.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        stops
+    }
+}

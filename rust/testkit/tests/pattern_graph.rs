@@ -1,0 +1,91 @@
+//! The image test of pattern-graph prefiltering: a plane at a grazing angle whose albedo is a
+//! Color Ramp of fBm noise on world positions, lit by a sun. At 4 spp, prefiltered (the noise
+//! band-limited to the footprint, the ramp convolved with the noise's filtered Gaussian)
+//! against point evaluation, both against the converged pixel integral.
+//!
+//! The reference is independent of the prefiltering: the same scene with filtering off (each
+//! sample evaluates the graph at its point, as Cycles does) at 2048 spp, i.e. the box-filtered
+//! pixel integral estimated by brute-force supersampling. A delta sun on a flat diffuse plane
+//! makes the lighting exact, so the error is the pattern's aliasing alone. Prefiltering
+//! converges to a slightly different image (its bias is part of the measured RMSE); what it
+//! must do is trade the aliasing for much less error at low sample counts.
+//!
+//! Measured (release build, 3 seeds): RMSE ratio point / prefiltered 1.71 for `pt` (ray
+//! differentials); the test requires 1.5. Towards the horizon prefiltering cuts the error 3x
+//! (0.131 to 0.044 in the farthest rows); near the camera, where the noise is resolved, the
+//! footprint's blur of the steep ramp costs a little (0.016 to 0.024 in the nearest rows).
+
+use covray_core::render::{NoProgress, RenderOptions, render};
+use covray_core::scene::Scene;
+use covray_scene::*;
+use covray_testkit::scenes::{camera_scene, instance, quad, scale_translate};
+
+const RES: u32 = 48;
+
+fn scene(filter: bool, kind: IntegratorKind, spp: u32) -> SceneDesc {
+    let mut d = camera_scene([0.0, -6.0, 0.6], [0.0, 10.0, 0.0], 20.0, RES);
+    d.integrator.kind = kind;
+    d.integrator.max_depth = 2;
+    d.integrator.filter_textures = filter;
+    d.sampler.spp = spp;
+    d.film.filter = FilterDesc::Box { radius: 0.5 };
+    d.meshes.push(quad(
+        "plane",
+        [[-20.0, -20.0, 0.0], [20.0, -20.0, 0.0], [20.0, 20.0, 0.0], [-20.0, 20.0, 0.0]],
+    ));
+    let mut m = covray_testkit::scenes::diffuse("noise", 0.5);
+    m.nodes = serde_json::from_value(serde_json::json!([
+        {"id": "tc", "type": "texture_coordinate"},
+        {"id": "n", "type": "noise", "inputs": {"vector": {"node": "tc", "output": "position"}, "scale": 3.0, "detail": 3.0}},
+        {"id": "ramp", "type": "color_ramp", "inputs": {"fac": {"node": "n"}},
+         "params": {"stops": [[0.42, 0.05, 0.05, 0.05, 1], [0.58, 0.9, 0.8, 0.6, 1]]}}
+    ]))
+    .expect("nodes");
+    m.bsdf = BsdfDesc::Diffuse {
+        reflectance: ColorInput::Node(graph::LinkDesc { node: "ramp".into(), output: Some("color".into()) }),
+    };
+    d.materials.push(m);
+    d.instances.push(instance("plane", "noise", scale_translate(1.0, [0.0; 3])));
+    d.lights.push(LightDesc::Distant { direction: [0.0, 0.3, -1.0], irradiance: [3.0; 3], angle_deg: 0.0 });
+    d
+}
+
+fn beauty(d: &SceneDesc, seed: u64) -> Vec<f64> {
+    let s = Scene::build(d).expect("scene");
+    let opts = RenderOptions { spp: None, threads: 0, seed: Some(seed) };
+    let (film, _) = render(&s, &opts, &NoProgress).expect("render");
+    film.develop()[0].data.chunks_exact(4).map(|p| p[0] as f64).collect()
+}
+
+fn rmse(a: &[f64], b: &[f64]) -> f64 {
+    (a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / a.len() as f64).sqrt()
+}
+
+#[test]
+fn prefiltered_noise_and_ramp_at_4_spp_beat_point_evaluation() {
+    let reference = beauty(&scene(false, IntegratorKind::Pt, 2048), 99);
+    for kind in [IntegratorKind::Pt, IntegratorKind::Cpt] {
+        let (mut e_point, mut e_filtered) = (0.0, 0.0);
+        for seed in 0..3 {
+            e_point += rmse(&beauty(&scene(false, kind, 4), seed), &reference);
+            e_filtered += rmse(&beauty(&scene(true, kind, 4), seed), &reference);
+        }
+        let ratio = e_point / e_filtered;
+        println!(
+            "{kind:?}: RMSE point {:.4}, filtered {:.4}, ratio {ratio:.2}",
+            e_point / 3.0,
+            e_filtered / 3.0
+        );
+        assert!(
+            ratio >= 1.5,
+            "{kind:?}: prefiltering must cut the 4 spp error by 1.5x: {e_point} vs {e_filtered}"
+        );
+    }
+}
+
+#[test]
+fn a_graph_material_is_filterable_and_named_in_the_plan() {
+    let s = Scene::build(&scene(true, IntegratorKind::Auto, 1)).expect("scene");
+    assert_eq!(s.plan.kind, IntegratorKind::Cpt, "{}", s.plan.reason);
+    assert_eq!(s.plan.filterable_materials, 1);
+}
