@@ -1176,3 +1176,112 @@ def damaged_shaders(out: Path) -> dict[str, Any]:
         "reports": list(covray_engine.last_reports),
         "finite": _finite(out / "shaders.exr"),
     }
+
+
+# -- checks: pattern nodes against Blender's own evaluation --------------------------------
+
+
+def _gn_case(tree: Any, case: dict[str, Any]) -> tuple[Any, str]:
+    """The Blender nodes of one pattern case in a Geometry Nodes ``tree``, fed by the point's
+    position (x, y, z as a, b, c); returns the output socket and the attribute type."""
+    nodes, links = tree.nodes, tree.links
+    pos = nodes.new("GeometryNodeInputPosition")
+    xyz = nodes.new("ShaderNodeSeparateXYZ")
+    links.new(pos.outputs[0], xyz.inputs[0])
+    kind = case["kind"]
+    if kind == "noise":
+        n = nodes.new("ShaderNodeTexNoise")
+        n.noise_dimensions = case["dims"]
+        n.normalize = case["normalize"]
+        # By identifier: a socket the dimensions hide (W in 2D/3D, Vector in 1D) has no name key.
+        sockets = {s.identifier: s for s in n.inputs}
+        links.new(pos.outputs[0], sockets["Vector"])
+        for name in ("W", "Scale", "Detail", "Roughness", "Lacunarity", "Distortion"):
+            sockets[name].default_value = case[name.lower()]
+        return n.outputs[case["output"]], "FLOAT" if case["output"] == "Fac" else "FLOAT_COLOR"
+    if kind == "math":
+        n = nodes.new("ShaderNodeMath")
+        n.operation = case["op"]
+        n.use_clamp = case["clamp"]
+        for k in range(3):
+            links.new(xyz.outputs[k], n.inputs[k])
+        return n.outputs[0], "FLOAT"
+    if kind == "ramp":
+        n = nodes.new("ShaderNodeValToRGB")
+        ramp = n.color_ramp
+        ramp.interpolation = case["interp"]
+        stops = case["stops"]
+        while len(ramp.elements) < len(stops):
+            ramp.elements.new(0.5)
+        for e, s in zip(ramp.elements, sorted(stops), strict=True):
+            e.position = s[0]
+            e.color = s[1:5]
+        links.new(xyz.outputs[0], n.inputs["Fac"])
+        return n.outputs["Color" if case["output"] == "color" else "Alpha"], (
+            "FLOAT_COLOR" if case["output"] == "color" else "FLOAT"
+        )
+    if kind == "map_range":
+        n = nodes.new("ShaderNodeMapRange")
+        n.interpolation_type = case["interp"]
+        n.clamp = case["clamp"]
+        links.new(xyz.outputs[0], next(s for s in n.inputs if s.identifier == "Value"))
+        sockets = {s.identifier: s for s in n.inputs}  # Steps is hidden unless stepped
+        for name, v in zip(("From Min", "From Max", "To Min", "To Max", "Steps"), case["args"], strict=True):
+            sockets[name].default_value = v
+        return n.outputs["Result"], "FLOAT"
+    if kind == "clamp":
+        n = nodes.new("ShaderNodeClamp")
+        n.clamp_type = case["mode"]
+        for k in range(3):
+            links.new(xyz.outputs[k], n.inputs[k])
+        return n.outputs[0], "FLOAT"
+    if kind == "mix":
+        n = nodes.new("ShaderNodeMix")
+        n.data_type = "RGBA"
+        n.blend_type = case["blend"]
+        n.clamp_result = case["clamp_result"]
+        comb = nodes.new("ShaderNodeCombineXYZ")
+        for k, j in enumerate((2, 0, 1)):
+            links.new(xyz.outputs[j], comb.inputs[k])
+        ins = {s.identifier: s for s in n.inputs}
+        links.new(xyz.outputs[0], ins["Factor_Float"])
+        links.new(pos.outputs[0], ins["A_Color"])
+        links.new(comb.outputs[0], ins["B_Color"])
+        return next(s for s in n.outputs if s.identifier == "Result_Color"), "FLOAT_COLOR"
+    raise ValueError(kind)
+
+
+def pattern_nodes_in_blender(
+    out: Path, cases: list[dict[str, Any]], points: list[list[float]]
+) -> dict[str, Any]:
+    """Each case's node evaluated by Blender (Geometry Nodes, whose texture and converter
+    nodes share Cycles' definitions) at ``points``: one value (or RGB) per point."""
+    me = bpy.data.meshes.new("Points")
+    me.from_pydata([tuple(p) for p in points], [], [])
+    ob = bpy.data.objects.new("Points", me)
+    bpy.context.scene.collection.objects.link(ob)
+    mod = ob.modifiers.new("Pattern", "NODES")
+    values = []
+    for case in cases:
+        tree = bpy.data.node_groups.new("Pattern", "GeometryNodeTree")
+        tree.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+        tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+        gin, gout = tree.nodes.new("NodeGroupInput"), tree.nodes.new("NodeGroupOutput")
+        socket, kind = _gn_case(tree, case)
+        store = tree.nodes.new("GeometryNodeStoreNamedAttribute")
+        store.data_type = kind
+        store.domain = "POINT"
+        store.inputs["Name"].default_value = "value"
+        tree.links.new(gin.outputs[0], store.inputs["Geometry"])
+        tree.links.new(socket, store.inputs["Value"])
+        tree.links.new(store.outputs[0], gout.inputs[0])
+        mod.node_group = tree
+        ev = ob.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        attr = ev.data.attributes["value"]
+        width = 4 if kind == "FLOAT_COLOR" else 1
+        buf = np.empty(len(points) * width, np.float32)
+        attr.data.foreach_get("color" if width == 4 else "value", buf)
+        values.append(buf.reshape(len(points), width)[:, :3].tolist() if width == 4 else buf.tolist())
+        mod.node_group = None
+        bpy.data.node_groups.remove(tree)
+    return {"values": values}

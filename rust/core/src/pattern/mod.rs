@@ -341,7 +341,12 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
             if *range && l > h {
                 std::mem::swap(&mut l, &mut h);
             }
-            r[*out as usize] = Reg::from_scalar(math::clamp(r[*x as usize].scalar(), l, h));
+            // min(max(x, lo), hi): with lo > hi (min_max mode) that is hi whatever x is.
+            r[*out as usize] = if l > h {
+                Reg::from_scalar(Moments { mean: h, var: 0.0 })
+            } else {
+                Reg::from_scalar(math::clamp(r[*x as usize].scalar(), l, h))
+            };
         }
         Op::Invert { fac, c, out } => {
             let f = r[*fac as usize].m[0];
