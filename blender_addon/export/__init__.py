@@ -103,6 +103,7 @@ def _instance(inst: Any, depsgraph: Any, ctx: ExportContext, stats: dict[str, in
         materials = [black_material(ctx)]
     else:
         slots = [s.material for s in ob.material_slots]
+        ctx.current_object = ob
         materials = [export_material(m, ctx) for m in slots] or [default_material(ctx)]
     if not getattr(ob, "visible_camera", True):
         ctx.report.warn(where, "ray visibility is not supported (the object is visible to all rays)")

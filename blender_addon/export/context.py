@@ -37,6 +37,12 @@ class ExportContext:
     needs_tangents: set[str] = field(default_factory=set)
     # shader nodes on the path being mapped (a cyclic link must not recurse for ever)
     visiting: set[int] = field(default_factory=set)
+    # the pattern graph of the material being mapped (pattern.Graph), and the object it is
+    # mapped for (Generated and Object coordinates follow it)
+    graph: Any = None
+    current_object: Any = None
+    # materials whose graph follows an object: material key -> that object's name
+    object_materials: dict[Any, str] = field(default_factory=dict)
     _used_names: set[str] = field(default_factory=set)
 
     def unique_name(self, base: str) -> str:

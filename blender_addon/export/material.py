@@ -18,6 +18,7 @@ from typing import Any
 from . import bounds
 from .context import ExportContext
 from .nodes import constant_float, input_named, upstream, value
+from .pattern import Graph
 from .textures import checker_texture, image_texture
 
 DEFAULT_GREY = [0.8, 0.8, 0.8]
@@ -60,14 +61,22 @@ def export_material(mat: Any, ctx: ExportContext) -> str:
     if mat is None:
         return default_material(ctx)
     key = mat.as_pointer()
+    where = f"material '{mat.name_full}'"
     name = ctx.material_names.get(key)
     if name is not None:
+        first = ctx.object_materials.get(key)
+        ob = ctx.current_object
+        if first is not None and ob is not None and ob.name != first:
+            ctx.report.warn(
+                f"{where} on object '{ob.name}'",
+                f"Generated and Object coordinates follow object '{first}', the first using the material",
+            )
         return name
     name = ctx.unique_name(mat.name_full)
     ctx.material_names[key] = name
-    where = f"material '{mat.name_full}'"
     tree = mat.node_tree if getattr(mat, "use_nodes", True) else None
     out = tree.get_output_node("CYCLES") if tree is not None else None
+    ctx.graph = Graph(ctx, where, ctx.current_object)
     if out is None:
         shader = Shader({"type": "diffuse", "reflectance": ctx.color.rgb(mat.diffuse_color)})
     else:
@@ -75,7 +84,12 @@ def export_material(mat: Any, ctx: ExportContext) -> str:
         shader = surface(node, ctx, where) if node is not None else Shader(None)
         disp, _ = upstream(out.inputs["Displacement"])
         displacement = _displacement(disp, mat, ctx, where) if disp is not None else None
+    graph, ctx.graph = ctx.graph, None
     desc: dict[str, Any] = {"name": name, "bsdf": shader.bsdf or {"type": "diffuse", "reflectance": 0.0}}
+    if graph.nodes:
+        desc["nodes"] = graph.nodes
+        if graph.object_dependent and ctx.current_object is not None:
+            ctx.object_materials[key] = ctx.current_object.name
     if out is not None:
         if shader.normal_map is not None and shader.bsdf is not None:
             desc["normal_map"] = shader.normal_map
@@ -120,11 +134,14 @@ def _surface(node: Any, ctx: ExportContext, where: str) -> Shader:
     return Shader({"type": "diffuse", "reflectance": DEFAULT_GREY})
 
 
-def color_input(socket: Any, ctx: ExportContext, where: str) -> Any:
-    """A ColorInput for a colour socket: a constant or a texture."""
+def color_input(socket: Any, ctx: ExportContext, where: str, linkable: bool = True) -> Any:
+    """A ColorInput for a colour socket: a constant, a texture, or a link into the material's
+    pattern graph (not for emission, which cannot be linked yet: ``linkable`` False)."""
     node, out = upstream(socket)
     if node is None:
         return ctx.color.rgb(value(socket))
+    if linkable and ctx.graph is not None and ctx.graph.maps(node, out):
+        return ctx.graph.link(node, out)
     kind = node.bl_idname
     if kind == "ShaderNodeTexImage":
         if out.identifier == "Alpha":
@@ -146,6 +163,10 @@ def float_input(socket: Any, ctx: ExportContext, where: str) -> Any:
     node, out = upstream(socket)
     if node is None:
         return float(socket.default_value)
+    image_channel = node.bl_idname == "ShaderNodeSeparateColor" and upstream(node.inputs[0])[0] is not None
+    image_channel = image_channel and upstream(node.inputs[0])[0].bl_idname == "ShaderNodeTexImage"
+    if not image_channel and ctx.graph is not None and ctx.graph.maps(node, out):
+        return ctx.graph.link(node, out)
     channel = 0
     if node.bl_idname == "ShaderNodeSeparateColor" and node.mode == "RGB":
         channel = {"Red": 0, "Green": 1, "Blue": 2}.get(out.identifier, 0)
@@ -298,7 +319,7 @@ def _principled(node: Any, ctx: ExportContext, where: str) -> Shader:
     if alpha is not None and (upstream(alpha)[0] is not None or alpha.default_value < 1.0):
         rep.warn(where, "Alpha (transparency) is not supported (rendered opaque)")
     nm = normal_input(input_named(node, "Normal"), ctx, where)
-    emission = color_input(node.inputs["Emission Color"], ctx, where)
+    emission = color_input(node.inputs["Emission Color"], ctx, where, linkable=False)
     strength = constant_float(node, "Emission Strength", 0.0, where, rep)
     if strength <= 0.0 or emission == [0.0, 0.0, 0.0]:
         return Shader(bsdf, normal_map=nm)
@@ -364,7 +385,7 @@ def _transparent(node: Any, ctx: ExportContext, where: str) -> Shader:
 
 def _emission(node: Any, ctx: ExportContext, where: str) -> Shader:
     strength = constant_float(node, "Strength", 1.0, where, ctx.report)
-    return Shader(None, color_input(node.inputs["Color"], ctx, where), strength)
+    return Shader(None, color_input(node.inputs["Color"], ctx, where, linkable=False), strength)
 
 
 def _mix(node: Any, ctx: ExportContext, where: str) -> Shader:

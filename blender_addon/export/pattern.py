@@ -1,0 +1,290 @@
+"""Blender's procedural shader nodes to a SceneDesc pattern graph (docs/pattern_graph.md).
+
+A BSDF's colour or float input fed by Noise Texture, Color Ramp, Math, Mix, Map Range, Clamp,
+Invert, Mapping, Separate/Combine XYZ or Color (RGB), Texture Coordinate (UV, Object,
+Generated), Geometry (Position, Normal), UV Map, Value or RGB nodes becomes a link into the
+material's ``nodes``: the nodes between are translated one for one, so covray evaluates and
+prefilters the same pattern Cycles renders. A node of another kind inside such a chain is
+reported once and its input socket's own value stands in.
+
+Generated and Object coordinates are the world position through Mapping nodes built from the
+object's transform (and its mesh's texture space for Generated): a material that reads them
+follows the first object it is exported for, and another object using it is named in the
+report.
+"""
+
+from typing import Any
+
+from .nodes import upstream
+
+#: Blender Math operations whose covray names are not their lower-case names.
+_MATH_NAMES = {"TRUNC": "truncate", "FRACT": "fraction"}
+_RAMP_MODES = {"LINEAR": "linear", "CONSTANT": "constant", "EASE": "ease"}
+_MAP_RANGE = {
+    "LINEAR": "linear",
+    "STEPPED": "stepped",
+    "SMOOTHSTEP": "smoothstep",
+    "SMOOTHERSTEP": "smootherstep",
+}
+
+#: Node types the graph maps; the value is how their outputs are named in covray.
+OUTPUTS: dict[str, dict[str, str]] = {
+    "ShaderNodeTexNoise": {"Fac": "fac", "Color": "color"},
+    "ShaderNodeValToRGB": {"Color": "color", "Alpha": "alpha"},
+    "ShaderNodeMath": {"Value": "value"},
+    "ShaderNodeMix": {"Result_Float": "result", "Result_Vector": "result", "Result_Color": "result"},
+    "ShaderNodeMapRange": {"Result": "result"},
+    "ShaderNodeClamp": {"Result": "result"},
+    "ShaderNodeInvert": {"Color": "color"},
+    "ShaderNodeMapping": {"Vector": "vector"},
+    "ShaderNodeSeparateXYZ": {"X": "x", "Y": "y", "Z": "z"},
+    "ShaderNodeCombineXYZ": {"Vector": "vector"},
+    "ShaderNodeSeparateColor": {"Red": "r", "Green": "g", "Blue": "b"},
+    "ShaderNodeCombineColor": {"Color": "color"},
+    "ShaderNodeTexCoord": {"UV": "uv", "Object": "vector", "Generated": "vector"},
+    "ShaderNodeNewGeometry": {"Position": "position", "Normal": "normal"},
+    "ShaderNodeUVMap": {"UV": "uv"},
+}
+
+
+def _sockets(node: Any) -> dict[str, Any]:
+    """A node's inputs by identifier (sockets a mode hides have no name key)."""
+    return {s.identifier: s for s in node.inputs}
+
+
+class Graph:
+    """The pattern nodes of one material, built as its BSDF inputs are mapped."""
+
+    def __init__(self, ctx: Any, where: str, ob: Any) -> None:
+        self.ctx = ctx
+        self.where = where
+        self.ob = ob
+        self.nodes: list[dict[str, Any]] = []
+        self._ids: dict[Any, str] = {}
+        self.object_dependent = False
+
+    def maps(self, node: Any, socket: Any) -> bool:
+        """True when ``socket`` of ``node`` can be a link into the graph."""
+        names = OUTPUTS.get(node.bl_idname)
+        if names is None or socket.identifier not in names:
+            return False
+        if node.bl_idname in {"ShaderNodeSeparateColor", "ShaderNodeCombineColor"}:
+            return node.mode == "RGB"
+        return not (node.bl_idname == "ShaderNodeMix" and node.data_type == "ROTATION")
+
+    def link(self, node: Any, socket: Any) -> dict[str, Any]:
+        """The link to ``socket`` of ``node`` (which :meth:`maps`), translating the chain."""
+        if node.bl_idname == "ShaderNodeTexCoord" and socket.identifier in {"Object", "Generated"}:
+            return {"node": self._coordinates(socket.identifier)}
+        return {"node": self._node(node), "output": OUTPUTS[node.bl_idname][socket.identifier]}
+
+    # -- nodes ------------------------------------------------------------------------------
+
+    def _add(self, key: Any, desc: dict[str, Any]) -> str:
+        ident = f"n{len(self.nodes)}"
+        desc["id"] = ident
+        self.nodes.append(desc)
+        self._ids[key] = ident
+        return ident
+
+    def _coords(self) -> str:
+        if "coords" not in self._ids:
+            self._add("coords", {"type": "texture_coordinate"})
+        return self._ids["coords"]
+
+    def _coordinates(self, which: str) -> str:
+        """Object or Generated coordinates: the world position through the object's inverse
+        transform (a texture-type Mapping), and for Generated the mesh's texture space."""
+        key = ("coordinates", which)
+        if key in self._ids:
+            return self._ids[key]
+        self.object_dependent = True
+        position = {"node": self._coords(), "output": "position"}
+        if self.ob is None:
+            return self._add(key, {"type": "mapping", "inputs": {"vector": position}})
+        loc, rot, scale = self.ob.matrix_world.decompose()
+        euler = rot.to_euler("XYZ")
+        local = {
+            "type": "mapping",
+            "params": {"type": "texture"},
+            "inputs": {
+                "vector": position,
+                "location": [float(x) for x in loc],
+                "rotation": [float(x) for x in euler],
+                "scale": [float(x) for x in scale],
+            },
+        }
+        if which == "Object":
+            return self._add(key, local)
+        object_id = (
+            self._add(("coordinates", "Object"), local)
+            if ("coordinates", "Object") not in self._ids
+            else (self._ids[("coordinates", "Object")])
+        )
+        data = self.ob.data
+        tloc = [float(x) for x in getattr(data, "texspace_location", (0.0, 0.0, 0.0))]
+        tsize = [float(x) or 1.0 for x in getattr(data, "texspace_size", (1.0, 1.0, 1.0))]
+        # generated = (p_object - loc) / (2 size) + 1/2
+        k = [1.0 / (2.0 * s) for s in tsize]
+        return self._add(
+            key,
+            {
+                "type": "mapping",
+                "inputs": {
+                    "vector": {"node": object_id},
+                    "scale": k,
+                    "location": [0.5 - tloc[i] * k[i] for i in range(3)],
+                },
+            },
+        )
+
+    def _value(self, socket: Any, color: bool) -> Any:
+        """An input socket as a covray input: a link, or the socket's own value."""
+        src, out = upstream(socket)
+        if src is not None:
+            if self._ids.get(src.as_pointer()) == "pending":
+                self.ctx.report.warn(
+                    f"{self.where}: node '{src.name}'", "cyclic links (the socket's own value used)"
+                )
+            elif self.maps(src, out):
+                return self.link(src, out)
+            elif src.bl_idname == "ShaderNodeValue":
+                return float(out.default_value)
+            elif src.bl_idname == "ShaderNodeRGB":
+                return self.ctx.color.rgb(list(out.default_value)[:3])
+            else:
+                self.ctx.report.unsupported_node(
+                    self.where, src.name, src.bl_idname, "the socket's own value used"
+                )
+        v = getattr(socket, "default_value", 0.0)
+        try:
+            items = [float(x) for x in v][:3]
+        except TypeError:
+            return float(v)
+        return self.ctx.color.rgb(items) if color else items
+
+    def _inputs(self, node: Any, names: dict[str, str], colors: tuple[str, ...] = ()) -> dict[str, Any]:
+        ins = _sockets(node)
+        return {
+            ours: self._value(ins[theirs], theirs in colors)
+            for theirs, ours in names.items()
+            if theirs in ins
+        }
+
+    def _node(self, node: Any) -> str:
+        key = node.as_pointer()
+        if key in self._ids:
+            return self._ids[key]
+        self._ids[key] = "pending"  # a cycle back to here reads the socket's own value
+        kind = node.bl_idname
+        desc = getattr(self, "_" + kind[len("ShaderNode") :].lower())(node)
+        del self._ids[key]
+        return self._add(key, desc)
+
+    def _texnoise(self, node: Any) -> dict[str, Any]:
+        if node.noise_type != "FBM":
+            self.ctx.report.warn(
+                f"{self.where}: node '{node.name}'", f"noise type {node.noise_type} is rendered as fBm"
+            )
+        names = {"W": "w", "Scale": "scale", "Detail": "detail", "Roughness": "roughness"}
+        names.update({"Lacunarity": "lacunarity", "Distortion": "distortion"})
+        inputs = self._inputs(node, names)
+        vec = _sockets(node)["Vector"]
+        if upstream(vec)[0] is None:
+            inputs["vector"] = {"node": self._coordinates("Generated")}  # Blender's default
+        else:
+            inputs["vector"] = self._value(vec, False)
+        params = {"dimensions": node.noise_dimensions.lower(), "normalize": bool(node.normalize)}
+        return {"type": "noise", "inputs": inputs, "params": params}
+
+    def _valtorgb(self, node: Any) -> dict[str, Any]:
+        ramp = node.color_ramp
+        mode = _RAMP_MODES.get(ramp.interpolation)
+        if mode is None:
+            self.ctx.report.warn(
+                f"{self.where}: node '{node.name}'", f"Color Ramp {ramp.interpolation} is rendered as linear"
+            )
+            mode = "linear"
+        stops = [
+            [float(e.position), *self.ctx.color.rgb(list(e.color)[:3]), float(e.color[3])]
+            for e in ramp.elements
+        ]
+        return {
+            "type": "color_ramp",
+            "inputs": self._inputs(node, {"Fac": "fac"}),
+            "params": {"interpolation": mode, "stops": stops},
+        }
+
+    def _math(self, node: Any) -> dict[str, Any]:
+        op = _MATH_NAMES.get(node.operation, node.operation.lower())
+        ins = [s for s in node.inputs]
+        inputs = {k: self._value(s, False) for k, s in zip("abc", ins, strict=False)}
+        return {"type": "math", "inputs": inputs, "params": {"operation": op, "clamp": bool(node.use_clamp)}}
+
+    def _mix(self, node: Any) -> dict[str, Any]:
+        kind = {"FLOAT": "Float", "VECTOR": "Vector", "RGBA": "Color"}[node.data_type]
+        if node.data_type == "VECTOR" and node.factor_mode != "UNIFORM":
+            self.ctx.report.warn(
+                f"{self.where}: node '{node.name}'", "a non-uniform Mix factor uses its mean"
+            )
+        factor = (
+            "Factor_Float" if node.data_type != "VECTOR" or node.factor_mode == "UNIFORM" else "Factor_Vector"
+        )
+        color = (f"A_{kind}", f"B_{kind}") if kind == "Color" else ()
+        inputs = self._inputs(node, {factor: "factor", f"A_{kind}": "a", f"B_{kind}": "b"}, color)
+        blend = node.blend_type.lower() if kind == "Color" else "mix"
+        params = {"blend": blend, "clamp_factor": bool(node.clamp_factor)}
+        if kind == "Color":
+            params["clamp_result"] = bool(node.clamp_result)
+        return {"type": "mix", "inputs": inputs, "params": params}
+
+    def _maprange(self, node: Any) -> dict[str, Any]:
+        if node.data_type != "FLOAT":
+            self.ctx.report.warn(
+                f"{self.where}: node '{node.name}'", "a vector Map Range maps its first component"
+            )
+        names = {"Value": "value", "From Min": "from_min", "From Max": "from_max", "To Min": "to_min"}
+        names.update({"To Max": "to_max", "Steps": "steps"})
+        params = {"interpolation": _MAP_RANGE[node.interpolation_type], "clamp": bool(node.clamp)}
+        return {"type": "map_range", "inputs": self._inputs(node, names), "params": params}
+
+    def _clamp(self, node: Any) -> dict[str, Any]:
+        mode = "range" if node.clamp_type == "RANGE" else "min_max"
+        inputs = self._inputs(node, {"Value": "value", "Min": "min", "Max": "max"})
+        return {"type": "clamp", "inputs": inputs, "params": {"mode": mode}}
+
+    def _invert(self, node: Any) -> dict[str, Any]:
+        return {"type": "invert", "inputs": self._inputs(node, {"Fac": "fac", "Color": "color"}, ("Color",))}
+
+    def _mapping(self, node: Any) -> dict[str, Any]:
+        names = {"Vector": "vector", "Location": "location", "Rotation": "rotation", "Scale": "scale"}
+        return {
+            "type": "mapping",
+            "inputs": self._inputs(node, names),
+            "params": {"type": node.vector_type.lower()},
+        }
+
+    def _separatexyz(self, node: Any) -> dict[str, Any]:
+        return {"type": "separate_xyz", "inputs": self._inputs(node, {"Vector": "vector"})}
+
+    def _combinexyz(self, node: Any) -> dict[str, Any]:
+        return {"type": "combine_xyz", "inputs": self._inputs(node, {"X": "x", "Y": "y", "Z": "z"})}
+
+    def _separatecolor(self, node: Any) -> dict[str, Any]:
+        return {"type": "separate_rgb", "inputs": self._inputs(node, {"Color": "color"}, ("Color",))}
+
+    def _combinecolor(self, node: Any) -> dict[str, Any]:
+        return {"type": "combine_rgb", "inputs": self._inputs(node, {"Red": "r", "Green": "g", "Blue": "b"})}
+
+    def _texcoord(self, node: Any) -> dict[str, Any]:
+        return {"type": "texture_coordinate"}
+
+    def _newgeometry(self, node: Any) -> dict[str, Any]:
+        return {"type": "texture_coordinate"}
+
+    def _uvmap(self, node: Any) -> dict[str, Any]:
+        if node.uv_map:
+            self.ctx.report.warn(
+                f"{self.where}: node '{node.name}'", "a named UV map reads the active render UV map"
+            )
+        return {"type": "texture_coordinate"}
