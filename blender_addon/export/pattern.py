@@ -13,6 +13,7 @@ follows the first object it is exported for, and another object using it is name
 report.
 """
 
+import math
 from typing import Any
 
 from .nodes import upstream
@@ -160,7 +161,15 @@ class Graph:
         try:
             items = [float(x) for x in v][:3]
         except TypeError:
-            return float(v)
+            items = [float(v)]
+        if not all(math.isfinite(x) and abs(x) <= 1e18 for x in items):
+            # SceneDesc takes finite node inputs only; Blender stores whatever is typed.
+            self.ctx.report.warn(
+                f"{self.where}: node '{socket.node.name}'", "a non-finite or huge input value (0 used)"
+            )
+            items = [x if math.isfinite(x) and abs(x) <= 1e18 else 0.0 for x in items]
+        if len(items) == 1:
+            return items[0]
         return self.ctx.color.rgb(items) if color else items
 
     def _inputs(self, node: Any, names: dict[str, str], colors: tuple[str, ...] = ()) -> dict[str, Any]:
@@ -209,6 +218,9 @@ class Graph:
             [float(e.position), *self.ctx.color.rgb(list(e.color)[:3]), float(e.color[3])]
             for e in ramp.elements
         ]
+        if not all(math.isfinite(x) and abs(x) <= 1e18 for st in stops for x in st):
+            self.ctx.report.warn(f"{self.where}: node '{node.name}'", "non-finite Color Ramp stops (0 used)")
+            stops = [[x if math.isfinite(x) and abs(x) <= 1e18 else 0.0 for x in st] for st in stops]
         return {
             "type": "color_ramp",
             "inputs": self._inputs(node, {"Fac": "fac"}),

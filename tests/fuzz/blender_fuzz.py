@@ -2,18 +2,20 @@
 
     python tests/fuzz/blender_fuzz.py [--cases 1000] [--first-seed 0] [--python PY] [--out DIR]
 
-``PY`` is an interpreter with the ``bpy`` module and covray's extension wheel installed
-(default ``.venv-blender/bin/python``). Each case starts from Blender's own factory startup file
-(the cube with its Principled material, the point light, the camera) and adds what the exporter
-reads: an image-textured floor with a tangent-space normal map and a node group, a subdivided
-metal sphere, a mixed emissive quad, area, spot and sun lights, a text object, a bevelled curve
-and a world with an environment texture. Then one to four mutations drawn from the case's seed
-damage it (see ``MUTATIONS``): extreme and non-finite socket values, deleted nodes and links,
-random and cyclic links, unknown nodes, group nodes without a tree or an output, images that are
-missing, empty, garbage, a folder or full of NaN, meshes with NaN, huge or collapsed vertices and
-no faces, non-finite and singular transforms, modifiers with extreme settings, lights and cameras
-with out-of-range parameters, a missing camera or world, empty material slots, odd render
-settings. The case renders at 16x16, 1 spp, with a random integrator.
+``PY`` is an interpreter with the ``bpy`` module and covray's extension wheel installed (default
+``.venv-blender/bin/python``). Each case starts from Blender's own factory startup file (the
+cube with its Principled material, the point light, the camera), drives the cube's Principled
+BSDF by a procedural chain (Texture Coordinate, Mapping, Noise, Color Ramp, Mix, Math), and adds
+what the exporter reads: an image-textured floor with a tangent-space normal map and a node
+group, a subdivided metal sphere, a mixed emissive quad, area, spot and sun lights, a text
+object, a bevelled curve and a world with an environment texture. Then one to four mutations
+drawn from the case's seed damage it (see ``MUTATIONS``): extreme and non-finite socket values,
+deleted nodes and links, random and cyclic links, unknown nodes, group nodes without a tree or
+an output, images that are missing, empty, garbage, a folder or full of NaN, meshes with NaN,
+huge or collapsed vertices and no faces, non-finite and singular transforms, modifiers with
+extreme settings, lights and cameras with out-of-range parameters, a missing camera or world,
+empty material slots, odd render settings. The case renders at 16x16, 1 spp, with a random
+integrator.
 
 A case passes when the render ends in time, writes a finite image (or none, with a covray error
 that names the object, material or file), and no report is an internal error (an exception in
@@ -76,6 +78,28 @@ def _base_scene(bpy: Any, bside: Any, tmp: Path) -> None:
     nt.links.new(tex.outputs["Color"], gnode.inputs[0])
     nt.links.new(gnode.outputs[0], diffuse.inputs["Color"])
     bside.quad("Floor", 6.0, floor_mat, z=-1.0)
+    # The startup cube's Principled BSDF driven by a procedural chain (the pattern graph).
+    cube_nt = bpy.data.materials["Material"].node_tree
+    principled = next(n for n in cube_nt.nodes if n.bl_idname == "ShaderNodeBsdfPrincipled")
+    noise = cube_nt.nodes.new("ShaderNodeTexNoise")
+    ramp = cube_nt.nodes.new("ShaderNodeValToRGB")
+    math_node = cube_nt.nodes.new("ShaderNodeMath")
+    math_node.operation = "MULTIPLY_ADD"
+    mix = cube_nt.nodes.new("ShaderNodeMix")
+    mix.data_type = "RGBA"
+    mix.blend_type = "OVERLAY"
+    coords = cube_nt.nodes.new("ShaderNodeTexCoord")
+    mapping = cube_nt.nodes.new("ShaderNodeMapping")
+    mix_in = {s.identifier: s for s in mix.inputs}
+    cube_nt.links.new(coords.outputs["Object"], mapping.inputs["Vector"])
+    cube_nt.links.new(mapping.outputs["Vector"], noise.inputs["Vector"])
+    cube_nt.links.new(noise.outputs["Fac"], ramp.inputs["Fac"])
+    cube_nt.links.new(ramp.outputs["Color"], mix_in["A_Color"])
+    cube_nt.links.new(noise.outputs["Color"], mix_in["B_Color"])
+    result = next(s for s in mix.outputs if s.identifier == "Result_Color")
+    cube_nt.links.new(result, principled.inputs["Base Color"])
+    cube_nt.links.new(noise.outputs["Fac"], math_node.inputs[0])
+    cube_nt.links.new(math_node.outputs[0], principled.inputs["Roughness"])
     ball = bside.uv_sphere("Ball", 0.5, (1.5, 0.0, 0.0), bside.metal_material())
     ball.modifiers.new("Subdivision", "SUBSURF").levels = 1
     lamp_mat, lnt, lout = bside.new_material("Lamp")
