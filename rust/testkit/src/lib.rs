@@ -14,6 +14,7 @@
 pub mod batches;
 pub mod chi2;
 pub mod furnace;
+pub mod images;
 pub mod scenes;
 pub mod shading;
 pub mod special;

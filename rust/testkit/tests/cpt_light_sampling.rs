@@ -14,11 +14,11 @@ use covray_bsdf::{Bsdf, BsdfSample, Bxdf, Conductor, ConductorFresnel, LobeFlags
 use covray_core::geometry::SurfaceHit;
 use covray_core::integrator::footprint::{CovarianceTracer, Footprints, surface_frame};
 use covray_core::material::Material;
-use covray_core::render::{NoProgress, RenderOptions, render};
 use covray_core::scene::Scene;
 use covray_math::frame::reflect;
 use covray_math::{Rgb, Vec2};
 use covray_scene::*;
+use covray_testkit::images::beauty_red;
 use covray_testkit::scenes::{camera_scene, diffuse, instance, quad, scale_translate};
 use covray_testkit::trace::facing;
 
@@ -121,19 +121,11 @@ fn panel_scene(kind: IntegratorKind, spp: u32, flat: bool) -> SceneDesc {
     d
 }
 
-fn beauty(d: &SceneDesc, seed: u64) -> Vec<f64> {
-    let s = Scene::build(d).expect("scene");
-    let opts = RenderOptions { spp: None, threads: 0, seed: Some(seed) };
-    let (film, _) = render(&s, &opts, &NoProgress).expect("render");
-    let l = film.develop().into_iter().find(|l| l.name == "beauty").expect("beauty");
-    l.data.chunks_exact(l.channels.len()).map(|p| p[0] as f64).collect()
-}
-
 #[test]
 fn light_samples_of_a_textured_panel_are_prefiltered() {
     let mut reference = panel_scene(IntegratorKind::Pt, 1024, false);
     reference.integrator.filter_textures = false;
-    let r = beauty(&reference, 99);
+    let r = beauty_red(&reference, 99);
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let mse = |v: &[f64]| v.iter().zip(&r).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / v.len() as f64;
     // The flat panel has the checker's mean: its error is the sampling noise of light and
@@ -141,9 +133,9 @@ fn light_samples_of_a_textured_panel_are_prefiltered() {
     let (mut e_pt, mut e_cpt, mut e_flat, mut m_cpt) = (0.0, 0.0, 0.0, 0.0);
     let seeds = 4;
     for seed in 0..seeds {
-        e_pt += mse(&beauty(&panel_scene(IntegratorKind::Pt, 1, false), seed));
-        e_flat += mse(&beauty(&panel_scene(IntegratorKind::Pt, 1, true), seed));
-        let c = beauty(&panel_scene(IntegratorKind::Cpt, 1, false), seed);
+        e_pt += mse(&beauty_red(&panel_scene(IntegratorKind::Pt, 1, false), seed));
+        e_flat += mse(&beauty_red(&panel_scene(IntegratorKind::Pt, 1, true), seed));
+        let c = beauty_red(&panel_scene(IntegratorKind::Cpt, 1, false), seed);
         e_cpt += mse(&c);
         m_cpt += mean(&c);
     }

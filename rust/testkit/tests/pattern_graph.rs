@@ -15,9 +15,9 @@
 //! (0.131 to 0.044 in the farthest rows); near the camera, where the noise is resolved, the
 //! footprint's blur of the steep ramp costs a little (0.016 to 0.024 in the nearest rows).
 
-use covray_core::render::{NoProgress, RenderOptions, render};
 use covray_core::scene::Scene;
 use covray_scene::*;
+use covray_testkit::images::{beauty_red, rmse};
 use covray_testkit::scenes::{camera_scene, instance, quad, scale_translate};
 
 const RES: u32 = 48;
@@ -50,25 +50,14 @@ fn scene(filter: bool, kind: IntegratorKind, spp: u32) -> SceneDesc {
     d
 }
 
-fn beauty(d: &SceneDesc, seed: u64) -> Vec<f64> {
-    let s = Scene::build(d).expect("scene");
-    let opts = RenderOptions { spp: None, threads: 0, seed: Some(seed) };
-    let (film, _) = render(&s, &opts, &NoProgress).expect("render");
-    film.develop()[0].data.chunks_exact(4).map(|p| p[0] as f64).collect()
-}
-
-fn rmse(a: &[f64], b: &[f64]) -> f64 {
-    (a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / a.len() as f64).sqrt()
-}
-
 #[test]
 fn prefiltered_noise_and_ramp_at_4_spp_beat_point_evaluation() {
-    let reference = beauty(&scene(false, IntegratorKind::Pt, 2048), 99);
+    let reference = beauty_red(&scene(false, IntegratorKind::Pt, 2048), 99);
     for kind in [IntegratorKind::Pt, IntegratorKind::Cpt] {
         let (mut e_point, mut e_filtered) = (0.0, 0.0);
         for seed in 0..3 {
-            e_point += rmse(&beauty(&scene(false, kind, 4), seed), &reference);
-            e_filtered += rmse(&beauty(&scene(true, kind, 4), seed), &reference);
+            e_point += rmse(&beauty_red(&scene(false, kind, 4), seed), &reference);
+            e_filtered += rmse(&beauty_red(&scene(true, kind, 4), seed), &reference);
         }
         let ratio = e_point / e_filtered;
         println!(

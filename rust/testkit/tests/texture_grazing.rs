@@ -13,9 +13,8 @@
 //! scene magnified the texture near the camera against a nearest-lookup reference and EWA lost:
 //! there the comparison measured bilinear-versus-nearest reconstruction, not filtering.)
 
-use covray_core::render::{NoProgress, RenderOptions, render};
-use covray_core::scene::Scene;
 use covray_scene::*;
+use covray_testkit::images::{beauty_red, rmse};
 use covray_testkit::scenes::{camera_scene, instance, quad, scale_translate};
 
 const RES: u32 = 64;
@@ -58,24 +57,13 @@ fn scene(filter: TexFilter, spp: u32) -> SceneDesc {
     d
 }
 
-fn beauty(d: &SceneDesc, seed: u64) -> Vec<f64> {
-    let s = Scene::build(d).expect("scene");
-    let opts = RenderOptions { spp: None, threads: 0, seed: Some(seed) };
-    let (film, _) = render(&s, &opts, &NoProgress).expect("render");
-    film.develop()[0].data.chunks_exact(4).map(|p| p[0] as f64).collect()
-}
-
-fn rmse(a: &[f64], b: &[f64]) -> f64 {
-    (a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / a.len() as f64).sqrt()
-}
-
 #[test]
 fn ewa_at_4_spp_beats_nearest_against_the_converged_pixel_integral() {
-    let reference = beauty(&scene(TexFilter::Bilinear, 4096), 99);
+    let reference = beauty_red(&scene(TexFilter::Bilinear, 4096), 99);
     let (mut e_near, mut e_ewa) = (0.0, 0.0);
     for seed in 0..3 {
-        e_near += rmse(&beauty(&scene(TexFilter::Nearest, 4), seed), &reference);
-        e_ewa += rmse(&beauty(&scene(TexFilter::Ewa, 4), seed), &reference);
+        e_near += rmse(&beauty_red(&scene(TexFilter::Nearest, 4), seed), &reference);
+        e_ewa += rmse(&beauty_red(&scene(TexFilter::Ewa, 4), seed), &reference);
     }
     let ratio = e_near / e_ewa;
     println!("RMSE nearest {:.4}, EWA {:.4}, ratio {ratio:.2}", e_near / 3.0, e_ewa / 3.0);

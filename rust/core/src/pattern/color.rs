@@ -96,59 +96,15 @@ impl Ramp {
     }
 }
 
-/// A Mix node blend mode (the order of `covray_scene::graph::BLEND_MODES`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[allow(missing_docs)]
-pub enum Blend {
-    Mix,
-    Darken,
-    Multiply,
-    Burn,
-    Lighten,
-    Screen,
-    Dodge,
-    Add,
-    Overlay,
-    SoftLight,
-    LinearLight,
-    Difference,
-    Exclusion,
-    Subtract,
-    Divide,
-    Hue,
-    Saturation,
-    Color,
-    Value,
+named_enum! {
+    /// A Mix node blend mode (the order of `covray_scene::graph::BLEND_MODES`).
+    Blend in covray_scene::graph::BLEND_MODES {
+        Mix, Darken, Multiply, Burn, Lighten, Screen, Dodge, Add, Overlay, SoftLight, LinearLight,
+        Difference, Exclusion, Subtract, Divide, Hue, Saturation, Color, Value,
+    }
 }
 
 impl Blend {
-    /// The mode named `name` (a `BLEND_MODES` entry).
-    pub fn from_name(name: &str) -> Option<Blend> {
-        use Blend::*;
-        const ALL: [Blend; 19] = [
-            Mix,
-            Darken,
-            Multiply,
-            Burn,
-            Lighten,
-            Screen,
-            Dodge,
-            Add,
-            Overlay,
-            SoftLight,
-            LinearLight,
-            Difference,
-            Exclusion,
-            Subtract,
-            Divide,
-            Hue,
-            Saturation,
-            Color,
-            Value,
-        ];
-        covray_scene::graph::BLEND_MODES.iter().position(|n| *n == name).map(|i| ALL[i])
-    }
-
     /// True for the modes that are linear in the factor and in each colour (their output
     /// mean is the blend of the means exactly).
     pub fn is_linear(self) -> bool {

@@ -322,32 +322,12 @@ impl<'a> Compiler<'a> {
     }
 }
 
-/// The registers an operation writes.
-fn outputs_of(op: &Op) -> Vec<u16> {
+/// The registers an operation writes, to read or to set.
+fn outputs_mut(op: &mut Op) -> Vec<&mut u16> {
     match op {
-        Op::Coords { uv, position, normal } => vec![*uv, *position, *normal],
-        Op::Noise { fac, color, .. } => vec![*fac, *color],
-        Op::Ramp { color, alpha, .. } => vec![*color, *alpha],
-        Op::Component { out, .. } => vec![*out],
-        Op::Affine { out, .. }
-        | Op::MapNormal { out, .. }
-        | Op::MappingDynamic { out, .. }
-        | Op::Math { out, .. }
-        | Op::Mix { out, .. }
-        | Op::MapRange { out, .. }
-        | Op::Clamp { out, .. }
-        | Op::Invert { out, .. }
-        | Op::Combine { out, .. }
-        | Op::Dot { out, .. }
-        | Op::Splat { out, .. } => vec![*out],
-    }
-}
-
-fn set_outputs(op: &mut Op, regs: &[u16]) {
-    match op {
-        Op::Coords { uv, position, normal } => (*uv, *position, *normal) = (regs[0], regs[1], regs[2]),
-        Op::Noise { fac, color, .. } => (*fac, *color) = (regs[0], regs[1]),
-        Op::Ramp { color, alpha, .. } => (*color, *alpha) = (regs[0], regs[1]),
+        Op::Coords { uv, position, normal } => vec![uv, position, normal],
+        Op::Noise { fac, color, .. } => vec![fac, color],
+        Op::Ramp { color, alpha, .. } => vec![color, alpha],
         Op::Component { out, .. }
         | Op::Affine { out, .. }
         | Op::MapNormal { out, .. }
@@ -359,7 +339,18 @@ fn set_outputs(op: &mut Op, regs: &[u16]) {
         | Op::Invert { out, .. }
         | Op::Combine { out, .. }
         | Op::Dot { out, .. }
-        | Op::Splat { out, .. } => *out = regs[0],
+        | Op::Splat { out, .. } => vec![out],
+    }
+}
+
+/// The registers an operation writes.
+fn outputs_of(op: &Op) -> Vec<u16> {
+    outputs_mut(&mut op.clone()).into_iter().map(|r| *r).collect()
+}
+
+fn set_outputs(op: &mut Op, regs: &[u16]) {
+    for (r, &v) in outputs_mut(op).into_iter().zip(regs) {
+        *r = v;
     }
 }
 

@@ -5,104 +5,14 @@
 use super::gauss::{expect, expect_linear_piece};
 use super::noise::Moments;
 
-/// A Math operation (the order of `covray_scene::graph::MATH_OPS`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[allow(missing_docs)]
-pub enum MathOp {
-    Add,
-    Subtract,
-    Multiply,
-    Divide,
-    MultiplyAdd,
-    Power,
-    Logarithm,
-    Sqrt,
-    InverseSqrt,
-    Absolute,
-    Exponent,
-    Minimum,
-    Maximum,
-    LessThan,
-    GreaterThan,
-    Sign,
-    Compare,
-    SmoothMin,
-    SmoothMax,
-    Round,
-    Floor,
-    Ceil,
-    Truncate,
-    Fraction,
-    Modulo,
-    FlooredModulo,
-    Wrap,
-    Snap,
-    PingPong,
-    Sine,
-    Cosine,
-    Tangent,
-    Arcsine,
-    Arccosine,
-    Arctangent,
-    Arctan2,
-    Sinh,
-    Cosh,
-    Tanh,
-    Radians,
-    Degrees,
-}
-
-const ALL: [MathOp; 41] = {
-    use MathOp::*;
-    [
-        Add,
-        Subtract,
-        Multiply,
-        Divide,
-        MultiplyAdd,
-        Power,
-        Logarithm,
-        Sqrt,
-        InverseSqrt,
-        Absolute,
-        Exponent,
-        Minimum,
-        Maximum,
-        LessThan,
-        GreaterThan,
-        Sign,
-        Compare,
-        SmoothMin,
-        SmoothMax,
-        Round,
-        Floor,
-        Ceil,
-        Truncate,
-        Fraction,
-        Modulo,
-        FlooredModulo,
-        Wrap,
-        Snap,
-        PingPong,
-        Sine,
-        Cosine,
-        Tangent,
-        Arcsine,
-        Arccosine,
-        Arctangent,
-        Arctan2,
-        Sinh,
-        Cosh,
-        Tanh,
-        Radians,
+named_enum! {
+    /// A Math operation (the order of `covray_scene::graph::MATH_OPS`).
+    MathOp in covray_scene::graph::MATH_OPS {
+        Add, Subtract, Multiply, Divide, MultiplyAdd, Power, Logarithm, Sqrt, InverseSqrt, Absolute,
+        Exponent, Minimum, Maximum, LessThan, GreaterThan, Sign, Compare, SmoothMin, SmoothMax,
+        Round, Floor, Ceil, Truncate, Fraction, Modulo, FlooredModulo, Wrap, Snap, PingPong, Sine,
+        Cosine, Tangent, Arcsine, Arccosine, Arctangent, Arctan2, Sinh, Cosh, Tanh, Radians,
         Degrees,
-    ]
-};
-
-impl MathOp {
-    /// The operation named `name` (a `MATH_OPS` entry).
-    pub fn from_name(name: &str) -> Option<MathOp> {
-        covray_scene::graph::MATH_OPS.iter().position(|n| *n == name).map(|i| ALL[i])
     }
 }
 
@@ -383,8 +293,9 @@ mod tests {
 
     #[test]
     fn every_operation_by_name() {
+        assert_eq!(MathOp::ALL.len(), covray_scene::graph::MATH_OPS.len());
         for (i, name) in covray_scene::graph::MATH_OPS.iter().enumerate() {
-            assert_eq!(MathOp::from_name(name), Some(ALL[i]), "{name}");
+            assert_eq!(MathOp::from_name(name), Some(MathOp::ALL[i]), "{name}");
         }
         assert_eq!(MathOp::from_name("nope"), None);
     }

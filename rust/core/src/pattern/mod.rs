@@ -11,6 +11,27 @@
 //! output under the Gaussian of its input (docs/pattern_graph.md; Heitz et al. 2013). With no
 //! footprint every covariance is zero and each node evaluates at the point, as Cycles does.
 
+/// An enum of unit variants in the order of a table of names, with `ALL` (the variants in
+/// that order) and `from_name` (the variant at a name's position in `$names`).
+macro_rules! named_enum {
+    ($(#[$meta:meta])* $name:ident in $names:path { $($variant:ident),* $(,)? }) => {
+        $(#[$meta])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        #[allow(missing_docs)]
+        pub enum $name { $($variant),* }
+
+        impl $name {
+            /// Every variant, in the order of the names table.
+            pub const ALL: &'static [$name] = &[$($name::$variant),*];
+
+            /// The variant named `name` (an entry of the names table).
+            pub fn from_name(name: &str) -> Option<$name> {
+                $names.iter().position(|n| *n == name).and_then(|i| Self::ALL.get(i).copied())
+            }
+        }
+    };
+}
+
 mod color;
 mod compile;
 mod gauss;
