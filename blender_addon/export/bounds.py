@@ -13,8 +13,10 @@ import numpy as np
 
 from .report import Report
 
-MAX_COORDINATE = 1e12
-MAX_RADIANCE = 1e18
+# The core's bounds are f32 (rust/scene/src/validate.rs): 1e12 and 1e18 rounded to f32 lie just
+# below their decimal values, and a value between passed here but not there.
+MAX_COORDINATE = float(np.float32(1e12))
+MAX_RADIANCE = float(np.float32(1e18))
 
 
 def radiance(values: Any, report: Report, where: str, what: str) -> list[float] | None:

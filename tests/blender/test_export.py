@@ -185,6 +185,7 @@ def test_values_beyond_covrays_bounds_are_skipped_or_clamped_by_name(run_blender
         "light 'Huge': Radius beyond covray's bound of 1e+12 (clamped)",
         "world 'World': non-finite Background Strength (skipped)",
         "placed beyond 1e+12 units (object skipped)",
+        "'AtTheBound'",
     ):
         assert needle in text, f"{needle!r} not in:\n{text}"
     skipped = next(m for _, m in r["reports"] if "vertices that are not finite" in m)

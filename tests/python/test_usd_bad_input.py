@@ -260,6 +260,9 @@ def Scope "Looks"
         ("rect_intensity_string", "light inputs of another type"),
         ("prim_scale_1e30", "prims placed beyond 1e+12 scene units (prim skipped)"),
         ("sphere_radius_max", "geometry beyond 1e+12 scene units (prim skipped)"),
+        # 1e12 itself: above covray's f32 bound (1e12 rounds down in f32), so it is skipped here
+        # rather than refused by validation (the Blender fuzzer's seed 12188 found this edge)
+        ("prim_at_1e12", "prims placed beyond 1e+12 scene units (prim skipped)"),
     ],
 )
 def test_damaged_lights_and_placements_are_skipped_or_clamped(tmp_path, damage, words):
@@ -285,6 +288,8 @@ def test_damaged_lights_and_placements_are_skipped_or_clamped(tmp_path, damage, 
         UsdGeom.Xformable(s.GetPrimAtPath("/ok")).AddScaleOp().Set(Gf.Vec3f(1e30))
     elif damage == "sphere_radius_max":
         UsdGeom.Sphere.Define(s, "/ball").CreateRadiusAttr(3.4e38)
+    elif damage == "prim_at_1e12":
+        UsdGeom.XformCommonAPI(s.GetPrimAtPath("/ok")).SetTranslate(Gf.Vec3d(1e12, 0, 0))
     s.Save()
     if damage == "rect_intensity_string":
         path = tmp_path / "s.usda"

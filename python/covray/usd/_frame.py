@@ -57,9 +57,11 @@ class StageFrame:
 
 # covray_scene's bounds (rust/scene/src/validate.rs): scene coordinates and radiances beyond
 # them are errors in the SceneDesc; the reader skips or clamps what would exceed them, naming
-# the prim, so that a damaged stage still renders (exit 2).
-MAX_COORDINATE = 1e12
-MAX_RADIANCE = 1e18
+# the prim, so that a damaged stage still renders (exit 2). The core's bounds are f32: 1e12 and
+# 1e18 rounded to f32 lie just below their decimal values, and a value between would pass here
+# and fail there.
+MAX_COORDINATE = float(np.float32(1e12))
+MAX_RADIANCE = float(np.float32(1e18))
 
 
 def reach(m: Mat4, radius: float) -> float:
