@@ -68,7 +68,8 @@ pub enum ColorSrc {
         /// Offset added after the multiplier.
         bias: Rgb,
     },
-    /// Output `k` of the material's pattern program (negative components read as 0).
+    /// Output `k` of the material's pattern program (components clamped to [0, MAX_TEXEL],
+    /// NaN read as 0).
     Node(u16),
 }
 
@@ -243,8 +244,10 @@ impl ColorSrc {
             ColorSrc::Tex { tex, scale, bias } => textures[*tex as usize].eval_rgb(ctx) * *scale + *bias,
             ColorSrc::Node(k) => {
                 let m = outs.get(*k as usize).map_or([0.0; 3], |r| r.m);
-                // max() also turns NaN into 0.
-                Rgb::new(m[0].max(0.0), m[1].max(0.0), m[2].max(0.0))
+                // max() also turns NaN into 0; the ceiling is the texels' (an Exponent node
+                // overflows f32 long before a colour means anything).
+                let c = |x: f32| if x > 0.0 { x.min(crate::texture::MAX_TEXEL) } else { 0.0 };
+                Rgb::new(c(m[0]), c(m[1]), c(m[2]))
             }
         }
     }

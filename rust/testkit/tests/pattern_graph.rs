@@ -78,3 +78,25 @@ fn a_graph_material_is_filterable_and_named_in_the_plan() {
     assert_eq!(s.plan.kind, IntegratorKind::Cpt, "{}", s.plan.reason);
     assert_eq!(s.plan.filterable_materials, 1);
 }
+
+#[test]
+fn an_overflowing_graph_renders_a_finite_image() {
+    // e^200 overflows f32: the material clamps the colour it reads (NaN reads as 0).
+    let mut d = scene(true, IntegratorKind::Cpt, 1);
+    d.film.width = 8;
+    d.film.height = 8;
+    d.materials[0].nodes.push(
+        serde_json::from_value(serde_json::json!(
+            {"id": "huge", "type": "math", "inputs": {"a": 200.0}, "params": {"operation": "exponent"}}
+        ))
+        .unwrap(),
+    );
+    d.materials[0].bsdf = BsdfDesc::Diffuse {
+        reflectance: ColorInput::Node(graph::LinkDesc { node: "huge".into(), output: None }),
+    };
+    let image = beauty_red(&d, 1);
+    assert!(image.iter().all(|x| x.is_finite()), "{image:?}");
+    // Clamped, not rejected: the plane is there, at the diffuse BSDF's ceiling (albedo 1:
+    // 3 W/m² x cos / π ≈ 0.91).
+    assert!(image.iter().any(|x| *x > 0.9), "{image:?}");
+}
