@@ -1119,6 +1119,9 @@ def damaged_values(out: Path) -> dict[str, Any]:
     quad("HugeVertex", 1.0).data.vertices[1].co = (1e30, 0.0, 0.0)
     quad("Scaled", 1.0).scale = (1e30, 1.0, 1.0)
     quad("AtTheBound", 1.0).location = (1e12, 0.0, 0.0)  # above covray's f32 bound (fuzzer seed 12188)
+    flat = area_light((0.0, 0.0, 3.0), 1.0, 100.0)
+    flat.name = "HugeAlongNormal"
+    flat.scale = (1.0, 1.0, 1e30)  # the corners stay in place; the placement does not (seed 15409)
     scene.camera.scale = (1.0, 0.0, 1.0)
     bg = next(n for n in scene.world.node_tree.nodes if n.bl_idname == "ShaderNodeBackground")
     bg.inputs["Strength"].default_value = math.nan
