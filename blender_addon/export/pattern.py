@@ -104,16 +104,19 @@ class Graph:
         if self.ob is None:
             return self._add(key, {"type": "mapping", "inputs": {"vector": position}})
         loc, rot, scale = self.ob.matrix_world.decompose()
-        euler = rot.to_euler("XYZ")
+        trs = [[float(x) for x in loc], [float(x) for x in rot.to_euler("XYZ")], [float(x) for x in scale]]
+        if not all(math.isfinite(x) and abs(x) <= 1e18 for v in trs for x in v):
+            # An object scaled past f32 (its decomposition overflows) is skipped anyway; its
+            # material must still be a valid description.
+            self.ctx.report.warn(
+                f"{self.where}: object '{self.ob.name}'",
+                "a transform too large to decompose (Object and Generated coordinates read world positions)",
+            )
+            trs = [[0.0] * 3, [0.0] * 3, [1.0] * 3]
         local = {
             "type": "mapping",
             "params": {"type": "texture"},
-            "inputs": {
-                "vector": position,
-                "location": [float(x) for x in loc],
-                "rotation": [float(x) for x in euler],
-                "scale": [float(x) for x in scale],
-            },
+            "inputs": {"vector": position, "location": trs[0], "rotation": trs[1], "scale": trs[2]},
         }
         if which == "Object":
             return self._add(key, local)
@@ -125,6 +128,10 @@ class Graph:
         data = self.ob.data
         tloc = [float(x) for x in getattr(data, "texspace_location", (0.0, 0.0, 0.0))]
         tsize = [float(x) or 1.0 for x in getattr(data, "texspace_size", (1.0, 1.0, 1.0))]
+        if not all(math.isfinite(x) and abs(x) <= 1e18 and abs(x) >= 1e-18 for x in tsize) or not all(
+            math.isfinite(x) and abs(x) <= 1e18 for x in tloc
+        ):
+            tloc, tsize = [0.0] * 3, [1.0] * 3  # a degenerate texture space (NaN or collapsed mesh)
         # generated = (p_object - loc) / (2 size) + 1/2
         k = [1.0 / (2.0 * s) for s in tsize]
         return self._add(

@@ -1119,6 +1119,13 @@ def damaged_values(out: Path) -> dict[str, Any]:
     quad("HugeVertex", 1.0).data.vertices[1].co = (1e30, 0.0, 0.0)
     quad("Scaled", 1.0).scale = (1e30, 1.0, 1.0)
     quad("AtTheBound", 1.0).location = (1e12, 0.0, 0.0)  # above covray's f32 bound (fuzzer seed 12188)
+    procedural, pnt, pout = new_material("ObjectNoise")
+    coords, noise = pnt.nodes.new("ShaderNodeTexCoord"), pnt.nodes.new("ShaderNodeTexNoise")
+    diffuse = pnt.nodes.new("ShaderNodeBsdfDiffuse")
+    pnt.links.new(coords.outputs["Object"], noise.inputs["Vector"])
+    pnt.links.new(noise.outputs["Color"], diffuse.inputs["Color"])
+    pnt.links.new(diffuse.outputs[0], pout.inputs["Surface"])
+    quad("HugeTextured", 1.0, procedural).scale = (3.4e38, 1.0, 1.0)  # decomposes to inf (seed 18095)
     flat = area_light((0.0, 0.0, 3.0), 1.0, 100.0)
     flat.name = "HugeAlongNormal"
     flat.scale = (1.0, 1.0, 1e30)  # the corners stay in place; the placement does not (seed 15409)

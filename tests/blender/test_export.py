@@ -187,6 +187,7 @@ def test_values_beyond_covrays_bounds_are_skipped_or_clamped_by_name(run_blender
         "placed beyond 1e+12 units (object skipped)",
         "'AtTheBound'",
         "light 'HugeAlongNormal': an area light beyond 1e+12 units is skipped",
+        "object 'HugeTextured': a transform too large to decompose",
     ):
         assert needle in text, f"{needle!r} not in:\n{text}"
     skipped = next(m for _, m in r["reports"] if "vertices that are not finite" in m)
