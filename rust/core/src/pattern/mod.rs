@@ -114,29 +114,6 @@ impl Reg {
         let e = |i: usize, j: usize| (0..3).map(|l| ac[i][l] * a[j][l]).sum::<f32>();
         Reg { m, c: [e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2)] }
     }
-
-    /// The largest eigenvalue of the covariance (its major axis' variance), from the
-    /// characteristic polynomial (Smith 1961), in f64.
-    pub fn max_variance(&self) -> f32 {
-        let [a, b, c, d, e, f] = self.c.map(|x| x as f64);
-        let p1 = b * b + c * c + e * e;
-        if p1 == 0.0 {
-            return a.max(d).max(f).max(0.0) as f32;
-        }
-        let q = (a + d + f) / 3.0;
-        let p2 = (a - q).powi(2) + (d - q).powi(2) + (f - q).powi(2) + 2.0 * p1;
-        let p = (p2 / 6.0).sqrt();
-        if !(p > 0.0) {
-            return q.max(0.0) as f32;
-        }
-        let bm = [[(a - q) / p, b / p, c / p], [b / p, (d - q) / p, e / p], [c / p, e / p, (f - q) / p]];
-        let det = bm[0][0] * (bm[1][1] * bm[2][2] - bm[1][2] * bm[2][1])
-            - bm[0][1] * (bm[1][0] * bm[2][2] - bm[1][2] * bm[2][0])
-            + bm[0][2] * (bm[1][0] * bm[2][1] - bm[1][1] * bm[2][0]);
-        let r = (0.5 * det).clamp(-1.0, 1.0);
-        let phi = r.acos() / 3.0;
-        (q + 2.0 * p * phi.cos()).max(0.0) as f32
-    }
 }
 
 fn sym_full(c: &Sym3) -> [[f32; 3]; 3] {
