@@ -61,14 +61,11 @@ def _area(ob: Any, light: Any, matrix: Any, ctx: ExportContext, where: str) -> N
     indices = np.array([[0, k, k + 1] for k in range(1, n - 1)], dtype=np.uint32)
     m = np.array(matrix, dtype=np.float64)
     world = outline @ m[:3, :3].T + m[:3, 3]
-    # Validation bounds the placement by Σ|m_ij| max|p| + |t| row by row (bounds.reach): the
-    # light's own corners may lie inside while a huge scale along its normal does not.
-    far = bounds.reach(m, float(np.abs(outline).max())) if np.all(np.isfinite(m)) else math.inf
-    if (
-        not bounds.coordinates_ok(outline)
-        or not bounds.coordinates_ok(world)
-        or not far <= bounds.MAX_COORDINATE
-    ):
+    # Validation bounds the placement by Σ|m_ij| max|p| + |t| row by row (bounds.reach), which
+    # bounds every world corner too: the corners may lie inside while a huge scale along the
+    # light's normal does not. A non-finite matrix makes the reach NaN or infinite.
+    far = bounds.reach(m, float(np.abs(outline).max()))
+    if not bounds.coordinates_ok(outline) or not far <= bounds.MAX_COORDINATE:
         ctx.report.warn(where, f"an area light beyond {bounds.MAX_COORDINATE:g} units is skipped")
         return
     tri = world[indices]

@@ -48,6 +48,15 @@ OUTPUTS: dict[str, dict[str, str]] = {
 }
 
 
+#: Largest magnitude written as a node input (validation takes ramp stops up to 1e18).
+_LIMIT = 1e18
+
+
+def _ok(x: float) -> bool:
+    """Finite and within ``_LIMIT``: a number a node input may hold."""
+    return math.isfinite(x) and abs(x) <= _LIMIT
+
+
 def _sockets(node: Any) -> dict[str, Any]:
     """A node's inputs by identifier (sockets a mode hides have no name key)."""
     return {s.identifier: s for s in node.inputs}
@@ -105,7 +114,7 @@ class Graph:
             return self._add(key, {"type": "mapping", "inputs": {"vector": position}})
         loc, rot, scale = self.ob.matrix_world.decompose()
         trs = [[float(x) for x in loc], [float(x) for x in rot.to_euler("XYZ")], [float(x) for x in scale]]
-        if not all(math.isfinite(x) and abs(x) <= 1e18 for v in trs for x in v):
+        if not all(_ok(x) for v in trs for x in v):
             # An object scaled past f32 (its decomposition overflows) is skipped anyway; its
             # material must still be a valid description.
             self.ctx.report.warn(
@@ -128,9 +137,7 @@ class Graph:
         data = self.ob.data
         tloc = [float(x) for x in getattr(data, "texspace_location", (0.0, 0.0, 0.0))]
         tsize = [float(x) or 1.0 for x in getattr(data, "texspace_size", (1.0, 1.0, 1.0))]
-        if not all(math.isfinite(x) and abs(x) <= 1e18 and abs(x) >= 1e-18 for x in tsize) or not all(
-            math.isfinite(x) and abs(x) <= 1e18 for x in tloc
-        ):
+        if not all(_ok(x) and abs(x) >= 1.0 / _LIMIT for x in tsize) or not all(_ok(x) for x in tloc):
             tloc, tsize = [0.0] * 3, [1.0] * 3  # a degenerate texture space (NaN or collapsed mesh)
         # generated = (p_object - loc) / (2 size) + 1/2
         k = [1.0 / (2.0 * s) for s in tsize]
@@ -169,12 +176,12 @@ class Graph:
             items = [float(x) for x in v][:3]
         except TypeError:
             items = [float(v)]
-        if not all(math.isfinite(x) and abs(x) <= 1e18 for x in items):
+        if not all(_ok(x) for x in items):
             # SceneDesc takes finite node inputs only; Blender stores whatever is typed.
             self.ctx.report.warn(
                 f"{self.where}: node '{socket.node.name}'", "a non-finite or huge input value (0 used)"
             )
-            items = [x if math.isfinite(x) and abs(x) <= 1e18 else 0.0 for x in items]
+            items = [x if _ok(x) else 0.0 for x in items]
         if len(items) == 1:
             return items[0]
         return self.ctx.color.rgb(items) if color else items
@@ -225,9 +232,9 @@ class Graph:
             [float(e.position), *self.ctx.color.rgb(list(e.color)[:3]), float(e.color[3])]
             for e in ramp.elements
         ]
-        if not all(math.isfinite(x) and abs(x) <= 1e18 for st in stops for x in st):
+        if not all(_ok(x) for st in stops for x in st):
             self.ctx.report.warn(f"{self.where}: node '{node.name}'", "non-finite Color Ramp stops (0 used)")
-            stops = [[x if math.isfinite(x) and abs(x) <= 1e18 else 0.0 for x in st] for st in stops]
+            stops = [[x if _ok(x) else 0.0 for x in st] for st in stops]
         return {
             "type": "color_ramp",
             "inputs": self._inputs(node, {"Fac": "fac"}),
