@@ -106,4 +106,6 @@ def _evaluate_pattern(
     normal: npt.NDArray[np.float32] | None = None,
     uv_cov: npt.NDArray[np.float32] | None = None,
     position_cov: npt.NDArray[np.float32] | None = None,
+    dpdu: npt.NDArray[np.float32] | None = None,
+    dpdv: npt.NDArray[np.float32] | None = None,
 ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...

@@ -14,7 +14,9 @@ The nodes are those of a material's ``nodes`` list (docs/pattern_graph.md). Each
 carry a footprint, ``uv_cov`` (uu, uv, vv per point) or ``position_cov`` (xx, xy, xz, yy, yz, zz:
 the footprint on the tangent plane in world space); without one a node evaluates at the point,
 as Cycles does. ``mean`` is what a render reads; ``var`` is the variance the footprint averaged
-away (zero at a point).
+away (zero at a point). ``normal`` (default +z) is also the geometric normal; a Bump node steps
+along ``dpdu`` and ``dpdv`` (the surface's derivatives; without them the uv stays fixed), and
+its ``normal`` output's ``var`` is the slope variance it hands the lobe.
 """
 
 from __future__ import annotations
@@ -48,6 +50,8 @@ def evaluate(
     normal: Any = None,
     uv_cov: Any = None,
     position_cov: Any = None,
+    dpdu: Any = None,
+    dpdv: Any = None,
 ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
     """Evaluates ``output`` (``{"node": id, "output": name}``) of ``nodes`` at N points;
     returns ``(mean, var)``, each (N, 1) for a float output and (N, 3) otherwise. Raises
@@ -58,6 +62,8 @@ def evaluate(
         "normal": _rows(normal, 3, "normal"),
         "uv_cov": _rows(uv_cov, 3, "uv_cov"),
         "position_cov": _rows(position_cov, 6, "position_cov"),
+        "dpdu": _rows(dpdu, 3, "dpdu"),
+        "dpdv": _rows(dpdv, 3, "dpdv"),
     }
     sizes = {a.shape[0] for a in arrays.values() if a is not None}
     if len(sizes) > 1:

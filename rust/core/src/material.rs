@@ -232,6 +232,9 @@ pub struct Material {
     pub sub_dicing: Option<SubDicingSrc>,
     /// Coverage (absent = opaque).
     pub opacity: Option<OpacitySrc>,
+    /// The pattern output that gives the shading normal (a Bump's), if any: its mean is the
+    /// normal in world space, its covariance the slope variance the lobe takes on.
+    pub normal: Option<u16>,
     /// The compiled pattern graph whose outputs `ColorSrc::Node` and `FloatSrc::Node` read.
     pub program: Option<std::sync::Arc<Program>>,
 }
@@ -337,6 +340,34 @@ impl NormalMapSrc {
     }
 }
 
+/// The shading frame from a pattern output (a Bump's normal) and its covariance as a slope
+/// covariance in the frame's tangents; the plain shading frame when the output is missing or
+/// not a usable normal.
+#[inline]
+fn graph_normal(hit: &SurfaceHit, out: Option<&Reg>) -> (Frame, [f32; 3]) {
+    let base = Material::shading_frame(hit);
+    let Some(r) = out else {
+        return (base, [0.0; 3]);
+    };
+    let n = Vec3A::from(r.m).normalize_or_zero();
+    if !n.is_finite() || n == Vec3A::ZERO {
+        return (base, [0.0; 3]);
+    }
+    let frame = Frame::from_z_and_tangent(n, base.s);
+    let [xx, xy, xz, yy, yz, zz] = r.c;
+    let q = |a: Vec3A, b: Vec3A| {
+        a.x * (xx * b.x + xy * b.y + xz * b.z)
+            + a.y * (xy * b.x + yy * b.y + yz * b.z)
+            + a.z * (xz * b.x + yz * b.y + zz * b.z)
+    };
+    let cov = [q(frame.s, frame.s), q(frame.s, frame.t), q(frame.t, frame.t)];
+    if cov.iter().all(|x| x.is_finite()) && cov[0] >= 0.0 && cov[2] >= 0.0 {
+        (frame, cov)
+    } else {
+        (frame, [0.0; 3])
+    }
+}
+
 impl Material {
     /// Runs the material's pattern program at `hit` over the footprint in `ctx` into `buf`;
     /// the outputs that `ColorSrc::Node` and `FloatSrc::Node` index (empty without a program).
@@ -356,6 +387,9 @@ impl Material {
             p: hit.p,
             p_cov: ctx.p_cov,
             n: hit.ns,
+            ng: hit.ng,
+            dpdu: hit.dpdu,
+            dpdv: hit.dpdv,
         };
         let n = p.run_outputs(&pc, buf);
         &buf[..n]
@@ -413,9 +447,10 @@ impl Material {
             return (Bsdf::new(Self::shading_frame(hit), hit.ng, null.into()), Rgb::ZERO);
         }
         let ctx = *ctx;
-        let (mut frame, mut cov) = match &self.normal_map {
-            Some(nm) => nm.apply(hit, textures, &ctx),
-            None => (Self::shading_frame(hit), [0.0; 3]),
+        let (mut frame, mut cov) = match (&self.normal_map, self.normal) {
+            (Some(nm), _) => nm.apply(hit, textures, &ctx),
+            (None, Some(k)) => graph_normal(hit, outs.get(k as usize)),
+            (None, None) => (Self::shading_frame(hit), [0.0; 3]),
         };
         if let Some(sd) = &self.sub_dicing
             && let Texture::NormalMap(map) = &textures[sd.tex as usize]

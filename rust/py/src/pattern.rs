@@ -32,9 +32,11 @@ type MeanAndVariance<'py> = (Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>
 
 /// Evaluates output `output_json` (a link, JSON) of the nodes `nodes_json` (JSON) at `n`
 /// points; returns the mean and the per-component variance, each `(n, 1)` for a float output
-/// and `(n, 3)` otherwise. Absent arrays are zero (a point evaluation without footprints).
+/// and `(n, 3)` otherwise. Absent arrays are zero (a point evaluation without footprints);
+/// the normal defaults to +z and is also the geometric normal; `dpdu`, `dpdv` are the surface
+/// derivatives a Bump steps along (absent: no parametrization).
 #[pyfunction]
-#[pyo3(signature = (nodes_json, output_json, n, uv=None, position=None, normal=None, uv_cov=None, position_cov=None))]
+#[pyo3(signature = (nodes_json, output_json, n, uv=None, position=None, normal=None, uv_cov=None, position_cov=None, dpdu=None, dpdv=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn _evaluate_pattern<'py>(
     py: Python<'py>,
@@ -46,6 +48,8 @@ pub fn _evaluate_pattern<'py>(
     normal: Option<PyReadonlyArray2<'py, f32>>,
     uv_cov: Option<PyReadonlyArray2<'py, f32>>,
     position_cov: Option<PyReadonlyArray2<'py, f32>>,
+    dpdu: Option<PyReadonlyArray2<'py, f32>>,
+    dpdv: Option<PyReadonlyArray2<'py, f32>>,
 ) -> PyResult<MeanAndVariance<'py>> {
     guarded(|| {
         let nodes: Vec<NodeDesc> = serde_json::from_str(nodes_json)
@@ -68,6 +72,7 @@ pub fn _evaluate_pattern<'py>(
             (rows(&uv, 2, n, "uv")?, rows(&position, 3, n, "position")?, rows(&normal, 3, n, "normal")?);
         let (uv_cov, position_cov) =
             (rows(&uv_cov, 3, n, "uv_cov")?, rows(&position_cov, 6, n, "position_cov")?);
+        let (dpdu, dpdv) = (rows(&dpdu, 3, n, "dpdu")?, rows(&dpdv, 3, n, "dpdv")?);
         let width = ty.width();
         let (mut mean, mut var) = (Array2::<f32>::zeros((n, width)), Array2::<f32>::zeros((n, width)));
         let mut out = [Reg::default(); MAX_OUTPUTS];
@@ -75,12 +80,16 @@ pub fn _evaluate_pattern<'py>(
             let get3 = |a: &Option<numpy::ndarray::ArrayView2<'_, f32>>, d: [f32; 3]| {
                 a.as_ref().map_or(d, |a| [a[[i, 0]], a[[i, 1]], a[[i, 2]]])
             };
+            let n_i = Vec3A::from(get3(&normal, [0.0, 0.0, 1.0]));
             let ctx = PatternCtx {
                 uv: uv.as_ref().map_or(Vec2::ZERO, |a| Vec2::new(a[[i, 0]], a[[i, 1]])),
                 uv_cov: uv_cov.as_ref().map_or([0.0; 3], |a| [a[[i, 0]], a[[i, 1]], a[[i, 2]]]),
                 p: Vec3A::from(get3(&position, [0.0; 3])),
                 p_cov: position_cov.as_ref().map_or([0.0; 6], |a| std::array::from_fn(|k| a[[i, k]])),
-                n: Vec3A::from(get3(&normal, [0.0, 0.0, 1.0])),
+                n: n_i,
+                ng: n_i,
+                dpdu: Vec3A::from(get3(&dpdu, [0.0; 3])),
+                dpdv: Vec3A::from(get3(&dpdv, [0.0; 3])),
             };
             program.run_outputs(&ctx, &mut out);
             for k in 0..width {

@@ -661,6 +661,10 @@ pub struct MaterialDesc {
     /// The pattern graph the inputs may link to (`crate::graph`; empty = none).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub nodes: Vec<crate::graph::NodeDesc>,
+    /// The shading normal from the pattern graph: a link to a vector output (a `bump` node's
+    /// `normal`); absent = the interpolated normal. Exclusive with `normal_map`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal: Option<crate::graph::LinkDesc>,
 }
 
 /// A tangent-space normal map (docs/conventions.md, "Normal maps").

@@ -103,6 +103,19 @@ pub struct SocketSpec {
     pub ty: SocketType,
     /// Value when unset (floats use the first component).
     pub default: [f32; 3],
+    /// What an unset input reads instead of `default`.
+    pub implicit: Implicit,
+}
+
+/// What an input reads when it is not set: its default, or a value of the shading point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Implicit {
+    /// The socket's default.
+    Default,
+    /// The surface's texture coordinates (u, v, 0), as a texture node's unset vector.
+    Uv,
+    /// The shading normal, as a Bump node's unset normal.
+    Normal,
 }
 
 /// The kind of a parameter.
@@ -211,13 +224,17 @@ pub const BLEND_MODES: &[&str] = &[
 ];
 
 const fn f(name: &'static str, v: f32) -> SocketSpec {
-    SocketSpec { name, ty: SocketType::Float, default: [v; 3] }
+    SocketSpec { name, ty: SocketType::Float, default: [v; 3], implicit: Implicit::Default }
 }
 const fn c(name: &'static str, v: [f32; 3]) -> SocketSpec {
-    SocketSpec { name, ty: SocketType::Color, default: v }
+    SocketSpec { name, ty: SocketType::Color, default: v, implicit: Implicit::Default }
 }
 const fn v(name: &'static str, v: [f32; 3]) -> SocketSpec {
-    SocketSpec { name, ty: SocketType::Vector, default: v }
+    SocketSpec { name, ty: SocketType::Vector, default: v, implicit: Implicit::Default }
+}
+/// A vector input that reads the shading point's `implicit` value when unset.
+const fn point(name: &'static str, implicit: Implicit) -> SocketSpec {
+    SocketSpec { name, ty: SocketType::Vector, default: [0.0; 3], implicit }
 }
 const fn choice(name: &'static str, options: &'static [&'static str]) -> ParamSpec {
     ParamSpec { name, kind: ParamKind::Choice(options) }
@@ -230,8 +247,8 @@ const F: SocketType = SocketType::Float;
 const C: SocketType = SocketType::Color;
 const V: SocketType = SocketType::Vector;
 
-/// Every node type. An unlinked `vector` input of a texture node reads the surface's uv
-/// (u, v, 0).
+/// Every node type. An unset `vector` input of a texture node reads the surface's uv
+/// (u, v, 0), and a Bump's unset `normal` the shading normal ([`Implicit`]).
 pub const NODES: &[NodeSpec] = &[
     NodeSpec {
         kind: "texture_coordinate",
@@ -253,7 +270,7 @@ pub const NODES: &[NodeSpec] = &[
     NodeSpec {
         kind: "noise",
         inputs: &[
-            v("vector", [0.0; 3]),
+            point("vector", Implicit::Uv),
             f("w", 0.0),
             f("scale", 5.0),
             f("detail", 2.0),
@@ -336,6 +353,17 @@ pub const NODES: &[NodeSpec] = &[
         inputs: &[f("r", 0.0), f("g", 0.0), f("b", 0.0)],
         outputs: &[("color", C)],
         params: &[],
+    },
+    NodeSpec {
+        kind: "bump",
+        inputs: &[
+            f("strength", 1.0),
+            f("distance", 1.0),
+            f("height", 1.0),
+            point("normal", Implicit::Normal),
+        ],
+        outputs: &[("normal", V)],
+        params: &[flag("invert", false)],
     },
 ];
 

@@ -313,6 +313,31 @@ mod tests {
     }
 
     #[test]
+    fn a_material_normal_links_to_a_vector_and_excludes_a_normal_map() {
+        let nodes = serde_json::json!([
+            {"id": "n", "type": "noise"},
+            {"id": "b", "type": "bump", "inputs": {"height": {"node": "n"}}}
+        ]);
+        let mut d = material(nodes, serde_json::json!(0.5));
+        d.materials[0].normal = Some(graph::LinkDesc { node: "b".into(), output: None });
+        assert_eq!(errors(&d), vec![]);
+        d.materials[0].normal = Some(graph::LinkDesc { node: "n".into(), output: Some("fac".into()) });
+        let errs = errors(&d);
+        assert!(
+            errs.iter().any(|(p, m)| p == "/materials/0/normal" && m.contains("vector output")),
+            "{errs:?}"
+        );
+        d.materials[0].normal = Some(graph::LinkDesc { node: "b".into(), output: None });
+        d.materials[0].normal_map =
+            Some(serde_json::from_value(serde_json::json!({"texture": "missing"})).unwrap());
+        let errs = errors(&d);
+        assert!(
+            errs.iter().any(|(p, m)| p == "/materials/0/normal" && m.contains("cannot both")),
+            "{errs:?}"
+        );
+    }
+
+    #[test]
     fn stand_alone_nodes_validate_with_relative_pointers() {
         let nodes: Vec<graph::NodeDesc> = serde_json::from_value(
             serde_json::json!([{"id": "a", "type": "math", "inputs": {"b": {"node": "z"}}}]),

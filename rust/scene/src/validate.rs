@@ -431,6 +431,28 @@ fn check_material(m: &MaterialDesc, at: &str, textures: &HashMap<&str, usize>, r
             }
         }
     }
+    if let Some(link) = &m.normal {
+        let a = format!("{at}/normal");
+        crate::graph_check::check_link(&m.name, link, &m.nodes, &tex.ids, &a, r);
+        let ty = tex.ids.get(link.node.as_str()).and_then(|&j| {
+            crate::graph::node_spec(&m.nodes[j].kind)?.output(link.output.as_deref()).map(|o| o.1)
+        });
+        if ty.is_some_and(|t| t != crate::graph::SocketType::Vector) {
+            r.error(
+                a.clone(),
+                format!("material `{}`: `normal` must link to a vector output (a bump node's)", m.name),
+            );
+        }
+        if m.normal_map.is_some() {
+            r.error(
+                a,
+                format!(
+                    "material `{}`: `normal` and `normal_map` cannot both be set (one shading normal)",
+                    m.name
+                ),
+            );
+        }
+    }
     if let Some(e) = &m.emission {
         if matches!(e, ColorInput::Node(_)) {
             r.error(

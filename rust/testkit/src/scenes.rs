@@ -67,6 +67,7 @@ pub fn diffuse(name: &str, albedo: f32) -> MaterialDesc {
         opacity: None,
         opacity_threshold: 0.0,
         nodes: Vec::new(),
+        normal: None,
     }
 }
 

@@ -43,6 +43,7 @@ pub fn normal_mapped_conductor(roughness: f32, f0: f32) -> Material {
         two_sided: true,
         normal_map: Some(NormalMapSrc { tex: 0, strength: 1.0 }),
         sub_dicing: None,
+        normal: None,
         opacity: None,
         program: None,
     }

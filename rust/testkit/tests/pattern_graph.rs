@@ -100,3 +100,56 @@ fn an_overflowing_graph_renders_a_finite_image() {
     // 3 W/m² x cos / π ≈ 0.91).
     assert!(image.iter().any(|x| *x > 0.9), "{image:?}");
 }
+
+/// A glossy plane bumped by fine fBm (Bump on world-position noise), seen at a grazing angle
+/// with the sun in its mirror direction: point-evaluated bumps alias into sparkle, the
+/// prefiltered Bump hands the sub-footprint slopes to the lobe. Same reference construction
+/// as above (filtering off, 2048 spp: the brute-force pixel integral; mean 7.97, highlight
+/// up to 108).
+///
+/// Measured (release build, 3 seeds): RMSE point 20.8, prefiltered 5.94 at 4 spp, ratio 3.51
+/// (an MSE ratio of 12); the test requires 2. Prefiltering converges to a 4% brighter image
+/// (RMSE 3.85 at 256 spp, where point evaluation is at 1.97): the slope ratio's isotropic
+/// footprint and Gaussian slopes are approximations (docs/pattern_graph.md, "Bump").
+fn bumped(filter: bool, kind: IntegratorKind, spp: u32) -> SceneDesc {
+    let mut d = scene(filter, kind, spp);
+    let m = &mut d.materials[0];
+    m.nodes = serde_json::from_value(serde_json::json!([
+        {"id": "tc", "type": "texture_coordinate"},
+        {"id": "n", "type": "noise", "inputs": {"vector": {"node": "tc", "output": "position"}, "scale": 6.0, "detail": 3.0}},
+        {"id": "bump", "type": "bump", "inputs": {"height": {"node": "n"}, "distance": 0.04}}
+    ]))
+    .expect("nodes");
+    m.bsdf = BsdfDesc::Conductor {
+        roughness: FloatInput::Value(0.2),
+        anisotropy: 0.0,
+        fresnel: ConductorFresnel::Schlick(ColorInput::Grey(0.9)),
+    };
+    m.normal = Some(graph::LinkDesc { node: "bump".into(), output: None });
+    d.lights[0] = LightDesc::Distant { direction: [0.0, -1.0, -0.2], irradiance: [3.0; 3], angle_deg: 0.0 };
+    d
+}
+
+#[test]
+fn a_prefiltered_bump_at_4_spp_beats_point_evaluation() {
+    let reference = beauty_red(&bumped(false, IntegratorKind::Pt, 2048), 99);
+    let bright = reference.iter().copied().fold(0.0f64, f64::max);
+    assert!(bright > 0.2, "the highlight is in view: max {bright}");
+    for kind in [IntegratorKind::Pt, IntegratorKind::Cpt] {
+        let (mut e_point, mut e_filtered) = (0.0, 0.0);
+        for seed in 0..3 {
+            e_point += rmse(&beauty_red(&bumped(false, kind, 4), seed), &reference);
+            e_filtered += rmse(&beauty_red(&bumped(true, kind, 4), seed), &reference);
+        }
+        let ratio = e_point / e_filtered;
+        println!(
+            "bump {kind:?}: RMSE point {:.4}, filtered {:.4}, ratio {ratio:.2}",
+            e_point / 3.0,
+            e_filtered / 3.0
+        );
+        assert!(
+            ratio >= 2.0,
+            "{kind:?}: a prefiltered bump must cut the 4 spp error by 2x: {e_point} vs {e_filtered}"
+        );
+    }
+}

@@ -8,9 +8,9 @@ use super::color::{Blend, Ramp, RampMode};
 use super::gauss::expect;
 use super::math::{self, MathOp};
 use super::noise::{Fbm, Moments};
-use super::{LUMINANCE, MAX_REGS, Op, PatternCtx, Program, Reg, exec};
+use super::{LUMINANCE, MAX_REGS, Op, PatternCtx, Program, Reg, exec, operands};
 use covray_math::{Vec2, Vec3A};
-use covray_scene::graph::{LinkDesc, NodeDesc, NodeSpec, SocketType, SocketValue, node_spec};
+use covray_scene::graph::{Implicit, LinkDesc, NodeDesc, NodeSpec, SocketType, SocketValue, node_spec};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -70,7 +70,16 @@ pub fn compile(nodes: &[NodeDesc], wanted: &[(LinkDesc, SocketType)]) -> Result<
         Some([uv, p, _]) => (used.contains(&uv) || used.contains(&p), used.contains(&p)),
         None => (false, false),
     };
-    Ok(Program { init: c.regs, ops: c.ops, outputs: outs, reads_footprint, reads_position })
+    // A Bump steps across the tangent plane by the footprint and reads its slopes there.
+    let slopes = c.ops.iter().any(|o| matches!(o, Op::Bump { .. }));
+    Ok(Program {
+        init: c.regs,
+        ops: c.ops,
+        outputs: outs,
+        reads_footprint: reads_footprint || slopes,
+        reads_position: reads_position || slopes,
+        slopes,
+    })
 }
 
 impl<'a> Compiler<'a> {
@@ -148,9 +157,8 @@ impl<'a> Compiler<'a> {
                 };
                 self.constant(if socket.ty == SocketType::Float { [m[0], 0.0, 0.0] } else { m })
             }
-            None if name == "vector" && spec.kind != "mapping" && spec.kind != "separate_xyz" => {
-                Ok(self.coords()?[0])
-            }
+            None if socket.implicit == Implicit::Uv => Ok(self.coords()?[0]),
+            None if socket.implicit == Implicit::Normal => Ok(self.coords()?[2]),
             None => self.constant(if socket.ty == SocketType::Float {
                 [socket.default[0], 0.0, 0.0]
             } else {
@@ -214,6 +222,23 @@ impl<'a> Compiler<'a> {
             self.state[i] = 2;
             return Ok(());
         }
+        if spec.kind == "bump" {
+            let [strength, distance, height, normal] = ins[..] else {
+                return Err(err(&self.nodes[i].id, "bump takes 4 inputs"));
+            };
+            if self.constant[height as usize] {
+                // A flat height tilts nothing: the normal passes through.
+                self.outputs.insert((i, 0), normal);
+            } else {
+                let deps = self.deps_of(height);
+                let invert = self.nodes[i].flag(spec, "invert");
+                let op = Op::Bump { deps, height, strength, distance, normal, invert, out: u16::MAX };
+                let outs = self.dedup_op(op, &ins)?;
+                self.outputs.insert((i, 0), outs[0]);
+            }
+            self.state[i] = 2;
+            return Ok(());
+        }
         let op = self.op_for(i, spec, &ins)?;
         let outs = self.dedup_op(op, &ins)?;
         for (k, r) in outs.iter().enumerate().take(spec.outputs.len()) {
@@ -221,6 +246,22 @@ impl<'a> Compiler<'a> {
         }
         self.state[i] = 2;
         Ok(())
+    }
+
+    /// The operations, in program order, that register `reg` depends on (those writing it
+    /// and, transitively, what they read).
+    fn deps_of(&self, reg: u16) -> Arc<[u16]> {
+        let mut needed = std::collections::HashSet::from([reg]);
+        let mut deps = Vec::new();
+        for (k, op) in self.ops.iter().enumerate().rev() {
+            let o = operands(op);
+            if o.outputs().iter().any(|r| needed.contains(r)) {
+                deps.push(k as u16);
+                needed.extend(o.inputs().iter().copied());
+            }
+        }
+        deps.reverse();
+        deps.into()
     }
 
     /// The output registers of `op` (placeholder outputs), shared with an equal operation
@@ -322,7 +363,7 @@ impl<'a> Compiler<'a> {
     }
 }
 
-/// The registers an operation writes, to read or to set.
+/// The registers an operation writes, to set.
 fn outputs_mut(op: &mut Op) -> Vec<&mut u16> {
     match op {
         Op::Coords { uv, position, normal } => vec![uv, position, normal],
@@ -339,13 +380,14 @@ fn outputs_mut(op: &mut Op) -> Vec<&mut u16> {
         | Op::Invert { out, .. }
         | Op::Combine { out, .. }
         | Op::Dot { out, .. }
-        | Op::Splat { out, .. } => vec![out],
+        | Op::Splat { out, .. }
+        | Op::Bump { out, .. } => vec![out],
     }
 }
 
 /// The registers an operation writes.
 fn outputs_of(op: &Op) -> Vec<u16> {
-    outputs_mut(&mut op.clone()).into_iter().map(|r| *r).collect()
+    operands(op).outputs().to_vec()
 }
 
 fn set_outputs(op: &mut Op, regs: &[u16]) {
@@ -356,25 +398,7 @@ fn set_outputs(op: &mut Op, regs: &[u16]) {
 
 /// The registers an operation reads.
 fn inputs_of(op: &Op) -> Vec<u16> {
-    match op {
-        Op::Coords { .. } => vec![],
-        Op::Affine { x, .. }
-        | Op::MapNormal { x, .. }
-        | Op::Component { x, .. }
-        | Op::Dot { x, .. }
-        | Op::Splat { x, .. } => {
-            vec![*x]
-        }
-        Op::MappingDynamic { x, loc, rot, scale, .. } => vec![*x, *loc, *rot, *scale],
-        Op::Noise { ins, .. } => ins.to_vec(),
-        Op::Math { a, b, c, .. } => vec![*a, *b, *c],
-        Op::Mix { t, a, b, .. } => vec![*t, *a, *b],
-        Op::Ramp { t, .. } => vec![*t],
-        Op::MapRange { ins, .. } => ins.to_vec(),
-        Op::Clamp { x, lo, hi, .. } => vec![*x, *lo, *hi],
-        Op::Invert { fac, c, .. } => vec![*fac, *c],
-        Op::Combine { x, .. } => x.to_vec(),
-    }
+    operands(op).inputs().to_vec()
 }
 
 /// Blender's Euler XYZ rotation (radians): R = Rz · Ry · Rx.

@@ -32,6 +32,7 @@ macro_rules! named_enum {
     };
 }
 
+mod bump;
 mod color;
 mod compile;
 mod gauss;
@@ -49,19 +50,23 @@ use covray_math::{Vec2, Vec3A};
 pub type Sym3 = [f32; 6];
 
 /// A value over the footprint: mean components and their covariance (a float uses the first
-/// component and `c[0]`).
+/// component and `c[0]`), and how steep the detail behind that covariance is.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Reg {
     /// Mean.
     pub m: [f32; 3],
     /// Covariance.
     pub c: Sym3,
+    /// The slope ratio of the variance ([`Fbm::slope_ratio`]): the averaged-away detail's
+    /// per-axis slope variance, times the footprint's trace, over its variance. Only Bump
+    /// reads it; the operations between a texture and a Bump carry it (module docs).
+    pub rho: f32,
 }
 
 impl Reg {
     /// A constant.
     pub const fn constant(m: [f32; 3]) -> Reg {
-        Reg { m, c: [0.0; 6] }
+        Reg { m, c: [0.0; 6], rho: 0.0 }
     }
 
     /// The first component as (mean, variance).
@@ -73,7 +78,7 @@ impl Reg {
     /// A float register.
     #[inline]
     pub fn from_scalar(x: Moments) -> Reg {
-        Reg { m: [x.mean, 0.0, 0.0], c: [x.var, 0.0, 0.0, 0.0, 0.0, 0.0] }
+        Reg { m: [x.mean, 0.0, 0.0], c: [x.var, 0.0, 0.0, 0.0, 0.0, 0.0], rho: 0.0 }
     }
 
     /// Component `k` as (mean, variance).
@@ -85,7 +90,7 @@ impl Reg {
     /// Three independent components.
     #[inline]
     pub fn from_components(x: [Moments; 3]) -> Reg {
-        Reg { m: x.map(|v| v.mean), c: [x[0].var, 0.0, 0.0, x[1].var, 0.0, x[2].var] }
+        Reg { m: x.map(|v| v.mean), c: [x[0].var, 0.0, 0.0, x[1].var, 0.0, x[2].var], rho: 0.0 }
     }
 
     /// w · x for a weight row `w`: mean and variance wᵀ C w.
@@ -112,7 +117,13 @@ impl Reg {
             }
         }
         let e = |i: usize, j: usize| (0..3).map(|l| ac[i][l] * a[j][l]).sum::<f32>();
-        Reg { m, c: [e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2)] }
+        Reg { m, c: [e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2)], rho: self.rho }
+    }
+
+    /// tr C: the total variance, the weight of this register's slope ratio in a sum.
+    #[inline]
+    fn total_var(&self) -> f32 {
+        self.c[0] + self.c[3] + self.c[5]
     }
 }
 
@@ -133,12 +144,28 @@ pub struct PatternCtx {
     pub p_cov: Sym3,
     /// Unit shading normal.
     pub n: Vec3A,
+    /// Unit geometric normal (the tangent plane a Bump steps in).
+    pub ng: Vec3A,
+    /// ∂p/∂u and ∂p/∂v (zero without a parametrization: a Bump then steps with the uv fixed).
+    pub dpdu: Vec3A,
+    /// ∂p/∂v.
+    pub dpdv: Vec3A,
 }
 
 impl PatternCtx {
-    /// A point evaluation (no footprint) at `uv`, `p` with normal `n`.
+    /// A point evaluation (no footprint) at `uv`, `p` with normal `n` (also the geometric
+    /// normal) and no parametrization.
     pub fn point(uv: Vec2, p: Vec3A, n: Vec3A) -> PatternCtx {
-        PatternCtx { uv, uv_cov: [0.0; 3], p, p_cov: [0.0; 6], n }
+        PatternCtx {
+            uv,
+            uv_cov: [0.0; 3],
+            p,
+            p_cov: [0.0; 6],
+            n,
+            ng: n,
+            dpdu: Vec3A::ZERO,
+            dpdv: Vec3A::ZERO,
+        }
     }
 }
 
@@ -181,6 +208,18 @@ pub(crate) enum Op {
     Dot { x: u16, w: [f32; 3], out: u16 },
     /// A float broadcast to three components.
     Splat { x: u16, out: u16 },
+    /// Bump: the normal tilted by the slope of `height`, which the operations `deps` (indices
+    /// into the program, in order) compute; they run again at two points beside the shading
+    /// point (bump.rs).
+    Bump {
+        deps: std::sync::Arc<[u16]>,
+        height: u16,
+        strength: u16,
+        distance: u16,
+        normal: u16,
+        invert: bool,
+        out: u16,
+    },
 }
 
 /// A compiled pattern graph.
@@ -198,6 +237,8 @@ pub struct Program {
     /// True when some operation reads world positions (its footprint is the tangent-plane
     /// covariance, which the integrator then computes).
     pub reads_position: bool,
+    /// True when a Bump reads slope ratios: the operations carry them ([`Reg::rho`]).
+    pub(crate) slopes: bool,
 }
 
 impl Program {
@@ -215,7 +256,20 @@ impl Program {
     pub fn run(&self, ctx: &PatternCtx, regs: &mut [Reg]) {
         regs[..self.init.len()].copy_from_slice(&self.init);
         for op in &self.ops {
-            exec(op, ctx, regs);
+            self.step(op, ctx, regs);
+        }
+    }
+
+    /// One operation: a Bump runs its height's operations again beside the point.
+    #[inline]
+    fn step(&self, op: &Op, ctx: &PatternCtx, regs: &mut [Reg]) {
+        if let Op::Bump { .. } = op {
+            bump::exec(self, op, ctx, regs);
+            return;
+        }
+        exec(op, ctx, regs);
+        if self.slopes {
+            carry_rho(op, regs);
         }
     }
 
@@ -239,8 +293,8 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
     match op {
         Op::Coords { uv, position, normal } => {
             let [uu, uvc, vv] = ctx.uv_cov;
-            r[*uv as usize] = Reg { m: [ctx.uv.x, ctx.uv.y, 0.0], c: [uu, uvc, 0.0, vv, 0.0, 0.0] };
-            r[*position as usize] = Reg { m: ctx.p.to_array(), c: ctx.p_cov };
+            r[*uv as usize] = Reg { m: [ctx.uv.x, ctx.uv.y, 0.0], c: [uu, uvc, 0.0, vv, 0.0, 0.0], rho: 0.0 };
+            r[*position as usize] = Reg { m: ctx.p.to_array(), c: ctx.p_cov, rho: 0.0 };
             r[*normal as usize] = Reg::constant(ctx.n.to_array());
         }
         Op::Affine { x, a, t, out } => r[*out as usize] = r[*x as usize].affine(*a, *t),
@@ -271,8 +325,10 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
             };
             let p = [v.m[0] * scale, v.m[1] * scale, v.m[2] * scale, w * scale];
             let out = noise_texture(&f, p, dist, &fp);
-            r[*fac as usize] = Reg::from_scalar(out[0]);
-            r[*color as usize] = Reg::from_components(out);
+            // Every channel sums the same octaves under the same footprint: one slope ratio.
+            let rho = f.slope_ratio(&fp);
+            r[*fac as usize] = Reg { rho, ..Reg::from_scalar(out[0]) };
+            r[*color as usize] = Reg { rho, ..Reg::from_components(out) };
         }
         Op::Math { op, clamp, a, b, c, out } => {
             let mut v = math::filtered(
@@ -360,9 +416,88 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
             r[*out as usize] = Reg::from_components(x.map(|k| r[k as usize].scalar()));
         }
         Op::Dot { x, w, out } => r[*out as usize] = Reg::from_scalar(r[*x as usize].dot(*w)),
+        // Program::step runs Bump (it reads the program); the compiler folds none.
+        Op::Bump { .. } => {}
         Op::Splat { x, out } => {
             let v = r[*x as usize].scalar();
-            r[*out as usize] = Reg { m: [v.mean; 3], c: [v.var; 6] };
+            r[*out as usize] = Reg { m: [v.mean; 3], c: [v.var; 6], rho: 0.0 };
         }
+    }
+}
+
+/// The registers an operation reads and writes, without allocating: `ins[..n_in]`,
+/// `outs[..n_out]`.
+pub(crate) struct Operands {
+    pub ins: [u16; 7],
+    pub n_in: u8,
+    pub outs: [u16; 3],
+    pub n_out: u8,
+}
+
+impl Operands {
+    fn new(ins: &[u16], outs: &[u16]) -> Operands {
+        let mut o = Operands { ins: [0; 7], n_in: ins.len() as u8, outs: [0; 3], n_out: outs.len() as u8 };
+        o.ins[..ins.len()].copy_from_slice(ins);
+        o.outs[..outs.len()].copy_from_slice(outs);
+        o
+    }
+
+    /// The registers read.
+    pub fn inputs(&self) -> &[u16] {
+        &self.ins[..self.n_in as usize]
+    }
+
+    /// The registers written.
+    pub fn outputs(&self) -> &[u16] {
+        &self.outs[..self.n_out as usize]
+    }
+}
+
+/// What `op` reads and writes.
+pub(crate) fn operands(op: &Op) -> Operands {
+    match op {
+        Op::Coords { uv, position, normal } => Operands::new(&[], &[*uv, *position, *normal]),
+        Op::Affine { x, out, .. }
+        | Op::MapNormal { x, out, .. }
+        | Op::Component { x, out, .. }
+        | Op::Dot { x, out, .. }
+        | Op::Splat { x, out } => Operands::new(&[*x], &[*out]),
+        Op::MappingDynamic { x, loc, rot, scale, out, .. } => {
+            Operands::new(&[*x, *loc, *rot, *scale], &[*out])
+        }
+        Op::Noise { ins, fac, color, .. } => Operands::new(ins, &[*fac, *color]),
+        Op::Math { a, b, c, out, .. } => Operands::new(&[*a, *b, *c], &[*out]),
+        Op::Mix { t, a, b, out, .. } => Operands::new(&[*t, *a, *b], &[*out]),
+        Op::Ramp { t, color, alpha, .. } => Operands::new(&[*t], &[*color, *alpha]),
+        Op::MapRange { ins, out, .. } => Operands::new(ins, &[*out]),
+        Op::Clamp { x, lo, hi, out, .. } => Operands::new(&[*x, *lo, *hi], &[*out]),
+        Op::Invert { fac, c, out } => Operands::new(&[*fac, *c], &[*out]),
+        Op::Combine { x, out } => Operands::new(x, &[*out]),
+        Op::Bump { height, strength, distance, normal, out, .. } => {
+            Operands::new(&[*height, *strength, *distance, *normal], &[*out])
+        }
+    }
+}
+
+/// Carries slope ratios through an operation that is not a texture: its outputs get the
+/// variance-weighted mean of its inputs' ratios. Exact for sums and scalings of textures
+/// (slope and value variances scale alike), first-order for a smooth function of one
+/// texture (both scale by f′²); a texture or Bump sets its own.
+#[inline]
+fn carry_rho(op: &Op, r: &mut [Reg]) {
+    if matches!(op, Op::Noise { .. } | Op::Coords { .. } | Op::Bump { .. }) {
+        return;
+    }
+    let o = operands(op);
+    let (mut num, mut den) = (0.0f32, 0.0f32);
+    for &i in o.inputs() {
+        let x = &r[i as usize];
+        let v = x.total_var();
+        num += x.rho * v;
+        den += v;
+    }
+    let rho = if den > 0.0 && num > 0.0 { num / den } else { 0.0 };
+    for &k in o.outputs() {
+        r[k as usize].rho = rho;
     }
 }

@@ -248,6 +248,11 @@ pub fn offset(dims: usize, seed: f32) -> [f32; 4] {
 /// (measured by the `noise_variance` test).
 pub const SNOISE_VARIANCE: [f32; 4] = [0.094, 0.102, 0.070, 0.060];
 
+/// Var(∂snoise/∂x) over space for 1D to 4D noise, per lattice unit²: the slope variance an
+/// octave of amplitude 1 and frequency 1 holds along any direction (measured by the
+/// `noise_slope_variance` test).
+pub const SNOISE_SLOPE_VARIANCE: [f32; 4] = [1.24, 0.856, 0.466, 0.358];
+
 /// A in an octave's attenuation under a Gaussian blur of σ lattice cells along one axis,
 /// w₁(σ) = (1 + A σ²)^(−1/2): the regression of the blurred octave on the octave itself,
 /// measured by Monte Carlo (the `octave_attenuation` test: within 0.025 for σ up to 2). It
@@ -391,6 +396,15 @@ pub struct Fbm {
     pub normalize: bool,
 }
 
+/// [`Fbm::schedule`]'s octaves and amplitudes.
+struct Schedule {
+    n: usize,
+    total: usize,
+    scale_n: f32,
+    scale_x: f32,
+    c0: f32,
+}
+
 /// A filtered scalar: the footprint's mean and the variance below the footprint.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Moments {
@@ -406,9 +420,10 @@ impl Fbm {
         Fbm { detail: self.detail.clamp(0.0, 15.0), roughness: self.roughness.max(0.0), ..self }
     }
 
-    /// fBm at `p` over the footprint `fp` (noise-space units; [`NoiseFootprint::POINT`] is a
-    /// point evaluation, Cycles' exactly).
-    pub fn eval(&self, p: [f32; 4], fp: &NoiseFootprint) -> Moments {
+    /// The octave schedule: octaves n = ⌊detail⌋ + 1 at amplitude `scale_n` · roughnessⁱ, one
+    /// more at `scale_x` · roughnessⁿ when the detail is fractional (`total` counts it), and
+    /// the constant `c0` the value starts from (module docs).
+    fn schedule(&self) -> Schedule {
         let f = self.clamped();
         let whole = f.detail.floor();
         let rmd = f.detail - whole;
@@ -429,11 +444,45 @@ impl Fbm {
         } else {
             (1.0, rmd, 0.0)
         };
+        Schedule { n, total: if rmd != 0.0 { n + 1 } else { n }, scale_n, scale_x, c0 }
+    }
+
+    /// The slope of the detail the footprint `fp` averages away, against its variance: the
+    /// ratio ρ = β / Var, with Var the variance [`Fbm::eval`] returns and β the per-axis slope
+    /// variance of the same octaves (Σ aᵢ² fᵢ² Var(∂snoise) (1 − w₂ᵢ)) times tr Σ, the
+    /// footprint's trace in noise space: a number without units that a Bump turns into the
+    /// surface's slope variance (docs/pattern_graph.md, "Bump"). The gradient's kept share is
+    /// taken to be the value's, w₂ᵢ. 0 without a spatial footprint.
+    pub fn slope_ratio(&self, fp: &NoiseFootprint) -> f32 {
+        if !(fp.tr > 0.0) {
+            return 0.0;
+        }
+        let f = self.clamped();
+        let sc = self.schedule();
+        let d = f.dims.clamp(1, 4) - 1;
+        let (mut var, mut slope) = (0.0f32, 0.0f32);
+        let (mut amp, mut freq) = (1.0f32, 1.0f32);
+        for i in 0..sc.total {
+            let a = if i < sc.n { sc.scale_n * amp } else { sc.scale_x * amp };
+            let gone = 1.0 - fp.kept_variance(freq);
+            var += a * a * gone * SNOISE_VARIANCE[d];
+            slope += a * a * freq * freq * gone * SNOISE_SLOPE_VARIANCE[d];
+            amp *= f.roughness;
+            freq *= f.lacunarity;
+        }
+        let rho = slope * fp.tr / var;
+        if rho.is_finite() && var > 0.0 { rho } else { 0.0 }
+    }
+
+    /// fBm at `p` over the footprint `fp` (noise-space units; [`NoiseFootprint::POINT`] is a
+    /// point evaluation, Cycles' exactly).
+    pub fn eval(&self, p: [f32; 4], fp: &NoiseFootprint) -> Moments {
+        let f = self.clamped();
+        let Schedule { n, total, scale_n, scale_x, c0 } = self.schedule();
         let mut mean = c0;
         let mut var = 0.0f32;
         let mut amp = 1.0f32;
         let mut freq = 1.0f32;
-        let total = if rmd != 0.0 { n + 1 } else { n };
         for i in 0..total {
             let a = if i < n { scale_n * amp } else { scale_x * amp };
             let w = fp.weight(freq);
@@ -520,6 +569,27 @@ mod tests {
             assert!(mean.abs() < 0.01, "{dims}D mean {mean}");
             let want = SNOISE_VARIANCE[dims - 1] as f64;
             assert!((var - want).abs() < 0.05 * want, "{dims}D variance {var} vs {want}");
+        }
+    }
+
+    #[test]
+    fn noise_slope_variance() {
+        // Var(∂snoise/∂x) by central differences; the gradient is isotropic enough that one
+        // axis stands for every direction in the tangent plane.
+        let h = 1e-3f32;
+        for dims in 1..=4 {
+            let pts = points(100_000, 3);
+            let mut s2 = 0.0f64;
+            for p in &pts {
+                let (mut a, mut b) = (*p, *p);
+                a[0] += h;
+                b[0] -= h;
+                let d = ((snoise(dims, a) - snoise(dims, b)) / (2.0 * h)) as f64;
+                s2 += d * d;
+            }
+            let var = s2 / pts.len() as f64;
+            let want = SNOISE_SLOPE_VARIANCE[dims - 1] as f64;
+            assert!((var - want).abs() < 0.05 * want, "{dims}D slope variance {var} vs {want}");
         }
     }
 

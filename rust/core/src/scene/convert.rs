@@ -384,6 +384,10 @@ pub fn material(
     });
     let opacity =
         m.opacity.as_ref().map(|o| OpacitySrc { alpha: float(o, tex, w), threshold: m.opacity_threshold });
+    let normal = m.normal.as_ref().map(|link| {
+        wanted.push((link.clone(), covray_scene::graph::SocketType::Vector));
+        (wanted.len() - 1) as u16
+    });
     let (program, warning) = if wanted.is_empty() {
         (None, None)
     } else {
@@ -410,6 +414,7 @@ pub fn material(
         }),
         sub_dicing: None,
         opacity,
+        normal,
         program,
     };
     (material, warning)
