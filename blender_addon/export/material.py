@@ -6,10 +6,10 @@ Refraction, Transparent (an index-matched dielectric), Emission, Holdout (black)
 Shader where one side is emission or the factor is 0 or 1. Colour inputs may be constants,
 Image Texture or Checker Texture nodes; float inputs constants or one channel of an image.
 A tangent-space Normal Map node on a BSDF's Normal becomes the material's ``normal_map`` (the
-mesh then carries Blender's MikkTSpace tangents); the material output's Displacement, with
-method Displacement or Both, becomes ``displacement``. Everything else degrades to a stated
-approximation and is listed in the export report (a Bump node is dropped: the surface shades
-with the normal below it).
+mesh then carries Blender's MikkTSpace tangents), and a Bump node a ``bump`` in the pattern
+graph that the material's ``normal`` links to; the material output's Displacement, with method
+Displacement or Both, becomes ``displacement``. Everything else degrades to a stated
+approximation and is listed in the export report.
 """
 
 from dataclasses import dataclass
@@ -32,7 +32,9 @@ class Shader:
     bsdf: dict[str, Any] | None
     emission: Any = None  # ColorInput
     strength: float = 1.0
-    normal_map: dict[str, Any] | None = None  # SceneDesc NormalMapDesc
+    #: The shading normal as SceneDesc material fields: ``{"normal_map": NormalMapDesc}`` or
+    #: ``{"normal": link}`` (None: the interpolated normal).
+    normal: dict[str, Any] | None = None
 
 
 def default_material(ctx: ExportContext) -> str:
@@ -91,9 +93,12 @@ def export_material(mat: Any, ctx: ExportContext) -> str:
         if graph.object_dependent and ctx.current_object is not None:
             ctx.object_materials[key] = ctx.current_object.name
     if out is not None:
-        if shader.normal_map is not None and shader.bsdf is not None:
-            desc["normal_map"] = shader.normal_map
-            ctx.needs_tangents.add(where)
+        if shader.normal is not None and shader.bsdf is not None:
+            desc.update(shader.normal)
+            if "normal_map" in shader.normal:
+                ctx.needs_tangents.add(where)
+            cycles = getattr(mat, "cycles", None)
+            desc["bump_correction"] = bool(getattr(cycles, "use_bump_map_correction", True))
         if displacement is not None:
             desc["displacement"] = displacement
     if shader.emission is not None and shader.strength > 0.0:
@@ -185,20 +190,32 @@ def float_input(socket: Any, ctx: ExportContext, where: str) -> Any:
 
 
 def normal_input(socket: Any, ctx: ExportContext, where: str) -> dict[str, Any] | None:
-    """The SceneDesc ``normal_map`` for a BSDF's Normal socket (None if nothing usable is plugged
-    in). A tangent-space Normal Map node on an Image Texture maps exactly but for ``strength``
-    between 0 and 1 (covray scales slopes, Blender blends normals). A Bump node is dropped
-    (reported): the surface shades with whatever feeds the Bump's own Normal input."""
-    node, _ = upstream(socket) if socket is not None else (None, None)
+    """The shading normal for a BSDF's Normal socket as SceneDesc material fields (None if
+    nothing usable is plugged in). A tangent-space Normal Map node on an Image Texture is a
+    ``normal_map``, exact but for ``strength`` between 0 and 1 (covray scales slopes, Blender
+    blends normals); a Bump node is a ``bump`` of the pattern graph, linked as ``normal``, when
+    the graph computes its height (otherwise it is dropped, reported, for the normal under it).
+    A Normal Map under a Bump of a graph height is not supported yet (reported)."""
+    node, out = upstream(socket) if socket is not None else (None, None)
     if node is None:
         return None
     if node.bl_idname == "ShaderNodeBump":
-        ctx.report.warn(
-            f"{where}: node '{node.name}'",
-            "Bump is not supported (its height is dropped: the surface shades with the normal "
-            "under it; use a Normal Map or material displacement)",
-        )
-        return normal_input(input_named(node, "Normal"), ctx, where)
+        height, height_out = upstream(input_named(node, "Height"))
+        if height is None or ctx.graph is None or not ctx.graph.maps(height, height_out):
+            # A flat Bump, or one whose height the graph cannot compute: the normal under it.
+            if height is not None:
+                ctx.report.unsupported_node(
+                    where, height.name, height.bl_idname, f"the Bump '{node.name}' on it is dropped"
+                )
+            return normal_input(input_named(node, "Normal"), ctx, where)
+    if ctx.graph is not None and ctx.graph.maps(node, out):
+        return {"normal": ctx.graph.link(node, out)}
+    nm = _normal_map(node, ctx, where)
+    return {"normal_map": nm} if nm is not None else None
+
+
+def _normal_map(node: Any, ctx: ExportContext, where: str) -> dict[str, Any] | None:
+    """The SceneDesc ``normal_map`` for a Normal Map node (None, reported, for anything else)."""
     if node.bl_idname != "ShaderNodeNormalMap":
         ctx.report.unsupported_node(where, node.name, node.bl_idname, "ignored")
         return None
@@ -322,8 +339,8 @@ def _principled(node: Any, ctx: ExportContext, where: str) -> Shader:
     emission = color_input(node.inputs["Emission Color"], ctx, where, linkable=False)
     strength = constant_float(node, "Emission Strength", 0.0, where, rep)
     if strength <= 0.0 or emission == [0.0, 0.0, 0.0]:
-        return Shader(bsdf, normal_map=nm)
-    return Shader(bsdf, emission, strength, normal_map=nm)
+        return Shader(bsdf, normal=nm)
+    return Shader(bsdf, emission, strength, normal=nm)
 
 
 def _close(a: Any, b: Any) -> bool:
@@ -335,7 +352,7 @@ def _diffuse(node: Any, ctx: ExportContext, where: str) -> Shader:
         ctx.report.warn(where, "Diffuse roughness (Oren-Nayar) is rendered as Lambertian")
     nm = normal_input(input_named(node, "Normal"), ctx, where)
     return Shader(
-        {"type": "diffuse", "reflectance": color_input(node.inputs["Color"], ctx, where)}, normal_map=nm
+        {"type": "diffuse", "reflectance": color_input(node.inputs["Color"], ctx, where)}, normal=nm
     )
 
 
@@ -354,7 +371,7 @@ def _glossy(node: Any, ctx: ExportContext, where: str) -> Shader:
             "anisotropy": min(max(anisotropy, 0.0), 0.99),
             "fresnel": {"schlick": color_input(node.inputs["Color"], ctx, where)},
         },
-        normal_map=nm,
+        normal=nm,
     )
 
 
@@ -368,7 +385,7 @@ def _glass(node: Any, ctx: ExportContext, where: str) -> Shader:
             "ior": ior,
             "transmittance": color_input(node.inputs["Color"], ctx, where),
         },
-        normal_map=nm,
+        normal=nm,
     )
 
 
@@ -404,9 +421,9 @@ def _mix(node: Any, ctx: ExportContext, where: str) -> Shader:
         return b
     # One side only emits: keep the other side's BSDF, scale the emission by its weight.
     if a.bsdf is None and a.emission is not None and b.emission is None:
-        return Shader(b.bsdf, a.emission, a.strength * (1.0 - fac), b.normal_map)
+        return Shader(b.bsdf, a.emission, a.strength * (1.0 - fac), b.normal)
     if b.bsdf is None and b.emission is not None and a.emission is None:
-        return Shader(a.bsdf, b.emission, b.strength * fac, a.normal_map)
+        return Shader(a.bsdf, b.emission, b.strength * fac, a.normal)
     ctx.report.warn(
         f"{where}: node '{node.name}'", "a Mix Shader of two BSDFs is rendered as its stronger input"
     )
@@ -423,11 +440,9 @@ def _add(node: Any, ctx: ExportContext, where: str) -> Shader:
         if a.bsdf is not None and b.bsdf is not None:
             ctx.report.warn(f"{where}: node '{node.name}'", "an Add Shader of two BSDFs keeps the first")
         em = a if a.emission is not None else b
-        return Shader(bsdf, em.emission, em.strength, a.normal_map if a.bsdf is not None else b.normal_map)
+        return Shader(bsdf, em.emission, em.strength, a.normal if a.bsdf is not None else b.normal)
     ctx.report.warn(f"{where}: node '{node.name}'", "an Add Shader of two emissions keeps the first")
-    return Shader(
-        a.bsdf or b.bsdf, a.emission, a.strength, a.normal_map if a.bsdf is not None else b.normal_map
-    )
+    return Shader(a.bsdf or b.bsdf, a.emission, a.strength, a.normal if a.bsdf is not None else b.normal)
 
 
 _SHADERS = {

@@ -3,8 +3,10 @@
 A BSDF's colour or float input fed by Noise Texture, Color Ramp, Math, Mix, Map Range, Clamp,
 Invert, Mapping, Separate/Combine XYZ or Color (RGB), Texture Coordinate (UV, Object,
 Generated), Geometry (Position, Normal), UV Map, Value or RGB nodes becomes a link into the
-material's ``nodes``: the nodes between are translated one for one, so covray evaluates and
-prefilters the same pattern Cycles renders. A node of another kind inside such a chain is
+material's ``nodes``, and so does a Bump on its Normal (Blender 5.0's Filter Width, the
+finite-difference width, has no counterpart: covray differences at the footprint's scale): the
+nodes between are translated one for one, so covray evaluates and prefilters the same pattern
+Cycles renders. A node of another kind inside such a chain is
 reported once and its input socket's own value stands in.
 
 Generated and Object coordinates are the world position through Mapping nodes built from the
@@ -45,6 +47,7 @@ OUTPUTS: dict[str, dict[str, str]] = {
     "ShaderNodeTexCoord": {"UV": "uv", "Object": "vector", "Generated": "vector"},
     "ShaderNodeNewGeometry": {"Position": "position", "Normal": "normal"},
     "ShaderNodeUVMap": {"UV": "uv"},
+    "ShaderNodeBump": {"Normal": "normal"},
 }
 
 
@@ -307,6 +310,24 @@ class Graph:
 
     def _newgeometry(self, node: Any) -> dict[str, Any]:
         return {"type": "texture_coordinate"}
+
+    def _bump(self, node: Any) -> dict[str, Any]:
+        label = f"{self.where}: node '{node.name}'"
+        inputs = self._inputs(node, {"Strength": "strength", "Distance": "distance", "Height": "height"})
+        normal = _sockets(node).get("Normal")
+        src, out = upstream(normal) if normal is not None else (None, None)
+        if src is not None:
+            if self.maps(src, out):
+                inputs["normal"] = self.link(src, out)
+            else:
+                self.ctx.report.warn(
+                    label,
+                    f"a {src.bl_idname} under a Bump is not supported yet (the bump tilts the shading"
+                    " normal)",
+                )
+        if upstream(_sockets(node)["Height"])[0] is None:
+            self.ctx.report.warn(label, "Bump with an unlinked Height tilts nothing")
+        return {"type": "bump", "inputs": inputs, "params": {"invert": bool(node.invert)}}
 
     def _uvmap(self, node: Any) -> dict[str, Any]:
         if node.uv_map:

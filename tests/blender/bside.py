@@ -560,6 +560,7 @@ def unsupported_report(out: Path) -> dict[str, Any]:
     wave = nt.nodes.new("ShaderNodeTexWave")
     nt.links.new(wave.outputs["Color"], p.inputs["Base Color"])
     bump = nt.nodes.new("ShaderNodeBump")
+    nt.links.new(wave.outputs["Fac"], bump.inputs["Height"])  # a height the graph cannot compute
     nt.links.new(bump.outputs["Normal"], p.inputs["Normal"])
     disp = nt.nodes.new("ShaderNodeDisplacement")
     nt.links.new(disp.outputs[0], o.inputs["Displacement"])
@@ -1296,55 +1297,3 @@ def pattern_nodes_in_blender(
         mod.node_group = None
         bpy.data.node_groups.remove(tree)
     return {"values": values}
-
-
-def startup_procedural(out: Path, spp: int = 128, res: tuple[int, int] = (64, 36)) -> dict[str, Any]:
-    """Blender's factory startup file with the cube's surface a Diffuse BSDF whose colour is
-    Noise -> Math -> Color Ramp (the Noise on its default Generated coordinates), rendered by
-    Cycles and by covray, two seeds each, the point light's Soft Falloff off (covray does not
-    model it yet). The Principled BSDF is left out: it differs from Cycles' by its own
-    margin (multiscatter GGX and more), which the pattern must not be judged by."""
-    bpy.ops.wm.read_factory_settings(use_empty=False)
-    if not hasattr(bpy.types.Scene, "covray"):
-        blender_addon.register()
-    scene = bpy.context.scene
-    scene.render.resolution_x, scene.render.resolution_y = res
-    scene.render.resolution_percentage = 100
-    bpy.data.objects["Light"].data.use_soft_falloff = False
-    nt = bpy.data.materials["Material"].node_tree
-    out_node = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeOutputMaterial")
-    diffuse = nt.nodes.new("ShaderNodeBsdfDiffuse")
-    nt.links.new(diffuse.outputs[0], out_node.inputs["Surface"])
-    noise = nt.nodes.new("ShaderNodeTexNoise")
-    noise.inputs["Scale"].default_value = 4.0
-    noise.inputs["Detail"].default_value = 3.0
-    stretch = nt.nodes.new("ShaderNodeMath")
-    stretch.operation = "MULTIPLY_ADD"
-    stretch.inputs[1].default_value = 1.2
-    stretch.inputs[2].default_value = -0.1
-    ramp = nt.nodes.new("ShaderNodeValToRGB")
-    ramp.color_ramp.elements[0].position = 0.4
-    ramp.color_ramp.elements[0].color = (0.05, 0.1, 0.4, 1.0)
-    ramp.color_ramp.elements[1].position = 0.6
-    ramp.color_ramp.elements[1].color = (0.9, 0.5, 0.1, 1.0)
-    nt.links.new(noise.outputs["Fac"], stretch.inputs[0])
-    nt.links.new(stretch.outputs[0], ramp.inputs["Fac"])
-    nt.links.new(ramp.outputs["Color"], diffuse.inputs["Color"])
-    _cycles_settings(scene, 4)
-    s = scene.covray
-    s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, 4, "BOX", 1.0
-    s.filter_textures = False  # Cycles evaluates the pattern at each sample's point
-    s.threads = 2
-    files: dict[str, list[str]] = {"cycles": [], "covray": []}
-    for engine in ("CYCLES", "COVRAY"):
-        scene.render.engine = engine
-        for seed in (0, 1):
-            scene.cycles.samples, scene.cycles.seed = spp, seed
-            s.seed = seed
-            path = out / f"startup_{engine.lower()}_{seed}.exr"
-            output(scene, path, multilayer=False)
-            errors, _ = render(scene)
-            if errors:
-                return {"errors": errors}
-            files[engine.lower()].append(str(path))
-    return {"errors": [], "files": files, "reports": list(covray_engine.last_reports)}

@@ -1,9 +1,10 @@
 """Harness for the Blender tests: every test drives a headless Blender (the ``bpy`` module) in a
 subprocess under a timeout, so a hang or crash fails one test instead of the suite.
 
-``run_blender(name, **kwargs)`` runs ``bside.<name>(out_dir, **kwargs)`` inside Blender with the
-in-repo extension registered, and returns the JSON-able dict that function returns. Files it
-writes (EXRs) are in ``out_dir``. ``BLENDER_PYTHON`` picks the interpreter (default: this one).
+``run_blender(name, **kwargs)`` runs ``bside.<name>(out_dir, **kwargs)`` (``module:name`` for
+another module here) inside Blender with the in-repo extension registered, and returns the
+JSON-able dict that function returns. Files it writes (EXRs) are in ``out_dir``.
+``BLENDER_PYTHON`` picks the interpreter (default: this one).
 """
 
 import json
@@ -24,7 +25,7 @@ DEFAULT_TIMEOUT = 240.0
 def _run(out_dir: Path, name: str, timeout: float, kwargs: dict[str, Any]) -> dict[str, Any]:
     python = os.environ.get("BLENDER_PYTHON", sys.executable)
     out_dir.mkdir(parents=True, exist_ok=True)
-    result = out_dir / f"{name}.json"
+    result = out_dir / f"{name.rpartition(':')[2]}.json"
     result.unlink(missing_ok=True)
     cmd = [python, str(BOOTSTRAP), name, str(out_dir), json.dumps(kwargs)]
     try:

@@ -102,7 +102,7 @@ def test_unsupported_nodes_are_reported_and_approximated(run_blender):
         "Principled Sheen is not supported",
         "Principled Coat is not supported",
         "ShaderNodeTexWave is not supported",
-        "Bump is not supported",
+        "the Bump 'Bump' on it is dropped",
         "displacement (method BUMP) is not supported",
         "ShaderNodeBsdfToon is not supported",
         "'Fancy'",

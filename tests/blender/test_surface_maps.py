@@ -32,9 +32,9 @@ def test_normal_map_and_displacement_export(run_blender):
     assert "normal_map" in mats["SRGB"]
     assert "image 'srgb_img'" in text
     assert "should be Non-Color" in text
-    # Bump: reported, its height dropped, the Normal Map under it kept.
-    assert "Bump is not supported" in text
+    # A Bump without a height tilts nothing: the Normal Map under it is kept.
     assert "normal_map" in mats["Bumpy"]
+    assert "normal" not in mats["Bumpy"]
     # Tangents only on meshes whose material reads a normal map.
     assert r["tangents"] == {"Q_NM": True, "Q_SRGB": True, "Q_Disp": False, "Q_Bumpy": True, "Plain": False}
     assert "not supported yet" not in text

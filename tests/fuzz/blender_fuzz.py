@@ -5,10 +5,11 @@
 ``PY`` is an interpreter with the ``bpy`` module and covray's extension wheel installed (default
 ``.venv-blender/bin/python``). Each case starts from Blender's own factory startup file (the
 cube with its Principled material, the point light, the camera), drives the cube's Principled
-BSDF by a procedural chain (Texture Coordinate, Mapping, Noise, Color Ramp, Mix, Math), and adds
-what the exporter reads: an image-textured floor with a tangent-space normal map and a node
-group, a subdivided metal sphere, a mixed emissive quad, area, spot and sun lights, a text
-object, a bevelled curve and a world with an environment texture. Then one to four mutations
+BSDF by a procedural chain (Texture Coordinate, Mapping, Noise, Color Ramp, Mix, Math, and a
+Bump on its Normal), and adds what the exporter reads: an image-textured floor with a
+tangent-space normal map and a node group, a subdivided metal sphere, a mixed emissive quad,
+area, spot and sun lights, a text object, a bevelled curve and a world with an environment
+texture. Then one to four mutations
 drawn from the case's seed damage it (see ``MUTATIONS``): extreme and non-finite socket values,
 deleted nodes and links, random and cyclic links, unknown nodes, group nodes without a tree or
 an output, images that are missing, empty, garbage, a folder or full of NaN, meshes with NaN,
@@ -100,6 +101,10 @@ def _base_scene(bpy: Any, bside: Any, tmp: Path) -> None:
     cube_nt.links.new(result, principled.inputs["Base Color"])
     cube_nt.links.new(noise.outputs["Fac"], math_node.inputs[0])
     cube_nt.links.new(math_node.outputs[0], principled.inputs["Roughness"])
+    bump = cube_nt.nodes.new("ShaderNodeBump")
+    bump.inputs["Distance"].default_value = 0.1
+    cube_nt.links.new(math_node.outputs[0], bump.inputs["Height"])
+    cube_nt.links.new(bump.outputs["Normal"], principled.inputs["Normal"])
     ball = bside.uv_sphere("Ball", 0.5, (1.5, 0.0, 0.0), bside.metal_material())
     ball.modifiers.new("Subdivision", "SUBSURF").levels = 1
     lamp_mat, lnt, lout = bside.new_material("Lamp")

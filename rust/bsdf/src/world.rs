@@ -8,6 +8,15 @@
 //! - Shading-normal adjoint (Veach 1997 §5.3, Eq. 5.19): with `Transport::Importance` the BSDF
 //!   is multiplied by |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|), so that f·|wi·ns| is the adjoint of
 //!   the radiance BSDF with shading normals (tested in this module).
+//!
+//! And one optional correction that needs the smooth normal under a bump or normal map
+//! ([`Bsdf::with_bump_correction`]), Blender Cycles' "bump map correction" (material setting
+//! `use_bump_map_correction`, on by default; after Conty Estevez, Lecocq and Stein, "A
+//! Microfacet-Based Shadowing Function to Solve the Bump Terminator Problem", Ray Tracing Gems
+//! 2019): a direction on the other side of the smooth normal from the bumped one is dropped, and
+//! a diffuse lobe is multiplied by the GGX masking G₁(α², |ns·wi|) of a microsurface whose α² =
+//! tan²θ_d / 8 (θ_d the bumped normal's tilt from the smooth one, α² clamped to 1), which fades
+//! the light towards the smooth surface's terminator instead of cutting it off.
 
 use crate::{BsdfSample, Bxdf, BxdfModel, LobeFlags, Transport};
 use covray_math::frame::Frame;
@@ -22,6 +31,9 @@ pub struct Bsdf {
     pub ng: Vec3A,
     /// The local scattering model.
     pub bxdf: Bxdf,
+    /// The smooth shading normal under a bump or normal map, for the bump correction (zero:
+    /// none; module docs).
+    pub smooth: Vec3A,
 }
 
 /// A world-space sample: the local sample (with the corrections applied to its `f`) and the
@@ -46,7 +58,51 @@ impl Bsdf {
     /// A BSDF with shading frame `frame` at a surface with unit geometric normal `ng`.
     #[inline]
     pub fn new(frame: Frame, ng: Vec3A, bxdf: Bxdf) -> Self {
-        Self { frame, ng, bxdf }
+        Self { frame, ng, bxdf, smooth: Vec3A::ZERO }
+    }
+
+    /// The same BSDF with the bump correction (module docs) against the unit smooth normal
+    /// `smooth` (the shading normal before the bump or normal map tilted it).
+    #[inline]
+    pub fn with_bump_correction(self, smooth: Vec3A) -> Self {
+        Self { smooth, ..self }
+    }
+
+    /// The bump correction's factor for a pair: it judges the direction towards the light,
+    /// `wi` for radiance and `wo` for importance, so that the importance BSDF stays the
+    /// adjoint of the radiance one.
+    #[inline(always)]
+    fn bump(&self, mode: Transport, wo: Vec3A, wi: Vec3A) -> f32 {
+        match mode {
+            Transport::Radiance => self.bump_factor(wi),
+            Transport::Importance => self.bump_factor(wo),
+        }
+    }
+
+    /// The bump correction's factor for the light direction `wi` (1 without a smooth normal).
+    #[inline]
+    fn bump_factor(&self, wi: Vec3A) -> f32 {
+        if self.smooth == Vec3A::ZERO {
+            return 1.0;
+        }
+        let n = self.frame.n;
+        let (cos_si, cos_sn, cos_ni) = (self.smooth.dot(wi), self.smooth.dot(n), n.dot(wi));
+        if cos_si * cos_sn * cos_ni < 0.0 {
+            return 0.0;
+        }
+        if !matches!(self.bxdf, Bxdf::Diffuse(_)) {
+            return 1.0;
+        }
+        let (cos_i, cos_d) = (cos_si.abs(), cos_sn.abs());
+        if cos_d >= 1.0 || cos_i >= 1.0 {
+            return 1.0;
+        }
+        if cos_i < 1e-6 {
+            return 0.0;
+        }
+        let alpha2 = (0.125 * (1.0 / (cos_d * cos_d) - 1.0)).clamp(0.0, 1.0);
+        let tan2 = (1.0 - cos_i * cos_i) / (cos_i * cos_i);
+        2.0 / (1.0 + (1.0 + alpha2 * tan2).sqrt())
     }
 
     /// The model's lobes.
@@ -81,7 +137,7 @@ impl Bsdf {
         if !Self::consistent(go, gi, lo, li) {
             return Rgb::ZERO;
         }
-        self.bxdf.eval(lo, li, mode) * Self::adjoint(mode, go, gi, lo, li)
+        self.bxdf.eval(lo, li, mode) * (Self::adjoint(mode, go, gi, lo, li) * self.bump(mode, wo, wi))
     }
 
     /// Samples wi for a world-space `wo`; samples that would leak through the geometric
@@ -99,17 +155,21 @@ impl Bsdf {
         if !Self::consistent(go, gi, lo, s.wi) {
             return None;
         }
-        s.f *= Self::adjoint(mode, go, gi, lo, s.wi);
+        let bump = self.bump(mode, wo, wi);
+        if bump == 0.0 {
+            return None;
+        }
+        s.f *= Self::adjoint(mode, go, gi, lo, s.wi) * bump;
         Some(WorldSample { local: s, wi })
     }
 
     /// The density with which [`Bsdf::sample`] returns world-space `wi` (zero where the guard
-    /// discards).
+    /// or the bump correction discards).
     #[inline]
     pub fn pdf(&self, wo: Vec3A, wi: Vec3A, mode: Transport) -> f32 {
         let (go, gi) = (wo.dot(self.ng), wi.dot(self.ng));
         let (lo, li) = (self.frame.to_local(wo), self.frame.to_local(wi));
-        if !Self::consistent(go, gi, lo, li) {
+        if !Self::consistent(go, gi, lo, li) || self.bump(mode, wo, wi) == 0.0 {
             return 0.0;
         }
         self.bxdf.pdf(lo, li, mode)
@@ -221,6 +281,53 @@ mod tests {
                 assert!((s.local.f - f).abs().max_element() < 1e-4 * f.max_element(), "{} {f}", s.local.f);
                 assert!((s.local.pdf - b.pdf(wo, s.wi, Transport::Importance)).abs() < 1e-4 * s.local.pdf);
             }
+        }
+    }
+
+    /// The bump correction: no change where the bumped normal is the smooth one; light beyond
+    /// the smooth terminator dropped; a diffuse lobe faded by G₁ of the tilt's α² = tan²θ/8
+    /// (for a 30° tilt α² = 1/24, and at 80° from the smooth normal G₁ is 0.79); sampling and
+    /// evaluation agree, and importance stays the adjoint of radiance.
+    #[test]
+    fn the_bump_correction_fades_diffuse_light_at_the_smooth_terminator() {
+        let ng = Vec3A::Z;
+        let plain = tilted(Diffuse::new(Rgb::ONE).into());
+        let b = plain.with_bump_correction(ng);
+        let wo = dir(0.1, 0.2, 1.0);
+        let grazing = dir(80f32.to_radians().tan(), 0.0, 1.0); // 80° from ng, above both normals
+        let want = {
+            let alpha2 = 0.125 * (1.0 / 30f32.to_radians().cos().powi(2) - 1.0);
+            let c = 80f32.to_radians().cos();
+            2.0 / (1.0 + (1.0 + alpha2 * (1.0 - c * c) / (c * c)).sqrt())
+        };
+        let k = b.eval(wo, grazing, Transport::Radiance).x / plain.eval(wo, grazing, Transport::Radiance).x;
+        assert!((k - want).abs() < 1e-4 && (0.7..0.95).contains(&k), "{k} vs {want}");
+        assert_eq!(
+            plain.with_bump_correction(plain.frame.n).eval(wo, grazing, Transport::Radiance),
+            plain.eval(wo, grazing, Transport::Radiance)
+        );
+        // Beyond the smooth terminator (below ng) but above the tilted normal: no light.
+        let behind = dir(1.0, 0.0, -0.1);
+        assert_eq!(b.eval(wo, behind, Transport::Radiance), Rgb::ZERO);
+        assert_eq!(b.pdf(wo, behind, Transport::Radiance), 0.0);
+        let mut rng = Pcg32::new(4, 4);
+        for _ in 0..500 {
+            let u = Vec2::new(rng.next_f32(), rng.next_f32());
+            if let Some(s) = b.sample(wo, 0.5, u, Transport::Radiance) {
+                let f = b.eval(wo, s.wi, Transport::Radiance);
+                assert!((s.local.f - f).abs().max_element() <= 1e-5, "{} {f}", s.local.f);
+            }
+            let (a, c) = (
+                covray_math::sampling::square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32())),
+                covray_math::sampling::square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32())),
+            );
+            let ns = b.frame.n;
+            let eff =
+                |wo: Vec3A, wi: Vec3A, mode| b.eval(wo, wi, mode) * (wi.dot(ns).abs() / wi.dot(ng).abs());
+            let (imp, rad) = (eff(a, c, Transport::Importance), eff(c, a, Transport::Radiance));
+            assert!(
+                (imp - rad).abs().max_element() <= 1e-3 * imp.max_element().max(rad.max_element()).max(1e-6)
+            );
         }
     }
 }

@@ -235,6 +235,8 @@ pub struct Material {
     /// The pattern output that gives the shading normal (a Bump's), if any: its mean is the
     /// normal in world space, its covariance the slope variance the lobe takes on.
     pub normal: Option<u16>,
+    /// Apply the bump correction (`covray_bsdf::world`) under a normal map or graph normal.
+    pub bump_correction: bool,
     /// The compiled pattern graph whose outputs `ColorSrc::Node` and `FloatSrc::Node` read.
     pub program: Option<std::sync::Arc<Program>>,
 }
@@ -529,7 +531,12 @@ impl Material {
                 (p.into(), base)
             }
         };
-        (Bsdf::new(frame, hit.ng, bxdf), albedo)
+        let bsdf = Bsdf::new(frame, hit.ng, bxdf);
+        let tilted = self.normal_map.is_some() || self.normal.is_some();
+        if self.bump_correction && tilted {
+            return (bsdf.with_bump_correction(hit.ns), albedo);
+        }
+        (bsdf, albedo)
     }
 }
 

@@ -665,6 +665,12 @@ pub struct MaterialDesc {
     /// `normal`); absent = the interpolated normal. Exclusive with `normal_map`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub normal: Option<crate::graph::LinkDesc>,
+    /// Blender Cycles' bump map correction under a `normal` or `normal_map`: light beyond the
+    /// smooth surface's terminator is dropped and a diffuse lobe fades towards it (Conty
+    /// Estevez et al. 2019; docs/conventions.md, "Normal maps"). Off by default; the Blender
+    /// export sets it from the material's setting (on in Blender).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub bump_correction: bool,
 }
 
 /// A tangent-space normal map (docs/conventions.md, "Normal maps").

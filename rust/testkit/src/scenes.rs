@@ -68,6 +68,7 @@ pub fn diffuse(name: &str, albedo: f32) -> MaterialDesc {
         opacity_threshold: 0.0,
         nodes: Vec::new(),
         normal: None,
+        bump_correction: false,
     }
 }
 

@@ -44,6 +44,7 @@ pub fn normal_mapped_conductor(roughness: f32, f0: f32) -> Material {
         normal_map: Some(NormalMapSrc { tex: 0, strength: 1.0 }),
         sub_dicing: None,
         normal: None,
+        bump_correction: false,
         opacity: None,
         program: None,
     }

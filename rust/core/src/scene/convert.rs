@@ -415,6 +415,7 @@ pub fn material(
         sub_dicing: None,
         opacity,
         normal,
+        bump_correction: m.bump_correction,
         program,
     };
     (material, warning)

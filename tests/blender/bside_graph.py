@@ -1,0 +1,151 @@
+"""The Blender side of the shading-graph tests that go beyond single nodes: Bump normals baked
+by Cycles, and Blender's startup file with a bumped procedural material. Run inside headless
+Blender by ``_bootstrap.py`` as ``bside_graph:<function>``."""
+
+from pathlib import Path
+from typing import Any
+
+import blender_addon
+import bpy
+import numpy as np
+from blender_addon import engine as covray_engine
+from bside import _cycles_settings, _export, camera, new_material, output, quad, render
+
+#: Bake resolution (texels per side) of the bump test's plane.
+BAKE = 48
+
+
+def _noise(nt: Any, scale: float, detail: float) -> Any:
+    n = nt.nodes.new("ShaderNodeTexNoise")
+    n.inputs["Scale"].default_value = scale
+    n.inputs["Detail"].default_value = detail
+    return n
+
+
+def _bumped_material() -> Any:
+    """Diffuse whose Normal is two stacked Bumps of noise on Generated coordinates: a broad one
+    (distance 0.4) under a fine, inverted, part-strength one (the second's Normal is the
+    first's output)."""
+    mat, nt, out = new_material("Bumped")
+    diffuse = nt.nodes.new("ShaderNodeBsdfDiffuse")
+    nt.links.new(diffuse.outputs[0], out.inputs["Surface"])
+    broad, fine = _noise(nt, 2.0, 2.0), _noise(nt, 7.0, 1.0)
+    b1, b2 = nt.nodes.new("ShaderNodeBump"), nt.nodes.new("ShaderNodeBump")
+    b1.inputs["Distance"].default_value = 0.4
+    b2.inputs["Distance"].default_value = 0.08
+    b2.inputs["Strength"].default_value = 0.7
+    b2.invert = True
+    nt.links.new(broad.outputs["Fac"], b1.inputs["Height"])
+    nt.links.new(fine.outputs["Fac"], b2.inputs["Height"])
+    nt.links.new(b1.outputs["Normal"], b2.inputs["Normal"])
+    nt.links.new(b2.outputs["Normal"], diffuse.inputs["Normal"])
+    return mat
+
+
+def bump_bake(out: Path) -> dict[str, Any]:
+    """A 2 x 2 plane with the stacked Bumps, its shading normal baked by Cycles in object space
+    (1 sample per texel, no margin), and the material as covray's export writes it."""
+    scene = bpy.context.scene
+    mat = _bumped_material()
+    ob = quad("Plane", 2.0, mat)
+    nt = mat.node_tree
+    target = nt.nodes.new("ShaderNodeTexImage")
+    image = bpy.data.images.new("bake", BAKE, BAKE, float_buffer=True)
+    image.colorspace_settings.is_data = True
+    target.image = image
+    nt.nodes.active = target
+    bpy.context.view_layer.objects.active = ob
+    ob.select_set(True)
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = 1
+    scene.render.bake.margin = 0
+    bpy.ops.object.bake(type="NORMAL", normal_space="OBJECT", margin=0)
+    pixels = np.array(image.pixels[:], dtype=np.float32).reshape(BAKE, BAKE, 4)[..., :3]
+    nt.nodes.remove(target)  # the export must not see the bake target
+    camera((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), 40.0)
+    exp = _export()
+    return {
+        "normals": (pixels * 2.0 - 1.0).tolist(),
+        "materials": exp.desc["materials"],
+        "reports": exp.report.summary(),
+    }
+
+
+def startup_procedural(
+    out: Path,
+    spp: int = 128,
+    res: tuple[int, int] = (64, 36),
+    bump: bool = False,
+    subdivide: bool = False,
+    bump_scale: float = 4.0,
+    bump_detail: float = 1.0,
+) -> dict[str, Any]:
+    """Blender's factory startup file with the cube's surface a Diffuse BSDF whose colour is
+    Noise -> Math -> Color Ramp (the Noise on its default Generated coordinates), rendered by
+    Cycles and by covray, two seeds each, the point light's Soft Falloff off (covray does not
+    model it yet). With ``bump`` a second Noise (``bump_scale``, ``bump_detail``) drives a Bump
+    on the Diffuse's Normal, and covray renders the scene once more without it (``covray_flat``);
+    with ``subdivide`` the cube carries a Subdivision Surface modifier (level 2). The
+    Principled BSDF is left out: it differs from Cycles' by its own margin (multiscatter GGX
+    and more), which the pattern must not be judged by."""
+    bpy.ops.wm.read_factory_settings(use_empty=False)
+    if not hasattr(bpy.types.Scene, "covray"):
+        blender_addon.register()
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = res
+    scene.render.resolution_percentage = 100
+    bpy.data.objects["Light"].data.use_soft_falloff = False
+    nt = bpy.data.materials["Material"].node_tree
+    out_node = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeOutputMaterial")
+    diffuse = nt.nodes.new("ShaderNodeBsdfDiffuse")
+    nt.links.new(diffuse.outputs[0], out_node.inputs["Surface"])
+    noise = nt.nodes.new("ShaderNodeTexNoise")
+    noise.inputs["Scale"].default_value = 4.0
+    noise.inputs["Detail"].default_value = 3.0
+    stretch = nt.nodes.new("ShaderNodeMath")
+    stretch.operation = "MULTIPLY_ADD"
+    stretch.inputs[1].default_value = 1.2
+    stretch.inputs[2].default_value = -0.1
+    ramp = nt.nodes.new("ShaderNodeValToRGB")
+    ramp.color_ramp.elements[0].position = 0.4
+    ramp.color_ramp.elements[0].color = (0.05, 0.1, 0.4, 1.0)
+    ramp.color_ramp.elements[1].position = 0.6
+    ramp.color_ramp.elements[1].color = (0.9, 0.5, 0.1, 1.0)
+    nt.links.new(noise.outputs["Fac"], stretch.inputs[0])
+    nt.links.new(stretch.outputs[0], ramp.inputs["Fac"])
+    nt.links.new(ramp.outputs["Color"], diffuse.inputs["Color"])
+    if bump:
+        # A Noise of its own, smoother than the colour's: Cycles differences the height over a
+        # tenth of a pixel, covray takes the gradient, and on fine octaves that differs.
+        hills = _noise(nt, bump_scale, bump_detail)
+        b = nt.nodes.new("ShaderNodeBump")
+        b.inputs["Distance"].default_value = 0.15
+        nt.links.new(hills.outputs["Fac"], b.inputs["Height"])
+        nt.links.new(b.outputs["Normal"], diffuse.inputs["Normal"])
+    if subdivide:
+        mod = bpy.data.objects["Cube"].modifiers.new("Subdivision", "SUBSURF")
+        mod.levels = mod.render_levels = 2
+    _cycles_settings(scene, 4)
+    s = scene.covray
+    s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, 4, "BOX", 1.0
+    s.filter_textures = False  # Cycles evaluates the pattern at each sample's point
+    s.threads = 2
+    files: dict[str, list[str]] = {"cycles": [], "covray": []}
+    runs = [("CYCLES", "cycles"), ("COVRAY", "covray")]
+    if bump:
+        runs.append(("COVRAY", "covray_flat"))  # the same without the Bump: what it changes
+    for engine, key in runs:
+        scene.render.engine = engine
+        if key == "covray_flat":
+            nt.links.remove(diffuse.inputs["Normal"].links[0])
+        for seed in (0, 1):
+            scene.cycles.samples, scene.cycles.seed = spp, seed
+            s.seed = seed
+            path = out / f"startup_{key}_{seed}.exr"
+            output(scene, path, multilayer=False)
+            errors, _ = render(scene)
+            if errors:
+                return {"errors": errors}
+            files.setdefault(key, []).append(str(path))
+    return {"errors": [], "files": files, "reports": list(covray_engine.last_reports)}

@@ -1,0 +1,47 @@
+"""covray's Bump against Cycles': the shading normal of a plane under two stacked Bumps of noise
+(the second inverted, at part strength, on the first's normal), baked by Cycles in object space
+at texel centres, against covray's export of the same material evaluated at the same points
+with ``covray.pattern.evaluate`` (a point evaluation, no footprint). Cycles differences the
+height over a tenth of the texel's differential, covray over 10⁻⁴ units: both the gradient
+in the limit, so the normals agree to a fraction of a degree."""
+
+import numpy as np
+
+from covray.pattern import evaluate
+
+
+def test_stacked_bumps_match_cycles_baked_normals(run_blender):
+    r = run_blender("bside_graph:bump_bake", timeout=300.0)
+    assert not any("Bump" in line for line in r["reports"]), r["reports"]
+    baked = np.asarray(r["normals"], dtype=np.float32)  # rows from v = 0
+    n = baked.shape[0]
+    (mat,) = [m for m in r["materials"] if m["name"].startswith("Bumped")]
+    assert "normal" in mat, mat
+    assert "normal_map" not in mat, mat
+    t = (np.arange(n, dtype=np.float32) + 0.5) / n
+    u, v = np.meshgrid(t, t)  # v varies along rows, as the baked image's
+    uv = np.stack([u.ravel(), v.ravel()], axis=1)
+    position = np.stack([2 * uv[:, 0] - 1, 2 * uv[:, 1] - 1, np.zeros(len(uv))], axis=1)
+    k = len(uv)
+    ours, var = evaluate(
+        mat["nodes"],
+        mat["normal"],
+        uv=uv,
+        position=position,
+        normal=np.tile([0.0, 0.0, 1.0], (k, 1)),
+        dpdu=np.tile([2.0, 0.0, 0.0], (k, 1)),
+        dpdv=np.tile([0.0, 2.0, 0.0], (k, 1)),
+    )
+    theirs = baked.reshape(-1, 3)
+    theirs = theirs / np.linalg.norm(theirs, axis=1, keepdims=True)
+    cos = np.clip(np.sum(ours * theirs, axis=1), -1.0, 1.0)
+    angle = np.degrees(np.arccos(cos))
+    tilt = np.degrees(np.arccos(np.clip(theirs[:, 2], -1.0, 1.0)))
+    print(
+        f"bump normals vs Cycles: median {np.median(angle):.3f} deg, p99 {np.percentile(angle, 99):.3f}, "
+        f"max {angle.max():.3f}; Cycles' tilt median {np.median(tilt):.1f} deg, max {tilt.max():.1f}"
+    )
+    assert np.median(tilt) > 5.0, "the bumps tilt the normal visibly"
+    assert np.all(var == 0.0), "a point evaluation hands the lobe no slope variance"
+    assert np.median(angle) < 0.3, angle
+    assert np.percentile(angle, 99) < 1.0, angle
