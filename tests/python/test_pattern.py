@@ -89,3 +89,46 @@ def test_an_invalid_graph_names_the_node():
         evaluate([{"id": "m", "type": "math"}], {"node": "nowhere"})
     with pytest.raises(ValueError, match="disagree"):
         evaluate([{"id": "m", "type": "math"}], {"node": "m"}, uv=np.zeros((3, 2)), position=np.zeros((4, 3)))
+
+
+def test_a_bump_tilts_by_the_height_gradient_and_a_footprint_hands_on_slope_variance():
+    # h = 0.5 u on a plane with dp/du = (2, 0, 0): the surface gradient is (0.25, 0, 0), and
+    # the normal N - d grad h with distance d = 2.
+    nodes = [
+        {"id": "tc", "type": "texture_coordinate"},
+        {"id": "uv", "type": "separate_xyz", "inputs": {"vector": {"node": "tc", "output": "uv"}}},
+        {"id": "h", "type": "math", "inputs": {"a": {"node": "uv", "output": "x"}, "b": 0.5},
+         "params": {"operation": "multiply"}},
+        {"id": "b", "type": "bump", "inputs": {"height": {"node": "h"}, "distance": 2.0}},
+    ]  # fmt: skip
+    uv = np.array([[0.3, 0.6], [0.7, 0.1]], np.float32)
+    mean, var = evaluate(
+        nodes,
+        {"node": "b"},
+        uv=uv,
+        dpdu=np.tile([2.0, 0.0, 0.0], (2, 1)),
+        dpdv=np.tile([0.0, 2.0, 0.0], (2, 1)),
+    )
+    want = np.array([-0.5, 0.0, 1.0]) / np.sqrt(1.25)
+    np.testing.assert_allclose(mean, np.tile(want, (2, 1)), atol=1e-3)
+    assert np.all(var == 0.0)
+    # Fine noise under a footprint of many cells: the normal stays near the surface's and the
+    # slopes the footprint averaged away come back as variance on the tangent plane.
+    fine = [
+        {"id": "tc", "type": "texture_coordinate"},
+        {
+            "id": "n",
+            "type": "noise",
+            "inputs": {"vector": {"node": "tc", "output": "position"}, "scale": 50.0},
+        },
+        {"id": "b", "type": "bump", "inputs": {"height": {"node": "n"}, "distance": 0.01}},
+    ]
+    p = np.random.default_rng(3).uniform(-1, 1, (64, 3)).astype(np.float32)
+    p[:, 2] = 0.0
+    cov = np.tile(np.array([0.04, 0, 0, 0.04, 0, 0], np.float32), (64, 1))
+    m, v = evaluate(fine, {"node": "b"}, position=p, position_cov=cov)
+    assert float(m[:, 2].min()) > 0.99
+    assert float(v[:, 0].min()) > 0.0
+    assert float(np.abs(v[:, 2]).max()) < 1e-6  # no variance along the normal
+    with pytest.raises(ValueError, match="dpdu"):
+        evaluate(fine, {"node": "b"}, position=p, dpdu=np.zeros((64, 2)))
