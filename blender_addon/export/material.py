@@ -201,7 +201,7 @@ def normal_input(socket: Any, ctx: ExportContext, where: str) -> dict[str, Any] 
         return None
     if node.bl_idname == "ShaderNodeBump":
         height, height_out = upstream(input_named(node, "Height"))
-        if height is None or ctx.graph is None or not ctx.graph.maps(height, height_out):
+        if height is None or ctx.graph is None or not ctx.graph.maps(height, height_out, nested=True):
             # A flat Bump, or one whose height the graph cannot compute: the normal under it.
             if height is not None:
                 ctx.report.unsupported_node(

@@ -3,11 +3,12 @@
 A BSDF's colour or float input fed by Noise Texture, Color Ramp, Math, Mix, Map Range, Clamp,
 Invert, Mapping, Separate/Combine XYZ or Color (RGB), Texture Coordinate (UV, Object,
 Generated), Geometry (Position, Normal), UV Map, Value or RGB nodes becomes a link into the
-material's ``nodes``, and so does a Bump on its Normal (Blender 5.0's Filter Width, the
-finite-difference width, has no counterpart: covray differences at the footprint's scale): the
-nodes between are translated one for one, so covray evaluates and prefilters the same pattern
-Cycles renders. A node of another kind inside such a chain is
-reported once and its input socket's own value stands in.
+material's ``nodes`` (an Image Texture inside such a chain too: a ``texture`` node on the
+unplaced exported texture, the Vector's chain carrying the placement), and so does a Bump on
+its Normal (Blender 5.0's Filter Width, the finite-difference width, has no counterpart:
+covray differences at the footprint's scale): the nodes between are translated one for one, so
+covray evaluates and prefilters the same pattern Cycles renders. A node of another kind inside
+such a chain is reported once and its input socket's own value stands in.
 
 Generated and Object coordinates are the world position through Mapping nodes built from the
 object's transform (and its mesh's texture space for Generated): a material that reads them
@@ -19,6 +20,7 @@ import math
 from typing import Any
 
 from .nodes import upstream
+from .textures import image_texture
 
 #: Blender Math operations whose covray names are not their lower-case names.
 _MATH_NAMES = {"TRUNC": "truncate", "FRACT": "fraction"}
@@ -48,7 +50,11 @@ OUTPUTS: dict[str, dict[str, str]] = {
     "ShaderNodeNewGeometry": {"Position": "position", "Normal": "normal"},
     "ShaderNodeUVMap": {"UV": "uv"},
     "ShaderNodeBump": {"Normal": "normal"},
+    "ShaderNodeTexImage": {"Color": "color", "Alpha": "alpha"},
 }
+
+#: Nodes the graph maps only inside a chain: on a BSDF input directly they stay material slots.
+_NESTED_ONLY = {"ShaderNodeTexImage"}
 
 
 #: Largest magnitude written as a node input (validation takes ramp stops up to 1e18).
@@ -76,10 +82,13 @@ class Graph:
         self._ids: dict[Any, str] = {}
         self.object_dependent = False
 
-    def maps(self, node: Any, socket: Any) -> bool:
-        """True when ``socket`` of ``node`` can be a link into the graph."""
+    def maps(self, node: Any, socket: Any, nested: bool = False) -> bool:
+        """True when ``socket`` of ``node`` can be a link into the graph (``nested``: from inside
+        a chain, where an Image Texture is a graph node too)."""
         names = OUTPUTS.get(node.bl_idname)
         if names is None or socket.identifier not in names:
+            return False
+        if node.bl_idname in _NESTED_ONLY and not nested:
             return False
         if node.bl_idname in {"ShaderNodeSeparateColor", "ShaderNodeCombineColor"}:
             return node.mode == "RGB"
@@ -164,7 +173,7 @@ class Graph:
                 self.ctx.report.warn(
                     f"{self.where}: node '{src.name}'", "cyclic links (the socket's own value used)"
                 )
-            elif self.maps(src, out):
+            elif self.maps(src, out, nested=True):
                 return self.link(src, out)
             elif src.bl_idname == "ShaderNodeValue":
                 return float(out.default_value)
@@ -310,6 +319,14 @@ class Graph:
 
     def _newgeometry(self, node: Any) -> dict[str, Any]:
         return {"type": "texture_coordinate"}
+
+    def _teximage(self, node: Any) -> dict[str, Any]:
+        name = image_texture(node, self.ctx, self.where, placement=False)
+        if name is None:  # no image (reported): magenta, as a slot would read
+            return {"type": "color_ramp", "params": {"stops": [[0.0, 1.0, 0.0, 1.0, 1.0]]}}
+        vec = _sockets(node)["Vector"]
+        inputs = {} if upstream(vec)[0] is None else {"vector": self._value(vec, False)}
+        return {"type": "texture", "inputs": inputs, "params": {"texture": name}}
 
     def _bump(self, node: Any) -> dict[str, Any]:
         label = f"{self.where}: node '{node.name}'"

@@ -110,8 +110,10 @@ def uv_transform(node: Any, ctx: ExportContext, where: str) -> tuple[list[float]
     return [float(x) for x in scale], [float(x) for x in offset]
 
 
-def image_texture(node: Any, ctx: ExportContext, where: str) -> str | None:
-    """The texture name for an Image Texture node, or None (reported) when it has no image."""
+def image_texture(node: Any, ctx: ExportContext, where: str, placement: bool = True) -> str | None:
+    """The texture name for an Image Texture node, or None (reported) when it has no image.
+    With ``placement`` the Mapping nodes on its Vector become the texture's uv scale and offset;
+    without, the texture is unplaced (a pattern graph carries the Vector's chain itself)."""
     img = node.image
     if img is None:
         ctx.report.warn(f"{where}: node '{node.name}'", "Image Texture without an image (magenta used)")
@@ -120,7 +122,7 @@ def image_texture(node: Any, ctx: ExportContext, where: str) -> str | None:
         ctx.report.warn(f"{where}: node '{node.name}'", f"{node.projection} projection is rendered as FLAT")
     if node.extension == "CLIP":
         ctx.report.warn(f"{where}: node '{node.name}'", "CLIP extension is rendered as EXTEND")
-    scale, offset = uv_transform(node, ctx, where)
+    scale, offset = uv_transform(node, ctx, where) if placement else ([1.0, 1.0], [0.0, 0.0])
     if node.interpolation == "Closest":
         filt = "nearest"
     else:

@@ -108,4 +108,5 @@ def _evaluate_pattern(
     position_cov: npt.NDArray[np.float32] | None = None,
     dpdu: npt.NDArray[np.float32] | None = None,
     dpdv: npt.NDArray[np.float32] | None = None,
+    textures_json: str | None = None,
 ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...

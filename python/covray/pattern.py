@@ -16,7 +16,9 @@ the footprint on the tangent plane in world space); without one a node evaluates
 as Cycles does. ``mean`` is what a render reads; ``var`` is the variance the footprint averaged
 away (zero at a point). ``normal`` (default +z) is also the geometric normal; a Bump node steps
 along ``dpdu`` and ``dpdv`` (the surface's derivatives; without them the uv stays fixed), and
-its ``normal`` output's ``var`` is the slope variance it hands the lobe.
+its ``normal`` output's ``var`` is the slope variance it hands the lobe. ``textures`` are the
+scene textures (SceneDesc ``textures`` entries) that ``texture`` nodes name; one that cannot be
+loaded raises :class:`covray.SceneError`.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ def evaluate(
     position_cov: Any = None,
     dpdu: Any = None,
     dpdv: Any = None,
+    textures: list[dict[str, Any]] | None = None,
 ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
     """Evaluates ``output`` (``{"node": id, "output": name}``) of ``nodes`` at N points;
     returns ``(mean, var)``, each (N, 1) for a float output and (N, 3) otherwise. Raises
@@ -69,4 +72,5 @@ def evaluate(
     if len(sizes) > 1:
         raise ValueError(f"the point arrays disagree on the number of points: {sorted(sizes)}")
     n = sizes.pop() if sizes else 1
-    return _native._evaluate_pattern(json.dumps(nodes), json.dumps(output), n, **arrays)
+    tex = json.dumps(textures) if textures is not None else None
+    return _native._evaluate_pattern(json.dumps(nodes), json.dumps(output), n, **arrays, textures_json=tex)

@@ -15,6 +15,15 @@ from bside import _cycles_settings, _export, camera, new_material, output, quad,
 BAKE = 48
 
 
+def _plain(x: Any) -> Any:
+    """``x`` with numpy arrays as flat lists (JSON-able; SceneDesc texels are flat)."""
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return x.ravel().tolist() if isinstance(x, np.ndarray) else x
+
+
 def _noise(nt: Any, scale: float, detail: float) -> Any:
     n = nt.nodes.new("ShaderNodeTexNoise")
     n.inputs["Scale"].default_value = scale
@@ -42,11 +51,40 @@ def _bumped_material() -> Any:
     return mat
 
 
-def bump_bake(out: Path) -> dict[str, Any]:
-    """A 2 x 2 plane with the stacked Bumps, its shading normal baked by Cycles in object space
-    (1 sample per texel, no margin), and the material as covray's export writes it."""
+def _image_bumped_material() -> Any:
+    """Diffuse whose Normal is a Bump of a smooth greyscale image (Linear interpolation) read
+    through UV -> Mapping (rotated 30 degrees, scaled 1.5): an Image Texture inside a chain."""
+    mat, nt, out = new_material("ImageBumped")
+    diffuse = nt.nodes.new("ShaderNodeBsdfDiffuse")
+    nt.links.new(diffuse.outputs[0], out.inputs["Surface"])
+    n = 64
+    x, y = np.meshgrid((np.arange(n) + 0.5) / n, (np.arange(n) + 0.5) / n)
+    h = 0.5 + 0.25 * np.sin(2 * np.pi * 3 * x) * np.cos(2 * np.pi * 2 * y)
+    img = bpy.data.images.new("heights", n, n, float_buffer=True)
+    img.colorspace_settings.is_data = True
+    img.pixels.foreach_set(np.stack([h, h, h, np.ones_like(h)], axis=-1).astype(np.float32).ravel())
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = img
+    tex.interpolation = "Linear"
+    coords = nt.nodes.new("ShaderNodeTexCoord")
+    mapping = nt.nodes.new("ShaderNodeMapping")
+    mapping.inputs["Rotation"].default_value = (0.0, 0.0, np.radians(30.0))
+    mapping.inputs["Scale"].default_value = (1.5, 1.5, 1.0)
+    nt.links.new(coords.outputs["UV"], mapping.inputs["Vector"])
+    nt.links.new(mapping.outputs["Vector"], tex.inputs["Vector"])
+    bump = nt.nodes.new("ShaderNodeBump")
+    bump.inputs["Distance"].default_value = 0.05
+    nt.links.new(tex.outputs["Color"], bump.inputs["Height"])
+    nt.links.new(bump.outputs["Normal"], diffuse.inputs["Normal"])
+    return mat
+
+
+def bump_bake(out: Path, height: str = "noise") -> dict[str, Any]:
+    """A 2 x 2 plane bumped by ``height`` (``noise``: the stacked Bumps of noise; ``image``: the
+    image Bump), its shading normal baked by Cycles in object space (1 sample per texel, no
+    margin), and the material and textures as covray's export writes them."""
     scene = bpy.context.scene
-    mat = _bumped_material()
+    mat = _bumped_material() if height == "noise" else _image_bumped_material()
     ob = quad("Plane", 2.0, mat)
     nt = mat.node_tree
     target = nt.nodes.new("ShaderNodeTexImage")
@@ -68,6 +106,7 @@ def bump_bake(out: Path) -> dict[str, Any]:
     return {
         "normals": (pixels * 2.0 - 1.0).tolist(),
         "materials": exp.desc["materials"],
+        "textures": [_plain(t) for t in exp.desc["textures"]],
         "reports": exp.report.summary(),
     }
 

@@ -132,3 +132,23 @@ def test_a_bump_tilts_by_the_height_gradient_and_a_footprint_hands_on_slope_vari
     assert float(np.abs(v[:, 2]).max()) < 1e-6  # no variance along the normal
     with pytest.raises(ValueError, match="dpdu"):
         evaluate(fine, {"node": "b"}, position=p, dpdu=np.zeros((64, 2)))
+
+
+def test_a_texture_node_reads_the_named_scene_texture():
+    textures = [
+        {
+            "type": "image",
+            "name": "two",
+            "color_space": "raw",
+            "filter": "nearest",
+            "source": {"inline": {"width": 2, "height": 1, "channels": 1, "data": [0.2, 0.9]}},
+        }
+    ]
+    nodes = [{"id": "t", "type": "texture", "params": {"texture": "two"}}]
+    uv = np.array([[0.25, 0.5], [0.75, 0.5]], np.float32)
+    mean, _ = evaluate(nodes, {"node": "t", "output": "color"}, uv=uv, textures=textures)
+    np.testing.assert_allclose(mean[:, 0], [0.2, 0.9], atol=1e-6)
+    alpha, _ = evaluate(nodes, {"node": "t", "output": "alpha"}, uv=uv, textures=textures)
+    np.testing.assert_allclose(alpha[:, 0], [1.0, 1.0])
+    with pytest.raises(covray.SceneError, match="texture `two` is not in the scene"):
+        evaluate(nodes, {"node": "t"}, uv=uv)

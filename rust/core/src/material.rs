@@ -377,6 +377,7 @@ impl Material {
     pub fn pattern_outputs<'a>(
         &self,
         hit: &SurfaceHit,
+        textures: &[Texture],
         ctx: &TexCtx,
         buf: &'a mut [Reg; MAX_OUTPUTS],
     ) -> &'a [Reg] {
@@ -392,6 +393,7 @@ impl Material {
             ng: hit.ng,
             dpdu: hit.dpdu,
             dpdv: hit.dpdv,
+            textures,
         };
         let n = p.run_outputs(&pc, buf);
         &buf[..n]
@@ -406,7 +408,7 @@ impl Material {
         };
         let ctx = TexCtx::point(hit.uv);
         let mut buf = [Reg::default(); MAX_OUTPUTS];
-        let outs = self.pattern_outputs(hit, &ctx, &mut buf);
+        let outs = self.pattern_outputs(hit, textures, &ctx, &mut buf);
         o.passes(&ctx, textures, outs, pass_through_number(hit))
     }
 
@@ -441,7 +443,7 @@ impl Material {
     #[inline]
     pub fn bsdf(&self, hit: &SurfaceHit, textures: &[Texture], ctx: &TexCtx) -> (Bsdf, Rgb) {
         let mut outs = [Reg::default(); MAX_OUTPUTS];
-        let outs = self.pattern_outputs(hit, ctx, &mut outs);
+        let outs = self.pattern_outputs(hit, textures, ctx, &mut outs);
         if let Some(o) = &self.opacity
             && o.passes(ctx, textures, outs, pass_through_number(hit))
         {

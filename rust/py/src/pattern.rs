@@ -34,9 +34,10 @@ type MeanAndVariance<'py> = (Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>
 /// points; returns the mean and the per-component variance, each `(n, 1)` for a float output
 /// and `(n, 3)` otherwise. Absent arrays are zero (a point evaluation without footprints);
 /// the normal defaults to +z and is also the geometric normal; `dpdu`, `dpdv` are the surface
-/// derivatives a Bump steps along (absent: no parametrization).
+/// derivatives a Bump steps along (absent: no parametrization); `textures_json` the scene
+/// textures `texture` nodes read (JSON list).
 #[pyfunction]
-#[pyo3(signature = (nodes_json, output_json, n, uv=None, position=None, normal=None, uv_cov=None, position_cov=None, dpdu=None, dpdv=None))]
+#[pyo3(signature = (nodes_json, output_json, n, uv=None, position=None, normal=None, uv_cov=None, position_cov=None, dpdu=None, dpdv=None, textures_json=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn _evaluate_pattern<'py>(
     py: Python<'py>,
@@ -50,6 +51,7 @@ pub fn _evaluate_pattern<'py>(
     position_cov: Option<PyReadonlyArray2<'py, f32>>,
     dpdu: Option<PyReadonlyArray2<'py, f32>>,
     dpdv: Option<PyReadonlyArray2<'py, f32>>,
+    textures_json: Option<&str>,
 ) -> PyResult<MeanAndVariance<'py>> {
     guarded(|| {
         let nodes: Vec<NodeDesc> = serde_json::from_str(nodes_json)
@@ -66,7 +68,17 @@ pub fn _evaluate_pattern<'py>(
             .and_then(|s| s.output(output.output.as_deref()))
             .map(|(_, t)| t)
             .ok_or_else(|| SceneError::new_err("unknown output"))?;
-        let program = compile(&nodes, &[(output, ty)])
+        let descs: Vec<covray_scene::TextureDesc> = match textures_json {
+            Some(t) => serde_json::from_str(t).map_err(|e| {
+                SceneError::new_err(format!("the textures are not a list of scene textures: {e}"))
+            })?,
+            None => Vec::new(),
+        };
+        let (textures, index, warnings) = covray_core::scene::pattern_textures(&descs, &nodes);
+        if !warnings.is_empty() {
+            return Err(SceneError::new_err(warnings.join("\n")));
+        }
+        let program = compile(&nodes, &[(output, ty)], &index)
             .map_err(|e| SceneError::new_err(format!("node `{}`: {}", e.node, e.message)))?;
         let (uv, position, normal) =
             (rows(&uv, 2, n, "uv")?, rows(&position, 3, n, "position")?, rows(&normal, 3, n, "normal")?);
@@ -90,6 +102,7 @@ pub fn _evaluate_pattern<'py>(
                 ng: n_i,
                 dpdu: Vec3A::from(get3(&dpdu, [0.0; 3])),
                 dpdv: Vec3A::from(get3(&dpdv, [0.0; 3])),
+                textures: &textures,
             };
             program.run_outputs(&ctx, &mut out);
             for k in 0..width {

@@ -128,6 +128,8 @@ pub enum ParamKind {
     /// Colour-ramp stops: `[[position, r, g, b, a], ...]`, 1 to [`MAX_STOPS`], positions in
     /// [0, 1] (sorted by the compiler; default black at 0, white at 1).
     Stops,
+    /// The name of one of the scene's `textures` (required).
+    Texture,
 }
 
 /// A parameter: name and kind.
@@ -355,6 +357,12 @@ pub const NODES: &[NodeSpec] = &[
         params: &[],
     },
     NodeSpec {
+        kind: "texture",
+        inputs: &[point("vector", Implicit::Uv)],
+        outputs: &[("color", C), ("alpha", F)],
+        params: &[ParamSpec { name: "texture", kind: ParamKind::Texture }],
+    },
+    NodeSpec {
         kind: "bump",
         inputs: &[
             f("strength", 1.0),
@@ -409,6 +417,11 @@ impl NodeDesc {
             _ => None,
         });
         self.params.get(name).and_then(|v| v.as_bool()).or(default).unwrap_or(false)
+    }
+
+    /// The parameter `name` as a string (a texture name; empty when unset).
+    pub fn text(&self, name: &str) -> &str {
+        self.params.get(name).and_then(|v| v.as_str()).unwrap_or("")
     }
 
     /// Colour-ramp stops `[position, r, g, b, a]`, sorted by position (the default ramp, black

@@ -33,6 +33,14 @@ pub(crate) fn check_nodes<'a>(
             );
             continue;
         };
+        for p in spec.params.iter().filter(|p| matches!(p.kind, ParamKind::Texture)) {
+            if !n.params.contains_key(p.name) {
+                r.error(
+                    format!("{nat}/params"),
+                    format!("material `{material}`: node `{}` ({}) needs a `{}`", n.id, n.kind, p.name),
+                );
+            }
+        }
         for (name, value) in &n.params {
             let pat = format!("{nat}/params/{name}");
             let Some(p) = spec.params.iter().find(|p| p.name == *name) else {
@@ -124,6 +132,11 @@ fn check_param(id: &str, kind: ParamKind, value: &serde_json::Value, at: &str, r
         ParamKind::Bool(_) => {
             if !value.is_boolean() {
                 r.error(at.into(), format!("node `{id}`: {value} is not true or false"));
+            }
+        }
+        ParamKind::Texture => {
+            if value.as_str().is_none_or(str::is_empty) {
+                r.error(at.into(), format!("node `{id}`: {value} is not a texture name"));
             }
         }
         ParamKind::Stops => {
@@ -295,6 +308,18 @@ mod tests {
                 serde_json::json!(0.5),
                 "/materials/0/nodes/0/params/stops",
                 "position in [0, 1]",
+            ),
+            (
+                serde_json::json!([{"id": "a", "type": "texture"}]),
+                serde_json::json!({"node": "a"}),
+                "/materials/0/nodes/0/params",
+                "needs a `texture`",
+            ),
+            (
+                serde_json::json!([{"id": "a", "type": "texture", "params": {"texture": "nope"}}]),
+                serde_json::json!({"node": "a"}),
+                "/materials/0/nodes/0/params/texture",
+                "which the scene does not have",
             ),
             (
                 serde_json::json!([{"id": "a", "type": "math"}, {"id": "a", "type": "math"}]),

@@ -388,6 +388,18 @@ fn check_float(f: &FloatInput, at: &str, range: (f32, f32), refs: &Refs<'_>, r: 
 
 fn check_material(m: &MaterialDesc, at: &str, textures: &HashMap<&str, usize>, r: &mut Report) {
     let ids = crate::graph_check::check_nodes(&m.name, &m.nodes, &format!("{at}/nodes"), r);
+    for (i, n) in m.nodes.iter().enumerate() {
+        let name = n.text("texture");
+        if n.kind == "texture" && !name.is_empty() && !textures.contains_key(name) {
+            r.error(
+                format!("{at}/nodes/{i}/params/texture"),
+                format!(
+                    "material `{}`: node `{}` reads texture `{name}`, which the scene does not have",
+                    m.name, n.id
+                ),
+            );
+        }
+    }
     let tex = &Refs { textures, material: &m.name, nodes: &m.nodes, ids };
     let b = format!("{at}/bsdf");
     match &m.bsdf {

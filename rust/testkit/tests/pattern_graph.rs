@@ -153,3 +153,45 @@ fn a_prefiltered_bump_at_4_spp_beats_point_evaluation() {
         );
     }
 }
+
+/// A scene texture read through the graph (a `texture` node, here behind a Mapping that
+/// scales the uv by 3) and through a material slot (the same texture with `uv_scale` 3) is
+/// one lookup: the same EWA over the same footprint, so the images agree to rounding.
+#[test]
+fn a_texture_node_reads_as_the_texture_slot_does() {
+    let texels: Vec<f32> = (0..16 * 16).map(|i| ((i * 37 % 101) as f32) / 100.0).collect();
+    let with = |graph: bool| {
+        let mut d = scene(true, IntegratorKind::Cpt, 4);
+        let mut tex = serde_json::json!({"type": "image", "name": "img", "color_space": "raw", "filter": "ewa",
+            "source": {"inline": {"width": 16, "height": 16, "channels": 1, "data": texels}}});
+        if !graph {
+            tex["uv_scale"] = serde_json::json!([3.0, 3.0]);
+        }
+        d.textures.push(serde_json::from_value(tex).expect("texture"));
+        let m = &mut d.materials[0];
+        if graph {
+            m.nodes = serde_json::from_value(serde_json::json!([
+                {"id": "tc", "type": "texture_coordinate"},
+                {"id": "map", "type": "mapping", "inputs": {"vector": {"node": "tc", "output": "uv"}, "scale": 3.0}},
+                {"id": "t", "type": "texture", "inputs": {"vector": {"node": "map"}}, "params": {"texture": "img"}}
+            ]))
+            .expect("nodes");
+            m.bsdf = BsdfDesc::Diffuse {
+                reflectance: ColorInput::Node(graph::LinkDesc { node: "t".into(), output: None }),
+            };
+        } else {
+            m.nodes.clear();
+            m.bsdf = BsdfDesc::Diffuse {
+                reflectance: serde_json::from_value(serde_json::json!({"texture": "img"})).unwrap(),
+            };
+        }
+        d
+    };
+    let meshes_have_uvs = with(false).meshes.iter().all(|m| m.uvs.is_some());
+    assert!(meshes_have_uvs, "the plane is uv-mapped");
+    let (slot, node) = (beauty_red(&with(false), 3), beauty_red(&with(true), 3));
+    let mean = slot.iter().sum::<f64>() / slot.len() as f64;
+    let e = rmse(&slot, &node);
+    assert!(mean > 0.05, "the texture shows: mean {mean}");
+    assert!(e < 1e-3 * mean, "graph and slot lookups differ: RMSE {e} on a mean of {mean}");
+}

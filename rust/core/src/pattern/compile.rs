@@ -26,6 +26,7 @@ pub struct CompileError {
 
 struct Compiler<'a> {
     nodes: &'a [NodeDesc],
+    textures: &'a HashMap<String, u32>,
     ids: HashMap<&'a str, usize>,
     regs: Vec<Reg>,
     constant: Vec<bool>,
@@ -44,10 +45,16 @@ fn err(node: &str, message: impl Into<String>) -> CompileError {
 }
 
 /// Compiles `nodes` for the material inputs `wanted` (each a link and the type the input
-/// takes); the program's `outputs` are their registers in order.
-pub fn compile(nodes: &[NodeDesc], wanted: &[(LinkDesc, SocketType)]) -> Result<Program, CompileError> {
+/// takes); the program's `outputs` are their registers in order. `textures` gives the index
+/// of each scene texture a `texture` node names.
+pub fn compile(
+    nodes: &[NodeDesc],
+    wanted: &[(LinkDesc, SocketType)],
+    textures: &HashMap<String, u32>,
+) -> Result<Program, CompileError> {
     let mut c = Compiler {
         nodes,
+        textures,
         ids: nodes.iter().enumerate().map(|(i, n)| (n.id.as_str(), i)).collect(),
         regs: Vec::new(),
         constant: Vec::new(),
@@ -357,6 +364,13 @@ impl<'a> Compiler<'a> {
                 out: X,
             },
             "invert" => Op::Invert { fac: ins[0], c: ins[1], out: X },
+            "texture" => {
+                let name = node.text("texture");
+                let Some(&tex) = self.textures.get(name) else {
+                    return Err(err(&node.id, format!("texture `{name}` is not in the scene")));
+                };
+                Op::Texture { tex, uv: ins[0], color: X, alpha: X }
+            }
             "combine_xyz" | "combine_rgb" => Op::Combine { x: [ins[0], ins[1], ins[2]], out: X },
             other => return Err(err(&node.id, format!("node type `{other}` cannot be compiled"))),
         })
@@ -368,7 +382,7 @@ fn outputs_mut(op: &mut Op) -> Vec<&mut u16> {
     match op {
         Op::Coords { uv, position, normal } => vec![uv, position, normal],
         Op::Noise { fac, color, .. } => vec![fac, color],
-        Op::Ramp { color, alpha, .. } => vec![color, alpha],
+        Op::Ramp { color, alpha, .. } | Op::Texture { color, alpha, .. } => vec![color, alpha],
         Op::Component { out, .. }
         | Op::Affine { out, .. }
         | Op::MapNormal { out, .. }
@@ -528,7 +542,7 @@ mod tests {
             {"id": "half", "type": "math", "inputs": {"a": {"node": "sum"}, "b": 0.5}, "params": {"operation": "multiply"}},
             {"id": "unused", "type": "noise", "inputs": {"scale": 90}}
         ]));
-        let p = compile(&n, &[(link("half", None), Float)]).unwrap();
+        let p = compile(&n, &[(link("half", None), Float)], &HashMap::new()).unwrap();
         assert!(p.ops.is_empty(), "{:?}", p.ops);
         assert!(!p.reads_footprint);
         let out = run(&p, &PatternCtx::point(Vec2::ZERO, Vec3A::ZERO, Vec3A::Z));
@@ -543,7 +557,7 @@ mod tests {
             {"id": "n2", "type": "noise", "inputs": {"vector": {"node": "tc", "output": "position"}}},
             {"id": "m", "type": "mix", "inputs": {"a": {"node": "n1", "output": "color"}, "b": {"node": "n2", "output": "color"}}}
         ]));
-        let p = compile(&n, &[(link("m", None), Color), (link("m", None), Float)]).unwrap();
+        let p = compile(&n, &[(link("m", None), Color), (link("m", None), Float)], &HashMap::new()).unwrap();
         let noises = p.ops.iter().filter(|o| matches!(o, Op::Noise { .. })).count();
         assert_eq!(noises, 1, "{:?}", p.ops);
         assert!(p.ops.iter().any(|o| matches!(o, Op::Dot { w, .. } if *w == LUMINANCE)));
@@ -558,7 +572,7 @@ mod tests {
     #[test]
     fn an_unlinked_texture_vector_reads_the_uv() {
         let n = nodes(serde_json::json!([{"id": "n", "type": "noise", "inputs": {"scale": 3}}]));
-        let p = compile(&n, &[(link("n", Some("fac")), Float)]).unwrap();
+        let p = compile(&n, &[(link("n", Some("fac")), Float)], &HashMap::new()).unwrap();
         assert!(p.reads_footprint && !p.reads_position);
         let at = |u: f32| run(&p, &PatternCtx::point(Vec2::new(u, 0.25), Vec3A::ZERO, Vec3A::Z))[0].m[0];
         let fbm = Fbm { dims: 3, detail: 2.0, roughness: 0.5, lacunarity: 2.0, normalize: true };
@@ -588,7 +602,7 @@ mod tests {
             {"id": "a", "type": "noise", "inputs": {"vector": {"node": "map"}, "scale": 1}},
             {"id": "b", "type": "noise", "inputs": {"vector": {"node": "tc", "output": "uv"}, "scale": 4}}
         ]));
-        let p = compile(&n, &[(link("a", None), Float), (link("b", None), Float)]).unwrap();
+        let p = compile(&n, &[(link("a", None), Float), (link("b", None), Float)], &HashMap::new()).unwrap();
         let mut ctx = PatternCtx::point(Vec2::new(0.3, 0.6), Vec3A::ZERO, Vec3A::Z);
         ctx.uv_cov = [0.002, 0.0, 0.001];
         let out = run(&p, &ctx);

@@ -44,6 +44,7 @@ pub use compile::{CompileError, compile};
 pub use math::MathOp;
 pub use noise::{Fbm, Moments, NoiseFootprint, OCTAVE_BLUR_A, SNOISE_VARIANCE, noise_texture, snoise};
 
+use crate::texture::{TexCtx, Texture, UvCovariance};
 use covray_math::{Vec2, Vec3A};
 
 /// A symmetric 3×3 covariance: xx, xy, xz, yy, yz, zz.
@@ -131,9 +132,9 @@ fn sym_full(c: &Sym3) -> [[f32; 3]; 3] {
     [[c[0], c[1], c[2]], [c[1], c[3], c[4]], [c[2], c[4], c[5]]]
 }
 
-/// Where a program runs: the shading point and its footprint.
+/// Where a program runs: the shading point and its footprint, and the scene's textures.
 #[derive(Clone, Copy, Debug)]
-pub struct PatternCtx {
+pub struct PatternCtx<'a> {
     /// Texture coordinates.
     pub uv: Vec2,
     /// Their footprint covariance (uu, uv, vv).
@@ -150,12 +151,14 @@ pub struct PatternCtx {
     pub dpdu: Vec3A,
     /// ∂p/∂v.
     pub dpdv: Vec3A,
+    /// The textures `texture` nodes read (by index).
+    pub textures: &'a [Texture],
 }
 
-impl PatternCtx {
+impl PatternCtx<'static> {
     /// A point evaluation (no footprint) at `uv`, `p` with normal `n` (also the geometric
-    /// normal) and no parametrization.
-    pub fn point(uv: Vec2, p: Vec3A, n: Vec3A) -> PatternCtx {
+    /// normal), no parametrization and no textures.
+    pub fn point(uv: Vec2, p: Vec3A, n: Vec3A) -> PatternCtx<'static> {
         PatternCtx {
             uv,
             uv_cov: [0.0; 3],
@@ -165,6 +168,7 @@ impl PatternCtx {
             ng: n,
             dpdu: Vec3A::ZERO,
             dpdv: Vec3A::ZERO,
+            textures: &[],
         }
     }
 }
@@ -208,6 +212,8 @@ pub(crate) enum Op {
     Dot { x: u16, w: [f32; 3], out: u16 },
     /// A float broadcast to three components.
     Splat { x: u16, out: u16 },
+    /// A scene texture (index `tex`) looked up at the uv in `uv` over its covariance.
+    Texture { tex: u32, uv: u16, color: u16, alpha: u16 },
     /// Bump: the normal tilted by the slope of `height`, which the operations `deps` (indices
     /// into the program, in order) compute; they run again at two points beside the shading
     /// point (bump.rs).
@@ -418,6 +424,18 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
         Op::Dot { x, w, out } => r[*out as usize] = Reg::from_scalar(r[*x as usize].dot(*w)),
         // Program::step runs Bump (it reads the program); the compiler folds none.
         Op::Bump { .. } => {}
+        Op::Texture { tex, uv, color, alpha } => {
+            let x = r[*uv as usize];
+            let cov = UvCovariance { uu: x.c[0] as f64, uv: x.c[1] as f64, vv: x.c[3] as f64 };
+            let at = Vec2::new(x.m[0], x.m[1]);
+            let tc =
+                if cov == UvCovariance::ZERO { TexCtx::point(at) } else { TexCtx::with_covariance(at, cov) };
+            // The texel average over the footprint; what it averaged away is not measured
+            // (docs/pattern_graph.md).
+            let v = ctx.textures.get(*tex as usize).map_or([0.0; 4], |t| t.eval_footprint(&tc));
+            r[*color as usize] = Reg::constant([v[0], v[1], v[2]]);
+            r[*alpha as usize] = Reg::constant([v[3], 0.0, 0.0]);
+        }
         Op::Splat { x, out } => {
             let v = r[*x as usize].scalar();
             r[*out as usize] = Reg { m: [v.mean; 3], c: [v.var; 6], rho: 0.0 };
@@ -473,6 +491,7 @@ pub(crate) fn operands(op: &Op) -> Operands {
         Op::Clamp { x, lo, hi, out, .. } => Operands::new(&[*x, *lo, *hi], &[*out]),
         Op::Invert { fac, c, out } => Operands::new(&[*fac, *c], &[*out]),
         Op::Combine { x, out } => Operands::new(x, &[*out]),
+        Op::Texture { uv, color, alpha, .. } => Operands::new(&[*uv], &[*color, *alpha]),
         Op::Bump { height, strength, distance, normal, out, .. } => {
             Operands::new(&[*height, *strength, *distance, *normal], &[*out])
         }

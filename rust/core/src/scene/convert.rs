@@ -60,6 +60,9 @@ fn used_textures(desc: &SceneDesc) -> HashSet<&str> {
         if let Some(o) = &m.opacity {
             float_textures(o, &mut used);
         }
+        for n in m.nodes.iter().filter(|n| n.kind == "texture") {
+            used.insert(n.text("texture"));
+        }
     }
     if let WorldDesc::Environment { texture, .. } = &desc.world {
         used.insert(texture);
@@ -391,7 +394,7 @@ pub fn material(
     let (program, warning) = if wanted.is_empty() {
         (None, None)
     } else {
-        match crate::pattern::compile(&m.nodes, &wanted) {
+        match crate::pattern::compile(&m.nodes, &wanted, tex) {
             Ok(p) => (Some(std::sync::Arc::new(p)), None),
             Err(e) => (
                 None,

@@ -7,6 +7,35 @@ pub mod displace;
 
 pub use build::BuildError;
 
+/// The textures a pattern graph's `texture` nodes read, outside a scene: `textures` (scene
+/// texture descriptions) loaded as a scene build loads them, with each name's index and the
+/// load warnings (an unreadable image is magenta and named there).
+pub fn pattern_textures(
+    textures: &[covray_scene::TextureDesc],
+    nodes: &[covray_scene::graph::NodeDesc],
+) -> (Vec<Texture>, std::collections::HashMap<String, u32>, Vec<String>) {
+    let desc = covray_scene::SceneDesc {
+        textures: textures.to_vec(),
+        materials: vec![covray_scene::MaterialDesc {
+            name: "pattern".into(),
+            bsdf: covray_scene::BsdfDesc::Diffuse { reflectance: covray_scene::ColorInput::Grey(0.5) },
+            emission: None,
+            emission_strength: 1.0,
+            emission_two_sided: false,
+            two_sided: true,
+            normal_map: None,
+            displacement: None,
+            opacity: None,
+            opacity_threshold: 0.0,
+            nodes: nodes.to_vec(),
+            normal: None,
+            bump_correction: false,
+        }],
+        ..Default::default()
+    };
+    convert::textures(&desc)
+}
+
 use crate::accel::{Accel, WORLD_GEOM};
 use crate::camera::{Camera, PixelFilter};
 use crate::geometry::{Ray, SurfaceHit, offset_ray_origin};
