@@ -19,7 +19,7 @@ from . import bounds
 from .context import ExportContext
 from .nodes import constant_float, input_named, upstream, value
 from .pattern import Graph
-from .textures import checker_texture, image_texture
+from .textures import checker_texture, image_texture, normal_map_texture
 
 DEFAULT_GREY = [0.8, 0.8, 0.8]
 MAGENTA = [1.0, 0.0, 1.0]
@@ -210,39 +210,8 @@ def normal_input(socket: Any, ctx: ExportContext, where: str) -> dict[str, Any] 
             return normal_input(input_named(node, "Normal"), ctx, where)
     if ctx.graph is not None and ctx.graph.maps(node, out):
         return {"normal": ctx.graph.link(node, out)}
-    nm = _normal_map(node, ctx, where)
+    nm = normal_map_texture(node, ctx, where)
     return {"normal_map": nm} if nm is not None else None
-
-
-def _normal_map(node: Any, ctx: ExportContext, where: str) -> dict[str, Any] | None:
-    """The SceneDesc ``normal_map`` for a Normal Map node (None, reported, for anything else)."""
-    if node.bl_idname != "ShaderNodeNormalMap":
-        ctx.report.unsupported_node(where, node.name, node.bl_idname, "ignored")
-        return None
-    label = f"{where}: node '{node.name}'"
-    if node.space != "TANGENT":
-        ctx.report.warn(label, f"{node.space} normal maps are not supported (ignored)")
-        return None
-    tex, _ = upstream(node.inputs["Color"])
-    if tex is None or tex.bl_idname != "ShaderNodeTexImage":
-        if tex is not None:
-            ctx.report.unsupported_node(where, tex.name, tex.bl_idname, "normal map ignored")
-        return None
-    if node.uv_map:
-        ctx.report.warn(label, "normal maps use the active render UV map")
-    if tex.image is not None and not tex.image.colorspace_settings.is_data:
-        ctx.report.warn(
-            f"{where}: image '{tex.image.name}'",
-            "a normal map image should be Non-Color (its texels are read as data, not decoded)",
-        )
-    name = image_texture(tex, ctx, where)
-    if name is None:
-        return None
-    strength_socket = node.inputs["Strength"]
-    if upstream(strength_socket)[0] is not None:
-        ctx.report.warn(label, "a linked Normal Map strength is read as its own value")
-    strength = max(float(strength_socket.default_value), 0.0)
-    return {"texture": name, "strength": strength}
 
 
 def _constant_height(ctx: ExportContext, height: float) -> str:

@@ -20,7 +20,7 @@ import math
 from typing import Any
 
 from .nodes import upstream
-from .textures import image_texture
+from .textures import image_texture, normal_map_texture
 
 #: Blender Math operations whose covray names are not their lower-case names.
 _MATH_NAMES = {"TRUNC": "truncate", "FRACT": "fraction"}
@@ -336,6 +336,13 @@ class Graph:
         if src is not None:
             if self.maps(src, out):
                 inputs["normal"] = self.link(src, out)
+            elif src.bl_idname == "ShaderNodeNormalMap":
+                nm = normal_map_texture(src, self.ctx, self.where)  # reported when unusable
+                if nm is not None:
+                    self.ctx.needs_tangents.add(self.where)
+                    desc = {"type": "normal_map", "inputs": {"strength": nm["strength"]}}
+                    desc["params"] = {"texture": nm["texture"]}
+                    inputs["normal"] = {"node": self._add(("normal_map", src.as_pointer()), desc)}
             else:
                 self.ctx.report.warn(
                     label,

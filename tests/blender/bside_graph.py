@@ -79,12 +79,41 @@ def _image_bumped_material() -> Any:
     return mat
 
 
+def _mapped_bump_material() -> Any:
+    """Diffuse whose Normal is a Bump of noise over a tangent-space Normal Map of a smooth
+    normal image (the Bump's Normal input)."""
+    mat, nt, out = new_material("MappedBump")
+    diffuse = nt.nodes.new("ShaderNodeBsdfDiffuse")
+    nt.links.new(diffuse.outputs[0], out.inputs["Surface"])
+    n = 64
+    x, y = np.meshgrid((np.arange(n) + 0.5) / n, (np.arange(n) + 0.5) / n)
+    v = np.stack([0.3 * np.sin(2 * np.pi * 2 * x), 0.2 * np.cos(2 * np.pi * 3 * y), np.ones_like(x)], axis=-1)
+    v /= np.linalg.norm(v, axis=-1, keepdims=True)
+    img = bpy.data.images.new("normals", n, n, float_buffer=True)
+    img.colorspace_settings.is_data = True
+    rgba = np.concatenate([0.5 * (v + 1.0), np.ones_like(x)[..., None]], -1)
+    img.pixels.foreach_set(rgba.astype(np.float32).ravel())
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = img
+    nmap = nt.nodes.new("ShaderNodeNormalMap")
+    nt.links.new(tex.outputs["Color"], nmap.inputs["Color"])
+    bump = nt.nodes.new("ShaderNodeBump")
+    bump.inputs["Distance"].default_value = 0.1
+    nt.links.new(_noise(nt, 3.0, 1.0).outputs["Fac"], bump.inputs["Height"])
+    nt.links.new(nmap.outputs["Normal"], bump.inputs["Normal"])
+    nt.links.new(bump.outputs["Normal"], diffuse.inputs["Normal"])
+    return mat
+
+
 def bump_bake(out: Path, height: str = "noise") -> dict[str, Any]:
     """A 2 x 2 plane bumped by ``height`` (``noise``: the stacked Bumps of noise; ``image``: the
-    image Bump), its shading normal baked by Cycles in object space (1 sample per texel, no
-    margin), and the material and textures as covray's export writes them."""
+    image Bump; ``normal_map``: a noise Bump over a Normal Map), its shading normal baked by
+    Cycles in object space (1 sample per texel, no margin), and the material and textures as
+    covray's export writes them."""
     scene = bpy.context.scene
-    mat = _bumped_material() if height == "noise" else _image_bumped_material()
+    mat = {"noise": _bumped_material, "image": _image_bumped_material, "normal_map": _mapped_bump_material}[
+        height
+    ]()
     ob = quad("Plane", 2.0, mat)
     nt = mat.node_tree
     target = nt.nodes.new("ShaderNodeTexImage")

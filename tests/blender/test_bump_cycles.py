@@ -1,12 +1,14 @@
 """covray's Bump against Cycles': the shading normal of a plane under two stacked Bumps of noise
-(the second inverted, at part strength, on the first's normal), or under a Bump of an image
-read through a rotated, scaled Mapping, baked by Cycles in object space at texel centres,
-against covray's export of the same material evaluated at the same points with
+(the second inverted, at part strength, on the first's normal), under a Bump of an image read
+through a rotated, scaled Mapping, or under a Bump of noise over a tangent-space Normal Map,
+baked by Cycles in object space at texel centres, against covray's export of the same material
+evaluated at the same points with
 ``covray.pattern.evaluate`` (a point evaluation, no footprint). Cycles differences the height
 over a tenth of the texel's differential, covray over 10⁻⁴ units: both the gradient in the
 limit, so the normals agree to a fraction of a degree (but where the differences straddle a
 bilinear image's texel edges). Measured: noise median 0.15 deg, max 0.66 (tilts to 34 deg);
-image median 0.03 deg, p99 1.5, max 2.3 (tilts to 10 deg)."""
+image median 0.03 deg, p99 1.5, max 2.3 (tilts to 10 deg); normal map and Bump median 0.03
+deg, max 0.12 (tilts to 24 deg)."""
 
 import numpy as np
 import pytest
@@ -14,13 +16,13 @@ import pytest
 from covray.pattern import evaluate
 
 
-@pytest.mark.parametrize("height", ["noise", "image"])
+@pytest.mark.parametrize("height", ["noise", "image", "normal_map"])
 def test_bumps_match_cycles_baked_normals(run_blender, height):
     r = run_blender("bside_graph:bump_bake", timeout=300.0, height=height)
     assert not any("Bump" in line for line in r["reports"]), r["reports"]
     baked = np.asarray(r["normals"], dtype=np.float32)  # rows from v = 0
     n = baked.shape[0]
-    name = "Bumped" if height == "noise" else "ImageBumped"
+    name = {"noise": "Bumped", "image": "ImageBumped", "normal_map": "MappedBump"}[height]
     (mat,) = [m for m in r["materials"] if m["name"] == name]
     assert "normal" in mat, mat
     assert "normal_map" not in mat, mat
@@ -50,7 +52,11 @@ def test_bumps_match_cycles_baked_normals(run_blender, height):
         f"Cycles' tilt median {np.median(tilt):.1f} deg, max {tilt.max():.1f}"
     )
     assert np.median(tilt) > 5.0, "the bumps tilt the normal visibly"
-    assert np.all(var == 0.0), "a point evaluation hands the lobe no slope variance"
+    if height == "normal_map":
+        # LEAN at a point: the bilinear blend of the texels' moments spreads a little.
+        assert float(var.max()) < 0.01, var.max()
+    else:
+        assert np.all(var == 0.0), "a point evaluation hands the lobe no slope variance"
     assert np.median(angle) < 0.3, angle
     # A bilinear image's slope jumps at texel edges, and Cycles' difference over a tenth of the
     # texel's differential (a fifth of an image texel here) straddles them: degrees there.

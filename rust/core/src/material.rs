@@ -342,9 +342,10 @@ impl NormalMapSrc {
     }
 }
 
-/// The shading frame from a pattern output (a Bump's normal) and its covariance as a slope
-/// covariance in the frame's tangents; the plain shading frame when the output is missing or
-/// not a usable normal.
+/// The shading frame from a pattern output (a Bump's or a normal map's normal) and its
+/// covariance as a slope covariance in the shading frame's tangent axes (as
+/// [`NormalMapSrc::apply`] gives a map's); the plain shading frame when the output is missing
+/// or not a usable normal.
 #[inline]
 fn graph_normal(hit: &SurfaceHit, out: Option<&Reg>) -> (Frame, [f32; 3]) {
     let base = Material::shading_frame(hit);
@@ -362,7 +363,9 @@ fn graph_normal(hit: &SurfaceHit, out: Option<&Reg>) -> (Frame, [f32; 3]) {
             + a.y * (xy * b.x + yy * b.y + yz * b.z)
             + a.z * (xz * b.x + yz * b.y + zz * b.z)
     };
-    let cov = [q(frame.s, frame.s), q(frame.s, frame.t), q(frame.t, frame.t)];
+    // In the shading frame's tangent axes, as a normal map's slope covariance is taken: the
+    // two paths agree.
+    let cov = [q(base.s, base.s), q(base.s, base.t), q(base.t, base.t)];
     if cov.iter().all(|x| x.is_finite()) && cov[0] >= 0.0 && cov[2] >= 0.0 {
         (frame, cov)
     } else {
@@ -393,6 +396,7 @@ impl Material {
             ng: hit.ng,
             dpdu: hit.dpdu,
             dpdv: hit.dpdv,
+            tangent: hit.tangent,
             textures,
         };
         let n = p.run_outputs(&pc, buf);

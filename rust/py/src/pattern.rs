@@ -78,7 +78,7 @@ pub fn _evaluate_pattern<'py>(
         if !warnings.is_empty() {
             return Err(SceneError::new_err(warnings.join("\n")));
         }
-        let program = compile(&nodes, &[(output, ty)], &index)
+        let program = compile(&nodes, &[(output, ty)], &index.index())
             .map_err(|e| SceneError::new_err(format!("node `{}`: {}", e.node, e.message)))?;
         let (uv, position, normal) =
             (rows(&uv, 2, n, "uv")?, rows(&position, 3, n, "position")?, rows(&normal, 3, n, "normal")?);
@@ -102,6 +102,7 @@ pub fn _evaluate_pattern<'py>(
                 ng: n_i,
                 dpdu: Vec3A::from(get3(&dpdu, [0.0; 3])),
                 dpdv: Vec3A::from(get3(&dpdv, [0.0; 3])),
+                tangent: Vec3A::ZERO,
                 textures: &textures,
             };
             program.run_outputs(&ctx, &mut out);

@@ -673,6 +673,24 @@ pub struct MaterialDesc {
     pub bump_correction: bool,
 }
 
+impl MaterialDesc {
+    /// Every normal map the material reads, as (texture, flip_y, filtering): its `normal_map`
+    /// and its graph's `normal_map` nodes.
+    pub fn normal_maps(&self) -> Vec<(&str, bool, NormalFiltering)> {
+        let mut out: Vec<(&str, bool, NormalFiltering)> =
+            self.normal_map.iter().map(|nm| (nm.texture.as_str(), nm.flip_y, nm.filtering)).collect();
+        for n in self.nodes.iter().filter(|n| n.kind == "normal_map") {
+            let flip = n.params.get("flip_y").and_then(|v| v.as_bool()).unwrap_or(false);
+            let filtering = match n.params.get("filtering").and_then(|v| v.as_str()) {
+                Some("toksvig") => NormalFiltering::Toksvig,
+                _ => NormalFiltering::Lean,
+            };
+            out.push((n.text("texture"), flip, filtering));
+        }
+        out
+    }
+}
+
 /// A tangent-space normal map (docs/conventions.md, "Normal maps").
 ///
 /// Texels are data: they are read raw whatever the texture's `color_space`, and a texel

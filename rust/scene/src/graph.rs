@@ -363,6 +363,16 @@ pub const NODES: &[NodeSpec] = &[
         params: &[ParamSpec { name: "texture", kind: ParamKind::Texture }],
     },
     NodeSpec {
+        kind: "normal_map",
+        inputs: &[f("strength", 1.0), point("vector", Implicit::Uv)],
+        outputs: &[("normal", V)],
+        params: &[
+            ParamSpec { name: "texture", kind: ParamKind::Texture },
+            flag("flip_y", false),
+            choice("filtering", &["lean", "toksvig"]),
+        ],
+    },
+    NodeSpec {
         kind: "bump",
         inputs: &[
             f("strength", 1.0),

@@ -390,7 +390,8 @@ fn check_material(m: &MaterialDesc, at: &str, textures: &HashMap<&str, usize>, r
     let ids = crate::graph_check::check_nodes(&m.name, &m.nodes, &format!("{at}/nodes"), r);
     for (i, n) in m.nodes.iter().enumerate() {
         let name = n.text("texture");
-        if n.kind == "texture" && !name.is_empty() && !textures.contains_key(name) {
+        if (n.kind == "texture" || n.kind == "normal_map") && !name.is_empty() && !textures.contains_key(name)
+        {
             r.error(
                 format!("{at}/nodes/{i}/params/texture"),
                 format!(
@@ -548,6 +549,12 @@ fn check_surface_maps(
             );
         }
     }
+    for (i, n) in m.nodes.iter().enumerate().filter(|(_, n)| n.kind == "normal_map") {
+        let a = format!("{at}/nodes/{i}/params/texture");
+        if index.contains_key(n.text("texture")) {
+            check_map_texture(name, "normal map", n.text("texture"), &a, all, index, r);
+        }
+    }
     if let Some(d) = &m.displacement {
         let a = format!("{at}/displacement");
         check_map_texture(name, "displacement", &d.texture, &format!("{a}/texture"), all, index, r);
@@ -697,7 +704,7 @@ fn check_instance(
             continue;
         };
         let md = &desc.materials[mat];
-        if desc.meshes[mi].uvs.is_none() && (md.normal_map.is_some() || md.displacement.is_some()) {
+        if desc.meshes[mi].uvs.is_none() && (!md.normal_maps().is_empty() || md.displacement.is_some()) {
             r.warn(
                 format!("{at}/materials/{k}"),
                 format!(

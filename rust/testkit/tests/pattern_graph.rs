@@ -195,3 +195,54 @@ fn a_texture_node_reads_as_the_texture_slot_does() {
     assert!(mean > 0.05, "the texture shows: mean {mean}");
     assert!(e < 1e-3 * mean, "graph and slot lookups differ: RMSE {e} on a mean of {mean}");
 }
+
+/// A normal map read through the graph (a `normal_map` node linked as the material's normal)
+/// and through the material's `normal_map` slot is one lookup: the same LEAN statistics over the
+/// same footprint in the same tangent frame, so a glossy plane renders the same image.
+#[test]
+fn a_normal_map_node_reads_as_the_normal_map_slot_does() {
+    // 8 × 8 texels of tilted normals (encoded (n + 1) / 2), varying per texel.
+    let texels: Vec<f32> = (0..64)
+        .flat_map(|i| {
+            let (a, b) =
+                (((i * 13 % 17) as f32 / 17.0 - 0.5) * 0.8, ((i * 7 % 11) as f32 / 11.0 - 0.5) * 0.8);
+            let n = covray_math::Vec3A::new(a, b, 1.0).normalize();
+            [0.5 * (n.x + 1.0), 0.5 * (n.y + 1.0), 0.5 * (n.z + 1.0)]
+        })
+        .collect();
+    let with = |graph: bool| {
+        let mut d = bumped(true, IntegratorKind::Cpt, 4);
+        d.textures.push(
+            serde_json::from_value(serde_json::json!({"type": "image", "name": "nm", "color_space": "raw",
+                "filter": "ewa", "uv_scale": [6.0, 6.0],
+                "source": {"inline": {"width": 8, "height": 8, "channels": 3, "data": texels}}}))
+            .expect("texture"),
+        );
+        let m = &mut d.materials[0];
+        if graph {
+            m.nodes = serde_json::from_value(serde_json::json!([
+                {"id": "nm", "type": "normal_map", "inputs": {"strength": 0.8}, "params": {"texture": "nm"}}
+            ]))
+            .expect("nodes");
+            m.normal = Some(graph::LinkDesc { node: "nm".into(), output: None });
+        } else {
+            m.nodes.clear();
+            m.normal = None;
+            m.normal_map =
+                Some(serde_json::from_value(serde_json::json!({"texture": "nm", "strength": 0.8})).unwrap());
+        }
+        d
+    };
+    let (slot, node) = (beauty_red(&with(false), 3), beauty_red(&with(true), 3));
+    let off = |g: bool| {
+        let mut d = with(g);
+        d.integrator.filter_textures = false;
+        beauty_red(&d, 3)
+    };
+    let e_point = rmse(&off(false), &off(true));
+    let mean = slot.iter().sum::<f64>() / slot.len() as f64;
+    let e = rmse(&slot, &node);
+    assert!(mean > 0.05, "the plane shows: mean {mean}");
+    assert!(e < 1e-3 * mean, "graph and slot normal maps differ: RMSE {e} on a mean of {mean}");
+    assert!(e_point < 1e-4 * mean, "point lookups differ: RMSE {e_point} on a mean of {mean}");
+}

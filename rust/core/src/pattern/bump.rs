@@ -116,7 +116,7 @@ mod tests {
     fn program(v: serde_json::Value) -> Program {
         let nodes: Vec<NodeDesc> = serde_json::from_value(v).expect("nodes");
         let link = LinkDesc { node: "b".into(), output: None };
-        compile(&nodes, &[(link, SocketType::Vector)], &Default::default()).expect("compiles")
+        compile(&nodes, &[(link, SocketType::Vector)], &super::super::TextureIndex::none()).expect("compiles")
     }
 
     fn run(p: &Program, ctx: &PatternCtx) -> Reg {

@@ -10,9 +10,30 @@ use super::math::{self, MathOp};
 use super::noise::{Fbm, Moments};
 use super::{LUMINANCE, MAX_REGS, Op, PatternCtx, Program, Reg, exec, operands};
 use covray_math::{Vec2, Vec3A};
+use covray_scene::NormalFiltering;
 use covray_scene::graph::{Implicit, LinkDesc, NodeDesc, NodeSpec, SocketType, SocketValue, node_spec};
 use std::collections::HashMap;
 use std::sync::Arc;
+
+/// Where the textures a graph names are in the scene's texture table.
+#[derive(Clone, Copy, Debug)]
+pub struct TextureIndex<'a> {
+    /// Scene textures by name (`texture` nodes).
+    pub images: &'a HashMap<String, u32>,
+    /// Normal maps' slope pyramids by (texture, flip_y, filtering) (`normal_map` nodes).
+    pub normal_maps: &'a HashMap<(String, bool, NormalFiltering), u32>,
+}
+
+/// Both tables empty.
+type NoTextures = (HashMap<String, u32>, HashMap<(String, bool, NormalFiltering), u32>);
+
+impl TextureIndex<'static> {
+    /// No textures (a graph with a texture node does not compile).
+    pub fn none() -> TextureIndex<'static> {
+        static EMPTY: std::sync::LazyLock<NoTextures> = std::sync::LazyLock::new(Default::default);
+        TextureIndex { images: &EMPTY.0, normal_maps: &EMPTY.1 }
+    }
+}
 
 /// Why a graph does not compile (validation catches all of these first; the compiler checks
 /// again so that it never indexes out of range).
@@ -26,7 +47,7 @@ pub struct CompileError {
 
 struct Compiler<'a> {
     nodes: &'a [NodeDesc],
-    textures: &'a HashMap<String, u32>,
+    textures: &'a TextureIndex<'a>,
     ids: HashMap<&'a str, usize>,
     regs: Vec<Reg>,
     constant: Vec<bool>,
@@ -46,11 +67,12 @@ fn err(node: &str, message: impl Into<String>) -> CompileError {
 
 /// Compiles `nodes` for the material inputs `wanted` (each a link and the type the input
 /// takes); the program's `outputs` are their registers in order. `textures` gives the index
-/// of each scene texture a `texture` node names.
+/// of each scene texture a `texture` node names and of each normal map a `normal_map` node
+/// reads.
 pub fn compile(
     nodes: &[NodeDesc],
     wanted: &[(LinkDesc, SocketType)],
-    textures: &HashMap<String, u32>,
+    textures: &TextureIndex,
 ) -> Result<Program, CompileError> {
     let mut c = Compiler {
         nodes,
@@ -79,12 +101,14 @@ pub fn compile(
     };
     // A Bump steps across the tangent plane by the footprint and reads its slopes there.
     let slopes = c.ops.iter().any(|o| matches!(o, Op::Bump { .. }));
+    let reads_tangents = c.ops.iter().any(|o| matches!(o, Op::NormalMap { .. }));
     Ok(Program {
         init: c.regs,
         ops: c.ops,
         outputs: outs,
         reads_footprint: reads_footprint || slopes,
         reads_position: reads_position || slopes,
+        reads_tangents,
         slopes,
     })
 }
@@ -366,10 +390,21 @@ impl<'a> Compiler<'a> {
             "invert" => Op::Invert { fac: ins[0], c: ins[1], out: X },
             "texture" => {
                 let name = node.text("texture");
-                let Some(&tex) = self.textures.get(name) else {
+                let Some(&tex) = self.textures.images.get(name) else {
                     return Err(err(&node.id, format!("texture `{name}` is not in the scene")));
                 };
                 Op::Texture { tex, uv: ins[0], color: X, alpha: X }
+            }
+            "normal_map" => {
+                let filtering = match node.choice(spec, "filtering") {
+                    "toksvig" => NormalFiltering::Toksvig,
+                    _ => NormalFiltering::Lean,
+                };
+                let key = (node.text("texture").to_string(), node.flag(spec, "flip_y"), filtering);
+                let Some(&tex) = self.textures.normal_maps.get(&key) else {
+                    return Err(err(&node.id, format!("normal map `{}` is not in the scene", key.0)));
+                };
+                Op::NormalMap { tex, strength: ins[0], uv: ins[1], out: X }
             }
             "combine_xyz" | "combine_rgb" => Op::Combine { x: [ins[0], ins[1], ins[2]], out: X },
             other => return Err(err(&node.id, format!("node type `{other}` cannot be compiled"))),
@@ -395,6 +430,7 @@ fn outputs_mut(op: &mut Op) -> Vec<&mut u16> {
         | Op::Combine { out, .. }
         | Op::Dot { out, .. }
         | Op::Splat { out, .. }
+        | Op::NormalMap { out, .. }
         | Op::Bump { out, .. } => vec![out],
     }
 }
@@ -542,7 +578,7 @@ mod tests {
             {"id": "half", "type": "math", "inputs": {"a": {"node": "sum"}, "b": 0.5}, "params": {"operation": "multiply"}},
             {"id": "unused", "type": "noise", "inputs": {"scale": 90}}
         ]));
-        let p = compile(&n, &[(link("half", None), Float)], &HashMap::new()).unwrap();
+        let p = compile(&n, &[(link("half", None), Float)], &TextureIndex::none()).unwrap();
         assert!(p.ops.is_empty(), "{:?}", p.ops);
         assert!(!p.reads_footprint);
         let out = run(&p, &PatternCtx::point(Vec2::ZERO, Vec3A::ZERO, Vec3A::Z));
@@ -557,7 +593,8 @@ mod tests {
             {"id": "n2", "type": "noise", "inputs": {"vector": {"node": "tc", "output": "position"}}},
             {"id": "m", "type": "mix", "inputs": {"a": {"node": "n1", "output": "color"}, "b": {"node": "n2", "output": "color"}}}
         ]));
-        let p = compile(&n, &[(link("m", None), Color), (link("m", None), Float)], &HashMap::new()).unwrap();
+        let p = compile(&n, &[(link("m", None), Color), (link("m", None), Float)], &TextureIndex::none())
+            .unwrap();
         let noises = p.ops.iter().filter(|o| matches!(o, Op::Noise { .. })).count();
         assert_eq!(noises, 1, "{:?}", p.ops);
         assert!(p.ops.iter().any(|o| matches!(o, Op::Dot { w, .. } if *w == LUMINANCE)));
@@ -572,7 +609,7 @@ mod tests {
     #[test]
     fn an_unlinked_texture_vector_reads_the_uv() {
         let n = nodes(serde_json::json!([{"id": "n", "type": "noise", "inputs": {"scale": 3}}]));
-        let p = compile(&n, &[(link("n", Some("fac")), Float)], &HashMap::new()).unwrap();
+        let p = compile(&n, &[(link("n", Some("fac")), Float)], &TextureIndex::none()).unwrap();
         assert!(p.reads_footprint && !p.reads_position);
         let at = |u: f32| run(&p, &PatternCtx::point(Vec2::new(u, 0.25), Vec3A::ZERO, Vec3A::Z))[0].m[0];
         let fbm = Fbm { dims: 3, detail: 2.0, roughness: 0.5, lacunarity: 2.0, normalize: true };
@@ -602,7 +639,8 @@ mod tests {
             {"id": "a", "type": "noise", "inputs": {"vector": {"node": "map"}, "scale": 1}},
             {"id": "b", "type": "noise", "inputs": {"vector": {"node": "tc", "output": "uv"}, "scale": 4}}
         ]));
-        let p = compile(&n, &[(link("a", None), Float), (link("b", None), Float)], &HashMap::new()).unwrap();
+        let p = compile(&n, &[(link("a", None), Float), (link("b", None), Float)], &TextureIndex::none())
+            .unwrap();
         let mut ctx = PatternCtx::point(Vec2::new(0.3, 0.6), Vec3A::ZERO, Vec3A::Z);
         ctx.uv_cov = [0.002, 0.0, 0.001];
         let out = run(&p, &ctx);

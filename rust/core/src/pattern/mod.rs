@@ -40,7 +40,7 @@ mod math;
 mod noise;
 
 pub use color::{Blend, Ramp, RampMode, blend};
-pub use compile::{CompileError, compile};
+pub use compile::{CompileError, TextureIndex, compile};
 pub use math::MathOp;
 pub use noise::{Fbm, Moments, NoiseFootprint, OCTAVE_BLUR_A, SNOISE_VARIANCE, noise_texture, snoise};
 
@@ -151,7 +151,9 @@ pub struct PatternCtx<'a> {
     pub dpdu: Vec3A,
     /// ∂p/∂v.
     pub dpdv: Vec3A,
-    /// The textures `texture` nodes read (by index).
+    /// The mesh tangent (zero when the mesh has none: ∂p/∂u is the first tangent then).
+    pub tangent: Vec3A,
+    /// The textures `texture` and `normal_map` nodes read (by index).
     pub textures: &'a [Texture],
 }
 
@@ -168,6 +170,7 @@ impl PatternCtx<'static> {
             ng: n,
             dpdu: Vec3A::ZERO,
             dpdv: Vec3A::ZERO,
+            tangent: Vec3A::ZERO,
             textures: &[],
         }
     }
@@ -214,6 +217,9 @@ pub(crate) enum Op {
     Splat { x: u16, out: u16 },
     /// A scene texture (index `tex`) looked up at the uv in `uv` over its covariance.
     Texture { tex: u32, uv: u16, color: u16, alpha: u16 },
+    /// A tangent-space normal map (texture index `tex`, a slope pyramid) at the uv in `uv`:
+    /// the filtered mean normal in world space and the slope covariance as its covariance.
+    NormalMap { tex: u32, strength: u16, uv: u16, out: u16 },
     /// Bump: the normal tilted by the slope of `height`, which the operations `deps` (indices
     /// into the program, in order) compute; they run again at two points beside the shading
     /// point (bump.rs).
@@ -243,6 +249,8 @@ pub struct Program {
     /// True when some operation reads world positions (its footprint is the tangent-plane
     /// covariance, which the integrator then computes).
     pub reads_position: bool,
+    /// True when a normal map reads the mesh's tangent frame (the scene builds tangents).
+    pub reads_tangents: bool,
     /// True when a Bump reads slope ratios: the operations carry them ([`Reg::rho`]).
     pub(crate) slopes: bool,
 }
@@ -424,15 +432,14 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
         Op::Dot { x, w, out } => r[*out as usize] = Reg::from_scalar(r[*x as usize].dot(*w)),
         // Program::step runs Bump (it reads the program); the compiler folds none.
         Op::Bump { .. } => {}
+        Op::NormalMap { tex, strength, uv, out } => {
+            r[*out as usize] = normal_map(ctx, *tex, r[*strength as usize].m[0], &r[*uv as usize]);
+        }
         Op::Texture { tex, uv, color, alpha } => {
-            let x = r[*uv as usize];
-            let cov = UvCovariance { uu: x.c[0] as f64, uv: x.c[1] as f64, vv: x.c[3] as f64 };
-            let at = Vec2::new(x.m[0], x.m[1]);
-            let tc =
-                if cov == UvCovariance::ZERO { TexCtx::point(at) } else { TexCtx::with_covariance(at, cov) };
+            let tc = uv_lookup(&r[*uv as usize]);
             // The texel average over the footprint; what it averaged away is not measured
             // (docs/pattern_graph.md).
-            let v = ctx.textures.get(*tex as usize).map_or([0.0; 4], |t| t.eval_footprint(&tc));
+            let v = ctx.textures.get(*tex as usize).map_or([0.0; 4], |t| t.eval(&t.lookup_ctx(&tc)));
             r[*color as usize] = Reg::constant([v[0], v[1], v[2]]);
             r[*alpha as usize] = Reg::constant([v[3], 0.0, 0.0]);
         }
@@ -492,6 +499,7 @@ pub(crate) fn operands(op: &Op) -> Operands {
         Op::Invert { fac, c, out } => Operands::new(&[*fac, *c], &[*out]),
         Op::Combine { x, out } => Operands::new(x, &[*out]),
         Op::Texture { uv, color, alpha, .. } => Operands::new(&[*uv], &[*color, *alpha]),
+        Op::NormalMap { strength, uv, out, .. } => Operands::new(&[*strength, *uv], &[*out]),
         Op::Bump { height, strength, distance, normal, out, .. } => {
             Operands::new(&[*height, *strength, *distance, *normal], &[*out])
         }
@@ -519,4 +527,40 @@ fn carry_rho(op: &Op, r: &mut [Reg]) {
     for &k in o.outputs() {
         r[k as usize].rho = rho;
     }
+}
+
+/// The lookup of a uv register's point and covariance.
+fn uv_lookup(x: &Reg) -> TexCtx {
+    let cov = UvCovariance { uu: x.c[0] as f64, uv: x.c[1] as f64, vv: x.c[3] as f64 };
+    let at = Vec2::new(x.m[0], x.m[1]);
+    if cov == UvCovariance::ZERO { TexCtx::point(at) } else { TexCtx::with_covariance(at, cov) }
+}
+
+/// A normal map at `uv` as the material's own `normal_map` applies it (docs/conventions.md,
+/// "Normal maps"): the LEAN (or Toksvig) statistics over the footprint scaled by `strength`,
+/// in the frame of the shading normal and the mesh tangent (∂p/∂u without one), the bitangent
+/// signed by the uv orientation. The mean normal, and the slope covariance carried onto the
+/// tangent plane in world space. Anything unusable is the shading normal itself.
+fn normal_map(ctx: &PatternCtx, tex: u32, strength: f32, uv: &Reg) -> Reg {
+    let flat = Reg::constant(ctx.n.to_array());
+    let Some(texture @ Texture::NormalMap(map)) = ctx.textures.get(tex as usize) else {
+        return flat;
+    };
+    let t = if ctx.tangent != Vec3A::ZERO { ctx.tangent } else { ctx.dpdu };
+    let base = covray_math::frame::Frame::from_z_and_tangent(ctx.n, t);
+    let st = map.stats(&texture.lookup_ctx(&uv_lookup(uv))).scaled(strength.max(0.0));
+    let w = crate::shape::tangents::bitangent_sign(base.n, base.s, ctx.dpdv);
+    let (s, b) = (base.s, base.t * w);
+    let n = (s * st.mean.x + b * st.mean.y + base.n).normalize_or_zero();
+    if !n.is_finite() || n == Vec3A::ZERO {
+        return flat;
+    }
+    let [xx, xy, yy] = st.cov;
+    // C = xx s sᵀ + xy (s bᵀ + b sᵀ) + yy b bᵀ.
+    let e = |i: usize, j: usize| xx * s[i] * s[j] + xy * (s[i] * b[j] + b[i] * s[j]) + yy * b[i] * b[j];
+    let c = [e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2)];
+    if !c.iter().all(|x| x.is_finite()) {
+        return Reg::constant(n.to_array());
+    }
+    Reg { m: n.to_array(), c, rho: 0.0 }
 }

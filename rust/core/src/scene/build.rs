@@ -215,7 +215,10 @@ impl Scene {
         // Normal-mapped meshes without tangents get MikkTSpace-style ones (shape::tangents).
         let mut wants_tangents = vec![false; desc.meshes.len()];
         for (k, i) in desc.instances.iter().enumerate() {
-            if inst_mats[k].iter().any(|&m| materials[m as usize].normal_map.is_some()) {
+            let reads_tangents = |m: &crate::material::Material| {
+                m.normal_map.is_some() || m.program.as_ref().is_some_and(|p| p.reads_tangents)
+            };
+            if inst_mats[k].iter().any(|&m| reads_tangents(&materials[m as usize])) {
                 wants_tangents[mesh_index[i.mesh.as_str()]] = true;
             }
         }

@@ -231,8 +231,8 @@ pub fn missing_normal_map() -> Image {
 pub fn normal_maps(desc: &SceneDesc, table: &mut Vec<Texture>) -> (HashMap<NormalMapKey, u32>, Vec<String>) {
     let mut keys: Vec<(NormalMapKey, &str)> = Vec::new();
     for m in &desc.materials {
-        if let Some(nm) = &m.normal_map {
-            let key = (nm.texture.clone(), nm.flip_y, nm.filtering);
+        for (texture, flip_y, filtering) in m.normal_maps() {
+            let key = (texture.to_string(), flip_y, filtering);
             if !keys.iter().any(|(k, _)| *k == key) {
                 keys.push((key, m.name.as_str()));
             }
@@ -394,7 +394,11 @@ pub fn material(
     let (program, warning) = if wanted.is_empty() {
         (None, None)
     } else {
-        match crate::pattern::compile(&m.nodes, &wanted, tex) {
+        match crate::pattern::compile(
+            &m.nodes,
+            &wanted,
+            &crate::pattern::TextureIndex { images: tex, normal_maps: nmaps },
+        ) {
             Ok(p) => (Some(std::sync::Arc::new(p)), None),
             Err(e) => (
                 None,

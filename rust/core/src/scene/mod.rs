@@ -7,13 +7,13 @@ pub mod displace;
 
 pub use build::BuildError;
 
-/// The textures a pattern graph's `texture` nodes read, outside a scene: `textures` (scene
-/// texture descriptions) loaded as a scene build loads them, with each name's index and the
-/// load warnings (an unreadable image is magenta and named there).
+/// The textures a pattern graph's `texture` and `normal_map` nodes read, outside a scene:
+/// `textures` (scene texture descriptions) loaded as a scene build loads them, with their
+/// indices and the load warnings (an unreadable image is magenta and named there).
 pub fn pattern_textures(
     textures: &[covray_scene::TextureDesc],
     nodes: &[covray_scene::graph::NodeDesc],
-) -> (Vec<Texture>, std::collections::HashMap<String, u32>, Vec<String>) {
+) -> (Vec<Texture>, PatternTextureIndex, Vec<String>) {
     let desc = covray_scene::SceneDesc {
         textures: textures.to_vec(),
         materials: vec![covray_scene::MaterialDesc {
@@ -33,7 +33,26 @@ pub fn pattern_textures(
         }],
         ..Default::default()
     };
-    convert::textures(&desc)
+    let (mut table, images, mut warnings) = convert::textures(&desc);
+    let (normal_maps, nm_warnings) = convert::normal_maps(&desc, &mut table);
+    warnings.extend(nm_warnings);
+    (table, PatternTextureIndex { images, normal_maps }, warnings)
+}
+
+/// The owned tables behind a [`crate::pattern::TextureIndex`] (see [`pattern_textures`]).
+#[derive(Clone, Debug, Default)]
+pub struct PatternTextureIndex {
+    /// Scene textures by name.
+    pub images: std::collections::HashMap<String, u32>,
+    /// Normal maps by (texture, flip_y, filtering).
+    pub normal_maps: std::collections::HashMap<(String, bool, covray_scene::NormalFiltering), u32>,
+}
+
+impl PatternTextureIndex {
+    /// The index a compile reads.
+    pub fn index(&self) -> crate::pattern::TextureIndex<'_> {
+        crate::pattern::TextureIndex { images: &self.images, normal_maps: &self.normal_maps }
+    }
 }
 
 use crate::accel::{Accel, WORLD_GEOM};

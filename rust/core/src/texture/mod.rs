@@ -274,20 +274,20 @@ impl Texture {
         }
     }
 
-    /// RGBA at `ctx` as a material's lookup reads it (`Plan::lookup`, DESIGN.md §6): a
-    /// footprint whose 2σ major axis is under a texel reads at the point, unless the texture
-    /// has edges at every scale (the checker).
+    /// `ctx` as a material's lookup of this texture reads it (`Plan::lookup`, DESIGN.md §6):
+    /// a footprint whose 2σ major axis is under a texel becomes a point lookup, unless the
+    /// texture has edges at every scale (the checker).
     #[inline]
-    pub fn eval_footprint(&self, ctx: &TexCtx) -> [f32; 4] {
+    pub fn lookup_ctx(&self, ctx: &TexCtx) -> TexCtx {
         if ctx.cov != UvCovariance::ZERO && self.smooth_below_texel() {
             let [du, dv] = self.texels_per_uv().map(|d| d as f64);
             let (a, b, c) = (ctx.cov.uu * du * du, ctx.cov.uv * du * dv, ctx.cov.vv * dv * dv);
             let major = 0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt();
             if !(4.0 * major >= 1.0) {
-                return self.eval(&TexCtx::point(ctx.uv));
+                return TexCtx::point(ctx.uv);
             }
         }
-        self.eval(ctx)
+        *ctx
     }
 
     /// RGB value at `ctx`.
