@@ -72,15 +72,16 @@ pub(super) fn exec(p: &Program, op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
     let e2 = ng.cross(e1);
     let h = r[*height as usize];
     let min_step = MIN_STEP * (1.0 + ctx.p.abs().max_element().min(1e30));
-    let mut scratch = [Reg::default(); MAX_REGS];
     let n = p.len();
+    let mut file = [Reg::default(); MAX_REGS];
+    let scratch = &mut file[..n.min(r.len())];
     let mut slope = [0.0f32; 2];
     for (k, e) in [e1, e2].into_iter().enumerate() {
         let step = (STEP_OF_SIGMA * along(&ctx.p_cov, e).max(0.0).sqrt()).max(min_step);
         let beside = PatternCtx { uv: ctx.uv + step * uv_along(ctx, e), p: ctx.p + step * e, ..*ctx };
-        scratch[..n].copy_from_slice(&r[..n]);
+        scratch.copy_from_slice(&r[..scratch.len()]);
         for &i in deps.iter() {
-            p.step(&p.ops[i as usize], &beside, &mut scratch);
+            p.step(&p.ops[i as usize], &beside, scratch);
         }
         slope[k] = (scratch[*height as usize].m[0] - h.m[0]) / step;
     }

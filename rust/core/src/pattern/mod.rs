@@ -290,7 +290,18 @@ impl Program {
     /// Runs the program at `ctx` and copies its outputs to `out`; returns how many.
     #[inline]
     pub fn run_outputs(&self, ctx: &PatternCtx, out: &mut [Reg; MAX_OUTPUTS]) -> usize {
-        let mut regs = [Reg::default(); MAX_REGS];
+        // A register file on the stack sized to the program: most graphs need a few dozen
+        // registers, and clearing all of MAX_REGS per shading point cost more than running them.
+        match self.init.len() {
+            0..=16 => self.run_outputs_in::<16>(ctx, out),
+            17..=40 => self.run_outputs_in::<40>(ctx, out),
+            _ => self.run_outputs_in::<MAX_REGS>(ctx, out),
+        }
+    }
+
+    #[inline]
+    fn run_outputs_in<const N: usize>(&self, ctx: &PatternCtx, out: &mut [Reg; MAX_OUTPUTS]) -> usize {
+        let mut regs = [Reg::default(); N];
         self.run(ctx, &mut regs);
         let n = self.outputs.len().min(MAX_OUTPUTS);
         for (o, &r) in out.iter_mut().zip(&self.outputs[..n]) {
