@@ -398,6 +398,7 @@ impl Material {
             dpdv: hit.dpdv,
             tangent: hit.tangent,
             textures,
+            stencil: true,
         };
         let n = p.run_outputs(&pc, buf);
         &buf[..n]

@@ -104,6 +104,7 @@ pub fn _evaluate_pattern<'py>(
                 dpdv: Vec3A::from(get3(&dpdv, [0.0; 3])),
                 tangent: Vec3A::ZERO,
                 textures: &textures,
+                stencil: true,
             };
             program.run_outputs(&ctx, &mut out);
             for k in 0..width {

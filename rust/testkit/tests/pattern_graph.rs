@@ -107,7 +107,7 @@ fn an_overflowing_graph_renders_a_finite_image() {
 /// as above (filtering off, 2048 spp: the brute-force pixel integral; mean 7.97, highlight
 /// up to 108).
 ///
-/// Measured (release build, 3 seeds): RMSE point 20.8, prefiltered 5.94 at 4 spp, ratio 3.51
+/// Measured (release build, 3 seeds): RMSE point 20.8, prefiltered 6.04 at 4 spp, ratio 3.45
 /// (an MSE ratio of 12); the test requires 2. Prefiltering converges to a 4% brighter image
 /// (RMSE 3.85 at 256 spp, where point evaluation is at 1.97): the slope ratio's isotropic
 /// footprint and Gaussian slopes are approximations (docs/pattern_graph.md, "Bump").

@@ -11,7 +11,9 @@
 //! Prefiltered (docs/pattern_graph.md, "Bump"): over a footprint the height is the filtered
 //! one, so the differences give the mean slope over the footprint (filtering commutes with
 //! differentiation), and the step is a quarter of the footprint's standard deviation along
-//! each direction, where the filtered height is smooth. The slope of the detail the footprint
+//! each direction, where the filtered height is smooth; the differences, their centre included,
+//! read the noise by its octave regression alone (no unscented stencil: a fifth of the work, and
+//! both ends the same estimate). The slope of the detail the footprint
 //! averaged away is not lost: the height's variance and slope ratio ([`Reg::rho`]) give its
 //! per-axis slope variance, d² s² ρ Var / tr Σ (Σ the footprint on the tangent plane, the
 //! map from surface to texture space taken as a similarity), which the output carries as the
@@ -75,15 +77,24 @@ pub(super) fn exec(p: &Program, op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
     let n = p.len();
     let mut file = [Reg::default(); MAX_REGS];
     let scratch = &mut file[..n.min(r.len())];
+    // The differences read the height without the noise's unscented stencil (its regression
+    // alone: a fifth of the work on partly resolved octaves), the centre included, so that
+    // both ends of a difference are the same estimate of the filtered height.
+    let footprint = ctx.p_cov != [0.0; 6];
+    let run = |at: &PatternCtx, scratch: &mut [Reg]| {
+        scratch.copy_from_slice(&r[..scratch.len()]);
+        for &i in deps.iter() {
+            p.step(&p.ops[i as usize], at, scratch);
+        }
+        scratch[*height as usize].m[0]
+    };
+    let quick = PatternCtx { stencil: false, ..*ctx };
+    let h0 = if footprint { run(&quick, scratch) } else { h.m[0] };
     let mut slope = [0.0f32; 2];
     for (k, e) in [e1, e2].into_iter().enumerate() {
         let step = (STEP_OF_SIGMA * along(&ctx.p_cov, e).max(0.0).sqrt()).max(min_step);
-        let beside = PatternCtx { uv: ctx.uv + step * uv_along(ctx, e), p: ctx.p + step * e, ..*ctx };
-        scratch.copy_from_slice(&r[..scratch.len()]);
-        for &i in deps.iter() {
-            p.step(&p.ops[i as usize], &beside, scratch);
-        }
-        slope[k] = (scratch[*height as usize].m[0] - h.m[0]) / step;
+        let beside = PatternCtx { uv: ctx.uv + step * uv_along(ctx, e), p: ctx.p + step * e, ..quick };
+        slope[k] = (run(&beside, scratch) - h0) / step;
     }
     let s = r[*strength as usize].m[0].max(0.0);
     let d = if *invert { -r[*distance as usize].m[0] } else { r[*distance as usize].m[0] };

@@ -155,6 +155,9 @@ pub struct PatternCtx<'a> {
     pub tangent: Vec3A,
     /// The textures `texture` and `normal_map` nodes read (by index).
     pub textures: &'a [Texture],
+    /// Noise averages partly resolved octaves with the unscented stencil (false: the
+    /// regression alone, as a Bump's side evaluations read it; bump.rs).
+    pub stencil: bool,
 }
 
 impl PatternCtx<'static> {
@@ -172,6 +175,7 @@ impl PatternCtx<'static> {
             dpdv: Vec3A::ZERO,
             tangent: Vec3A::ZERO,
             textures: &[],
+            stencil: true,
         }
     }
 }
@@ -349,6 +353,7 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
                 _ => NoiseFootprint::from_sym3(c, scale).with_axis(wvar),
             };
             let p = [v.m[0] * scale, v.m[1] * scale, v.m[2] * scale, w * scale];
+            let fp = if ctx.stencil { fp } else { NoiseFootprint { rank: 0, ..fp } };
             let out = noise_texture(&f, p, dist, &fp);
             // Every channel sums the same octaves under the same footprint: one slope ratio.
             let rho = f.slope_ratio(&fp);
