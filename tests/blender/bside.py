@@ -147,6 +147,22 @@ def render(scene: Any) -> tuple[list[str], float]:
     return errors, time.perf_counter() - t
 
 
+def render_seeds(scene: Any, out: Path, stem: str, spp: int) -> tuple[list[str], list[str]]:
+    """Renders seeds 0 and 1 with the scene's engine at ``spp`` (Cycles' and covray's seed
+    alike) to ``out/<stem>_<seed>.exr``; returns the paths and the errors (empty when fine)."""
+    paths = []
+    for seed in (0, 1):
+        scene.cycles.samples, scene.cycles.seed = spp, seed
+        scene.covray.seed = seed
+        path = out / f"{stem}_{seed}.exr"
+        output(scene, path, multilayer=False)
+        errors, _ = render(scene)
+        if errors:
+            return paths, errors
+        paths.append(str(path))
+    return paths, []
+
+
 def textured_plane_material(name: str = "Checker", checks: int = 8, interpolation: str = "Closest") -> Any:
     mat, nt, out = new_material(name)
     ij = np.indices((checks, checks)).sum(0) % 2
@@ -707,15 +723,9 @@ def cycles_compare(
     for engine in ("CYCLES", "COVRAY"):
         scene.render.engine = engine
         t = time.perf_counter()
-        for seed in (0, 1):
-            scene.cycles.samples, scene.cycles.seed = spp, seed
-            s.seed = seed
-            path = out / f"{engine.lower()}_{seed}.exr"
-            output(scene, path, multilayer=False)
-            errors, _ = render(scene)
-            if errors:
-                return {"errors": errors}
-            files[engine.lower()].append(str(path))
+        files[engine.lower()], errors = render_seeds(scene, out, engine.lower(), spp)
+        if errors:
+            return {"errors": errors}
         seconds[engine.lower()] = time.perf_counter() - t
     return {"errors": [], "files": files, "seconds": seconds, "reports": list(covray_engine.last_reports)}
 
@@ -1028,15 +1038,9 @@ def extended_lights_vs_cycles(out: Path, spp: int = 256, res: tuple[int, int] = 
         scene.render.engine = engine
         if key == "covray_delta_sun":
             sun.data.angle = 0.0  # what covray rendered before suns had an angle
-        for seed in (0, 1):
-            scene.cycles.samples, scene.cycles.seed = spp, seed
-            s.seed = seed
-            path = out / f"lights_{key}_{seed}.exr"
-            output(scene, path, multilayer=False)
-            errors, _ = render(scene)
-            if errors:
-                return {"errors": errors}
-            files[key].append(str(path))
+        files[key], errors = render_seeds(scene, out, f"lights_{key}", spp)
+        if errors:
+            return {"errors": errors}
     # Where the in-view light would be drawn: its projection on the film (pixel x right, y down).
     from bpy_extras.object_utils import world_to_camera_view
 

@@ -9,7 +9,7 @@ import blender_addon
 import bpy
 import numpy as np
 from blender_addon import engine as covray_engine
-from bside import _cycles_settings, _export, camera, new_material, output, quad, render
+from bside import _cycles_settings, _export, camera, new_material, quad, render_seeds
 
 #: Bake resolution (texels per side) of the bump test's plane.
 BAKE = 48
@@ -207,13 +207,7 @@ def startup_procedural(
         scene.render.engine = engine
         if key == "covray_flat":
             nt.links.remove(diffuse.inputs["Normal"].links[0])
-        for seed in (0, 1):
-            scene.cycles.samples, scene.cycles.seed = spp, seed
-            s.seed = seed
-            path = out / f"startup_{key}_{seed}.exr"
-            output(scene, path, multilayer=False)
-            errors, _ = render(scene)
-            if errors:
-                return {"errors": errors}
-            files.setdefault(key, []).append(str(path))
+        files[key], errors = render_seeds(scene, out, f"startup_{key}", spp)
+        if errors:
+            return {"errors": errors}
     return {"errors": [], "files": files, "reports": list(covray_engine.last_reports)}

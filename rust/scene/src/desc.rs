@@ -674,6 +674,25 @@ pub struct MaterialDesc {
 }
 
 impl MaterialDesc {
+    /// A grey diffuse material named `name` with every other field at its default.
+    pub fn diffuse(name: &str, grey: f32) -> MaterialDesc {
+        MaterialDesc {
+            name: name.into(),
+            bsdf: BsdfDesc::Diffuse { reflectance: ColorInput::Grey(grey) },
+            emission: None,
+            emission_strength: 1.0,
+            emission_two_sided: false,
+            two_sided: true,
+            normal_map: None,
+            displacement: None,
+            opacity: None,
+            opacity_threshold: 0.0,
+            nodes: Vec::new(),
+            normal: None,
+            bump_correction: false,
+        }
+    }
+
     /// Every normal map the material reads, as (texture, flip_y, filtering): its `normal_map`
     /// and its graph's `normal_map` nodes.
     pub fn normal_maps(&self) -> Vec<(&str, bool, NormalFiltering)> {

@@ -55,21 +55,7 @@ pub fn quad(name: &str, p: [[f32; 3]; 4]) -> MeshDesc {
 
 /// A diffuse material.
 pub fn diffuse(name: &str, albedo: f32) -> MaterialDesc {
-    MaterialDesc {
-        name: name.into(),
-        bsdf: BsdfDesc::Diffuse { reflectance: ColorInput::Grey(albedo) },
-        emission: None,
-        emission_strength: 1.0,
-        emission_two_sided: false,
-        two_sided: true,
-        normal_map: None,
-        displacement: None,
-        opacity: None,
-        opacity_threshold: 0.0,
-        nodes: Vec::new(),
-        normal: None,
-        bump_correction: false,
-    }
+    MaterialDesc::diffuse(name, albedo)
 }
 
 /// An instance with one material and a transform.

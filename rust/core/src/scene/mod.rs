@@ -17,19 +17,8 @@ pub fn pattern_textures(
     let desc = covray_scene::SceneDesc {
         textures: textures.to_vec(),
         materials: vec![covray_scene::MaterialDesc {
-            name: "pattern".into(),
-            bsdf: covray_scene::BsdfDesc::Diffuse { reflectance: covray_scene::ColorInput::Grey(0.5) },
-            emission: None,
-            emission_strength: 1.0,
-            emission_two_sided: false,
-            two_sided: true,
-            normal_map: None,
-            displacement: None,
-            opacity: None,
-            opacity_threshold: 0.0,
             nodes: nodes.to_vec(),
-            normal: None,
-            bump_correction: false,
+            ..covray_scene::MaterialDesc::diffuse("pattern", 0.5)
         }],
         ..Default::default()
     };
