@@ -66,13 +66,26 @@ class RenderResult:
     def __getitem__(self, name: str) -> npt.NDArray[np.float32]: ...
     def write_exr(self, path: _Path) -> None: ...
     def write_png(self, path: _Path, exposure: float = 1.0) -> None: ...
+    @property
+    def sample_ranges(self) -> list[tuple[int, int]] | None: ...
+    @staticmethod
+    def merged(parts: Sequence[RenderResult]) -> RenderResult: ...
+    def to_bytes(self) -> bytes: ...
+    @staticmethod
+    def from_bytes(data: bytes) -> RenderResult: ...
 
 @final
 class RenderSession:
     # A render running on a background thread.
 
     def __init__(
-        self, scene: Scene, spp: int | None = None, threads: int = 0, seed: int | None = None
+        self,
+        scene: Scene,
+        spp: int | None = None,
+        threads: int = 0,
+        seed: int | None = None,
+        *,
+        samples: tuple[int, int] | None = None,
     ) -> None: ...
     def poll(self) -> float: ...
     @property
@@ -87,7 +100,10 @@ def render(
     threads: int = 0,
     seed: int | None = None,
     progress: Callable[[float], object] | None = None,
+    *,
+    samples: tuple[int, int] | None = None,
 ) -> RenderResult: ...
+def texture_cache(max_bytes: int | None = None) -> dict[str, int]: ...
 def write_exr(
     path: _Path,
     images: dict[str, npt.ArrayLike],

@@ -17,6 +17,7 @@ pub mod camera;
 pub mod covariance;
 pub mod debug_view;
 pub mod film;
+pub mod film_io;
 pub mod geometry;
 pub mod integrator;
 pub mod light;

@@ -4,6 +4,7 @@
 use crate::errors::{guarded, internal_error, output_error, run_caught};
 use crate::scene::c_order_vec;
 use covray_core::film::Layer;
+use covray_core::film_io::{self, Part};
 use covray_core::output::{
     DEFAULT_LAYER, ExrLayer, ExrOptions, MAX_CHANNELS, check_exr_layers, default_channels, write_exr,
     write_exr_layers, write_png_preview,
@@ -14,7 +15,7 @@ use numpy::prelude::*;
 use numpy::{PyArray3, PyArrayDyn};
 use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyBytes, PyDict, PyTuple};
 use std::path::PathBuf;
 
 /// A layer's name, channel names and pixels.
@@ -28,6 +29,8 @@ pub struct RenderResult {
     /// Name, channel names and pixels of each layer, in the core's order.
     layers: Vec<NamedArray>,
     pub(crate) stats: RenderStats,
+    /// The sums, kept by renders of a sample range so that they can merge and travel.
+    part: Option<Box<Part>>,
 }
 
 impl RenderResult {
@@ -47,7 +50,29 @@ impl RenderResult {
                 .map_err(|e| internal_error(&format!("layer {} does not fit {shape:?}: {e}", l.name)))?;
             out.push((l.name, l.channels, a.into_pyarray(py).unbind()));
         }
-        Ok(RenderResult { width, height, layers: out, stats })
+        Ok(RenderResult { width, height, layers: out, stats, part: None })
+    }
+
+    /// Attaches the sums a sample-range render kept.
+    pub fn with_part(mut self, part: Option<Box<Part>>) -> Self {
+        self.part = part;
+        self
+    }
+
+    /// A result developed from `part` (its sums kept).
+    fn from_part(py: Python<'_>, part: Part) -> PyResult<Self> {
+        let (w, h) = (part.film.width, part.film.height);
+        let layers = py.detach(|| part.film.develop());
+        Ok(RenderResult::new(py, w, h, layers, part.stats.clone())?.with_part(Some(Box::new(part))))
+    }
+
+    fn part(&self) -> PyResult<&Part> {
+        self.part.as_deref().ok_or_else(|| {
+            PyValueError::new_err(
+                "this result holds developed layers only; render with samples=(first, count) to keep the \
+                 sums that merge",
+            )
+        })
     }
 
     /// The layers' current contents (a caller may have edited the arrays) as core layers.
@@ -181,6 +206,64 @@ impl RenderResult {
                 Err(panic) => Err(internal_error(&panic)),
             }
         })
+    }
+
+    /// The sample index ranges `[(first, count), ...]` this result sums, or `None` for a
+    /// whole-frame render (which keeps no sums).
+    #[getter]
+    fn sample_ranges(&self) -> Option<Vec<(u32, u32)>> {
+        self.part.as_ref().map(|p| p.ranges.clone())
+    }
+
+    /// The result of all of `parts` (results of disjoint sample ranges of one frame, rendered
+    /// anywhere): their sums added in the order given, then developed. Raises `ValueError` if
+    /// one keeps no sums, if they come from different frames (size, spp, seed, integrator), or
+    /// if their sample ranges overlap.
+    #[staticmethod]
+    fn merged(py: Python<'_>, parts: Vec<PyRef<'_, RenderResult>>) -> PyResult<RenderResult> {
+        guarded(|| {
+            let Some((first, rest)) = parts.split_first() else {
+                return Err(PyValueError::new_err("merged() needs at least one result"));
+            };
+            let mut acc = first.part()?.clone();
+            for (k, r) in rest.iter().enumerate() {
+                let p = r.part()?;
+                py.detach(|| acc.merge(p))
+                    .map_err(|e| PyValueError::new_err(format!("cannot merge result {}: {e}", k + 1)))?;
+            }
+            RenderResult::from_part(py, acc)
+        })
+    }
+
+    /// The kept sums and statistics as bytes (what pickling sends), for `from_bytes` in another
+    /// covray process of this version.
+    fn to_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let p = self.part()?;
+        let bytes = py.detach(|| film_io::encode(p));
+        Ok(PyBytes::new(py, &bytes))
+    }
+
+    /// A result from `to_bytes` output. Raises `ValueError` on bytes that are not one.
+    #[staticmethod]
+    fn from_bytes(py: Python<'_>, data: &[u8]) -> PyResult<RenderResult> {
+        guarded(|| {
+            let part = py
+                .detach(|| film_io::decode(data))
+                .map_err(|e| PyValueError::new_err(format!("RenderResult.from_bytes: {e}")))?;
+            RenderResult::from_part(py, part)
+        })
+    }
+
+    /// Pickling (to ship a sample-range result between processes) carries the sums.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
+        let py = slf.py();
+        let bytes = slf.get().to_bytes(py).map_err(|_| {
+            PyTypeError::new_err(
+                "only results of a sample range (render(..., samples=(first, count))) can be pickled: \
+                 a whole-frame result keeps no sums; write it with write_exr instead",
+            )
+        })?;
+        Ok((slf.get_type().getattr("from_bytes")?, (bytes,)))
     }
 
     fn __repr__(&self) -> String {

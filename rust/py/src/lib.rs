@@ -22,6 +22,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<session::RenderSession>()?;
     m.add_function(wrap_pyfunction!(scene::load_scene, m)?)?;
     m.add_function(wrap_pyfunction!(session::render, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::texture_cache, m)?)?;
     m.add_function(wrap_pyfunction!(image::write_exr_images, m)?)?;
     m.add_function(wrap_pyfunction!(session::_test_panic, m)?)?;
     m.add_function(wrap_pyfunction!(pattern::_evaluate_pattern, m)?)?;

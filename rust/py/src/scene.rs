@@ -71,6 +71,7 @@ impl Scene {
         d.set_item("shared_instances", s.shared_instances)?;
         d.set_item("dropped_triangles", s.dropped_triangles)?;
         d.set_item("textures_loaded", s.textures_loaded)?;
+        d.set_item("textures_cached", s.textures_cached)?;
         d.set_item("area_lights", s.area_lights)?;
         d.set_item("lights", self.inner.lights.len())?;
         d.set_item("build_seconds", s.build_seconds)?;
@@ -541,4 +542,25 @@ fn fill_bulk(desc: &mut SceneDesc, bulk: Vec<(Slot, Bulk)>) {
             }
         }
     }
+}
+
+/// The process's texture cache: `max_bytes` sets its budget (0 turns it off and empties it;
+/// `None` leaves it). Returns `max_bytes`, `bytes`, `entries`, `hits` and `loads`. With the
+/// cache on, scenes built one after another in this process share the images (and pyramids)
+/// of unchanged files: a render-farm worker loads each texture once (docs/cluster.md).
+#[pyfunction]
+#[pyo3(signature = (max_bytes = None))]
+pub fn texture_cache<'py>(py: Python<'py>, max_bytes: Option<usize>) -> PyResult<Bound<'py, PyDict>> {
+    use covray_core::texture::cache;
+    let s = match max_bytes {
+        Some(b) => cache::set_budget(b),
+        None => cache::stats(),
+    };
+    let d = PyDict::new(py);
+    d.set_item("max_bytes", s.max_bytes)?;
+    d.set_item("bytes", s.bytes)?;
+    d.set_item("entries", s.entries)?;
+    d.set_item("hits", s.hits)?;
+    d.set_item("loads", s.loads)?;
+    Ok(d)
 }

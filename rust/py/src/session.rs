@@ -4,8 +4,9 @@
 use crate::errors::{RenderError, guarded, internal_error, run_caught};
 use crate::image::RenderResult;
 use crate::scene::Scene;
-use covray_core::film::Layer;
-use covray_core::render::{Progress, RenderOptions, RenderStats, render as core_render};
+use covray_core::film::{Film, Layer};
+use covray_core::film_io::Part;
+use covray_core::render::{Progress, RenderOptions, RenderStats, render as core_render, render_into};
 use pyo3::exceptions::{PyTimeoutError, PyValueError};
 use pyo3::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -42,7 +43,7 @@ impl Progress for Shared {
 
 /// A developed film, or why there is none.
 enum Outcome {
-    Done { width: u32, height: u32, layers: Vec<Layer>, stats: RenderStats },
+    Done { width: u32, height: u32, layers: Vec<Layer>, stats: RenderStats, part: Option<Box<Part>> },
     Failed(String),
     Panicked(String),
 }
@@ -76,17 +77,61 @@ impl RenderSession {
         Ok(RenderSession { shared, outcome: Mutex::new(Some(rx)), result: OnceLock::new() })
     }
 
-    fn start(scene: &Scene, spp: Option<u32>, threads: usize, seed: Option<u64>) -> PyResult<RenderSession> {
+    fn start(
+        scene: &Scene,
+        spp: Option<u32>,
+        threads: usize,
+        seed: Option<u64>,
+        samples: Option<(u32, u32)>,
+    ) -> PyResult<RenderSession> {
         if spp == Some(0) {
             return Err(PyValueError::new_err("spp must be at least 1"));
         }
         let scene = Arc::clone(&scene.inner);
         let opts = RenderOptions { spp, threads, seed };
-        RenderSession::spawn(Box::new(move |progress: &Shared| match core_render(&scene, &opts, progress) {
-            Ok((film, stats)) => {
-                Outcome::Done { width: film.width, height: film.height, layers: film.develop(), stats }
+        let Some((first, count)) = samples else {
+            return RenderSession::spawn(Box::new(move |progress: &Shared| {
+                match core_render(&scene, &opts, progress) {
+                    Ok((film, stats)) => Outcome::Done {
+                        width: film.width,
+                        height: film.height,
+                        layers: film.develop(),
+                        stats,
+                        part: None,
+                    },
+                    Err(e) => Outcome::Failed(e.to_string()),
+                }
+            }));
+        };
+        // A sample range of the frame: indices [first, first + count) of the same sampler, the
+        // sums kept so that the ranges rendered elsewhere merge exactly (film_io::Part).
+        let total = spp.unwrap_or(scene.sampler.spp);
+        if count == 0 || first.checked_add(count).is_none_or(|end| end > total) {
+            return Err(PyValueError::new_err(format!(
+                "samples=({first}, {count}): the range must hold at least one sample and end within \
+                 the frame's spp ({total})"
+            )));
+        }
+        let seed = seed.unwrap_or(scene.sampler.seed);
+        let opts = RenderOptions { spp: Some(total), threads, seed: Some(seed) };
+        RenderSession::spawn(Box::new(move |progress: &Shared| {
+            let mut film = Film::new(scene.film.width, scene.film.height);
+            match render_into(&scene, &mut film, first, count, &opts, progress) {
+                Ok(stats) => Outcome::Done {
+                    width: film.width,
+                    height: film.height,
+                    layers: film.develop(),
+                    stats: stats.clone(),
+                    part: Some(Box::new(Part {
+                        film,
+                        stats,
+                        spp: total,
+                        seed,
+                        ranges: vec![(first, count)],
+                    })),
+                },
+                Err(e) => Outcome::Failed(e.to_string()),
             }
-            Err(e) => Outcome::Failed(e.to_string()),
         }))
     }
 
@@ -164,8 +209,8 @@ impl RenderSession {
 
 fn convert(py: Python<'_>, outcome: Outcome) -> PyResult<Py<RenderResult>> {
     match outcome {
-        Outcome::Done { width, height, layers, stats } => {
-            Py::new(py, RenderResult::new(py, width, height, layers, stats)?)
+        Outcome::Done { width, height, layers, stats, part } => {
+            Py::new(py, RenderResult::new(py, width, height, layers, stats)?.with_part(part))
         }
         Outcome::Failed(message) => Err(RenderError::new_err(message)),
         Outcome::Panicked(message) => Err(internal_error(&message)),
@@ -181,11 +226,18 @@ impl Drop for RenderSession {
 #[pymethods]
 impl RenderSession {
     /// Starts rendering `scene` on a background thread. `spp` and `seed` override the
-    /// scene's; `threads=0` uses every core.
+    /// scene's; `threads=0` uses every core. `samples=(first, count)` renders only sample
+    /// indices `[first, first + count)` of the frame's `spp` (see `render`).
     #[new]
-    #[pyo3(signature = (scene, spp = None, threads = 0, seed = None))]
-    fn new(scene: &Scene, spp: Option<u32>, threads: usize, seed: Option<u64>) -> PyResult<RenderSession> {
-        guarded(|| RenderSession::start(scene, spp, threads, seed))
+    #[pyo3(signature = (scene, spp = None, threads = 0, seed = None, *, samples = None))]
+    fn new(
+        scene: &Scene,
+        spp: Option<u32>,
+        threads: usize,
+        seed: Option<u64>,
+        samples: Option<(u32, u32)>,
+    ) -> PyResult<RenderSession> {
+        guarded(|| RenderSession::start(scene, spp, threads, seed, samples))
     }
 
     /// The fraction of the image done, in [0, 1]. Never blocks.
@@ -222,8 +274,14 @@ impl RenderSession {
 /// Renders `scene` and returns the result. The GIL is released while rendering; `progress`,
 /// if given, is called as `progress(fraction)` from this thread about ten times a second and
 /// once with 1.0 at the end. An exception from it (or Ctrl-C) cancels the render and is raised.
+///
+/// `samples=(first, count)` renders only sample indices `[first, first + count)` of a frame of
+/// `spp` samples per pixel (the same sampler, not another seed) and keeps the sums: results of
+/// disjoint ranges merge (`RenderResult.merged`) into what one render of all of them gives, up
+/// to the order of the f64 sums, in every layer.
 #[pyfunction]
-#[pyo3(signature = (scene, spp = None, threads = 0, seed = None, progress = None))]
+#[pyo3(signature = (scene, spp = None, threads = 0, seed = None, progress = None, *, samples = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn render(
     py: Python<'_>,
     scene: &Scene,
@@ -231,6 +289,7 @@ pub fn render(
     threads: usize,
     seed: Option<u64>,
     progress: Option<&Bound<'_, PyAny>>,
+    samples: Option<(u32, u32)>,
 ) -> PyResult<Py<RenderResult>> {
     guarded(|| {
         if let Some(cb) = progress
@@ -238,7 +297,7 @@ pub fn render(
         {
             return Err(pyo3::exceptions::PyTypeError::new_err("progress must be callable"));
         }
-        RenderSession::start(scene, spp, threads, seed)?.wait_impl(py, None, progress)
+        RenderSession::start(scene, spp, threads, seed, samples)?.wait_impl(py, None, progress)
     })
 }
 

@@ -182,7 +182,7 @@ impl Scene {
             return Err(BuildError::Invalid(report));
         }
         let mut warnings: Vec<String> = report.warnings().map(|w| w.to_string()).collect();
-        let (mut textures, tex_index, tex_warn) = convert::textures(desc);
+        let (mut textures, tex_index, tex_warn, tex_cached) = convert::textures(desc);
         warnings.extend(tex_warn);
         let (nmap_index, nmap_warn) = convert::normal_maps(desc, &mut textures);
         warnings.extend(nmap_warn);
@@ -300,6 +300,7 @@ impl Scene {
         let mut stats = SceneStats {
             dropped_triangles: meshes.iter().map(|m| m.1).sum(),
             textures_loaded: textures.len(),
+            textures_cached: tex_cached,
             ..SceneStats::default()
         };
         for (mi, (mesh, _, report)) in meshes.iter().enumerate() {

@@ -99,78 +99,77 @@ fn load_image(source: &ImageSource, cs: ColorSpace, what: &str, warn: &mut Vec<S
     }
 }
 
-/// Loads the used textures (in parallel). Returns the table, the name → index map, and warnings.
-pub fn textures(desc: &SceneDesc) -> (Vec<Texture>, HashMap<String, u32>, Vec<String>) {
+/// Loads the used textures (in parallel; through the process's texture cache when it is on).
+/// Returns the table, the name → index map, warnings, and how many came from the cache.
+pub fn textures(desc: &SceneDesc) -> (Vec<Texture>, HashMap<String, u32>, Vec<String>, usize) {
     let used = used_textures(desc);
     let todo: Vec<(usize, &TextureDesc)> =
         desc.textures.iter().enumerate().filter(|(_, t)| used.contains(t.name())).collect();
-    let results: Vec<(Texture, Vec<String>)> = todo
-        .par_iter()
-        .map(|(i, t)| {
-            let mut warn = Vec::new();
-            let tex = match t {
-                TextureDesc::Checker { color0, color1, checks, .. } => Texture::Checker {
-                    c0: Rgb::from(*color0),
-                    c1: Rgb::from(*color1),
-                    checks: Vec2::from(*checks),
-                },
-                TextureDesc::Image {
-                    name,
-                    source,
-                    color_space,
-                    filter,
-                    wrap,
-                    wrap_v,
-                    uv_scale,
-                    uv_rotation_deg,
-                    uv_offset,
-                } => {
-                    let at = format!("/textures/{i}");
-                    let image =
-                        load_image(source, *color_space, &format!("{at}: texture `{name}`"), &mut warn);
-                    let uv =
-                        UvTransform::new(Vec2::from(*uv_scale), *uv_rotation_deg, Vec2::from(*uv_offset));
-                    Texture::Image(
-                        ImageTexture::new(image, *filter, *wrap, Vec2::ONE, Vec2::ZERO)
-                            .with_wrap_v(*wrap_v)
-                            .with_uv(uv),
-                    )
-                }
-                TextureDesc::Udim {
-                    name,
-                    tiles,
-                    color_space,
-                    filter,
-                    missing,
-                    uv_scale,
-                    uv_rotation_deg,
-                    uv_offset,
-                } => {
-                    let images = tiles
-                        .iter()
-                        .enumerate()
-                        .map(|(k, t)| {
-                            let what = format!("/textures/{i}/tiles/{k}: UDIM set `{name}` tile {}", t.tile);
-                            (t.tile, load_image(&t.source, *color_space, &what, &mut warn))
-                        })
-                        .collect();
-                    let uv =
-                        UvTransform::new(Vec2::from(*uv_scale), *uv_rotation_deg, Vec2::from(*uv_offset));
-                    Texture::Udim(UdimTexture::new(images, *filter, uv, *missing))
-                }
-            };
-            (tex, warn)
-        })
-        .collect();
+    let results: Vec<(Texture, Vec<String>, bool)> =
+        todo.par_iter().map(|(i, t)| crate::texture::cache::get_or_load(t, || load_texture(*i, t))).collect();
     let mut index = HashMap::new();
     let mut table = Vec::new();
     let mut warnings = Vec::new();
-    for ((_, t), (tex, w)) in todo.iter().zip(results) {
+    let mut hits = 0;
+    for ((_, t), (tex, w, hit)) in todo.iter().zip(results) {
         index.insert(t.name().to_string(), table.len() as u32);
         table.push(tex);
         warnings.extend(w);
+        hits += hit as usize;
     }
-    (table, index, warnings)
+    (table, index, warnings, hits)
+}
+
+/// Loads texture `i` of the scene (the cache's miss path): the texture and its warnings.
+fn load_texture(i: usize, t: &TextureDesc) -> (Texture, Vec<String>) {
+    let mut warn = Vec::new();
+    let tex = match t {
+        TextureDesc::Checker { color0, color1, checks, .. } => {
+            Texture::Checker { c0: Rgb::from(*color0), c1: Rgb::from(*color1), checks: Vec2::from(*checks) }
+        }
+        TextureDesc::Image {
+            name,
+            source,
+            color_space,
+            filter,
+            wrap,
+            wrap_v,
+            uv_scale,
+            uv_rotation_deg,
+            uv_offset,
+        } => {
+            let at = format!("/textures/{i}");
+            let image = load_image(source, *color_space, &format!("{at}: texture `{name}`"), &mut warn);
+            let uv = UvTransform::new(Vec2::from(*uv_scale), *uv_rotation_deg, Vec2::from(*uv_offset));
+            Texture::Image(
+                ImageTexture::new(image, *filter, *wrap, Vec2::ONE, Vec2::ZERO)
+                    .with_wrap_v(*wrap_v)
+                    .with_uv(uv),
+            )
+        }
+        TextureDesc::Udim {
+            name,
+            tiles,
+            color_space,
+            filter,
+            missing,
+            uv_scale,
+            uv_rotation_deg,
+            uv_offset,
+        } => {
+            let images = tiles
+                .iter()
+                .enumerate()
+                .map(|(k, t)| {
+                    let what = format!("/textures/{i}/tiles/{k}: UDIM set `{name}` tile {}", t.tile);
+                    (t.tile, load_image(&t.source, *color_space, &what, &mut warn))
+                })
+                .collect();
+            let uv = UvTransform::new(Vec2::from(*uv_scale), *uv_rotation_deg, Vec2::from(*uv_offset));
+            Texture::Udim(UdimTexture::new(images, *filter, uv, *missing))
+        }
+    };
+    (tex, warn)
 }
 
 /// Which normal-map pyramids the materials need: one per (texture, flip_y, filtering).

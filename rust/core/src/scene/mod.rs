@@ -22,7 +22,7 @@ pub fn pattern_textures(
         }],
         ..Default::default()
     };
-    let (mut table, images, mut warnings) = convert::textures(&desc);
+    let (mut table, images, mut warnings, _) = convert::textures(&desc);
     let (normal_maps, nm_warnings) = convert::normal_maps(&desc, &mut table);
     warnings.extend(nm_warnings);
     (table, PatternTextureIndex { images, normal_maps }, warnings)
@@ -68,6 +68,8 @@ pub struct SceneStats {
     pub dropped_triangles: usize,
     /// Textures loaded (only those some material or light uses).
     pub textures_loaded: usize,
+    /// Of those, how many the process's texture cache held (`texture::cache`).
+    pub textures_cached: usize,
     /// Emissive triangles turned into area lights.
     pub area_lights: usize,
     /// Wall-clock seconds of `Scene::build`.

@@ -11,6 +11,7 @@
 //! set ([`UdimTexture`]) picks the tile under st and looks it up with tile-local coordinates.
 
 pub mod bench;
+pub mod cache;
 mod checker;
 mod ewa;
 mod footprint;
