@@ -25,7 +25,7 @@ step "cargo test (release: the statistical suites render images)"
 cargo test --workspace --release
 
 step "python package (pip install . builds the abi3 wheel with maturin) and its tests"
-.venv/bin/python -m pip install -q --disable-pip-version-check ".[usd,bench]"
+.venv/bin/python -m pip install -q --disable-pip-version-check ".[usd,bench,cluster,denoise]" dask-jobqueue openjd-cli
 .venv/bin/python -m pytest -q tests/python
 
 step "Blender extension (.venv-blender: bpy 5.0.1 pins numpy<2, which needs OpenImageIO 3.0.x) and its tests"

@@ -24,6 +24,10 @@ Building and rendering run without the GIL. :class:`RenderSession` renders in th
 names and header attributes of docs/aovs.md), e.g. a chosen subset of ``result.layers`` with the
 render settings as metadata.
 
+Frames and sample chunks spread over processes or machines: :func:`render_stage` (with a Dask
+``client``; docs/cluster.md). ``render(..., samples=(first, count))`` renders part of a frame's
+samples and keeps the sums, which :meth:`RenderResult.merged` adds exactly.
+
 Errors: :class:`SceneError` (a ``ValueError``) lists every problem with its JSON pointer;
 :class:`FileError` (an ``OSError``) names the file; :class:`RenderError` means the renderer
 could not run with the options given; :class:`InternalError` is a bug (the core panicked).
@@ -40,6 +44,7 @@ from covray._native import (
     SceneError,
     load_scene,
     render,
+    texture_cache,
     write_exr,
 )
 
@@ -50,6 +55,15 @@ if _native.__version__ != __version__:
         f"covray {__version__} found the native module covray._native {_native.__version__} "
         f"({_native.__file__}); rebuild it (`pip install .` or `maturin develop` at the repository root)"
     )
+
+
+def render_stage(*args, **kwargs):  # type: ignore[no-untyped-def]
+    """Renders frames of a USD stage (or a SceneDesc JSON file) to EXR files, in this process
+    or on a Dask cluster (``client=``); see :func:`covray.cluster.render_stage`."""
+    from covray.cluster import render_stage as impl
+
+    return impl(*args, **kwargs)
+
 
 __all__ = [
     "FileError",
@@ -62,5 +76,7 @@ __all__ = [
     "__version__",
     "load_scene",
     "render",
+    "render_stage",
+    "texture_cache",
     "write_exr",
 ]

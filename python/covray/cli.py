@@ -5,6 +5,8 @@
     covray render STAGE.usd[a|c|z]|SCENE.json [-o OUT.####.exr] [--camera /path] [--frames 1:24]
                   [--res W H] [--spp N] [--integrator auto|pt|cpt|bdpt|cbdpt] [--settings /Render/rs]
                   [--aov beauty,footprint0,...] [--threads N] [--seed N] [--png] [--strict] [-v]
+                  [--resume] [--denoise] [--cluster local[:N]|tcp://HOST:PORT|slurm[:N]|pbs[:N]]
+                  [--chunks K] [--retries N] [--texture-cache-mb MB]
     covray demo [-o OUT.exr] [--spp N] [--res W H] [--png]
 
 Conventions follow usdrecord and husk: ``#`` runs (``####``) or ``$F``/``$F4`` in the output
@@ -13,7 +15,9 @@ Exit codes: 0 success, 1 error (nothing trustworthy written), 2 rendered but wit
 or invalid data (the summary says which prims), 130 cancelled with Ctrl-C (143 on SIGTERM).
 
 Progress is a bar on a terminal; otherwise plain lines and ``ALF_PROGRESS NN%`` (what render
-farm queues parse).
+farm queues parse). ``--cluster`` runs each frame (``--chunks K``: each sample chunk) as a Dask
+task and exits 1 if a frame failed on every try, after the others are written; outputs are
+always written atomically, and ``--resume`` skips frames already on disk (docs/cluster.md).
 """
 
 from __future__ import annotations
@@ -22,18 +26,31 @@ import argparse
 import contextlib
 import json
 import math
-import os
 import re
 import signal
 import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
 import covray
+from covray._jobs import (
+    KNOWN_AOVS,
+    CliError,
+    build_scene,
+    expand_frame,
+    has_frame_token,
+    is_done,
+    is_usd,
+    json_job,
+    log,
+    lookup_summary,
+    resolve_json_paths,
+    usd_jobs,
+    write_outputs,
+)
 
 EXIT_OK = 0
 EXIT_ERROR = 1
@@ -41,25 +58,8 @@ EXIT_MISSING = 2
 EXIT_CANCELLED = 130
 EXIT_TERMINATED = 143
 
-# Pass names of DESIGN.md §4 / docs/aovs.md (some come only with the covariance integrators).
-KNOWN_AOVS = (
-    "beauty",
-    "albedo",
-    "normal",
-    "depth",
-    "variance",
-    "footprint0",
-    "footprint1",
-    "footprint_texels",
-    "filtered_depth",
-)
 INTEGRATORS = ("auto", "pt", "cpt", "bdpt", "cbdpt")
-USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
-
-
-class CliError(Exception):
-    """A user-facing error: printed as ``covray: error: ...``, exit code 1."""
-
+__all__ = ["KNOWN_AOVS", "CliError", "expand_frame", "has_frame_token", "main", "parse_frames"]
 
 # ---- frames and output names ----------------------------------------------------------------
 
@@ -82,27 +82,6 @@ def parse_frames(spec: str) -> list[float]:
         n = math.floor((b - a) / step + 1e-9) + 1
         frames.extend(a + k * step for k in range(n))
     return frames
-
-
-_HASHES = re.compile(r"#+")
-_DOLLAR_F = re.compile(r"\$F(\d*)")
-
-
-def has_frame_token(name: str) -> bool:
-    return bool(_HASHES.search(name) or _DOLLAR_F.search(name))
-
-
-def expand_frame(name: str, frame: float) -> str:
-    """Replaces ``####`` (width = count) and ``$F``/``$F4`` by the frame number."""
-    whole = float(frame).is_integer()
-
-    def num(width: int) -> str:
-        if whole:
-            return f"{int(frame):0{width}d}"
-        return f"{frame:0{width + 4}.3f}"
-
-    out = _HASHES.sub(lambda m: num(len(m.group(0))), name)
-    return _DOLLAR_F.sub(lambda m: num(int(m.group(1) or 1)), out)
 
 
 # ---- progress --------------------------------------------------------------------------------
@@ -129,6 +108,8 @@ class Progress:
         elif self.last < 0 or pct >= self.last + 10 or (pct == 100 and self.last != 100):
             self.stream.write(f"covray: {self.label}: {pct}%\nALF_PROGRESS {pct}%\n")
             self.stream.flush()
+        else:
+            return  # a line every 10%: measured from the last line written, not the last update
         self.last = pct
 
     def done(self) -> None:
@@ -138,69 +119,6 @@ class Progress:
 
 
 # ---- rendering -------------------------------------------------------------------------------
-
-
-@dataclass
-class Job:
-    """One frame to render."""
-
-    desc: dict[str, Any] | None
-    scene_file: Path | None
-    frame: float | None
-    output: Path
-    summary_lines: list[str]
-    missing: bool
-    metadata: dict[str, str]
-    aovs: list[str] | None
-
-
-def _log(args: argparse.Namespace, msg: str) -> None:
-    print(f"covray: {msg}", file=sys.stderr)
-
-
-def _is_usd(path: Path) -> bool:
-    return path.suffix.lower() in USD_SUFFIXES
-
-
-def _apply_overrides(desc: dict[str, Any], args: argparse.Namespace) -> None:
-    """Flags override the scene's own settings (JSON scenes; USD gets them at translation)."""
-    if args.res:
-        desc.setdefault("film", {}).update({"width": args.res[0], "height": args.res[1]})
-    if args.spp is not None:
-        desc.setdefault("sampler", {})["spp"] = args.spp
-    if args.seed is not None:
-        desc.setdefault("sampler", {})["seed"] = args.seed
-    if args.integrator is not None:
-        desc.setdefault("integrator", {})["type"] = args.integrator
-
-
-def _selected_aovs(args: argparse.Namespace, stage_aovs: list[str]) -> list[str] | None:
-    if args.aov:
-        names = [a.strip() for a in args.aov.split(",") if a.strip()]
-    elif stage_aovs:
-        names = stage_aovs
-    else:
-        return None
-    unknown = [n for n in names if n not in KNOWN_AOVS]
-    if unknown and args.aov:
-        raise CliError(f"--aov: unknown pass {', '.join(unknown)} (covray passes: {', '.join(KNOWN_AOVS)})")
-    return names
-
-
-def _build_scene(desc: dict[str, Any], what: str) -> Any:
-    try:
-        return covray.Scene.from_dict(desc)
-    except covray.SceneError as e:
-        text = str(e)
-        if "/integrator" in text:
-            kind = desc.get("integrator", {}).get("type")
-            raise CliError(
-                f"{what}: the integrator {kind!r} is not available in this covray build "
-                f"({text.splitlines()[-1]})"
-            ) from e
-        raise CliError(f"{what}: invalid scene: {text}") from e
-    except covray.FileError as e:
-        raise CliError(f"{what}: {e}") from e
 
 
 def _render(scene: Any, args: argparse.Namespace, label: str) -> Any:
@@ -226,140 +144,7 @@ def _render(scene: Any, args: argparse.Namespace, label: str) -> Any:
     return result
 
 
-def _write(result: Any, job: Job, args: argparse.Namespace) -> list[str]:
-    """Writes the EXR (and PNG); returns warnings about AOVs the integrator did not produce."""
-    warnings: list[str] = []
-    layers = result.layers
-    if job.aovs is None:
-        chosen = dict(layers)
-    else:
-        chosen = {}
-        for name in job.aovs:
-            if name in layers:
-                chosen[name] = layers[name]
-            else:
-                warnings.append(
-                    f"AOV {name} is not produced by this integrator "
-                    f"(it produced {', '.join(layers)}); not written"
-                )
-        if not chosen:
-            raise CliError("none of the requested AOVs were produced: " + "; ".join(warnings))
-    job.output.parent.mkdir(parents=True, exist_ok=True)
-    meta = dict(job.metadata)
-    st = result.stats
-    meta["covray/samples"] = str(st.get("samples"))
-    meta["covray/render_seconds"] = f"{st.get('seconds', 0.0):.3f}"
-    meta["covray/threads"] = str(st.get("threads"))
-    try:
-        covray.write_exr(job.output, chosen, meta)
-        if args.png:
-            result.write_png(job.output.with_suffix(".png"))
-    except covray.FileError as e:
-        raise CliError(str(e)) from e
-    return warnings
-
-
-def _lookup_summary(st: dict[str, Any]) -> str:
-    """Texture lookups per sample by kind, and the taps an EWA lookup weighs on average."""
-    per = max(int(st.get("samples", 0)), 1)
-    ewa = int(st.get("lookups_ewa", 0))
-    taps = int(st.get("ewa_taps", 0)) / max(ewa, 1)
-    kinds = ", ".join(
-        f"{int(st.get('lookups_' + k, 0)) / per:.2f} {k}" for k in ("trilinear", "bilinear", "nearest")
-    )
-    return f"texture lookups per sample: {ewa / per:.2f} EWA ({taps:.1f} taps each), {kinds}"
-
-
-def _usd_jobs(args: argparse.Namespace, stage_path: Path, frames: list[float | None]) -> list[Job]:
-    try:
-        from covray import usd
-    except ImportError as e:
-        raise CliError(f"{stage_path}: reading USD needs usd-core: pip install 'covray[usd]' ({e})") from e
-    jobs = []
-    try:
-        stage = usd.open_stage(stage_path)
-    except usd.UsdReadError as e:
-        raise CliError(str(e)) from e
-    for frame in frames:
-        try:
-            tr = usd.read_stage(
-                stage,
-                time=frame,
-                camera=args.camera,
-                settings=args.settings,
-                resolution=tuple(args.res) if args.res else None,
-                spp=args.spp,
-                seed=args.seed,
-                integrator=args.integrator,
-            )
-        except usd.UsdReadError as e:
-            raise CliError(str(e)) from e
-        out = (
-            args.output
-            or tr.settings.output
-            or str(stage_path.with_suffix("")) + (".####.exr" if len(frames) > 1 else ".exr")
-        )
-        meta = _metadata(args, stage_path)
-        meta["covray/units"] = "1 scene unit = 1 m; " + tr.frame.describe()
-        if tr.camera:
-            meta["covray/camera"] = tr.camera
-        if tr.settings.path:
-            meta["covray/render_settings"] = tr.settings.path
-        if frame is not None:
-            meta["covray/frame"] = f"{frame:g}"
-        if tr.time is not None:
-            meta["covray/time_code"] = f"{tr.time:g}"
-        jobs.append(
-            Job(
-                tr.desc,
-                None,
-                frame,
-                Path(expand_frame(out, frame if frame is not None else (tr.time or 0.0))),
-                tr.summary.lines(),
-                tr.summary.has_missing,
-                meta,
-                _selected_aovs(args, tr.aovs),
-            )
-        )
-        if args.verbose:
-            _log(args, f"translated {stage_path} in {tr.seconds:.3f}s: {json.dumps(tr.stats)}")
-    return jobs
-
-
-def _metadata(args: argparse.Namespace, source: Path) -> dict[str, str]:
-    meta = {"covray/source": str(source)}
-    if args.integrator:
-        meta["covray/integrator"] = args.integrator
-    if args.spp is not None:
-        meta["covray/spp"] = str(args.spp)
-    if args.seed is not None:
-        meta["covray/seed"] = str(args.seed)
-    return meta
-
-
-def _json_job(args: argparse.Namespace, path: Path) -> Job:
-    try:
-        desc = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise CliError(f"{path}: cannot read the scene: {e}") from e
-    if not isinstance(desc, dict):
-        raise CliError(f"{path}: a scene file holds a JSON object")
-    _apply_overrides(desc, args)
-    meta = _metadata(args, path)
-    meta["covray/units"] = "scene units of the JSON file"
-    out = args.output or str(path.with_suffix(".exr"))
-    return Job(desc, path, None, Path(expand_frame(out, 0)), [], False, meta, _selected_aovs(args, []))
-
-
-def _resolve_json_paths(desc: dict[str, Any], base: Path) -> None:
-    """Texture paths in a JSON scene are relative to its folder (as Scene.load does)."""
-    for t in desc.get("textures", []):
-        src = t.get("source") if isinstance(t, dict) else None
-        if isinstance(src, dict) and isinstance(src.get("path"), str) and not os.path.isabs(src["path"]):
-            src["path"] = str(base / src["path"])
-
-
-def run_render(args: argparse.Namespace) -> int:
+def _check(args: argparse.Namespace) -> tuple[Path, list[float | None]]:
     scene_path = Path(args.scene) if args.scene else demo_stage()
     if not scene_path.is_file():
         raise CliError(f"{scene_path}: no such file")
@@ -367,53 +152,114 @@ def run_render(args: argparse.Namespace) -> int:
         raise CliError(f"--res {args.res[0]} {args.res[1]}: both sides must be at least 1")
     if args.spp is not None and args.spp < 1:
         raise CliError(f"--spp {args.spp}: must be at least 1")
+    if args.chunks < 1:
+        raise CliError(f"--chunks {args.chunks}: must be at least 1")
+    if args.retries < 0:
+        raise CliError(f"--retries {args.retries}: must be at least 0")
     frames: list[float | None] = list(parse_frames(args.frames)) if args.frames else [None]
     if len(frames) > 1 and args.output and not has_frame_token(args.output):
         raise CliError(f"-o {args.output}: rendering {len(frames)} frames needs a frame token (#### or $F4)")
-    if _is_usd(scene_path):
-        jobs = _usd_jobs(args, scene_path, frames)
-    else:
+    if not is_usd(scene_path):
         if args.frames:
             raise CliError("--frames applies to USD stages; a JSON scene has one frame")
         for flag in ("camera", "settings"):
             if getattr(args, flag):
                 raise CliError(f"--{flag} applies to USD stages, not {scene_path.suffix or 'JSON'} scenes")
-        jobs = [_json_job(args, scene_path)]
+    if args.denoise:
+        from covray import denoise
+
+        if not denoise.available():
+            raise CliError("--denoise needs Intel Open Image Denoise: pip install pyoidn")
+    return scene_path, frames
+
+
+def run_render(args: argparse.Namespace) -> int:
+    scene_path, frames = _check(args)
+    if args.cluster or args.chunks > 1:
+        return _run_cluster(args, scene_path, frames)
+    jobs = usd_jobs(args, scene_path, frames) if is_usd(scene_path) else [json_job(args, scene_path)]
     exit_code = EXIT_OK
     for job in jobs:
         label = f"frame {job.frame:g}" if job.frame is not None else scene_path.name
+        if args.resume and is_done(job.output):
+            log(f"{label}: {job.output} is there (--resume); skipped")
+            continue
         for line in job.summary_lines:
-            _log(args, "warning: " + line)
+            log("warning: " + line)
         if args.strict and job.summary_lines:
             raise CliError(
                 f"{scene_path}: --strict: {len(job.summary_lines)} kind(s) of problem listed above"
             )
         assert job.desc is not None
         if job.scene_file is not None:
-            _resolve_json_paths(job.desc, job.scene_file.parent)
-        scene = _build_scene(job.desc, str(scene_path))
+            resolve_json_paths(job.desc, job.scene_file.parent)
+        scene = build_scene(job.desc, str(scene_path))
         for w in scene.warnings:
-            _log(args, "warning: " + w)
+            log("warning: " + w)
         if args.strict and scene.warnings:
             raise CliError(f"{scene_path}: --strict: the scene has warnings")
         if args.verbose:
-            _log(args, f"scene: {json.dumps(scene.stats)}")
+            log(f"scene: {json.dumps(scene.stats)}")
         t0 = time.perf_counter()
         result = _render(scene, args, label)
-        aov_warnings = _write(result, job, args)
+        extra = {}
+        if args.denoise:
+            from covray import denoise
+
+            extra["denoised"] = denoise.denoise_layers(result.layers)
+        aov_warnings = write_outputs(result, job, args, extra)
         for w in aov_warnings:
-            _log(args, "warning: " + w)
+            log("warning: " + w)
         if not args.quiet:
             st = result.stats
-            _log(
-                args,
+            log(
                 f"{label}: {st['samples']} samples in {st['seconds']:.2f}s "
-                f"({time.perf_counter() - t0:.2f}s with output); wrote {job.output}",
+                f"({time.perf_counter() - t0:.2f}s with output); wrote {job.output}"
             )
             if args.verbose:
-                _log(args, f"{label}: {_lookup_summary(st)}")
+                log(f"{label}: {lookup_summary(st)}")
         if job.missing or scene.warnings or aov_warnings:
             exit_code = EXIT_MISSING
+    return exit_code
+
+
+def _run_cluster(args: argparse.Namespace, scene_path: Path, frames: list[float | None]) -> int:
+    """Frames (and chunks) as tasks: on `--cluster`, or in this process for `--chunks` alone.
+    Every frame is tried; the job exits 1 if any failed, after the others are written."""
+    from covray import cluster
+
+    client, close, threads = (None, lambda: None, args.threads)
+    if args.cluster:
+        client, close, threads = cluster.connect(args.cluster, args.threads)
+    args.threads = threads
+    try:
+        reports = cluster.run(args, scene_path, frames, client, sys.stderr)
+    finally:
+        close()
+    seen: set[str] = set()
+    failed = 0
+    exit_code = EXIT_OK
+    for r in reports:
+        label = f"frame {r.frame:g}" if r.frame is not None else scene_path.name
+        for w in r.warnings:
+            if w not in seen:  # every frame of a stage tends to say the same
+                seen.add(w)
+                log("warning: " + w)
+        if r.warnings or r.missing:
+            exit_code = EXIT_MISSING
+        if r.skipped:
+            log(f"{label}: {r.output} is there (--resume); skipped")
+        elif r.error:
+            failed += 1
+            log(f"error: {label}: {r.error}")
+        elif not args.quiet:
+            chunks = (
+                f" in {r.chunks} chunks (merged in {r.merge_seconds * 1e3:.1f} ms)" if r.chunks > 1 else ""
+            )
+            log(f"{label}: {r.samples} samples in {r.seconds:.2f}s{chunks} on {r.host}; wrote {r.output}")
+    if failed:
+        log(f"error: {failed} of {len(reports)} frame(s) failed")
+        return EXIT_ERROR
     return exit_code
 
 
@@ -460,6 +306,19 @@ def _parser() -> argparse.ArgumentParser:
         sp.add_argument("--strict", action="store_true", help="any warning is an error (exit 1)")
         sp.add_argument("-v", "--verbose", action="store_true", help="translation and scene statistics")
         sp.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+        sp.add_argument("--resume", action="store_true", help="skip frames whose output is already written")
+        sp.add_argument(
+            "--denoise", action="store_true", help="add a `denoised` layer (Open Image Denoise; needs pyoidn)"
+        )
+        sp.add_argument(
+            "--cluster",
+            help="render on Dask: local[:N] (N worker processes here), tcp://HOST:PORT, slurm[:N], pbs[:N]",
+        )
+        sp.add_argument("--chunks", type=int, default=1, help="split each frame into K sample chunks")
+        sp.add_argument("--retries", type=int, default=2, help="tries again a failed frame task N times")
+        sp.add_argument(
+            "--texture-cache-mb", type=int, default=2048, help="texture cache per worker process (MiB)"
+        )
 
     r = sub.add_parser("render", help="render a USD stage or a SceneDesc JSON file")
     r.add_argument("scene", nargs="?", help="STAGE.usd[a|c|z] or SCENE.json (default: the demo stage)")

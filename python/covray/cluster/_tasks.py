@@ -1,0 +1,212 @@
+"""What a worker runs: a whole frame, or one sample chunk of a frame and the merge of a frame's
+chunks. The same functions run in the calling process when there is no cluster.
+
+A worker keeps the stage it last opened (keyed by the file's size and modification time) and the
+scene it last built (chunks of one frame on one worker share it), and turns on covray's texture
+cache, so frame after frame of one stage decodes each unchanged texture once per process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import itertools
+import os
+import socket
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import covray
+from covray import _jobs
+from covray._jobs import CliError
+
+PROGRESS_TOPIC = "covray-progress"
+# How often a running render reports its samples (seconds).
+REPORT_EVERY = 0.5
+
+
+@dataclass(frozen=True)
+class FrameSpec:
+    """One frame, as the client describes it to a worker (everything in it pickles)."""
+
+    source: str
+    frame: float | None
+    n_frames: int
+    args: argparse.Namespace
+    output: str
+    texture_cache_bytes: int = 2 << 30
+
+    @property
+    def label(self) -> str:
+        return f"frame {self.frame:g}" if self.frame is not None else Path(self.source).name
+
+
+@dataclass
+class FrameReport:
+    """What happened to one frame."""
+
+    frame: float | None
+    output: str
+    samples: int = 0
+    seconds: float = 0.0
+    chunks: int = 1
+    merge_seconds: float = 0.0
+    warnings: list[str] = field(default_factory=list)
+    missing: bool = False
+    skipped: bool = False
+    error: str | None = None
+    host: str = ""
+    textures_loaded: int = 0
+    textures_cached: int = 0
+
+
+# ---- per-process state ---------------------------------------------------------------------
+
+_lock = threading.Lock()
+_stage: tuple[Any, Any] | None = None
+_scene: tuple[Any, Any, Any] | None = None
+
+
+def _stamp(path: str) -> tuple[str, int, int]:
+    st = os.stat(path)
+    return (os.path.abspath(path), st.st_size, st.st_mtime_ns)
+
+
+def _open_stage(path: str) -> Any:
+    global _stage
+    key = _stamp(path)
+    if _stage is None or _stage[0] != key:
+        _stage = (key, _jobs.open_usd(Path(path)))
+    return _stage[1]
+
+
+def _prepare(spec: FrameSpec) -> tuple[Any, Any, list[str]]:
+    """The frame's job and scene (cached for the next chunk of the same frame) and warnings."""
+    global _scene
+    covray.texture_cache(spec.texture_cache_bytes)
+    a = spec.args
+    key = (_stamp(spec.source), spec.frame, a.camera, a.settings, a.res, a.spp, a.seed, a.integrator, a.aov)
+    if _scene is not None and _scene[0] == key:
+        job, scene = _scene[1], _scene[2]
+    else:
+        _scene = None  # release the previous frame's scene before building the next
+        src = Path(spec.source)
+        if _jobs.is_usd(src):
+            job = _jobs.usd_job(a, src, _open_stage(spec.source), spec.frame, spec.n_frames)
+        else:
+            job = _jobs.json_job(a, src)
+            assert job.desc is not None
+            _jobs.resolve_json_paths(job.desc, src.parent)
+        assert job.desc is not None
+        scene = _jobs.build_scene(job.desc, spec.source)
+        _scene = (key, job, scene)
+    job.output = Path(spec.output)
+    warnings = list(job.summary_lines) + list(scene.warnings)
+    if a.strict and warnings:
+        raise CliError(f"{spec.source}: {spec.label}: --strict: " + "; ".join(warnings))
+    return job, scene, warnings
+
+
+def _reporter(task: str) -> Callable[[int], None]:
+    """Sends `samples done` of this task to the client (a Dask event); nothing off a worker."""
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):
+        return lambda _n: None
+    return lambda n: worker.log_event(PROGRESS_TOPIC, {"task": task, "samples": n})
+
+
+def _render(
+    scene: Any,
+    args: argparse.Namespace,
+    samples: tuple[int, int] | None,
+    report: Callable[[int], None],
+) -> Any:
+    session = covray.RenderSession(
+        scene, spp=None, threads=args.threads or 0, seed=None, **({"samples": samples} if samples else {})
+    )
+    # Samples this render takes (the crop window, if any, takes fewer: progress only).
+    total = scene.width * scene.height * (samples[1] if samples else scene.spp)
+    while True:
+        try:
+            result = session.wait(timeout=REPORT_EVERY)
+            break
+        except TimeoutError:
+            report(int(session.poll() * total))
+    if result.stats.get("cancelled"):
+        raise CliError("the render was cancelled")
+    report(int(result.stats["samples"]))
+    return result
+
+
+def _denoised(result: Any, args: argparse.Namespace) -> dict[str, Any]:
+    if not getattr(args, "denoise", False):
+        return {}
+    from covray import denoise
+
+    return {"denoised": denoise.denoise_layers(result.layers)}
+
+
+def _report(spec: FrameSpec, job: Any, scene: Any, warnings: list[str]) -> FrameReport:
+    st = scene.stats
+    return FrameReport(
+        frame=spec.frame,
+        output=spec.output,
+        warnings=warnings,
+        missing=job.missing,
+        host=socket.gethostname(),
+        textures_loaded=int(st.get("textures_loaded", 0)),
+        textures_cached=int(st.get("textures_cached", 0)),
+    )
+
+
+def render_frame(spec: FrameSpec, task: str = "", report: Callable[[int], None] | None = None) -> FrameReport:
+    """Renders and writes one whole frame."""
+    with _lock:
+        job, scene, warnings = _prepare(spec)
+        result = _render(scene, spec.args, None, report or _reporter(task))
+        out = _report(spec, job, scene, warnings)
+        out.warnings += _jobs.write_outputs(result, job, spec.args, _denoised(result, spec.args))
+        out.samples, out.seconds = int(result.stats["samples"]), float(result.stats["seconds"])
+        return out
+
+
+def render_chunk(
+    spec: FrameSpec, k: int, chunks: int, task: str = "", report: Callable[[int], None] | None = None
+) -> tuple[Any, FrameReport, Any]:
+    """Renders chunk `k` of `chunks` of a frame: its share of the sample indices of the frame's
+    spp (`chunk_ranges`). Returns the result with its sums, the frame's report so far, and its
+    job without the scene (what the merge needs to write the frame)."""
+    with _lock:
+        job, scene, warnings = _prepare(spec)
+        ranges = chunk_ranges(int(scene.spp), chunks)
+        if k >= len(ranges):  # more chunks than samples: this one has none
+            return None, _report(spec, job, scene, warnings), dataclasses.replace(job, desc=None)
+        result = _render(scene, spec.args, ranges[k], report or _reporter(task))
+        return result, _report(spec, job, scene, warnings), dataclasses.replace(job, desc=None)
+
+
+def finish_frame(spec: FrameSpec, *chunks: tuple[Any, FrameReport, Any]) -> FrameReport:
+    """Merges a frame's chunks (exact sums, in chunk order) and writes the frame."""
+    with _lock:
+        t0 = time.perf_counter()
+        result = covray.RenderResult.merged([c[0] for c in chunks if c[0] is not None])
+        merge_seconds = time.perf_counter() - t0
+        _, out, job = chunks[0]
+        out.warnings += _jobs.write_outputs(result, job, spec.args, _denoised(result, spec.args))
+        out.samples, out.seconds = int(result.stats["samples"]), float(result.stats["seconds"])
+        out.chunks, out.merge_seconds = sum(c[0] is not None for c in chunks), merge_seconds
+        return out
+
+
+def chunk_ranges(spp: int, chunks: int) -> list[tuple[int, int]]:
+    """`chunks` disjoint sample ranges covering [0, spp), sizes differing by at most one."""
+    k = max(1, min(chunks, spp))
+    edges = [i * spp // k for i in range(k + 1)]
+    return [(a, b - a) for a, b in itertools.pairwise(edges)]
