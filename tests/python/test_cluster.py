@@ -161,7 +161,8 @@ def test_a_worker_killed_mid_render_loses_nothing(tmp_path):
     import logging
 
     stage = textured_stage(tmp_path)
-    kw = dict(frames="1:4", resolution=(48, 32), spp=96, integrator="cpt", threads=1)
+    # About a second a frame on one thread, so that a kill 0.4 s into a task lands mid-render.
+    kw = dict(frames="1:4", resolution=(64, 48), spp=384, integrator="cpt", threads=1)
     lc = distributed.LocalCluster(
         n_workers=2,
         threads_per_worker=1,
@@ -185,7 +186,7 @@ def test_a_worker_killed_mid_render_loses_nothing(tmp_path):
         while killed is None and time.monotonic() < deadline:
             busy = {w: ks for w, ks in c.processing().items() if any("covray-frame" in str(k) for k in ks)}
             if busy:
-                time.sleep(0.3)  # into the render
+                time.sleep(0.4)  # into the render
                 w = next(iter(busy))
                 os.kill(pids[w], signal.SIGKILL)
                 killed = w
@@ -200,7 +201,7 @@ def test_a_worker_killed_mid_render_loses_nothing(tmp_path):
         lc.close()
     reports = out["reports"]
     assert all(r.error is None for r in reports), reports  # type: ignore[union-attr]
-    ref = covray.render_stage(stage, str(tmp_path / "r.####.exr"), **kw)
+    ref = covray.render_stage(stage, str(tmp_path / "r.####.exr"), **{**kw, "threads": 2})
     assert all(r.error is None for r in ref)
     for f in (1, 2, 3, 4):
         assert_same_layers(tmp_path / f"k.{f:04d}.exr", tmp_path / f"r.{f:04d}.exr")
