@@ -256,3 +256,15 @@ def test_cluster_specs_that_do_not_parse_are_errors():
     for bad in ("local:x", "local:0", "k8s"):
         with pytest.raises(cluster.CliError, match="--cluster"):
             cluster.connect(bad)
+
+
+def test_more_chunks_than_samples_still_give_the_frame(tmp_path):
+    stage = textured_stage(tmp_path, frames=1)
+    kw = dict(resolution=(16, 12), spp=3, integrator="cpt")
+    a = covray.render_stage(stage, str(tmp_path / "a.exr"), chunks=7, **kw)
+    b = covray.render_stage(stage, str(tmp_path / "b.exr"), **kw)
+    assert a[0].error is None, a
+    assert a[0].chunks == 3  # one chunk a sample; the other four have none
+    assert_same_layers(tmp_path / "a.exr", tmp_path / "b.exr", rtol=1e-6, atol=1e-12)
+    # In this process the texture cache was on for the run only.
+    assert covray.texture_cache()["max_bytes"] == 0

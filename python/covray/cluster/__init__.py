@@ -79,6 +79,10 @@ def render_stage(
         frame_list = [float(f) for f in frames]
     if chunks < 1:
         raise ValueError(f"chunks={chunks}: at least 1")
+    from covray._jobs import is_usd
+
+    if frames is not None and not is_usd(Path(source)):
+        raise ValueError(f"{source}: frames apply to USD stages; a JSON scene has one frame")
     args = argparse.Namespace(
         output=output,
         camera=camera,

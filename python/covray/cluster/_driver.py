@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
+import covray
 from covray import _jobs
 from covray._jobs import CliError
 from covray.cluster import _tasks
@@ -247,7 +248,12 @@ def run(
     bar = Bar(stream, len(work), frame_samples * len(work), quiet=getattr(args, "quiet", False))
     bar.show()
     if client is None:
-        reports = _run_local(work, chunks, bar)
+        # This process is the worker: its texture cache is on for the run, then as it was.
+        before = covray.texture_cache()["max_bytes"]
+        try:
+            reports = _run_local(work, chunks, bar)
+        finally:
+            covray.texture_cache(before)
     else:
         reports = _run_dask(client, work, chunks, int(getattr(args, "retries", 2)), bar)
     bar.show(final=True)

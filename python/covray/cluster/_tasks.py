@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import itertools
 import os
 import socket
@@ -27,6 +28,24 @@ from covray._jobs import CliError
 PROGRESS_TOPIC = "covray-progress"
 # How often a running render reports its samples (seconds).
 REPORT_EVERY = 0.5
+
+
+class FrameError(RuntimeError):
+    """A frame task's failure, as its message only: whatever a task raises reaches the client as
+    this (some exceptions of native code do not pickle)."""
+
+
+def _plain_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
+    @functools.wraps(fn)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except FrameError:
+            raise
+        except Exception as e:
+            raise FrameError(str(e) or type(e).__name__) from None
+
+    return run
 
 
 @dataclass(frozen=True)
@@ -166,6 +185,7 @@ def _report(spec: FrameSpec, job: Any, scene: Any, warnings: list[str]) -> Frame
     )
 
 
+@_plain_errors
 def render_frame(spec: FrameSpec, task: str = "", report: Callable[[int], None] | None = None) -> FrameReport:
     """Renders and writes one whole frame."""
     with _lock:
@@ -177,6 +197,7 @@ def render_frame(spec: FrameSpec, task: str = "", report: Callable[[int], None] 
         return out
 
 
+@_plain_errors
 def render_chunk(
     spec: FrameSpec, k: int, chunks: int, task: str = "", report: Callable[[int], None] | None = None
 ) -> tuple[Any, FrameReport, Any]:
@@ -192,6 +213,7 @@ def render_chunk(
         return result, _report(spec, job, scene, warnings), dataclasses.replace(job, desc=None)
 
 
+@_plain_errors
 def finish_frame(spec: FrameSpec, *chunks: tuple[Any, FrameReport, Any]) -> FrameReport:
     """Merges a frame's chunks (exact sums, in chunk order) and writes the frame."""
     with _lock:
