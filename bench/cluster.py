@@ -73,7 +73,9 @@ def main() -> None:
                 shutil.rmtree(folder, ignore_errors=True)
                 target = str(folder / "f.####.exr")
                 if name == "single":
-                    t, reports = timed(lambda t=target: covray.render_stage(a.stage, t, threads=a.workers, **kw))
+                    t, reports = timed(
+                        lambda t=target: covray.render_stage(a.stage, t, threads=a.workers, **kw)
+                    )
                 elif name == "workers":
                     t, reports = timed(
                         lambda t=target: covray.render_stage(a.stage, t, client=client, threads=1, **kw)

@@ -264,6 +264,7 @@ def test_more_chunks_than_samples_still_give_the_frame(tmp_path):
     a = covray.render_stage(stage, str(tmp_path / "a.exr"), chunks=7, **kw)
     b = covray.render_stage(stage, str(tmp_path / "b.exr"), **kw)
     assert a[0].error is None, a
+    assert b[0].error is None, b
     assert a[0].chunks == 3  # one chunk a sample; the other four have none
     assert_same_layers(tmp_path / "a.exr", tmp_path / "b.exr", rtol=1e-6, atol=1e-12)
     # In this process the texture cache was on for the run only.
