@@ -48,6 +48,9 @@ class Scene:
     def height(self) -> int: ...
     @property
     def spp(self) -> int: ...
+    def with_view(
+        self, camera: dict[str, Any] | None = None, film: dict[str, Any] | None = None
+    ) -> Scene: ...
 
 @final
 class RenderResult:

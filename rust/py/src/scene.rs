@@ -54,6 +54,47 @@ impl Scene {
         guarded(|| build(py, desc_from_dict(py, desc)?))
     }
 
+    /// This scene through another camera and/or film (dicts of the scene schema's `camera` and
+    /// `film`; `None` keeps the scene's), sharing everything built: no BVH, mesh, texture or
+    /// light is rebuilt, so moving the camera or resizing a viewport costs microseconds. The
+    /// integrator plan stays the build's. Raises `SceneError` naming the bad field.
+    #[pyo3(signature = (camera = None, film = None))]
+    fn with_view(
+        &self,
+        py: Python<'_>,
+        camera: Option<&Bound<'_, PyAny>>,
+        film: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Scene> {
+        guarded(|| {
+            // Each part is read as the field of a scene (so errors carry its pointer); `camera`
+            // is the one field a scene cannot omit.
+            let part = |key: &str, value: &Bound<'_, PyAny>| -> PyResult<SceneDesc> {
+                let d = PyDict::new(py);
+                d.set_item("camera", PyDict::new(py))?;
+                d.set_item(key, value)?;
+                desc_from_dict(py, d.as_any())
+            };
+            let camera = match camera {
+                Some(c) => part("camera", c)?.camera,
+                None => self.inner.camera_desc.clone(),
+            };
+            let film = match film {
+                Some(f) => part("film", f)?.film,
+                None => self.inner.film.clone(),
+            };
+            let inner = Arc::clone(&self.inner);
+            match py.detach(move || run_caught(move || inner.with_view(&camera, &film))) {
+                Ok(Ok(scene)) => Ok(Scene { inner: Arc::new(scene) }),
+                Ok(Err(BuildError::Invalid(report))) => {
+                    let findings: Vec<Finding> =
+                        report.errors().map(|d| Finding::new(&d.at, &d.message)).collect();
+                    Err(scene_error(py, &findings))
+                }
+                Err(panic) => Err(internal_error(&panic)),
+            }
+        })
+    }
+
     /// What the build dropped or fixed, each naming its source.
     #[getter]
     fn warnings(&self) -> Vec<String> {

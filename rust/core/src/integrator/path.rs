@@ -48,7 +48,7 @@ pub fn li<F: Footprints>(
         // --- Find the next vertex; add what escaping rays see ---
         let Some(mut hit) = scene.intersect(&ray) else {
             let dir = ray.d.normalize();
-            for &i in &scene.escape_lights {
+            for &i in scene.escape_lights.iter() {
                 let light = &scene.lights[i as usize];
                 let le = light.le_escape(dir);
                 let pdf_light = scene.light_sampler.pmf(i as usize) * light.pdf_li(prev_p, dir, prev_p);

@@ -11,6 +11,7 @@ use covray_math::{Mat4, PI, Rgb, Vec2, Vec3A, Vec4};
 use covray_scene::{LightDesc, MeshDesc, Report, SceneDesc, WorldDesc, validate};
 use rayon::prelude::*;
 use std::collections::HashMap;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Why a scene could not be built.
@@ -445,19 +446,20 @@ impl Scene {
         Ok(Scene {
             plan,
             has_opacity,
-            accel,
-            world_mesh: world,
-            world_tri_material,
-            world_tri_light,
-            shared_meshes,
-            instances,
-            materials,
-            textures,
-            lights,
-            escape_lights,
-            light_sampler,
+            accel: Arc::new(accel),
+            world_mesh: Arc::new(world),
+            world_tri_material: world_tri_material.into(),
+            world_tri_light: world_tri_light.into(),
+            shared_meshes: shared_meshes.into(),
+            instances: instances.into(),
+            materials: materials.into(),
+            textures: textures.into(),
+            lights: lights.into(),
+            escape_lights: escape_lights.into(),
+            light_sampler: Arc::new(light_sampler),
             sphere,
             camera: Camera::new(&desc.camera, &desc.film),
+            camera_desc: desc.camera.clone(),
             filter: PixelFilter::new(&desc.film.filter),
             film: desc.film.clone(),
             integrator: desc.integrator.clone(),
@@ -465,5 +467,30 @@ impl Scene {
             stats,
             warnings,
         })
+    }
+}
+
+impl Scene {
+    /// This scene seen through `camera` on `film`, sharing everything the build made (BVH,
+    /// meshes, materials, textures, lights): what an interactive session does when the camera
+    /// moves or the viewport is resized, in microseconds instead of a rebuild. The integrator
+    /// plan stays the build's (`auto` chose it for the build camera's projection), and so do
+    /// the build statistics. Errors name the camera or film field, as a build's do.
+    pub fn with_view(
+        &self,
+        camera: &covray_scene::CameraDesc,
+        film: &covray_scene::FilmDesc,
+    ) -> Result<Scene, BuildError> {
+        let desc = SceneDesc { camera: camera.clone(), film: film.clone(), ..Default::default() };
+        let report = validate(&desc);
+        if report.has_errors() {
+            return Err(BuildError::Invalid(report));
+        }
+        let mut s = self.clone();
+        s.camera = Camera::new(camera, film);
+        s.camera_desc = camera.clone();
+        s.filter = PixelFilter::new(&film.filter);
+        s.film = film.clone();
+        Ok(s)
     }
 }

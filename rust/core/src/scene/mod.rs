@@ -53,7 +53,8 @@ use crate::shape::TriangleMesh;
 use crate::shape::mesh::{surface_hit, transform_hit};
 use crate::texture::Texture;
 use covray_math::Mat4;
-use covray_scene::{FilmDesc, IntegratorDesc, SamplerDesc};
+use covray_scene::{CameraDesc, FilmDesc, IntegratorDesc, SamplerDesc};
+use std::sync::Arc;
 
 /// Facts about a built scene, for the log and for choosing work (DESIGN.md §6).
 #[derive(Clone, Debug, Default)]
@@ -105,33 +106,40 @@ pub struct InstanceInfo {
 }
 
 /// The render-ready scene.
+///
+/// What a build makes once (geometry, BVH, materials, textures, lights) sits behind `Arc`s, so a
+/// scene seen through another camera or film ([`Scene::with_view`]) shares all of it: an
+/// interactive session moves the camera without rebuilding anything.
+#[derive(Clone)]
 pub struct Scene {
     /// Ray queries.
-    pub accel: Accel,
+    pub accel: Arc<Accel>,
     /// Meshes placed once, flattened into world space.
-    pub world_mesh: TriangleMesh,
+    pub world_mesh: Arc<TriangleMesh>,
     /// Material of each world triangle.
-    pub world_tri_material: Vec<u32>,
+    pub world_tri_material: Arc<[u32]>,
     /// Area light of each world triangle (`u32::MAX` when not emissive).
-    pub world_tri_light: Vec<u32>,
+    pub world_tri_light: Arc<[u32]>,
     /// Meshes placed several times.
-    pub shared_meshes: Vec<SharedMesh>,
+    pub shared_meshes: Arc<[SharedMesh]>,
     /// Their placements (indexed like `accel.instances`).
-    pub instances: Vec<InstanceInfo>,
+    pub instances: Arc<[InstanceInfo]>,
     /// Materials.
-    pub materials: Vec<Material>,
+    pub materials: Arc<[Material]>,
     /// Textures (only those in use).
-    pub textures: Vec<Texture>,
+    pub textures: Arc<[Texture]>,
     /// All lights.
-    pub lights: Vec<Light>,
+    pub lights: Arc<[Light]>,
     /// Lights that rays escaping the scene see (environment, constant).
-    pub escape_lights: Vec<u32>,
+    pub escape_lights: Arc<[u32]>,
     /// Power-proportional light choice.
-    pub light_sampler: LightSampler,
+    pub light_sampler: Arc<LightSampler>,
     /// Bounding sphere.
     pub sphere: SceneSphere,
     /// Camera.
     pub camera: Camera,
+    /// The description the camera was made from (a new view may change part of it).
+    pub camera_desc: CameraDesc,
     /// Pixel filter.
     pub filter: PixelFilter,
     /// Film settings.
