@@ -49,7 +49,11 @@ class Scene:
     @property
     def spp(self) -> int: ...
     def with_view(
-        self, camera: dict[str, Any] | None = None, film: dict[str, Any] | None = None
+        self,
+        camera: dict[str, Any] | None = None,
+        film: dict[str, Any] | None = None,
+        *,
+        resolution: tuple[int, int] | None = None,
     ) -> Scene: ...
 
 @final

@@ -57,13 +57,16 @@ impl Scene {
     /// This scene through another camera and/or film (dicts of the scene schema's `camera` and
     /// `film`; `None` keeps the scene's), sharing everything built: no BVH, mesh, texture or
     /// light is rebuilt, so moving the camera or resizing a viewport costs microseconds. The
-    /// integrator plan stays the build's. Raises `SceneError` naming the bad field.
-    #[pyo3(signature = (camera = None, film = None))]
+    /// integrator plan stays the build's. `resolution=(width, height)` keeps the film's other
+    /// settings (its crop window scaled to the new size). Raises `SceneError` naming the bad
+    /// field.
+    #[pyo3(signature = (camera = None, film = None, *, resolution = None))]
     fn with_view(
         &self,
         py: Python<'_>,
         camera: Option<&Bound<'_, PyAny>>,
         film: Option<&Bound<'_, PyAny>>,
+        resolution: Option<(u32, u32)>,
     ) -> PyResult<Scene> {
         guarded(|| {
             // Each part is read as the field of a scene (so errors carry its pointer); `camera`
@@ -78,10 +81,21 @@ impl Scene {
                 Some(c) => part("camera", c)?.camera,
                 None => self.inner.camera_desc.clone(),
             };
-            let film = match film {
+            let mut film = match film {
                 Some(f) => part("film", f)?.film,
                 None => self.inner.film.clone(),
             };
+            if let Some((w, h)) = resolution {
+                film.crop = film.crop.map(|[x0, y0, x1, y1]| {
+                    let (sx, sy) = (w as f64 / film.width as f64, h as f64 / film.height as f64);
+                    let lo = |v: u32, s: f64| (v as f64 * s).floor() as u32;
+                    let hi = |v: u32, s: f64, n: u32| ((v as f64 * s).ceil() as u32).clamp(1, n.max(1));
+                    let (x1, y1) = (hi(x1, sx, w), hi(y1, sy, h));
+                    [lo(x0, sx).min(x1 - 1), lo(y0, sy).min(y1 - 1), x1, y1]
+                });
+                film.width = w;
+                film.height = h;
+            }
             let inner = Arc::clone(&self.inner);
             match py.detach(move || run_caught(move || inner.with_view(&camera, &film))) {
                 Ok(Ok(scene)) => Ok(Scene { inner: Arc::new(scene) }),
