@@ -43,7 +43,63 @@ class CovrayRenderEngine(bpy.types.RenderEngine):
     bl_use_preview = False
     bl_use_postprocess = True
     bl_use_shading_nodes_custom = False  # materials are edited in the Cycles/EEVEE node editor
-    bl_use_eevee_viewport = True  # Material Preview uses EEVEE until covray has a viewport
+    bl_use_eevee_viewport = True  # Material Preview uses EEVEE; Rendered is covray's (viewport.py)
+
+    # -- the Rendered viewport ---------------------------------------------------------
+    def _viewport(self) -> Any:
+        vp = getattr(self, "_vp", None)
+        if vp is None:
+            from .viewport import Viewport
+
+            vp = self._vp = Viewport()
+        return vp
+
+    def view_update(self, context: Any, depsgraph: Any) -> None:
+        try:
+            import covray
+
+            from . import viewport
+
+            vp = self._viewport()
+            if vp.session is not None:
+                visible = viewport.visible_objects(depsgraph)
+                if viewport.classify(depsgraph.updates, vp.visible, visible) == viewport.NOTHING:
+                    vp.visible = visible
+                    return
+            size = (context.region.width, context.region.height)
+            camera = viewport.view_camera(context, depsgraph)
+            vp.rebuild(covray, depsgraph, depsgraph.scene.covray, camera, size)
+            for e in vp.errors:
+                self.report({"ERROR"}, f"covray: {e}")
+            vp.errors.clear()
+        except Exception as e:  # a bug must reach the user, not take the viewport down
+            traceback.print_exc()
+            self.report({"ERROR"}, f"covray: internal error in the viewport: {type(e).__name__}: {e}")
+
+    def view_draw(self, context: Any, depsgraph: Any) -> None:
+        try:
+            from . import viewport
+
+            vp = self._viewport()
+            if vp.session is None:
+                self.view_update(context, depsgraph)
+                if vp.session is None:
+                    return
+            size = (context.region.width, context.region.height)
+            vp.show(viewport.view_camera(context, depsgraph), size)
+            pixels = vp.pixels()
+            if pixels is not None:
+                viewport.draw_pixels(self, depsgraph.scene, pixels, size[0], size[1])
+            if not vp.session.idle:
+                self.tag_redraw()  # keep drawing while the session refines
+        except Exception as e:
+            traceback.print_exc()
+            self.report({"ERROR"}, f"covray: internal error in the viewport: {type(e).__name__}: {e}")
+
+    def __del__(self) -> None:
+        vp = getattr(self, "_vp", None)
+        if vp is not None:
+            vp.close()
 
     # -- passes ----------------------------------------------------------------------
     def update_render_passes(self, scene: Any = None, renderlayer: Any = None) -> None:

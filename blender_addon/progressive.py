@@ -1,11 +1,14 @@
 """Progressive rendering in short native batches, independent of Blender.
 
-A frame of ``total`` samples per pixel is rendered as a sequence of :class:`covray.RenderSession`
-batches, each with its own seed, so every batch is an independent unbiased estimate and their
-sample-weighted mean is too. The first batch is one sample (a first image at once); later ones
-are sized to last about ``batch_seconds`` at the measured speed. Between batches the caller
-sees the running mean; while a batch runs the caller is polled for cancellation several times a
-second, and a cancelled batch is dropped (the image keeps the finished batches).
+A frame of ``total`` samples per pixel is rendered as consecutive ranges of its sample indices,
+each a :class:`covray.RenderSession` of ``samples=(first, count)``: one sampler and one seed for
+the whole frame, footprints sized for its ``total`` samples, and the batches' sums merged
+exactly (``covray.RenderResult.merged``). So the finished frame is the one-shot render of the
+same seed, as ``covray render`` gives it, whatever the batch sizes. The first batch is one sample
+(a first image at once); later ones are sized to last about ``batch_seconds`` at the measured
+speed. Between batches the caller sees the image so far; while a batch runs the caller is polled
+for cancellation several times a second, and a cancelled batch is dropped (the image keeps the
+finished batches: the first samples of the frame, a valid image of fewer samples).
 
 The GIL is free while a batch renders: the session runs on a native thread and this loop only
 sleeps and polls.
@@ -22,37 +25,26 @@ POLL_SECONDS = 0.05
 BATCH_SECONDS = 1.0
 
 
-def batch_seed(seed: int, index: int) -> int:
-    """The seed of batch ``index`` of a frame with seed ``seed`` (distinct for every pair)."""
-    return (seed << 24) + index
-
-
 @dataclass
 class Accumulator:
-    """Sample-weighted running mean of the layers of finished batches."""
+    """The finished batches of one frame: their merged result (sums kept) and sample count."""
 
     samples: int = 0
-    sums: dict[str, np.ndarray] = field(default_factory=dict)
+    result: Any = None
 
-    def add(self, layers: dict[str, np.ndarray], spp: int) -> None:
-        for name, a in layers.items():
-            if name == "variance":  # a per-sample statistic, not a mean: not merged here
-                continue
-            part = np.asarray(a, dtype=np.float64) * spp
-            if name in self.sums:
-                self.sums[name] += part
-            else:
-                self.sums[name] = part
+    def add(self, covray: Any, result: Any, spp: int) -> None:
+        self.result = result if self.result is None else covray.RenderResult.merged([self.result, result])
         self.samples += spp
 
     def mean(self, name: str) -> np.ndarray | None:
-        s = self.sums.get(name)
-        if s is None or self.samples == 0:
+        """The named layer of the image so far (None before the first batch, or if the integrator
+        makes no such layer)."""
+        if self.result is None:
             return None
-        return (s / self.samples).astype(np.float32)
+        return self.result.layers.get(name)
 
     def names(self) -> list[str]:
-        return list(self.sums)
+        return [] if self.result is None else list(self.result.layers)
 
 
 @dataclass
@@ -115,7 +107,7 @@ def render_progressive(
         # One sample first (an image at once), then about batch_seconds per batch, growing at
         # most fourfold so the first estimates of the speed (overhead-bound) do not overshoot.
         n = 1 if rate is None else int(max(1, min(left, rate * batch_seconds, 4 * last)))
-        session = covray.RenderSession(scene, spp=n, threads=threads, seed=batch_seed(seed, batches))
+        session = covray.RenderSession(scene, spp=total, threads=threads, seed=seed, samples=(acc.samples, n))
         while not session.done:
             if should_stop():
                 session.cancel()
@@ -126,7 +118,7 @@ def render_progressive(
         result = session.wait()
         if result.stats["cancelled"]:  # cancelled from elsewhere: keep what is finished
             return Outcome(acc, True, time.perf_counter() - t0, batches, stats)
-        acc.add(result.layers, n)
+        acc.add(covray, result, n)
         batches += 1
         for k in ("rejected", "samples"):
             stats[k] += int(result.stats.get(k, 0))

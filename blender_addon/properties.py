@@ -27,6 +27,20 @@ class CovraySceneSettings(bpy.types.PropertyGroup):
         description="Light transport algorithm, passed to the core as the scene's integrator type",
     )
     samples: IntProperty(name="Samples", default=64, min=1, soft_max=4096, description="Samples per pixel")
+    viewport_samples: IntProperty(
+        name="Viewport Samples",
+        default=32,
+        min=1,
+        soft_max=4096,
+        description="Samples per pixel of the Rendered viewport, after which it stops refining",
+    )
+    viewport_divider: IntProperty(
+        name="Navigation Resolution",
+        default=4,
+        min=1,
+        max=16,
+        description="The first image after an edit is rendered at 1/N of the viewport's resolution",
+    )
     max_bounces: IntProperty(
         name="Max Bounces",
         default=12,

@@ -28,6 +28,8 @@ class COVRAY_RENDER_PT_sampling(_CovrayPanel, bpy.types.Panel):
         s = context.scene.covray
         col = layout.column(align=True)
         col.prop(s, "samples")
+        col.prop(s, "viewport_samples")
+        col.prop(s, "viewport_divider")
         col = layout.column(align=True)
         col.prop(s, "seed")
         col.prop(s, "use_animated_seed")

@@ -133,20 +133,32 @@ def _instance(inst: Any, depsgraph: Any, ctx: ExportContext, stats: dict[str, in
     )
 
 
-def export_scene(depsgraph: Any, settings: Any, options: Options | None = None) -> ExportResult:
+def export_scene(
+    depsgraph: Any,
+    settings: Any,
+    options: Options | None = None,
+    *,
+    view: tuple[dict[str, Any], int, int] | None = None,
+) -> ExportResult:
     """Exports the evaluated depsgraph with the engine settings ``settings`` (``scene.covray``).
 
-    Raises :class:`ExportError` when the scene cannot be rendered (no camera, an unreadable
-    texture); everything else is approximated and reported.
+    ``view`` = (camera desc, width, height) replaces the scene camera and the render size (the
+    viewport's view: no camera object needed, no crop). Raises :class:`ExportError` when the
+    scene cannot be rendered (no camera, an unreadable texture); everything else is
+    approximated and reported.
     """
     scene = depsgraph.scene_eval
     if options is None:
         options = Options(filter_textures=bool(settings.filter_textures))
     ctx = ExportContext(options=options)
-    width, height = render_size(scene.render)
-    crop = render_region(scene.render, width, height)
-    cam = scene.camera.evaluated_get(depsgraph) if scene.camera is not None else None
-    camera = export_camera(scene, cam, width, height, ctx)
+    if view is not None:
+        camera, width, height = view
+        crop = None
+    else:
+        width, height = render_size(scene.render)
+        crop = render_region(scene.render, width, height)
+        cam = scene.camera.evaluated_get(depsgraph) if scene.camera is not None else None
+        camera = export_camera(scene, cam, width, height, ctx)
     stats = {"instances": 0}
     for inst in depsgraph.object_instances:
         _instance(inst, depsgraph, ctx, stats)

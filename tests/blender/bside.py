@@ -336,6 +336,45 @@ def progress(out: Path) -> dict[str, Any]:
     return {"fractions": fractions, "batches": batches, "stats": stats, "errors": errors, "seconds": seconds}
 
 
+def progressive_one_shot(out: Path) -> dict[str, Any]:
+    """F12 in many short batches against one covray render of the same exported scene and seed:
+    the batches are ranges of one frame's samples, so the two should agree to rounding."""
+    from blender_addon.export import export_scene
+    from blender_addon.export.color import ColorConverter
+
+    import covray
+
+    scene = demo_scene(res=(64, 48), spp=40, interpolation="Linear")  # EWA: footprints matter
+    scene.covray.integrator = "cpt"
+    scene.covray.seed = 5
+    batches: list[int] = []
+    orig_progressive = covray_engine.render_progressive
+
+    def progressive(*args: Any, **kw: Any) -> Any:
+        on_batch = kw["on_batch"]
+
+        def batch(acc: Any, p: Any) -> None:
+            batches.append(acc.samples)
+            on_batch(acc, p)
+
+        kw.update(on_batch=batch, batch_seconds=0.02)
+        return orig_progressive(*args, **kw)
+
+    covray_engine.render_progressive = progressive
+    path = out / "progressive.exr"
+    output(scene, path, multilayer=False)
+    try:
+        errors, _ = render(scene)
+    finally:
+        covray_engine.render_progressive = orig_progressive
+    exported = export_scene(bpy.context.evaluated_depsgraph_get(), scene.covray)
+    seed = int(exported.desc["sampler"]["seed"])
+    one = covray.render(covray.Scene.from_dict(exported.desc), spp=40, seed=seed)
+    beauty = ColorConverter().to_working(one.layers["beauty"].copy())
+    np.save(out / "one_shot.npy", beauty)
+    return {"errors": errors, "batches": batches, "f12": str(path), "one_shot": str(out / "one_shot.npy")}
+
+
 def cancel(out: Path, after: float = 1.0) -> dict[str, Any]:
     scene = demo_scene(res=(64, 48), spp=200000)
     state: dict[str, float] = {}

@@ -113,6 +113,22 @@ def test_progress_batches_and_stats(run_blender):
     assert any("96/96 samples" in s for s in r["stats"])
 
 
+def test_progressive_batches_give_the_one_shot_render(run_blender):
+    """F12's batches are consecutive sample ranges of one sampler with footprints sized for the
+    whole frame, merged by exact sums: the image equals one covray render of the same exported
+    scene and seed (to f32 rounding), not an average of differently filtered estimates."""
+    r = run_blender("progressive_one_shot")
+    assert r["errors"] == []
+    assert len(r["batches"]) >= 3, r["batches"]
+    assert r["batches"][0] == 1
+    assert r["batches"][-1] == 40
+    f12 = read_exr_layers(Path(r["f12"]))
+    rgb = np.stack([f12["R"], f12["G"], f12["B"]], axis=-1)
+    one = np.load(r["one_shot"])[..., :3]
+    assert rgb.shape == one.shape
+    np.testing.assert_allclose(rgb, one, rtol=1e-5, atol=1e-6)
+
+
 def test_cancel_returns_promptly_and_blender_stays_usable(run_blender):
     r = run_blender("cancel", timeout=60.0, after=1.0)
     assert r["errors"] == []
