@@ -51,6 +51,8 @@ def scene_desc(triangles: int, res: tuple[int, int]) -> dict:
     checks = ((np.indices((t, t)).sum(0) // 64) % 2).astype(np.float32)
     tex = np.clip(checks[..., None] * 0.7 + 0.15 + 0.1 * rng.standard_normal((t, t, 1)), 0, 1)
     tex = np.repeat(tex, 3, axis=-1).astype(np.float32)
+    image = {"width": t, "height": t, "channels": 3, "data": tex}
+    bsdf = {"type": "principled", "base_color": {"texture": "tex"}, "roughness": 0.4}
     return {
         "camera": {
             "placement": {"look_at": {"origin": [0, -14, 6], "target": [0, 0, 0], "up": [0, 0, 1]}},
@@ -59,13 +61,8 @@ def scene_desc(triangles: int, res: tuple[int, int]) -> dict:
         "film": {"width": res[0], "height": res[1]},
         "integrator": {"type": "cpt", "max_depth": 6},
         "sampler": {"spp": 16},
-        "textures": [
-            {"type": "image", "name": "tex", "source": {"inline": {"width": t, "height": t, "channels": 3,
-                                                                   "data": tex}}, "filter": "ewa"}
-        ],  # fmt: skip
-        "materials": [
-            {"name": "ground", "bsdf": {"type": "principled", "base_color": {"texture": "tex"}, "roughness": 0.4}}
-        ],
+        "textures": [{"type": "image", "name": "tex", "source": {"inline": image}, "filter": "ewa"}],
+        "materials": [{"name": "ground", "bsdf": bsdf}],
         "meshes": [{"name": "grid", "positions": pos, "normals": nrm, "uvs": uvs, "indices": idx}],
         "instances": [{"mesh": "grid", "materials": ["ground"]}],
         "lights": [{"type": "distant", "direction": [-0.4, 0.3, -1.0], "irradiance": [3, 3, 3]}],
@@ -75,12 +72,8 @@ def scene_desc(triangles: int, res: tuple[int, int]) -> dict:
 
 def orbit(k: int) -> dict:
     a = 0.15 * (k + 1)
-    return {
-        "placement": {
-            "look_at": {"origin": [14 * math.sin(a), -14 * math.cos(a), 6], "target": [0, 0, 0], "up": [0, 0, 1]}
-        },
-        "fov_deg": 50,
-    }
+    origin = [14 * math.sin(a), -14 * math.cos(a), 6]
+    return {"placement": {"look_at": {"origin": origin, "target": [0, 0, 0], "up": [0, 0, 1]}}, "fov_deg": 50}
 
 
 def main() -> None:
