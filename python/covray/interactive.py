@@ -191,12 +191,14 @@ class Session:
             self._on_image(im)  # outside the lock: a viewport asks for a redraw here
         return True
 
-    def _batch(self, scene: Any, spp: int, samples: tuple[int, int] | None) -> Any:
+    def _batch(self, scene: Any, spp: int, samples: tuple[int, int] | None, generation: int) -> Any:
         """One native batch; None when an edit cancelled it."""
         kw = {"samples": samples} if samples else {}
         session = covray.RenderSession(scene, spp=spp, threads=self._threads, seed=self._seed, **kw)
         with self._cond:
             self._session = session
+            if generation != self._generation or self._closed:
+                session.cancel()  # the edit came while the batch was starting
         try:
             result = session.wait()
         finally:
@@ -225,7 +227,7 @@ class Session:
             if restarting and self._divider > 1:
                 w, h = max(1, scene.width // self._divider), max(1, scene.height // self._divider)
                 small = scene.with_view(resolution=(w, h))
-                r = self._batch(small, 1, None)
+                r = self._batch(small, 1, None, generation)
                 if r is None or not self._publish(r.layers["beauty"], 1, True, generation):
                     continue
             rate: float | None = None
@@ -241,7 +243,7 @@ class Session:
                     if rate is None
                     else int(max(1, min(target - done, rate * self._batch_seconds, 4 * last)))
                 )
-                r = self._batch(scene, target, (done, n))
+                r = self._batch(scene, target, (done, n), generation)
                 if r is None:
                     break
                 acc = r if acc is None else covray.RenderResult.merged([acc, r])
