@@ -8,7 +8,8 @@
     session.close()
 
 A background thread renders the current view in batches and publishes an image after each: a
-first image of one sample at a reduced resolution (``divider``; skipped when 1), then the full
+first image of one sample at a reduced resolution (at least 1/``divider`` per side, less when
+the last such image took longer than ``preview_seconds``; skipped when ``divider`` is 1), then the full
 resolution as consecutive ranges of one frame's sample indices (the same sampler and seed,
 footprints sized for ``samples``; the sums merge exactly), each batch sized to about
 ``batch_seconds``, until ``samples`` are done; then it waits. An edit (:meth:`set_view`,
@@ -25,6 +26,7 @@ redraw there).
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -60,6 +62,7 @@ class Session:
         seed: int = 0,
         divider: int = 4,
         batch_seconds: float = 0.1,
+        preview_seconds: float | None = 0.025,
         on_image: Callable[[Image], object] | None = None,
     ) -> None:
         if samples < 1:
@@ -69,6 +72,8 @@ class Session:
         self._samples, self._threads, self._seed = int(samples), int(threads), int(seed)
         self._divider, self._batch_seconds = int(divider), float(batch_seconds)
         self._on_image = on_image
+        self._preview_seconds = preview_seconds
+        self._preview_rate: float | None = None  # samples per second of the last preview
         self._cond = threading.Condition()
         self._scene = scene
         self._generation = 0
@@ -225,9 +230,12 @@ class Session:
                 restarting = self._image is None or self._image.generation != generation
                 acc, done = (None, 0) if restarting else (self._acc, self._acc_samples)
             if restarting and self._divider > 1:
-                w, h = max(1, scene.width // self._divider), max(1, scene.height // self._divider)
+                d = self._preview_divider(scene.width * scene.height)
+                w, h = max(1, scene.width // d), max(1, scene.height // d)
                 small = scene.with_view(resolution=(w, h))
                 r = self._batch(small, 1, None, generation)
+                if r is not None:
+                    self._preview_rate = w * h / max(float(r.stats["seconds"]), 1e-4)
                 if r is None or not self._publish(r.layers["beauty"], 1, True, generation):
                     continue
             rate: float | None = None
@@ -256,6 +264,16 @@ class Session:
                     self._acc, self._acc_samples = acc, done
                 if not self._publish(acc.layers["beauty"], done, False, generation):
                     break
+
+    def _preview_divider(self, pixels: int) -> int:
+        """The divider of the next preview: `divider`, or more so that one sample a pixel takes
+        about `preview_seconds` at the last preview's speed (edits keep their latency on heavy
+        scenes, as a viewport's start resolution does)."""
+        d = self._divider
+        if self._preview_seconds and self._preview_rate:
+            budget = self._preview_rate * self._preview_seconds  # pixels affordable
+            d = max(d, math.ceil(math.sqrt(pixels / max(budget, 1.0))))
+        return min(d, 64)
 
     def _idle_locked(self) -> bool:
         im = self._image
