@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import os
 import shutil
 import sys
@@ -49,19 +48,14 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--out", default=str(REPO / "bench" / "out" / "cluster"))
     a = ap.parse_args()
-    from distributed import Client, LocalCluster
+    from distributed import Client
+
+    from covray.cluster import local_cluster
 
     out = Path(a.out)
     frames = f"1:{a.frames}"
     kw = dict(frames=frames, resolution=tuple(a.res), spp=a.spp, integrator=a.integrator)
-    cluster = LocalCluster(
-        n_workers=a.workers,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=":0",
-        silence_logs=logging.ERROR,
-    )
+    cluster = local_cluster(a.workers)
     client = Client(cluster)
     runs: dict[str, list[float]] = {"single": [], "workers": [], "chunks": []}
     merge: list[float] = []

@@ -90,16 +90,7 @@ def textured_stage(folder: Path, frames: int = 4) -> Path:
 
 @pytest.fixture(scope="module")
 def client():
-    import logging
-
-    lc = distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=":0",
-        silence_logs=logging.ERROR,
-    )
+    lc = cluster.local_cluster(2)
     c = distributed.Client(lc)
     yield c
     c.close()
@@ -158,19 +149,10 @@ def test_a_four_chunk_frame_equals_the_one_chunk_frame_in_every_layer(client, tm
 
 
 def test_a_worker_killed_mid_render_loses_nothing(tmp_path):
-    import logging
-
     stage = textured_stage(tmp_path)
     # About a second a frame on one thread, so that a kill 0.4 s into a task lands mid-render.
     kw = dict(frames="1:4", resolution=(64, 48), spp=384, integrator="cpt", threads=1)
-    lc = distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=":0",
-        silence_logs=logging.CRITICAL,
-    )
+    lc = cluster.local_cluster(2)
     c = distributed.Client(lc)
     try:
         pids = c.run(os.getpid)

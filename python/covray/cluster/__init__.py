@@ -28,10 +28,10 @@ from pathlib import Path
 from typing import Any
 
 from covray._jobs import CliError
-from covray.cluster._driver import connect, run
+from covray.cluster._driver import connect, local_cluster, run
 from covray.cluster._tasks import FrameReport, chunk_ranges
 
-__all__ = ["CliError", "FrameReport", "chunk_ranges", "connect", "render_stage", "run"]
+__all__ = ["CliError", "FrameReport", "chunk_ranges", "connect", "local_cluster", "render_stage", "run"]
 
 
 def render_stage(

@@ -62,6 +62,23 @@ class Bar:
         self.last = pct
 
 
+def local_cluster(workers: int, quiet: bool = True) -> Any:
+    """A LocalCluster of `workers` processes of one task thread each on 127.0.0.1 (the render
+    inside a task is multi-threaded), its dashboard on a free port."""
+    import logging
+
+    from distributed import LocalCluster
+
+    return LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=":0",
+        silence_logs=logging.CRITICAL if quiet else logging.ERROR,
+    )
+
+
 def connect(spec: str, threads: int = 0) -> tuple[Any, Callable[[], None], int]:
     """A Dask client for `--cluster` `spec`: ``local[:N]`` (a LocalCluster of N worker processes
     on 127.0.0.1, default 2), ``tcp://HOST:PORT`` (a running scheduler), ``slurm[:N]`` or
@@ -69,7 +86,7 @@ def connect(spec: str, threads: int = 0) -> tuple[Any, Callable[[], None], int]:
     the client, what closes it, and the render threads each worker should use (0: all its
     cores)."""
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
     except ImportError as e:
         raise CliError(f"--cluster needs Dask: pip install 'covray[cluster]' ({e})") from e
     kind, _, count = spec.partition(":")
@@ -85,16 +102,7 @@ def connect(spec: str, threads: int = 0) -> tuple[Any, Callable[[], None], int]:
     if n < 1:
         raise CliError(f"--cluster {spec}: at least one worker")
     if kind == "local":
-        import logging
-
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=":0",
-            silence_logs=logging.ERROR,
-        )
+        cluster = local_cluster(n, quiet=False)
         per_worker = threads or max(1, (os.cpu_count() or 1) // n)
     elif kind in ("slurm", "pbs"):
         try:
