@@ -85,12 +85,19 @@ class CovrayRenderEngine(bpy.types.RenderEngine):
                 self.view_update(context, depsgraph)
                 if vp.session is None:
                     return
+            import covray
+
             size = (context.region.width, context.region.height)
-            vp.show(viewport.view_camera(context, depsgraph), size)
+            camera = viewport.view_camera(context, depsgraph)
+            if not vp.show(camera, size):
+                vp.rebuild(covray, depsgraph, depsgraph.scene.covray, camera, size)
             pixels = vp.pixels()
             if pixels is not None:
                 viewport.draw_pixels(self, depsgraph.scene, pixels, size[0], size[1])
-            if not vp.session.idle:
+            if vp.session is not None and vp.session.error is not None:
+                self.report({"ERROR"}, f"covray: the viewport render stopped: {vp.session.error}")
+                vp.close()  # no more redraws of a render that ended
+            elif vp.session is not None and not vp.session.idle:
                 self.tag_redraw()  # keep drawing while the session refines
         except Exception as e:
             traceback.print_exc()

@@ -27,21 +27,28 @@ from .export.color import ColorConverter
 
 
 def camera_from_view(
-    view_matrix: Any, window_matrix: Any, clip_start: float, clip_end: float, where: str = "the viewport"
+    view_matrix: Any,
+    window_matrix: Any,
+    clip_start: float,
+    clip_end: float,
+    where: str = "the viewport",
+    free_ortho: bool = True,
 ) -> dict[str, Any]:
     """The covray camera of a view: ``view_matrix`` (world to view) and ``window_matrix`` (the
     OpenGL projection, which already holds the lens, sensor fit, shift and, in camera view,
     the camera zoom and offset). Perspective: tan(fov_x / 2) = 1 / P00 and the image-plane
     shift (P02 / P00, P12 / P11) in covray's units (a fraction of the x extent). Orthographic:
-    the extent 2 / P00 and shift (-P03 / P00, -P13 / P11); the camera is moved back by half the
-    clip range, as Blender's orthographic views see both sides of the view point."""
+    the extent 2 / P00 and shift (-P03 / P00, -P13 / P11). A free orthographic view
+    (`free_ortho`) clips to [-clip_end/2, clip_end/2] around the view point, so the camera moves
+    back by half the clip range; an orthographic camera object (camera view) keeps its own
+    [clip_start, clip_end]."""
     p = np.array(window_matrix, dtype=np.float64)
     world_from_view = np.linalg.inv(np.array(view_matrix, dtype=np.float64))
     if not np.all(np.isfinite(p)) or abs(p[0, 0]) < 1e-12 or abs(p[1, 1]) < 1e-12:
         raise ValueError(f"{where}: degenerate projection matrix")
     ortho = abs(p[3, 3] - 1.0) < 1e-9
     if ortho:
-        back = 0.5 * float(clip_end)
+        back = 0.5 * float(clip_end) if free_ortho else 0.0
         world_from_view = world_from_view @ np.array(
             [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, back], [0, 0, 0, 1]], dtype=np.float64
         )
@@ -51,8 +58,8 @@ def camera_from_view(
             "ortho_size": float(2.0 / p[0, 0]),
             "fov_axis": "x",
             "shift": [float(-p[0, 3] / 2.0), float(-p[1, 3] * p[0, 0] / (2.0 * p[1, 1]))],
-            "near_clip": 0.0,
-            "far_clip": float(clip_end) + back,
+            "near_clip": 0.0 if free_ortho else float(clip_start),
+            "far_clip": 2.0 * back if free_ortho else float(clip_end),
         }
     return {
         "placement": {"matrix": _unscaled(world_from_view, where)},
@@ -69,10 +76,13 @@ def view_camera(context: Any, depsgraph: Any) -> dict[str, Any]:
     rv3d, space = context.region_data, context.space_data
     clip_start, clip_end = float(space.clip_start), float(space.clip_end)
     cam_ob = depsgraph.scene.camera
-    if rv3d.view_perspective == "CAMERA" and cam_ob is not None:
+    in_camera = rv3d.view_perspective == "CAMERA" and cam_ob is not None
+    if in_camera:
         cd = cam_ob.evaluated_get(depsgraph).data
         clip_start, clip_end = float(cd.clip_start), float(cd.clip_end)
-    return camera_from_view(rv3d.view_matrix, rv3d.window_matrix, clip_start, clip_end)
+    return camera_from_view(
+        rv3d.view_matrix, rv3d.window_matrix, clip_start, clip_end, free_ortho=not in_camera
+    )
 
 
 # What a depsgraph update needs: nothing (the view itself is read at draw time), or a new
@@ -142,6 +152,7 @@ class Viewport:
     errors: list[str] = field(default_factory=list)
     rebuild_seconds: float = 0.0
     visible: frozenset[str] | None = None
+    settings_key: tuple[int, ...] = ()
 
     def close(self) -> None:
         if self.session is not None:
@@ -161,6 +172,10 @@ class Viewport:
             self.errors.append(str(e))
             return
         self.rebuild_seconds = time.perf_counter() - t0
+        key = (int(settings.viewport_samples), int(settings.viewport_divider), int(settings.threads))
+        if self.session is not None and key != self.settings_key:
+            self.close()  # new viewport settings: a session made with them
+        self.settings_key = key
         if self.session is None:
             from covray.interactive import Session
 
@@ -175,12 +190,20 @@ class Viewport:
             self.session.set_scene(scene)
         self.view_key = _key(camera, size)
 
-    def show(self, camera: dict[str, Any], size: Any) -> None:
-        """Moves the session's camera if the view changed (no rebuild)."""
+    def show(self, camera: dict[str, Any], size: Any) -> bool:
+        """Moves the session's camera if the view changed (no rebuild). False when the built
+        scene cannot take this view (an orthographic view of a bidirectional scene): the
+        caller rebuilds through it."""
+        import covray
+
         key = _key(camera, size)
         if self.session is not None and key != self.view_key:
-            self.session.set_view(camera=camera, resolution=(int(size[0]), int(size[1])))
+            try:
+                self.session.set_view(camera=camera, resolution=(int(size[0]), int(size[1])))
+            except covray.SceneError:
+                return False
             self.view_key = key
+        return True
 
     def pixels(self) -> np.ndarray | None:
         """The display buffer of the latest image (converted once per new image)."""

@@ -297,7 +297,15 @@ def json_job(args: argparse.Namespace, path: Path) -> Job:
 
 def resolve_json_paths(desc: dict[str, Any], base: Path) -> None:
     """Texture paths in a JSON scene are relative to its folder (as Scene.load does)."""
-    for t in desc.get("textures", []):
-        src = t.get("source") if isinstance(t, dict) else None
+
+    def resolve(src: Any) -> None:
         if isinstance(src, dict) and isinstance(src.get("path"), str) and not os.path.isabs(src["path"]):
             src["path"] = str(base / src["path"])
+
+    for t in desc.get("textures", []):
+        if not isinstance(t, dict):
+            continue
+        resolve(t.get("source"))
+        for tile in t.get("tiles", []) if isinstance(t.get("tiles"), list) else []:
+            if isinstance(tile, dict):
+                resolve(tile.get("source"))  # UDIM tiles, as Scene.load resolves them

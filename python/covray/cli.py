@@ -156,6 +156,8 @@ def _check(args: argparse.Namespace) -> tuple[Path, list[float | None]]:
         raise CliError(f"--chunks {args.chunks}: must be at least 1")
     if args.retries < 0:
         raise CliError(f"--retries {args.retries}: must be at least 0")
+    if args.texture_cache_mb < 0:
+        raise CliError(f"--texture-cache-mb {args.texture_cache_mb}: must be at least 0 (0: no cache)")
     frames: list[float | None] = list(parse_frames(args.frames)) if args.frames else [None]
     if len(frames) > 1 and args.output and not has_frame_token(args.output):
         raise CliError(f"-o {args.output}: rendering {len(frames)} frames needs a frame token (#### or $F4)")

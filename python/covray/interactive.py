@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Self
@@ -103,10 +104,20 @@ class Session:
     ) -> None:
         """A new camera and/or film over the same built scene; starts over. Raises
         `covray.SceneError` (and keeps the current view) when the view is invalid."""
-        with self._cond:
-            scene = self._scene
-        new = scene.with_view(camera, film, resolution=resolution)
-        self._restart(lambda: new)
+        while True:
+            with self._cond:
+                scene = self._scene
+            new = scene.with_view(camera, film, resolution=resolution)
+            with self._cond:
+                if self._scene is not scene:
+                    continue  # a set_scene came in between: view the new scene
+                self._scene = new
+                self._generation += 1
+                self._edit_time = time.perf_counter()
+                if self._session is not None:
+                    self._session.cancel()
+                self._cond.notify_all()
+                return
 
     def set_samples(self, samples: int) -> None:
         """A new sample target; starts over (footprints are sized for the target, so batches
@@ -160,6 +171,12 @@ class Session:
                 self._cond.wait(left)
 
     @property
+    def error(self) -> BaseException | None:
+        """What stopped the render thread, if anything did (then no image comes any more)."""
+        with self._cond:
+            return self._error
+
+    @property
     def idle(self) -> bool:
         """True when the current view has all its samples."""
         with self._cond:
@@ -193,7 +210,10 @@ class Session:
             self._image = im
             self._cond.notify_all()
         if self._on_image is not None:
-            self._on_image(im)  # outside the lock: a viewport asks for a redraw here
+            try:
+                self._on_image(im)  # outside the lock: a viewport asks for a redraw here
+            except Exception:
+                traceback.print_exc()  # the caller's callback must not stop the render
         return True
 
     def _batch(self, scene: Any, spp: int, samples: tuple[int, int] | None, generation: int) -> Any:

@@ -66,8 +66,12 @@ def camera_mapping(out: Path) -> dict[str, Any]:
     depsgraph.update()
     ob = cam.evaluated_get(depsgraph)
     proj = ob.calc_matrix_camera(depsgraph, x=64, y=40, scale_x=1.0, scale_y=1.0)
-    ortho = viewport.camera_from_view(ob.matrix_world.inverted(), proj, cd.clip_start, cd.clip_end)
-    return {"cases": cases, "ortho": ortho}
+    cd.clip_start, cd.clip_end = 0.5, 40.0
+    ortho = viewport.camera_from_view(
+        ob.matrix_world.inverted(), proj, cd.clip_start, cd.clip_end, free_ortho=False
+    )
+    free = viewport.camera_from_view(ob.matrix_world.inverted(), proj, 0.01, 100.0)
+    return {"cases": cases, "ortho": ortho, "free_ortho": free}
 
 
 def classify_updates(out: Path) -> dict[str, Any]:

@@ -18,6 +18,14 @@ def test_the_view_camera_matches_the_exported_camera(run_blender):
     assert o["projection"] == "orthographic"
     assert o["ortho_size"] == pytest.approx(7.0, rel=1e-5)
     assert o["shift"][0] == pytest.approx(0.1, rel=1e-4)
+    # A camera object keeps its clip range; a free orthographic view sees [-50, 50] around the
+    # view point, so its camera moves back 50 and clips at 100.
+    assert (o["near_clip"], o["far_clip"]) == (pytest.approx(0.5), pytest.approx(40.0))
+    f = r["free_ortho"]
+    assert (f["near_clip"], f["far_clip"]) == (0.0, pytest.approx(100.0))
+    moved = np.array(f["placement"]["matrix"]).reshape(4, 4)[:3, 3]
+    kept = np.array(o["placement"]["matrix"]).reshape(4, 4)[:3, 3]
+    assert np.linalg.norm(moved - kept) == pytest.approx(50.0, rel=1e-5)
 
 
 def test_depsgraph_updates_are_classified(run_blender):

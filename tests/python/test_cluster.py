@@ -224,6 +224,21 @@ def cluster_exr_ok(p: Path) -> bool:
     return "R" in read_exr(p)
 
 
+def test_an_exception_of_the_progress_callback_stops_the_run(tmp_path):
+    stage = textured_stage(tmp_path, frames=3)
+    calls = []
+
+    def progress(f: float) -> None:
+        calls.append(f)
+        if f > 0:
+            raise RuntimeError("stop here")
+
+    with pytest.raises(RuntimeError, match="stop here"):
+        covray.render_stage(stage, str(tmp_path / "p.####.exr"), frames="1:3", resolution=(16, 12), spp=64,
+                            progress=progress)  # fmt: skip
+    assert not (tmp_path / "p.0003.exr").exists()
+
+
 def test_chunk_ranges_cover_the_samples_once():
     for spp in (1, 2, 7, 64):
         for k in (1, 3, 4, 100):

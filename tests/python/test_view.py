@@ -58,6 +58,28 @@ def test_a_resized_film_renders_as_a_scene_built_with_it():
     assert (base.width, base.height) == (48, 27)
 
 
+def test_an_orthographic_view_of_a_bidirectional_scene_asks_for_a_rebuild():
+    d = demo()
+    d["integrator"]["type"] = "cbdpt"
+    base = covray.Scene.from_dict(d)
+    ortho = {**MOVED, "projection": "orthographic", "ortho_size": 6.0}
+    with pytest.raises(covray.SceneError, match=r"/integrator/type|/camera/projection"):
+        base.with_view(camera=ortho)
+    d["integrator"]["type"] = "cpt"
+    covray.Scene.from_dict(d).with_view(camera=ortho)  # a unidirectional scene takes it
+
+
+def test_a_cancelled_sample_range_keeps_no_sums():
+    scene = covray.Scene.from_dict(demo(96, 54))
+    s = covray.RenderSession(scene, spp=100000, samples=(0, 100000), threads=2)
+    s.cancel()
+    r = s.wait()
+    assert r.stats["cancelled"]
+    assert r.sample_ranges is None
+    with pytest.raises(ValueError, match="render with samples"):
+        covray.RenderResult.merged([r])
+
+
 def test_bad_views_are_scene_errors_naming_the_field():
     base = covray.Scene.from_dict(demo())
     with pytest.raises(covray.SceneError, match="/camera/fov_deg"):

@@ -105,7 +105,15 @@ def render_stage(
         frames=None,
     )
     stream = _Callback(progress) if progress else None
-    return run(args, Path(source), frame_list, client, stream)  # type: ignore[arg-type]
+    try:
+        return run(args, Path(source), frame_list, client, stream)  # type: ignore[arg-type]
+    except _Abort as e:
+        raise e.args[0] from None
+
+
+class _Abort(BaseException):
+    """Carries an exception of the `progress` callback past the per-frame error handling, so
+    that it stops the run (as it stops `covray.render`) instead of failing one frame."""
 
 
 class _Callback:
@@ -120,7 +128,10 @@ class _Callback:
     def write(self, text: str) -> None:
         for line in text.splitlines():
             if line.startswith("ALF_PROGRESS "):
-                self.fn(int(line.split()[1].rstrip("%")) / 100.0)
+                try:
+                    self.fn(int(line.split()[1].rstrip("%")) / 100.0)
+                except Exception as e:
+                    raise _Abort(e) from e
 
     def flush(self) -> None:
         sys.stderr.flush()

@@ -91,7 +91,10 @@ def connect(spec: str, threads: int = 0) -> tuple[Any, Callable[[], None], int]:
         raise CliError(f"--cluster needs Dask: pip install 'covray[cluster]' ({e})") from e
     kind, _, count = spec.partition(":")
     if spec.startswith("tcp://") or spec.startswith("tls://"):
-        client = Client(spec, timeout="30s")
+        try:
+            client = Client(spec, timeout="30s")
+        except (OSError, TimeoutError) as e:
+            raise CliError(f"--cluster {spec}: cannot reach the scheduler: {e}") from e
         return client, client.close, threads
     try:
         n = int(count) if count else 2
@@ -102,7 +105,10 @@ def connect(spec: str, threads: int = 0) -> tuple[Any, Callable[[], None], int]:
     if n < 1:
         raise CliError(f"--cluster {spec}: at least one worker")
     if kind == "local":
-        cluster = local_cluster(n, quiet=False)
+        try:
+            cluster = local_cluster(n, quiet=False)
+        except (OSError, RuntimeError, TimeoutError) as e:
+            raise CliError(f"--cluster {spec}: cannot start the local workers: {e}") from e
         per_worker = threads or max(1, (os.cpu_count() or 1) // n)
     elif kind in ("slurm", "pbs"):
         try:
@@ -142,14 +148,20 @@ def _specs(
     film, sampler = desc.get("film", {}), desc.get("sampler", {})
     samples = int(film.get("width", 0)) * int(film.get("height", 0)) * int(sampler.get("spp", 1))
     budget = int(getattr(args, "texture_cache_mb", 2048)) << 20
+    run_id = uuid.uuid4().hex[:12]
     specs = []
     for f in frames:
-        out = os.path.abspath(_jobs.expand_frame(pattern, f if f is not None else 0.0))
-        specs.append(FrameSpec(str(source.resolve()), f, len(frames), args, out, budget))
+        # Without --frames the name is the one a single-process render writes (its time code).
+        out = os.path.abspath(first.output if f is None else _jobs.expand_frame(pattern, f))
+        specs.append(FrameSpec(str(source.resolve()), f, len(frames), args, out, budget, run_id))
     return specs, samples
 
 
-def _failed(spec: FrameSpec, e: BaseException) -> FrameReport:
+def _failed(spec: FrameSpec, e: BaseException | None) -> FrameReport:
+    if e is None:  # a cancelled future: the scheduler dropped it (a lost connection, say)
+        return FrameReport(
+            frame=spec.frame, output=spec.output, error="the task was cancelled by the scheduler"
+        )
     text = str(e) or type(e).__name__
     if type(e).__name__ == "KilledWorker":
         text = f"the worker died every time it ran this frame ({text})"
@@ -192,7 +204,7 @@ def _run_dask(client: Any, specs: list[FrameSpec], chunks: int, retries: int, ba
             bar.task(str(msg["task"]), int(msg.get("samples", 0)))
 
     client.subscribe_topic(_tasks.PROGRESS_TOPIC, on_event)
-    run = uuid.uuid4().hex[:8]
+    run = specs[0].run_id if specs else uuid.uuid4().hex[:12]
     finals = []
     for i, spec in enumerate(specs):
         if chunks > 1:
@@ -221,6 +233,11 @@ def _run_dask(client: Any, specs: list[FrameSpec], chunks: int, retries: int, ba
                 bar.frame_done()
             bar.show()
     except BaseException:
+        # Ctrl-C, SIGTERM: renders already running stop at their next poll, the rest never start.
+        from distributed import Event
+
+        with contextlib.suppress(Exception):
+            Event(_tasks.CANCEL_EVENT.format(run), client=client).set()
         client.cancel(finals)
         raise
     finally:
@@ -229,6 +246,8 @@ def _run_dask(client: Any, specs: list[FrameSpec], chunks: int, retries: int, ba
     for spec, fut in zip(specs, finals, strict=True):
         if fut.status == "finished":
             reports.append(fut.result())
+        elif fut.status == "cancelled":
+            reports.append(_failed(spec, None))
         else:
             reports.append(_failed(spec, fut.exception()))
     return reports

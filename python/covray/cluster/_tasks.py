@@ -58,6 +58,9 @@ class FrameSpec:
     args: argparse.Namespace
     output: str
     texture_cache_bytes: int = 2 << 30
+    # The run this frame belongs to: its cancel event, and a scene built in an earlier run is
+    # never reused (files may have changed between runs of a long-lived worker).
+    run_id: str = ""
 
     @property
     def label(self) -> str:
@@ -95,12 +98,25 @@ def _stamp(path: str) -> tuple[str, int, int]:
     return (os.path.abspath(path), st.st_size, st.st_mtime_ns)
 
 
+def _layer_stamps(stage: Any) -> tuple[Any, ...]:
+    """Size and mtime of every layer file the stage uses (root, sublayers, references)."""
+    out = []
+    for layer in stage.GetUsedLayers():
+        p = layer.realPath
+        if p and os.path.isfile(p):
+            out.append(_stamp(p))
+    return tuple(sorted(out))
+
+
 def _open_stage(path: str) -> Any:
+    """The stage at `path`, opened again when any of its layer files changed."""
     global _stage
-    key = _stamp(path)
-    if _stage is None or _stage[0] != key:
-        _stage = (key, _jobs.open_usd(Path(path)))
-    return _stage[1]
+    key = os.path.abspath(path)
+    if _stage is not None and _stage[0][0] == key and _stage[0][1] == _layer_stamps(_stage[1]):
+        return _stage[1]
+    stage = _jobs.open_usd(Path(path))
+    _stage = ((key, _layer_stamps(stage)), stage)
+    return stage
 
 
 def _prepare(spec: FrameSpec) -> tuple[Any, Any, list[str]]:
@@ -108,7 +124,8 @@ def _prepare(spec: FrameSpec) -> tuple[Any, Any, list[str]]:
     global _scene
     covray.texture_cache(spec.texture_cache_bytes)
     a = spec.args
-    key = (_stamp(spec.source), spec.frame, a.camera, a.settings, a.res, a.spp, a.seed, a.integrator, a.aov)
+    key = (spec.run_id, _stamp(spec.source), spec.frame, a.camera, a.settings, a.res, a.spp, a.seed)
+    key += (a.integrator, a.aov)
     if _scene is not None and _scene[0] == key:
         job, scene = _scene[1], _scene[2]
     else:
@@ -141,11 +158,29 @@ def _reporter(task: str) -> Callable[[int], None]:
     return lambda n: worker.log_event(PROGRESS_TOPIC, {"task": task, "samples": n})
 
 
+CANCEL_EVENT = "covray-cancel-{}"
+
+
+def _cancel_check(run_id: str) -> Callable[[], bool]:
+    """True once the client cancelled run `run_id` (a Dask event); never off a worker."""
+    try:
+        from distributed import Event, get_worker
+
+        get_worker()
+    except (ImportError, ValueError):
+        return lambda: False
+    if not run_id:
+        return lambda: False
+    event = Event(CANCEL_EVENT.format(run_id))
+    return lambda: bool(event.is_set())
+
+
 def _render(
     scene: Any,
     args: argparse.Namespace,
     samples: tuple[int, int] | None,
     report: Callable[[int], None],
+    cancelled: Callable[[], bool] = lambda: False,
 ) -> Any:
     session = covray.RenderSession(
         scene, spp=None, threads=args.threads or 0, seed=None, **({"samples": samples} if samples else {})
@@ -157,7 +192,12 @@ def _render(
             result = session.wait(timeout=REPORT_EVERY)
             break
         except TimeoutError:
+            if cancelled():
+                session.cancel()
             report(int(session.poll() * total))
+        except BaseException:
+            session.cancel()  # Ctrl-C here, or a progress callback that raised
+            raise
     if result.stats.get("cancelled"):
         raise CliError("the render was cancelled")
     report(int(result.stats["samples"]))
@@ -190,7 +230,7 @@ def render_frame(spec: FrameSpec, task: str = "", report: Callable[[int], None] 
     """Renders and writes one whole frame."""
     with _lock:
         job, scene, warnings = _prepare(spec)
-        result = _render(scene, spec.args, None, report or _reporter(task))
+        result = _render(scene, spec.args, None, report or _reporter(task), _cancel_check(spec.run_id))
         out = _report(spec, job, scene, warnings)
         out.warnings += _jobs.write_outputs(result, job, spec.args, _denoised(result, spec.args))
         out.samples, out.seconds = int(result.stats["samples"]), float(result.stats["seconds"])
@@ -209,7 +249,7 @@ def render_chunk(
         ranges = chunk_ranges(int(scene.spp), chunks)
         if k >= len(ranges):  # more chunks than samples: this one has none
             return None, _report(spec, job, scene, warnings), dataclasses.replace(job, desc=None)
-        result = _render(scene, spec.args, ranges[k], report or _reporter(task))
+        result = _render(scene, spec.args, ranges[k], report or _reporter(task), _cancel_check(spec.run_id))
         return result, _report(spec, job, scene, warnings), dataclasses.replace(job, desc=None)
 
 

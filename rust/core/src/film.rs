@@ -82,7 +82,7 @@ impl PixelSums {
     /// Adds the sums of another accumulation of the same pixel.
     pub fn merge_from(&mut self, o: &PixelSums) {
         self.w += o.w;
-        self.n += o.n;
+        self.n = self.n.saturating_add(o.n);
         for c in 0..3 {
             self.l[c] += o.l[c];
             self.l2[c] += o.l2[c];

@@ -137,7 +137,7 @@ impl Part {
         let mut ranges: Vec<(u32, u32)> = self.ranges.iter().chain(&other.ranges).copied().collect();
         ranges.sort_unstable();
         for p in ranges.windows(2) {
-            if p[0].0 + p[0].1 > p[1].0 {
+            if p[0].0 as u64 + p[0].1 as u64 > p[1].0 as u64 {
                 return Err(format!(
                     "sample ranges overlap: [{}, {}) and [{}, {})",
                     p[0].0,
@@ -213,9 +213,17 @@ pub fn decode(bytes: &[u8]) -> Result<Part, DecodeError> {
     if n_ranges > MAX_RANGES {
         return Err(DecodeError(format!("{n_ranges} sample ranges (at most {MAX_RANGES})")));
     }
-    let mut ranges = Vec::with_capacity(n_ranges);
+    let mut ranges: Vec<(u32, u32)> = Vec::with_capacity(n_ranges);
     for _ in 0..n_ranges {
-        ranges.push((r.u32()?, r.u32()?));
+        let (first, count) = (r.u32()?, r.u32()?);
+        let end = first as u64 + count as u64;
+        let overlaps = ranges.last().is_some_and(|&(a, c)| a as u64 + c as u64 > first as u64);
+        if count == 0 || end > spp as u64 || overlaps {
+            return Err(DecodeError(format!(
+                "sample range [{first}, {end}) is empty, beyond the frame's {spp} samples, or out of order"
+            )));
+        }
+        ranges.push((first, count));
     }
     let (width, height) = (r.u32()?, r.u32()?);
     let n = (width as u64) * (height as u64);
@@ -385,6 +393,15 @@ mod tests {
         let mut flags = bytes;
         flags[40] = 0x80;
         assert!(decode(&flags).unwrap_err().0.contains("flags"));
+    }
+
+    #[test]
+    fn ranges_beyond_the_frame_or_overlapping_do_not_decode() {
+        for ranges in [vec![(12, 8)], vec![(0, 0)], vec![(0, 4), (2, 4)], vec![(u32::MAX, u32::MAX)]] {
+            let p = Part { ranges: ranges.clone(), ..part(false, false, (0, 1)) };
+            let e = decode(&encode(&p)).unwrap_err();
+            assert!(e.0.contains("sample range"), "{ranges:?}: {e}");
+        }
     }
 
     #[test]

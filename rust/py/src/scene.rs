@@ -88,8 +88,9 @@ impl Scene {
             if let Some((w, h)) = resolution {
                 film.crop = film.crop.map(|[x0, y0, x1, y1]| {
                     let (sx, sy) = (w as f64 / film.width as f64, h as f64 / film.height as f64);
-                    let lo = |v: u32, s: f64| (v as f64 * s).floor() as u32;
-                    let hi = |v: u32, s: f64, n: u32| ((v as f64 * s).ceil() as u32).clamp(1, n.max(1));
+                    // Rounded, not widened: resizing back and forth keeps the window.
+                    let lo = |v: u32, s: f64| (v as f64 * s).round() as u32;
+                    let hi = |v: u32, s: f64, n: u32| ((v as f64 * s).round() as u32).clamp(1, n.max(1));
                     let (x1, y1) = (hi(x1, sx, w), hi(y1, sy, h));
                     [lo(x0, sx).min(x1 - 1), lo(y0, sy).min(y1 - 1), x1, y1]
                 });

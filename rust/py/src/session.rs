@@ -117,18 +117,15 @@ impl RenderSession {
         RenderSession::spawn(Box::new(move |progress: &Shared| {
             let mut film = Film::new(scene.film.width, scene.film.height);
             match render_into(&scene, &mut film, first, count, &opts, progress) {
+                // A cancelled range holds only some of its tiles: it is no part of the frame.
                 Ok(stats) => Outcome::Done {
                     width: film.width,
                     height: film.height,
                     layers: film.develop(),
                     stats: stats.clone(),
-                    part: Some(Box::new(Part {
-                        film,
-                        stats,
-                        spp: total,
-                        seed,
-                        ranges: vec![(first, count)],
-                    })),
+                    part: (!stats.cancelled).then(|| {
+                        Box::new(Part { film, stats, spp: total, seed, ranges: vec![(first, count)] })
+                    }),
                 },
                 Err(e) => Outcome::Failed(e.to_string()),
             }

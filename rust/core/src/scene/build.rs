@@ -8,7 +8,7 @@ use crate::shape::TriangleMesh;
 use crate::texture::Texture;
 use covray_math::frame::Frame;
 use covray_math::{Mat4, PI, Rgb, Vec2, Vec3A, Vec4};
-use covray_scene::{LightDesc, MeshDesc, Report, SceneDesc, WorldDesc, validate};
+use covray_scene::{IntegratorKind, LightDesc, MeshDesc, Report, SceneDesc, WorldDesc, validate};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -475,14 +475,34 @@ impl Scene {
     /// meshes, materials, textures, lights): what an interactive session does when the camera
     /// moves or the viewport is resized, in microseconds instead of a rebuild. The integrator
     /// plan stays the build's (`auto` chose it for the build camera's projection), and so do
-    /// the build statistics. Errors name the camera or film field, as a build's do.
+    /// the build statistics. Errors name the camera or film field, as a build's do; a scene
+    /// rendered bidirectionally (chosen or planned) cannot take an orthographic camera: that
+    /// view needs a rebuild (where `auto` then plans a unidirectional integrator).
     pub fn with_view(
         &self,
         camera: &covray_scene::CameraDesc,
         film: &covray_scene::FilmDesc,
     ) -> Result<Scene, BuildError> {
-        let desc = SceneDesc { camera: camera.clone(), film: film.clone(), ..Default::default() };
-        let report = validate(&desc);
+        let desc = SceneDesc {
+            camera: camera.clone(),
+            film: film.clone(),
+            integrator: self.integrator.clone(),
+            ..Default::default()
+        };
+        let mut report = validate(&desc);
+        let bidir = matches!(self.plan.kind, IntegratorKind::Bdpt | IntegratorKind::Cbdpt);
+        if bidir && camera.projection == covray_scene::Projection::Orthographic && !report.has_errors() {
+            report.diagnostics.push(covray_scene::Diagnostic {
+                severity: covray_scene::Severity::Error,
+                at: "/camera/projection".into(),
+                message: format!(
+                    "this scene renders with {} ({}), which cannot take an orthographic camera: build \
+                     the scene again with this camera",
+                    self.plan.kind.name(),
+                    self.plan.reason
+                ),
+            });
+        }
         if report.has_errors() {
             return Err(BuildError::Invalid(report));
         }
