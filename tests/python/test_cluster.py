@@ -224,6 +224,25 @@ def cluster_exr_ok(p: Path) -> bool:
     return "R" in read_exr(p)
 
 
+def test_a_cancelled_run_stops_the_renders_already_running_on_workers(client, tmp_path):
+    """A client that stops (Ctrl-C; here its progress callback raising) cancels its queued
+    tasks, and the renders already running on workers stop at their next poll instead of
+    running on and writing their frames afterwards."""
+    stage = textured_stage(tmp_path, frames=2)
+
+    def progress(f: float) -> None:
+        if f > 0:
+            raise KeyboardInterrupt
+
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        covray.render_stage(stage, str(tmp_path / "c.####.exr"), frames="1:2", resolution=(96, 64), spp=160,
+                            integrator="cpt", threads=1, client=client, progress=progress)  # fmt: skip
+    assert time.monotonic() - t0 < 30
+    time.sleep(6.0)  # a frame takes ~3 s: were it not stopped, it would be written by now
+    assert sorted(p.name for p in tmp_path.glob("c.*")) == []
+
+
 def test_an_exception_of_the_progress_callback_stops_the_run(tmp_path):
     stage = textured_stage(tmp_path, frames=3)
     calls = []
