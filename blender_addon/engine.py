@@ -94,6 +94,9 @@ class CovrayRenderEngine(bpy.types.RenderEngine):
             pixels = vp.pixels()
             if pixels is not None:
                 viewport.draw_pixels(self, depsgraph.scene, pixels, size[0], size[1])
+            if vp.session is not None:
+                target = int(depsgraph.scene.covray.viewport_samples)
+                self.update_stats("", viewport.status_line(vp.session.image, target, vp.rebuild_seconds))
             if vp.session is not None and vp.session.error is not None:
                 self.report({"ERROR"}, f"covray: the viewport render stopped: {vp.session.error}")
                 vp.close()  # no more redraws of a render that ended

@@ -115,6 +115,19 @@ def classify(updates: Any, visible_before: frozenset[str] | None, visible_now: f
     return NOTHING
 
 
+def status_line(image: Any, target: int, rebuild_seconds: float) -> str:
+    """The viewport's status text (Blender shows it in the viewport's corner)."""
+    if image is None:
+        return "covray | Building scene"
+    if image.preview:
+        return f"covray | Preview ({1e3 * image.latency:.0f} ms after the edit)"
+    state = "Done" if image.samples >= target else "Rendering"
+    text = f"covray | {state} | Sample {image.samples}/{target}"
+    if rebuild_seconds > 0:
+        text += f" | last rebuild {rebuild_seconds:.2f} s"
+    return text
+
+
 def display_pixels(pixels: np.ndarray, color: ColorConverter) -> np.ndarray:
     """The buffer :func:`draw_pixels` uploads: RGBA float32, Blender's working space, bottom
     row first (OpenGL's order), non-finite values zeroed, alpha 1 (the viewport shows the

@@ -172,6 +172,9 @@ def session(out: Path) -> dict[str, Any]:
         np.save(out / "vp_ref2.npy", refs[1])
         np.save(out / "vp_buf.npy", buf)
         return {
+            "status_preview": viewport.status_line(first, 8, 0.0),
+            "status_done": viewport.status_line(im1, 8, vp.rebuild_seconds),
+            "status_none": viewport.status_line(None, 8, 0.0),
             "first_preview": bool(first.preview),
             "first_shape": list(first.pixels.shape),
             "first_latency": first_latency,

@@ -41,6 +41,9 @@ def test_a_viewport_session_ends_on_the_one_shot_render_of_each_view(run_blender
     r = run_blender("bside_viewport:session")
     assert r["first_preview"]
     assert r["first_shape"] == [10, 16, 4]  # 1/4 of 64x40
+    assert r["status_preview"].startswith("covray | Preview (")
+    assert r["status_done"].startswith("covray | Done | Sample 8/8 | last rebuild ")
+    assert r["status_none"] == "covray | Building scene"
     assert r["view_preview"]
     assert r["view_generation"] == 1
     assert r["rebuilt_generation"] == 2
