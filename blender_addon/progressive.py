@@ -102,11 +102,10 @@ def render_progressive(
         done = acc.samples + extra
         return Progress(acc.samples, total, min(done / total, 1.0), time.perf_counter() - t0)
 
+    from covray.interactive import batch_size  # the viewport's sizing, one rule for both
+
     while acc.samples < total:
-        left = total - acc.samples
-        # One sample first (an image at once), then about batch_seconds per batch, growing at
-        # most fourfold so the first estimates of the speed (overhead-bound) do not overshoot.
-        n = 1 if rate is None else int(max(1, min(left, rate * batch_seconds, 4 * last)))
+        n = batch_size(total - acc.samples, rate, batch_seconds, last)
         session = covray.RenderSession(scene, spp=total, threads=threads, seed=seed, samples=(acc.samples, n))
         while not session.done:
             if should_stop():

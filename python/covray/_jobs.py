@@ -79,6 +79,32 @@ class Job:
     output_pattern: str = ""
 
 
+class ProgressLines:
+    """Progress on `stream`: a line redrawn in place on a terminal; otherwise a plain line and
+    ``ALF_PROGRESS NN%`` (what render farm queues parse) each time 10% more is done, measured
+    from the last line written (not the last update), and once at the end."""
+
+    def __init__(self, stream: Any) -> None:
+        self.stream = stream
+        self.tty = bool(stream is not None and stream.isatty())
+        self.last = -1
+
+    @staticmethod
+    def bar(pct: int) -> str:
+        n = pct * 30 // 100
+        return f"[{'#' * n}{'.' * (30 - n)}]"
+
+    def show(self, pct: int, tty_line: str, plain: str, at_end: bool) -> None:
+        if self.tty:
+            self.stream.write("\r" + tty_line)
+        elif self.last < 0 or pct >= self.last + 10 or (at_end and self.last != 100):
+            self.stream.write(f"covray: {plain}\nALF_PROGRESS {pct}%\n")
+        else:
+            return
+        self.stream.flush()
+        self.last = pct
+
+
 def log(msg: str) -> None:
     print(f"covray: {msg}", file=sys.stderr)
 
@@ -141,11 +167,9 @@ def write_atomic(path: Path, write: Any) -> None:
             tmp.unlink()
 
 
-def write_outputs(
-    result: Any, job: Job, args: argparse.Namespace, extra: dict[str, Any] | None = None
-) -> list[str]:
-    """Writes the EXR (and PNG) atomically; `extra` layers (a `denoised` one) are added.
-    Returns warnings about AOVs the integrator did not produce."""
+def write_outputs(result: Any, job: Job, args: argparse.Namespace) -> list[str]:
+    """Writes the EXR (and PNG) atomically, with a `denoised` layer beside beauty when
+    `args.denoise` asks for one. Returns warnings about AOVs the integrator did not produce."""
     warnings: list[str] = []
     layers = result.layers
     if job.aovs is None:
@@ -162,7 +186,10 @@ def write_outputs(
                 )
         if not chosen:
             raise CliError("none of the requested AOVs were produced: " + "; ".join(warnings))
-    chosen.update(extra or {})
+    if getattr(args, "denoise", False):
+        from covray import denoise
+
+        chosen["denoised"] = denoise.denoise_layers(layers)
     meta = dict(job.metadata)
     st = result.stats
     meta["covray/samples"] = str(st.get("samples"))

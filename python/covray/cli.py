@@ -39,6 +39,7 @@ import covray
 from covray._jobs import (
     KNOWN_AOVS,
     CliError,
+    ProgressLines,
     build_scene,
     expand_frame,
     has_frame_token,
@@ -93,27 +94,18 @@ class Progress:
     def __init__(self, stream: TextIO, label: str, quiet: bool = False) -> None:
         self.stream = stream
         self.label = label
-        self.tty = stream.isatty()
+        self.lines = ProgressLines(stream)
         self.quiet = quiet
-        self.last = -1
 
     def update(self, fraction: float) -> None:
         if self.quiet:
             return
         pct = max(0, min(100, int(fraction * 100)))
-        if self.tty:
-            n = pct * 30 // 100
-            self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (30 - n)}] {pct:3d}%")
-            self.stream.flush()
-        elif self.last < 0 or pct >= self.last + 10 or (pct == 100 and self.last != 100):
-            self.stream.write(f"covray: {self.label}: {pct}%\nALF_PROGRESS {pct}%\n")
-            self.stream.flush()
-        else:
-            return  # a line every 10%: measured from the last line written, not the last update
-        self.last = pct
+        bar = ProgressLines.bar(pct)
+        self.lines.show(pct, f"{self.label} {bar} {pct:3d}%", f"{self.label}: {pct}%", pct == 100)
 
     def done(self) -> None:
-        if self.tty and not self.quiet:
+        if self.lines.tty and not self.quiet:
             self.stream.write("\n")
             self.stream.flush()
 
@@ -204,12 +196,7 @@ def run_render(args: argparse.Namespace) -> int:
             log(f"scene: {json.dumps(scene.stats)}")
         t0 = time.perf_counter()
         result = _render(scene, args, label)
-        extra = {}
-        if args.denoise:
-            from covray import denoise
-
-            extra["denoised"] = denoise.denoise_layers(result.layers)
-        aov_warnings = write_outputs(result, job, args, extra)
+        aov_warnings = write_outputs(result, job, args)
         for w in aov_warnings:
             log("warning: " + w)
         if not args.quiet:

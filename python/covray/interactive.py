@@ -39,6 +39,15 @@ import numpy as np
 import covray
 
 
+def batch_size(left: int, rate: float | None, seconds: float, last: int) -> int:
+    """Samples per pixel of the next progressive batch: one first (an image at once), then about
+    `seconds` at `rate` (spp per second of the last batch), growing at most fourfold from `last`
+    so that the first, overhead-bound speed estimates do not overshoot, and never past `left`."""
+    if rate is None:
+        return 1
+    return int(max(1, min(left, rate * seconds, 4 * last)))
+
+
 @dataclass(frozen=True)
 class Image:
     """A published image: the ``beauty`` layer (float32, (H, W, 4), row 0 on top)."""
@@ -93,7 +102,8 @@ class Session:
 
     def set_scene(self, scene: Any) -> None:
         """Replaces the scene (after a re-export) and starts over."""
-        self._restart(lambda: scene)
+        with self._cond:
+            self._restart_locked(scene)
 
     def set_view(
         self,
@@ -111,12 +121,7 @@ class Session:
             with self._cond:
                 if self._scene is not scene:
                     continue  # a set_scene came in between: view the new scene
-                self._scene = new
-                self._generation += 1
-                self._edit_time = time.perf_counter()
-                if self._session is not None:
-                    self._session.cancel()
-                self._cond.notify_all()
+                self._restart_locked(new)
                 return
 
     def set_samples(self, samples: int) -> None:
@@ -126,16 +131,17 @@ class Session:
             raise ValueError(f"samples={samples}: at least 1")
         with self._cond:
             self._samples = int(samples)
-        self._restart(lambda: self._scene)
+            self._restart_locked(self._scene)
 
-    def _restart(self, make: Any) -> None:
-        with self._cond:
-            self._scene = make()
-            self._generation += 1
-            self._edit_time = time.perf_counter()
-            if self._session is not None:
-                self._session.cancel()
-            self._cond.notify_all()
+    def _restart_locked(self, scene: Any) -> None:
+        """Starts a new generation on `scene` (the lock held): the batch in flight is cancelled
+        and the render thread woken."""
+        self._scene = scene
+        self._generation += 1
+        self._edit_time = time.perf_counter()
+        if self._session is not None:
+            self._session.cancel()
+        self._cond.notify_all()
 
     # ---- reading ---------------------------------------------------------------------------
 
@@ -266,11 +272,7 @@ class Session:
                     stale = generation != self._generation or self._closed
                 if stale or done >= target:
                     break
-                n = (
-                    1
-                    if rate is None
-                    else int(max(1, min(target - done, rate * self._batch_seconds, 4 * last)))
-                )
+                n = batch_size(target - done, rate, self._batch_seconds, last)
                 r = self._batch(scene, target, (done, n), generation)
                 if r is None:
                     break

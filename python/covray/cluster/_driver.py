@@ -25,12 +25,11 @@ class Bar:
     ``ALF_PROGRESS NN%`` (what farm queues parse) otherwise."""
 
     def __init__(self, stream: TextIO | None, frames: int, samples: int, quiet: bool = False) -> None:
-        self.stream, self.frames, self.samples = stream, frames, max(samples, 1)
+        self.frames, self.samples = frames, max(samples, 1)
         self.quiet = quiet or stream is None
-        self.tty = bool(stream and stream.isatty())
+        self.lines = _jobs.ProgressLines(stream)
         self.done_frames = 0
         self.by_task: dict[str, int] = {}
-        self.last = -1
         self.lock = threading.Lock()
 
     def task(self, task: str, samples: int) -> None:
@@ -48,18 +47,10 @@ class Bar:
     def show(self, final: bool = False) -> None:
         if self.quiet:
             return
-        assert self.stream is not None
         pct = 100 if final else int(100 * self.fraction())
         text = f"frames {self.done_frames}/{self.frames}, samples {pct:3d}%"
-        if self.tty:
-            n = pct * 30 // 100
-            self.stream.write(f"\rcovray: [{'#' * n}{'.' * (30 - n)}] {text}" + ("\n" if final else ""))
-        elif self.last < 0 or pct >= self.last + 10 or (final and self.last != 100):
-            self.stream.write(f"covray: {text}\nALF_PROGRESS {pct}%\n")
-        else:
-            return
-        self.stream.flush()
-        self.last = pct
+        tty_line = f"covray: {_jobs.ProgressLines.bar(pct)} {text}" + ("\n" if final else "")
+        self.lines.show(pct, tty_line, text, final)
 
 
 def local_cluster(workers: int, quiet: bool = True) -> Any:

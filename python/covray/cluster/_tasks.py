@@ -1,9 +1,10 @@
 """What a worker runs: a whole frame, or one sample chunk of a frame and the merge of a frame's
 chunks. The same functions run in the calling process when there is no cluster.
 
-A worker keeps the stage it last opened (keyed by the file's size and modification time) and the
-scene it last built (chunks of one frame on one worker share it), and turns on covray's texture
-cache, so frame after frame of one stage decodes each unchanged texture once per process.
+A worker keeps the stage it last opened (until one of its layer files changes) and the scene it
+last built (chunks of one frame on one worker share it, within one run), and turns on covray's
+texture cache, so frame after frame of one stage decodes each unchanged texture once per
+process.
 """
 
 from __future__ import annotations
@@ -204,14 +205,6 @@ def _render(
     return result
 
 
-def _denoised(result: Any, args: argparse.Namespace) -> dict[str, Any]:
-    if not getattr(args, "denoise", False):
-        return {}
-    from covray import denoise
-
-    return {"denoised": denoise.denoise_layers(result.layers)}
-
-
 def _report(spec: FrameSpec, job: Any, scene: Any, warnings: list[str]) -> FrameReport:
     st = scene.stats
     return FrameReport(
@@ -225,16 +218,20 @@ def _report(spec: FrameSpec, job: Any, scene: Any, warnings: list[str]) -> Frame
     )
 
 
+def _write(spec: FrameSpec, job: Any, result: Any, out: FrameReport) -> FrameReport:
+    """Writes the frame's files and completes its report with what they hold."""
+    out.warnings += _jobs.write_outputs(result, job, spec.args)
+    out.samples, out.seconds = int(result.stats["samples"]), float(result.stats["seconds"])
+    return out
+
+
 @_plain_errors
 def render_frame(spec: FrameSpec, task: str = "", report: Callable[[int], None] | None = None) -> FrameReport:
     """Renders and writes one whole frame."""
     with _lock:
         job, scene, warnings = _prepare(spec)
         result = _render(scene, spec.args, None, report or _reporter(task), _cancel_check(spec.run_id))
-        out = _report(spec, job, scene, warnings)
-        out.warnings += _jobs.write_outputs(result, job, spec.args, _denoised(result, spec.args))
-        out.samples, out.seconds = int(result.stats["samples"]), float(result.stats["seconds"])
-        return out
+        return _write(spec, job, result, _report(spec, job, scene, warnings))
 
 
 @_plain_errors
@@ -261,10 +258,8 @@ def finish_frame(spec: FrameSpec, *chunks: tuple[Any, FrameReport, Any]) -> Fram
         result = covray.RenderResult.merged([c[0] for c in chunks if c[0] is not None])
         merge_seconds = time.perf_counter() - t0
         _, out, job = chunks[0]
-        out.warnings += _jobs.write_outputs(result, job, spec.args, _denoised(result, spec.args))
-        out.samples, out.seconds = int(result.stats["samples"]), float(result.stats["seconds"])
         out.chunks, out.merge_seconds = sum(c[0] is not None for c in chunks), merge_seconds
-        return out
+        return _write(spec, job, result, out)
 
 
 def chunk_ranges(spp: int, chunks: int) -> list[tuple[int, int]]:

@@ -98,15 +98,7 @@ impl Scene {
                 film.height = h;
             }
             let inner = Arc::clone(&self.inner);
-            match py.detach(move || run_caught(move || inner.with_view(&camera, &film))) {
-                Ok(Ok(scene)) => Ok(Scene { inner: Arc::new(scene) }),
-                Ok(Err(BuildError::Invalid(report))) => {
-                    let findings: Vec<Finding> =
-                        report.errors().map(|d| Finding::new(&d.at, &d.message)).collect();
-                    Err(scene_error(py, &findings))
-                }
-                Err(panic) => Err(internal_error(&panic)),
-            }
+            built(py, py.detach(move || run_caught(move || inner.with_view(&camera, &film))))
         })
     }
 
@@ -179,7 +171,13 @@ pub fn load_scene(py: Python<'_>, path: PathBuf) -> PyResult<Scene> {
 
 /// Validates and builds without the GIL.
 fn build(py: Python<'_>, desc: SceneDesc) -> PyResult<Scene> {
-    match py.detach(|| run_caught(|| CoreScene::build(&desc))) {
+    built(py, py.detach(|| run_caught(|| CoreScene::build(&desc))))
+}
+
+/// A build's (or a new view's) outcome as a Python scene or exception: validation errors become
+/// one `SceneError` listing them, a panic an `InternalError`.
+fn built(py: Python<'_>, outcome: Result<Result<CoreScene, BuildError>, String>) -> PyResult<Scene> {
+    match outcome {
         Ok(Ok(scene)) => Ok(Scene { inner: Arc::new(scene) }),
         Ok(Err(BuildError::Invalid(report))) => {
             let findings: Vec<Finding> = report.errors().map(|d| Finding::new(&d.at, &d.message)).collect();
