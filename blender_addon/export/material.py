@@ -289,8 +289,14 @@ def _principled(node: Any, ctx: ExportContext, where: str) -> Shader:
         bsdf["specular_tint"] = 1.0 if isinstance(base, list) and _close(tint, base) else 0.0
         if bsdf["specular_tint"] == 0.0:
             rep.warn(where, "a coloured Specular Tint is approximated as white")
+    # Cycles' Principled layers its diffuse base by the specular layer's albedo, and its default
+    # Multiscatter GGX adds the energy of multiple scattering to the metal and specular lobes.
+    bsdf["layering"] = "albedo"
     if node.distribution == "MULTI_GGX":
-        rep.warn(where, "Multiscatter GGX is rendered as single-scatter GGX (rough surfaces darker)")
+        bsdf["multiscatter"] = True
+        transmission = node.inputs["Transmission Weight"]
+        if upstream(transmission)[0] is not None or float(transmission.default_value) > 0.0:
+            rep.warn(where, "rough transmission is rendered single-scattering (darker than Multiscatter GGX)")
     for socket, label in (
         ("Coat Weight", "Coat"),
         ("Sheen Weight", "Sheen"),
@@ -330,18 +336,20 @@ def _glossy(node: Any, ctx: ExportContext, where: str) -> Shader:
     anisotropy = float(aniso.default_value) if aniso is not None else 0.0
     if anisotropy < 0.0:
         ctx.report.warn(where, "negative anisotropy is rendered as isotropic")
-    if getattr(node, "distribution", "GGX") == "MULTI_GGX":
-        ctx.report.warn(where, "Multiscatter GGX is rendered as single-scatter GGX (rough surfaces darker)")
     nm = normal_input(input_named(node, "Normal"), ctx, where)
-    return Shader(
-        {
-            "type": "conductor",
-            "roughness": float_input(node.inputs["Roughness"], ctx, where),
-            "anisotropy": min(max(anisotropy, 0.0), 0.99),
-            "fresnel": {"schlick": color_input(node.inputs["Color"], ctx, where)},
-        },
-        normal=nm,
-    )
+    bsdf = {
+        "type": "conductor",
+        "roughness": float_input(node.inputs["Roughness"], ctx, where),
+        "anisotropy": min(max(anisotropy, 0.0), 0.99),
+        # Cycles' Glossy BSDF reflects its colour at every angle (no Fresnel curve).
+        "fresnel": {"constant": color_input(node.inputs["Color"], ctx, where)},
+    }
+    distribution = getattr(node, "distribution", "GGX")
+    if distribution == "MULTI_GGX":
+        bsdf["multiscatter"] = True
+    elif distribution in ("BECKMANN", "ASHIKHMIN_SHIRLEY"):
+        ctx.report.warn(where, f"the {distribution.title()} distribution is rendered as GGX")
+    return Shader(bsdf, normal=nm)
 
 
 def _glass(node: Any, ctx: ExportContext, where: str) -> Shader:

@@ -7,10 +7,16 @@
 //! ([`crate::lobe`], [`Conductor::with_beckmann_share`]) and can be scaled by the constant widening
 //! compensation of [`crate::microfacet`] ([`Conductor::with_widening_compensation`]); the
 //! scale multiplies `f` only, so `pdf` and sampling are unchanged and f stays reciprocal.
+//!
+//! [`Conductor::with_multiscatter`] adds the energy of multiple scattering between facets
+//! ([`crate::multiscatter`]): a factor on `f` that depends on the eye-side direction (so the
+//! lobe is no longer reciprocal; light paths get its adjoint). It replaces the widening
+//! compensation, which then has nothing left to restore.
 
 use crate::fresnel::{fr_conductor_rgb, fr_schlick};
 use crate::lobe::MicrofacetLobe;
 use crate::microfacet::{TrowbridgeReitz, WideningCompensation, half_vector};
+use crate::multiscatter::{MultiScatter, eye_cos, schlick_average};
 use crate::{BsdfSample, BxdfModel, LobeFlags, Transport};
 use covray_math::float::{COS_GRAZING, PDF_MIN};
 use covray_math::frame::reflect;
@@ -28,6 +34,8 @@ pub enum ConductorFresnel {
         /// Imaginary part (extinction).
         k: Rgb,
     },
+    /// The same reflectance at every angle (Blender's Glossy BSDF: its colour).
+    Constant(Rgb),
 }
 
 impl ConductorFresnel {
@@ -37,6 +45,23 @@ impl ConductorFresnel {
         match *self {
             ConductorFresnel::Schlick(f0) => fr_schlick(f0, cos),
             ConductorFresnel::Complex { eta, k } => fr_conductor_rgb(cos, eta, k),
+            ConductorFresnel::Constant(f) => f,
+        }
+    }
+
+    /// The hemispherical average 2∫ F μ dμ = ∫ F d(μ²): closed forms for Schlick and constant,
+    /// a 64-point midpoint rule in μ² for the complex index, whose F is smooth there.
+    pub fn hemispherical_average(&self) -> Rgb {
+        match *self {
+            ConductorFresnel::Schlick(f0) => schlick_average(f0),
+            ConductorFresnel::Constant(f) => f,
+            ConductorFresnel::Complex { eta, k } => {
+                const M: usize = 64;
+                let sum = (0..M).fold(Rgb::ZERO, |acc, j| {
+                    acc + fr_conductor_rgb(((j as f32 + 0.5) / M as f32).sqrt(), eta, k)
+                });
+                sum / M as f32
+            }
         }
     }
 }
@@ -48,6 +73,8 @@ pub struct Conductor {
     fresnel: ConductorFresnel,
     /// Widening compensation (1 unless requested).
     energy: WideningCompensation,
+    /// Multiple-scattering compensation (none unless requested).
+    ms: MultiScatter,
 }
 
 impl Conductor {
@@ -57,9 +84,25 @@ impl Conductor {
     pub fn new(alpha_x: f32, alpha_y: f32, fresnel: ConductorFresnel) -> Self {
         let fresnel = match fresnel {
             ConductorFresnel::Schlick(f0) => ConductorFresnel::Schlick(f0.max(Rgb::ZERO).min(Rgb::ONE)),
+            ConductorFresnel::Constant(f) => ConductorFresnel::Constant(f.max(Rgb::ZERO).min(Rgb::ONE)),
             c => c,
         };
-        Self { distrib: MicrofacetLobe::ggx(alpha_x, alpha_y), fresnel, energy: WideningCompensation::NONE }
+        Self {
+            distrib: MicrofacetLobe::ggx(alpha_x, alpha_y),
+            fresnel,
+            energy: WideningCompensation::NONE,
+            ms: MultiScatter::NONE,
+        }
+    }
+
+    /// The same lobe with multiple-scattering compensation ([`crate::multiscatter`]) for a
+    /// Fresnel term whose hemispherical average is `fss` (from
+    /// [`ConductorFresnel::hemispherical_average`]; callers with a constant Fresnel compute it
+    /// once). Call after [`Conductor::with_beckmann_share`]; it drops any widening
+    /// compensation.
+    #[inline]
+    pub fn with_multiscatter(self, fss: Rgb) -> Self {
+        Self { ms: MultiScatter::new(&self.distrib, fss), energy: WideningCompensation::NONE, ..self }
     }
 
     /// The same widths as a GGX–Beckmann blend of Beckmann share `b` (normal-map filtering;
@@ -75,6 +118,9 @@ impl Conductor {
     /// [`crate::microfacet`] module docs). Equal widths leave the model unchanged.
     #[inline]
     pub fn with_widening_compensation(self, narrow_x: f32, narrow_y: f32) -> Self {
+        if !self.ms.is_none() {
+            return self; // multiple scattering restores the energy already
+        }
         let narrow = TrowbridgeReitz::new(narrow_x, narrow_y);
         Self { energy: WideningCompensation::new(&narrow, &self.distrib), ..self }
     }
@@ -95,6 +141,14 @@ impl Conductor {
     #[inline(always)]
     pub fn fresnel(&self) -> &ConductorFresnel {
         &self.fresnel
+    }
+
+    /// f of the rough lobe for a same-side pair with half vector `wm`.
+    #[inline]
+    fn rough_value(&self, wo: Vec3A, wi: Vec3A, wm: Vec3A, mode: Transport) -> Rgb {
+        let f = self.fresnel.eval(wo.dot(wm).abs())
+            * (self.energy.factor(wo.z, wi.z) * self.distrib.reflection_dg(wo, wi, wm, mode));
+        if self.ms.is_none() { f } else { f * self.ms.factor(eye_cos(wo, wi, mode)) }
     }
 }
 
@@ -118,8 +172,7 @@ impl BxdfModel for Conductor {
             return Rgb::ZERO;
         }
         let Some(wm) = half_vector(wo, wi) else { return Rgb::ZERO };
-        self.fresnel.eval(wo.dot(wm).abs())
-            * (self.energy.factor(wo.z, wi.z) * self.distrib.reflection_dg(wo, wi, wm, mode))
+        self.rough_value(wo, wi, wm, mode)
     }
 
     #[inline]
@@ -147,8 +200,7 @@ impl BxdfModel for Conductor {
         if !(pdf > PDF_MIN) {
             return None;
         }
-        let f = self.fresnel.eval(wo.dot(wm).abs())
-            * (self.energy.factor(wo.z, wi.z) * self.distrib.reflection_dg(wo, wi, wm, mode));
+        let f = self.rough_value(wo, wi, wm, mode);
         Some(BsdfSample { f, wi, pdf, flags: LobeFlags::GLOSSY_REFLECTION, eta: 1.0 })
     }
 

@@ -35,7 +35,10 @@ pub mod diffuse;
 pub mod fresnel;
 pub mod lobe;
 pub mod microfacet;
+pub mod multiscatter;
 pub mod principled;
+#[rustfmt::skip] // generated (albedo_quadrature.rs tests), one table row per line
+mod specular_tables;
 mod world;
 
 pub use conductor::{Conductor, ConductorFresnel};
@@ -43,7 +46,7 @@ pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
 pub use lobe::MicrofacetLobe;
 pub use microfacet::{Smith, TrowbridgeReitz, WideningCompensation};
-pub use principled::{Principled, PrincipledParams};
+pub use principled::{Layering, Principled, PrincipledParams};
 pub use world::{Bsdf, WorldSample};
 
 use covray_math::{Rgb, Vec2, Vec3A};

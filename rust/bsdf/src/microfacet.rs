@@ -211,9 +211,16 @@ impl Smith for TrowbridgeReitz {
 pub const COMPENSATION_ALPHA_MAX: f32 = 2.0;
 /// Grid points per axis of the tables (widths and cosines).
 pub(crate) const TAB_N: usize = 33;
+/// The k-th grid value x_max (k/(N−1))² (widths: dense at small α; cosines: dense at grazing).
+#[inline]
+pub(crate) fn grid_value(k: usize, max: f32) -> f32 {
+    let t = k as f32 / (TAB_N - 1) as f32;
+    max * t * t
+}
+
 /// Index and fraction of `x` ∈ [0, max] on the grid x_k = max (k/(N−1))² (interpolation in √x).
 #[inline]
-fn grid_coord(x: f32, max: f32) -> (usize, f32) {
+pub(crate) fn grid_coord(x: f32, max: f32) -> (usize, f32) {
     let x = if x > 0.0 { x.min(max) } else { 0.0 };
     let g = (x / max).sqrt() * (TAB_N - 1) as f32;
     let k = (g.floor() as usize).min(TAB_N - 2);

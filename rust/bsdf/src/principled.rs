@@ -13,14 +13,29 @@
 //!                  + c/π · (1 − F_s(|cos θo|)) (1 − F_s(|cos θi|)) ]         diffuse base
 //! ```
 //!
-//! The diffuse base is weighted by the Fresnel transmittance of the macrosurface on the way in
-//! and on the way out (as for a Lambertian under a smooth coat, without inter-reflection; cf.
-//! Shirley et al. 1997, "A Practitioners' Assessment of Light Reflection Models", §3, and
-//! Ashikhmin & Shirley 2000 Eq. 5). This keeps the model **reciprocal** for every reflection
-//! pair, and energy-conserving: the layer loses F_s on the way in and the hemispherical
-//! average F̄_s on the way out, which covers the excess of the rough specular albedo over
-//! F_s(cos θo) (checked by the furnace suite). Reflection lobes are two-sided; from inside
-//! (wo.z < 0) the glass lobe refracts with 1/η.
+//! With [`Layering::Fresnel`] (the default) the diffuse base is weighted by the Fresnel
+//! transmittance of the macrosurface on the way in and on the way out, as written above (as
+//! for a Lambertian under a smooth coat, without inter-reflection; cf. Shirley et al. 1997, "A
+//! Practitioners' Assessment of Light Reflection Models", §3, and Ashikhmin & Shirley 2000
+//! Eq. 5). This keeps the model **reciprocal** for every reflection pair, and
+//! energy-conserving: the layer loses F_s on the way in and the hemispherical average F̄_s on
+//! the way out, which covers the excess of the rough specular albedo over F_s(cos θo)
+//! (checked by the furnace suite). It loses more than the specular layer reflects, though
+//! (12% of a white base at normal incidence for η = 1.5).
+//!
+//! With [`Layering::Albedo`] (Blender Cycles' Principled BSDF, OpenPBR's albedo scaling) the
+//! base is weighted by what the specular layer does not reflect from the eye-side direction:
+//! c/π · (1 − max(τ) E_s(μ)), E_s the layer's directional albedo ([`crate::multiscatter`],
+//! tabulated; with its multiple-scattering factor when that is on). A white base then gives
+//! albedo 1 from every direction. The value depends on the eye-side cosine only, so the
+//! model is not reciprocal; importance transport evaluates it at `wi` (the adjoint).
+//!
+//! `multiscatter` scales the metal and specular lobes by the multiple-scattering factor of
+//! [`crate::multiscatter`] (Cycles' "Multiscatter GGX", the default of Blender's Principled
+//! BSDF), with F_ss the hemispherical average of Schlick's curve (metal) and of the exact
+//! dielectric Fresnel of η_s (specular). The glass lobes stay single-scattering.
+//!
+//! Reflection lobes are two-sided; from inside (wo.z < 0) the glass lobe refracts with 1/η.
 //!
 //! Sampling (one-sample MIS over lobes, Veach 1997 §9.2.4): lobe k is chosen with probability
 //! p_k = e_k / Σ e, where the albedo estimates at c_o = |cos θo| are
@@ -33,7 +48,8 @@
 //! A lobe widened by normal-map filtering ([`Principled::with_widening_compensation`])
 //! scales its metal and specular lobes by the widening compensation of [`crate::microfacet`];
 //! the diffuse base is not a microfacet lobe and keeps its value, and the glass lobes are not
-//! compensated (see [`crate::dielectric`]). The lobe probabilities are unchanged (they are
+//! compensated (see [`crate::dielectric`]). With `multiscatter` the widening compensation is
+//! not applied: the multiple-scattering factor of the widened lobe restores its energy. The lobe probabilities are unchanged (they are
 //! estimates), so is the pdf. Such a widened metal or specular lobe is also a GGX–Beckmann
 //! blend ([`Principled::with_beckmann_share`], [`crate::lobe`]); the glass lobes, reflection
 //! and refraction, keep plain GGX, whose sampler [`Dielectric`] owns.
@@ -42,6 +58,9 @@ use crate::dielectric::Dielectric;
 use crate::fresnel::{eta_from_f0, f0_from_eta, fr_dielectric, fr_schlick};
 use crate::lobe::MicrofacetLobe;
 use crate::microfacet::{TrowbridgeReitz, WideningCompensation, half_vector};
+use crate::multiscatter::{
+    MultiScatter, dielectric_average, dielectric_specular_albedo, eye_cos, schlick_average,
+};
 use crate::{BsdfSample, BxdfModel, LobeFlags, Transport};
 use covray_math::float::{COS_GRAZING, PDF_MIN};
 use covray_math::frame::reflect;
@@ -66,6 +85,20 @@ pub struct PrincipledParams {
     pub specular_tint: f32,
     /// Glass weight in [0, 1].
     pub transmission: f32,
+    /// Multiple-scattering compensation of the metal and specular lobes (module docs).
+    pub multiscatter: bool,
+    /// How the diffuse base sits under the specular layer.
+    pub layering: Layering,
+}
+
+/// How the diffuse base of [`Principled`] sits under its specular layer (module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Layering {
+    /// Fresnel transmittance in and out: reciprocal.
+    #[default]
+    Fresnel,
+    /// Weighted by 1 − the specular layer's albedo from the eye side (Blender Cycles, OpenPBR).
+    Albedo,
 }
 
 impl Default for PrincipledParams {
@@ -78,6 +111,8 @@ impl Default for PrincipledParams {
             specular: 0.5,
             specular_tint: 0.0,
             transmission: 0.0,
+            multiscatter: false,
+            layering: Layering::Fresnel,
         }
     }
 }
@@ -97,6 +132,13 @@ pub struct Principled {
     w_layer: f32,
     /// Widening compensation of the metal and specular lobes.
     energy: WideningCompensation,
+    layering: Layering,
+    /// max(τ): the specular layer's albedo scale for [`Layering::Albedo`].
+    tint_max: f32,
+    multiscatter: bool,
+    /// Multiple-scattering compensation of the metal and specular lobes.
+    ms_metal: MultiScatter,
+    ms_spec: MultiScatter,
 }
 
 /// Lobe-selection probabilities at one `wo`.
@@ -128,7 +170,35 @@ impl Principled {
             w_glass: (1.0 - m) * t,
             w_layer: (1.0 - m) * (1.0 - t),
             energy: WideningCompensation::NONE,
+            layering: p.layering,
+            tint_max: tint.max_element(),
+            multiscatter: p.multiscatter,
+            ms_metal: MultiScatter::NONE,
+            ms_spec: MultiScatter::NONE,
         }
+        .with_multiscatter()
+    }
+
+    /// The multiple-scattering factors for the current lobe, when requested.
+    #[inline]
+    fn with_multiscatter(self) -> Self {
+        if !self.multiscatter {
+            return self;
+        }
+        Self {
+            ms_metal: MultiScatter::new(&self.distrib, schlick_average(self.base)),
+            ms_spec: MultiScatter::new(&self.distrib, Rgb::splat(dielectric_average(self.eta_spec))),
+            ..self
+        }
+    }
+
+    /// The specular layer's directional albedo from eye-side cosine `mu`, scaled by max(τ)
+    /// (module docs, [`Layering::Albedo`]).
+    #[inline]
+    fn layer_albedo(&self, mu: f32) -> f32 {
+        let a = self.distrib.alpha_x();
+        let e = dielectric_specular_albedo(a, mu, self.eta_spec) * self.ms_spec.factor(mu).x;
+        (self.tint_max * e).clamp(0.0, 1.0)
     }
 
     /// The same widths, the metal and specular lobes as a GGX–Beckmann blend of Beckmann
@@ -136,7 +206,7 @@ impl Principled {
     /// before [`Principled::with_widening_compensation`].
     #[inline]
     pub fn with_beckmann_share(self, b: f32) -> Self {
-        Self { distrib: self.distrib.with_beckmann_share(b), ..self }
+        Self { distrib: self.distrib.with_beckmann_share(b), ..self }.with_multiscatter()
     }
 
     /// The Beckmann share of the metal and specular lobes.
@@ -150,7 +220,7 @@ impl Principled {
     /// ([`crate::microfacet`] module docs). An equal width changes nothing.
     #[inline]
     pub fn with_widening_compensation(self, narrow_alpha: f32) -> Self {
-        if self.smooth() {
+        if self.smooth() || self.multiscatter {
             return self;
         }
         let narrow = TrowbridgeReitz::isotropic(narrow_alpha);
@@ -193,10 +263,16 @@ impl Principled {
 
     /// The diffuse base's value for a same-side pair.
     #[inline]
-    fn diffuse(&self, wo: Vec3A, wi: Vec3A) -> Rgb {
-        let to = 1.0 - fr_dielectric(wo.z.abs(), self.eta_spec);
-        let ti = 1.0 - fr_dielectric(wi.z.abs(), self.eta_spec);
-        self.base * (self.w_layer * INV_PI * to * ti)
+    fn diffuse(&self, wo: Vec3A, wi: Vec3A, mode: Transport) -> Rgb {
+        let through = match self.layering {
+            Layering::Fresnel => {
+                let to = 1.0 - fr_dielectric(wo.z.abs(), self.eta_spec);
+                let ti = 1.0 - fr_dielectric(wi.z.abs(), self.eta_spec);
+                to * ti
+            }
+            Layering::Albedo => 1.0 - self.layer_albedo(eye_cos(wo, wi, mode)),
+        };
+        self.base * (self.w_layer * INV_PI * through)
     }
 
     /// Sum of the mirror-direction reflectances (smooth case), for |cos θo| = `c`.
@@ -242,7 +318,7 @@ impl Principled {
         if self.smooth() {
             let pdf = p.diff * cosine_hemisphere_pdf(wi.z.abs());
             return Some(BsdfSample {
-                f: self.diffuse(wo, wi),
+                f: self.diffuse(wo, wi, mode),
                 wi,
                 pdf,
                 flags: LobeFlags::DIFFUSE_REFLECTION,
@@ -318,15 +394,20 @@ impl BxdfModel for Principled {
         if wo.z * wi.z < 0.0 {
             return if self.w_glass > 0.0 { self.glass.eval(wo, wi, mode) * self.w_glass } else { Rgb::ZERO };
         }
-        let diff = self.diffuse(wo, wi);
+        let diff = self.diffuse(wo, wi, mode);
         if self.smooth() {
             return diff;
         }
         let Some(wm) = half_vector(wo, wi) else { return diff };
         let c = wo.dot(wm).abs();
-        let compensated = (self.w_metal * fr_schlick(self.base, c)
-            + self.tint * (self.w_layer * fr_dielectric(c, self.eta_spec)))
-            * self.energy.factor(wo.z, wi.z);
+        let mut metal = fr_schlick(self.base, c) * self.w_metal;
+        let mut spec = self.tint * (self.w_layer * fr_dielectric(c, self.eta_spec));
+        if self.multiscatter {
+            let mu = eye_cos(wo, wi, mode);
+            metal *= self.ms_metal.factor(mu);
+            spec *= self.ms_spec.factor(mu);
+        }
+        let compensated = (metal + spec) * self.energy.factor(wo.z, wi.z);
         let glass = self.w_glass * fr_dielectric(wo.dot(wm), self.glass.eta());
         let dg = self.distrib.reflection_dg(wo, wi, wm, mode);
         let dg_glass = if self.distrib.beckmann_share() == 0.0 || !(glass > 0.0) {

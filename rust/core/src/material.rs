@@ -105,7 +105,11 @@ pub enum FresnelSrc {
         eta: Rgb,
         /// Imaginary part.
         k: Rgb,
+        /// The Fresnel term's hemispherical average (for multiple scattering).
+        average: Rgb,
     },
+    /// The same reflectance at every angle.
+    Constant(ColorSrc),
 }
 
 /// The scattering model and its parameter sources.
@@ -124,6 +128,8 @@ pub enum MaterialKind {
         anisotropy: f32,
         /// Fresnel.
         fresnel: FresnelSrc,
+        /// Multiple-scattering compensation.
+        multiscatter: bool,
     },
     /// Glass.
     Dielectric {
@@ -150,6 +156,10 @@ pub enum MaterialKind {
         specular_tint: f32,
         /// Glass weight.
         transmission: FloatSrc,
+        /// Multiple-scattering compensation of the metal and specular lobes.
+        multiscatter: bool,
+        /// The diffuse base's layering.
+        layering: covray_bsdf::Layering,
     },
 }
 
@@ -486,20 +496,28 @@ impl Material {
                 let r = reflectance.eval(&ctx, textures, outs);
                 (Diffuse::new(r).into(), r)
             }
-            MaterialKind::Conductor { roughness, anisotropy, fresnel } => {
+            MaterialKind::Conductor { roughness, anisotropy, fresnel, multiscatter } => {
                 let (ax0, ay0) = alphas(roughness.eval(&ctx, textures, outs), *anisotropy);
                 let (ax, ay, share) = widen(ax0, ay0);
-                let (f, albedo) = match fresnel {
+                let (f, albedo, average) = match fresnel {
                     FresnelSrc::Schlick(f0) => {
                         let f0 = f0.eval(&ctx, textures, outs);
-                        (ConductorFresnel::Schlick(f0), f0)
+                        let f = ConductorFresnel::Schlick(f0);
+                        (f, f0, f.hemispherical_average())
                     }
-                    FresnelSrc::Complex { eta, k } => {
+                    FresnelSrc::Constant(c) => {
+                        let c = c.eval(&ctx, textures, outs);
+                        (ConductorFresnel::Constant(c), c, c)
+                    }
+                    FresnelSrc::Complex { eta, k, average } => {
                         let f0 = covray_bsdf::fresnel::fr_conductor_rgb(1.0, *eta, *k);
-                        (ConductorFresnel::Complex { eta: *eta, k: *k }, f0)
+                        (ConductorFresnel::Complex { eta: *eta, k: *k }, f0, *average)
                     }
                 };
-                let c = Conductor::new(ax, ay, f).with_beckmann_share(share);
+                let mut c = Conductor::new(ax, ay, f).with_beckmann_share(share);
+                if *multiscatter {
+                    c = c.with_multiscatter(average);
+                }
                 (c.with_widening_compensation(ax0, ay0).into(), albedo)
             }
             MaterialKind::Dielectric { roughness, ior, transmittance } => {
@@ -517,6 +535,8 @@ impl Material {
                 specular,
                 specular_tint,
                 transmission,
+                multiscatter,
+                layering,
             } => {
                 let base = base_color.eval(&ctx, textures, outs);
                 let (a0, _) = alphas(roughness.eval(&ctx, textures, outs), 0.0);
@@ -532,6 +552,8 @@ impl Material {
                     specular: *specular,
                     specular_tint: *specular_tint,
                     transmission: transmission.eval(&ctx, textures, outs),
+                    multiscatter: *multiscatter,
+                    layering: *layering,
                 })
                 .with_beckmann_share(share)
                 .with_widening_compensation(a0);
@@ -600,7 +622,7 @@ impl Material {
         match &self.kind {
             MaterialKind::Diffuse { reflectance } => push(reflectance.texture()),
             MaterialKind::Conductor { roughness, fresnel, .. } => {
-                if let FresnelSrc::Schlick(f0) = fresnel {
+                if let FresnelSrc::Schlick(f0) | FresnelSrc::Constant(f0) = fresnel {
                     push(f0.texture());
                 }
                 push(roughness.texture());

@@ -561,6 +561,34 @@ pub enum ConductorFresnel {
         /// Imaginary part (absorption).
         k: [f32; 3],
     },
+    /// The same reflectance at every angle (Blender's Glossy BSDF: its colour).
+    Constant(ColorInput),
+}
+
+impl ConductorFresnel {
+    /// The colour input (Schlick's F0 or the constant), if the Fresnel has one.
+    pub fn color(&self) -> Option<&ColorInput> {
+        match self {
+            ConductorFresnel::Schlick(c) | ConductorFresnel::Constant(c) => Some(c),
+            ConductorFresnel::Complex { .. } => None,
+        }
+    }
+}
+
+/// How the diffuse base of a `principled` material sits under its specular layer.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Layering {
+    /// Weighted by the Fresnel transmittance in and out (reciprocal; the default).
+    #[default]
+    Fresnel,
+    /// Weighted by one minus the specular layer's albedo from the viewer (Blender Cycles'
+    /// Principled BSDF, OpenPBR): energy-conserving for a white base.
+    Albedo,
+}
+
+fn is_fresnel_layering(l: &Layering) -> bool {
+    *l == Layering::Fresnel
 }
 
 /// The scattering model of a material.
@@ -582,6 +610,10 @@ pub enum BsdfDesc {
         anisotropy: f32,
         /// Fresnel model.
         fresnel: ConductorFresnel,
+        /// Add the energy of multiple scattering between microfacets (Blender's "Multiscatter
+        /// GGX"; covray_bsdf::multiscatter).
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        multiscatter: bool,
     },
     /// Glass-like reflection and refraction, smooth when roughness is 0.
     Dielectric {
@@ -619,6 +651,12 @@ pub enum BsdfDesc {
         /// Glass weight in [0, 1].
         #[serde(default)]
         transmission: FloatInput,
+        /// Add the energy of multiple scattering to the metal and specular lobes.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        multiscatter: bool,
+        /// How the diffuse base sits under the specular layer.
+        #[serde(default, skip_serializing_if = "is_fresnel_layering")]
+        layering: Layering,
     },
 }
 

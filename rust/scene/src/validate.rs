@@ -405,13 +405,14 @@ fn check_material(m: &MaterialDesc, at: &str, textures: &HashMap<&str, usize>, r
     let b = format!("{at}/bsdf");
     match &m.bsdf {
         BsdfDesc::Diffuse { reflectance } => check_color(reflectance, &format!("{b}/reflectance"), tex, r),
-        BsdfDesc::Conductor { roughness, anisotropy, fresnel } => {
+        BsdfDesc::Conductor { roughness, anisotropy, fresnel, .. } => {
             check_float(roughness, &format!("{b}/roughness"), (0.0, 1.0), tex, r);
             if !(0.0..1.0).contains(anisotropy) {
                 r.error(format!("{b}/anisotropy"), "anisotropy must be in [0, 1)".into());
             }
             match fresnel {
                 ConductorFresnel::Schlick(f0) => check_color(f0, &format!("{b}/fresnel/schlick"), tex, r),
+                ConductorFresnel::Constant(f) => check_color(f, &format!("{b}/fresnel/constant"), tex, r),
                 ConductorFresnel::Complex { eta, k } => {
                     if !(eta.iter().all(|x| *x > 0.0 && x.is_finite()) && non_negative(k)) {
                         r.error(format!("{b}/fresnel/complex"), "need eta > 0 and k >= 0".into());
@@ -432,6 +433,7 @@ fn check_material(m: &MaterialDesc, at: &str, textures: &HashMap<&str, usize>, r
             specular,
             specular_tint,
             transmission,
+            ..
         } => {
             check_color(base_color, &format!("{b}/base_color"), tex, r);
             check_float(metallic, &format!("{b}/metallic"), (0.0, 1.0), tex, r);
@@ -943,6 +945,7 @@ mod tests {
             roughness: FloatInput::Value(1.5),
             anisotropy: 0.0,
             fresnel: ConductorFresnel::Schlick(ColorInput::Grey(1.0)),
+            multiscatter: false,
         };
         s.camera.fov_deg = 0.0;
         let rep = validate(&s);

@@ -37,6 +37,7 @@ pub fn normal_mapped_conductor(roughness: f32, f0: f32) -> Material {
             roughness: FloatSrc::Const(roughness),
             anisotropy: 0.0,
             fresnel: FresnelSrc::Schlick(ColorSrc::Const(Rgb::splat(f0))),
+            multiscatter: false,
         },
         emission: None,
         emission_two_sided: false,

@@ -44,6 +44,7 @@ fn mixed_scene(res: u32) -> SceneDesc {
         roughness: FloatInput::Value(0.35),
         anisotropy: 0.0,
         fresnel: ConductorFresnel::Schlick(ColorInput::Rgb([0.9, 0.7, 0.4])),
+        multiscatter: false,
     };
     d.materials.push(metal);
     let mut glass = diffuse("glass", 0.0);

@@ -14,8 +14,7 @@ use covray_bsdf::{
 use covray_math::rng::Pcg32;
 use covray_math::sampling::square_to_uniform_sphere;
 use covray_math::{Rgb, Vec2, Vec3A};
-use covray_testkit::furnace::{albedo_sampled, albedo_uniform};
-use std::f64::consts::PI;
+use covray_testkit::furnace::{albedo_sampled, albedo_uniform, ggx_reference_albedo};
 
 /// wo at cos θ = `c` (negative: inside), azimuth 1.1 rad.
 fn wo(c: f32) -> Vec3A {
@@ -23,64 +22,9 @@ fn wo(c: f32) -> Vec3A {
     Vec3A::new(s * 1.1f32.cos(), s * 1.1f32.sin(), c)
 }
 
-/// Independent single-scattering albedo of an isotropic GGX interface for wo at cos θo = `c`
-/// (> 0). `eta = None`: a conductor with F = 1; `Some(η)`: a dielectric seen with relative
-/// index η (importance transport, no η² scaling).
+/// [`ggx_reference_albedo`] with the refracted light counted (dielectrics).
 fn reference_albedo(alpha: f64, c: f64, eta: Option<f64>) -> f64 {
-    let lambda = |z: f64| {
-        let t2 = (1.0 - z * z).max(0.0) / (z * z);
-        0.5 * (-1.0 + (1.0 + alpha * alpha * t2).sqrt())
-    };
-    let g2 = |a: f64, b: f64| 1.0 / (1.0 + lambda(a) + lambda(b));
-    // Walter et al. 2007 Eq. 22.
-    let fresnel = |ci: f64, n: f64| {
-        let g2 = n * n - 1.0 + ci * ci;
-        if g2 < 0.0 {
-            return 1.0;
-        }
-        let g = g2.sqrt();
-        let a = (g - ci) / (g + ci);
-        let b = (ci * (g + ci) - 1.0) / (ci * (g - ci) + 1.0);
-        0.5 * a * a * (1.0 + b * b)
-    };
-    let w = [(1.0 - c * c).sqrt(), 0.0, c];
-    let (n_psi, n_phi) = (1200, 600);
-    let (dpsi, dphi) = (0.5 * PI / n_psi as f64, 2.0 * PI / n_phi as f64);
-    let mut sum = 0.0;
-    for i in 0..n_psi {
-        let psi = (i as f64 + 0.5) * dpsi;
-        let th = (alpha * psi.tan()).atan();
-        let measure = psi.sin() * psi.cos() / PI * dpsi * dphi;
-        for j in 0..n_phi {
-            let phi = (j as f64 + 0.5) * dphi;
-            let h = [th.sin() * phi.cos(), th.sin() * phi.sin(), th.cos()];
-            let wh = w[0] * h[0] + w[1] * h[1] + w[2] * h[2];
-            if wh <= 0.0 {
-                continue;
-            }
-            let wr_z = 2.0 * wh * h[2] - w[2];
-            let (f, mut v) = match eta {
-                None => (1.0, 0.0),
-                Some(n) => {
-                    let f = fresnel(wh, n);
-                    let cos_t2 = 1.0 - (1.0 - wh * wh) / (n * n);
-                    let mut v = 0.0;
-                    if cos_t2 > 0.0 {
-                        let wt_z = -w[2] / n + (wh / n - cos_t2.sqrt()) * h[2];
-                        if wt_z < 0.0 {
-                            v = (1.0 - f) * g2(c, -wt_z);
-                        }
-                    }
-                    (f, v)
-                }
-            };
-            if wr_z > 0.0 {
-                v += f * g2(c, wr_z);
-            }
-            sum += measure * v * wh / (c * h[2]);
-        }
-    }
-    sum
+    ggx_reference_albedo(alpha, c, eta, true)
 }
 
 const SIDE: usize = 256; // 65 536 stratified samples per estimate
@@ -195,6 +139,7 @@ fn principled_grid() -> Vec<(PrincipledParams, String)> {
                         specular,
                         specular_tint: tint,
                         eta: 1.5,
+                        ..Default::default()
                     };
                     v.push((
                         p,

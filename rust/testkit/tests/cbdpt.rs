@@ -105,6 +105,7 @@ fn caustic_focused_on_the_vertex_gives_a_caustic_sized_footprint() {
         roughness: FloatInput::Value(0.0),
         anisotropy: 0.0,
         fresnel: ConductorFresnel::Schlick(ColorInput::Grey(1.0)),
+        multiscatter: false,
     };
     d.materials.push(mirror);
     d.materials.push(diffuse("white", 0.8));
@@ -193,6 +194,7 @@ fn fig9_scene(res: u32, kind: IntegratorKind, mode: ConnectionFootprint) -> Scen
         roughness: FloatInput::Value(0.2),
         anisotropy: 0.0,
         fresnel: ConductorFresnel::Schlick(ColorInput::Grey(0.95)),
+        multiscatter: false,
     };
     d.materials.push(glossy);
     d.instances.push(instance("floor", "floor", identity16()));

@@ -49,6 +49,7 @@ fn plane(tex: TextureDesc, scale: f32, max_triangles: Option<u64>) -> SceneDesc 
         roughness: FloatInput::Value(0.2),
         anisotropy: 0.0,
         fresnel: ConductorFresnel::Schlick(ColorInput::Grey(0.9)),
+        multiscatter: false,
     };
     m.displacement =
         Some(DisplacementDesc { texture: tex.name().into(), midlevel: 0.5, scale, max_triangles });

@@ -20,6 +20,7 @@ fn scene(mirror: bool) -> Scene {
             roughness: FloatInput::Value(0.2),
             anisotropy: 0.0,
             fresnel: ConductorFresnel::Schlick(ColorInput::Grey(1.0)),
+            multiscatter: false,
         };
     }
     d.materials.push(floor);

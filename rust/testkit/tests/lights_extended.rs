@@ -301,6 +301,7 @@ fn extent_scene(res: u32) -> SceneDesc {
         roughness: FloatInput::Value(0.3),
         anisotropy: 0.0,
         fresnel: ConductorFresnel::Schlick(ColorInput::Rgb([0.9, 0.7, 0.4])),
+        multiscatter: false,
     };
     d.materials.push(metal);
     for (m, mat) in [("floor", "white"), ("back", "white"), ("left", "white"), ("ball", "metal")] {

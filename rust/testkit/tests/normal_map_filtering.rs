@@ -381,6 +381,8 @@ fn principled_and_dielectric_lobes_widen_too() {
         specular: 0.5,
         specular_tint: 0.0,
         transmission: FloatSrc::Const(0.0),
+        multiscatter: false,
+        layering: covray_bsdf::Layering::Fresnel,
     };
     let (b, _) = m.bsdf(&hit_at(ctx.uv), &textures, &ctx);
     let (ax, ay) = b.bxdf.microfacet_alphas();

@@ -124,6 +124,7 @@ fn bumped(filter: bool, kind: IntegratorKind, spp: u32) -> SceneDesc {
         roughness: FloatInput::Value(0.2),
         anisotropy: 0.0,
         fresnel: ConductorFresnel::Schlick(ColorInput::Grey(0.9)),
+        multiscatter: false,
     };
     m.normal = Some(graph::LinkDesc { node: "bump".into(), output: None });
     d.lights[0] = LightDesc::Distant { direction: [0.0, -1.0, -0.2], irradiance: [3.0; 3], angle_deg: 0.0 };

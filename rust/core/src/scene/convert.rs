@@ -39,7 +39,7 @@ fn used_textures(desc: &SceneDesc) -> HashSet<&str> {
             BsdfDesc::Diffuse { reflectance } => color_textures(reflectance, &mut used),
             BsdfDesc::Conductor { roughness, fresnel, .. } => {
                 float_textures(roughness, &mut used);
-                if let ConductorFresnel::Schlick(c) = fresnel {
+                if let Some(c) = fresnel.color() {
                     color_textures(c, &mut used);
                 }
             }
@@ -338,15 +338,19 @@ pub fn material(
         BsdfDesc::Diffuse { reflectance } => {
             MaterialKind::Diffuse { reflectance: color(reflectance, tex, w) }
         }
-        BsdfDesc::Conductor { roughness, anisotropy, fresnel } => MaterialKind::Conductor {
+        BsdfDesc::Conductor { roughness, anisotropy, fresnel, multiscatter } => MaterialKind::Conductor {
             roughness: float(roughness, tex, w),
             anisotropy: *anisotropy,
             fresnel: match fresnel {
                 ConductorFresnel::Schlick(c) => FresnelSrc::Schlick(color(c, tex, w)),
+                ConductorFresnel::Constant(c) => FresnelSrc::Constant(color(c, tex, w)),
                 ConductorFresnel::Complex { eta, k } => {
-                    FresnelSrc::Complex { eta: Rgb::from(*eta), k: Rgb::from(*k) }
+                    let (eta, k) = (Rgb::from(*eta), Rgb::from(*k));
+                    let average = covray_bsdf::ConductorFresnel::Complex { eta, k }.hemispherical_average();
+                    FresnelSrc::Complex { eta, k, average }
                 }
             },
+            multiscatter: *multiscatter,
         },
         BsdfDesc::Dielectric { roughness, ior, transmittance } => MaterialKind::Dielectric {
             roughness: float(roughness, tex, w),
@@ -361,6 +365,8 @@ pub fn material(
             specular,
             specular_tint,
             transmission,
+            multiscatter,
+            layering,
         } => MaterialKind::Principled {
             base_color: color(base_color, tex, w),
             metallic: float(metallic, tex, w),
@@ -369,6 +375,11 @@ pub fn material(
             specular: *specular,
             specular_tint: *specular_tint,
             transmission: float(transmission, tex, w),
+            multiscatter: *multiscatter,
+            layering: match layering {
+                covray_scene::Layering::Fresnel => covray_bsdf::Layering::Fresnel,
+                covray_scene::Layering::Albedo => covray_bsdf::Layering::Albedo,
+            },
         },
     };
     let emission = m.emission.as_ref().and_then(|e| {

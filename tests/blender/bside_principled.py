@@ -1,0 +1,104 @@
+"""The Blender side of the Principled BSDF comparison with Cycles: a large plane under a white
+world, seen through a narrow camera at a chosen angle, so that every pixel is the BSDF's
+directional albedo from that direction (the world is the only light and the plane sees
+nothing but the world). Run inside headless Blender by ``_bootstrap.py`` as
+``bside_principled:<function>``."""
+
+import math
+from pathlib import Path
+from typing import Any
+
+import blender_addon
+import bpy
+import numpy as np
+from blender_addon import engine as covray_engine
+from bside import _cycles_settings, camera, new_material, output, quad, render, render_seeds, world_color
+
+from conftest import read_exr_layers
+
+
+def _principled(params: dict[str, Any]) -> Any:
+    mat, nt, out = new_material("Probe")
+    p = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    p.distribution = params.get("distribution", "MULTI_GGX")
+    p.inputs["Base Color"].default_value = (*params.get("color", (0.8, 0.8, 0.8)), 1.0)
+    p.inputs["Roughness"].default_value = params.get("roughness", 0.5)
+    p.inputs["Metallic"].default_value = params.get("metallic", 0.0)
+    p.inputs["IOR"].default_value = params.get("ior", 1.5)
+    nt.links.new(p.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def _glossy(params: dict[str, Any]) -> Any:
+    mat, nt, out = new_material("Probe")
+    g = nt.nodes.new("ShaderNodeBsdfAnisotropic")  # Blender 4+: the Glossy BSDF
+    g.distribution = params.get("distribution", "MULTI_GGX")
+    g.inputs["Color"].default_value = (*params.get("color", (0.8, 0.8, 0.8)), 1.0)
+    g.inputs["Roughness"].default_value = params.get("roughness", 0.5)
+    nt.links.new(g.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def albedo_probe(out: Path, cases: list[dict[str, Any]], spp: int = 256, res: int = 8) -> dict[str, Any]:
+    """For each case (a ``bsdf`` of ``principled`` or ``glossy`` with its parameters and a view
+    angle ``view_deg`` from the normal) the mean pixel of Cycles' and covray's render, RGB. A
+    case's ``covray_distribution`` renders covray with another distribution than Cycles."""
+    scene = bpy.context.scene
+    scene.render.resolution_x = scene.render.resolution_y = res
+    scene.render.resolution_percentage = 100
+    world_color((1.0, 1.0, 1.0), 1.0)
+    _cycles_settings(scene, 2)
+    s = scene.covray
+    s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, 2, "BOX", 1.0
+    s.filter_textures = False
+    s.threads = 2
+    scene.cycles.samples = spp
+    plane = quad("Plane", 200.0)
+    results = []
+    for k, case in enumerate(cases):
+        plane.data.materials.clear()
+        make = _glossy if case.get("bsdf") == "glossy" else _principled
+        mat = make(case)
+        plane.data.materials.append(mat)
+        theta = math.radians(case["view_deg"])
+        camera((0.0, -20.0 * math.sin(theta), 20.0 * math.cos(theta)), (0, 0, 0), 1.0)
+        means = {}
+        for engine in ("CYCLES", "COVRAY"):
+            if engine == "COVRAY" and "covray_distribution" in case:
+                node = next(n for n in mat.node_tree.nodes if hasattr(n, "distribution"))
+                node.distribution = case["covray_distribution"]  # a deliberate mismatch
+            scene.render.engine = engine
+            path = out / f"probe_{k}_{engine.lower()}.exr"
+            output(scene, path, multilayer=False)
+            errors, _ = render(scene)
+            if errors:
+                return {"errors": errors}
+            ch = read_exr_layers(path)
+            means[engine.lower()] = [float(np.mean(ch[c])) for c in "RGB"]
+        results.append({**case, **means})
+    return {"errors": [], "results": results}
+
+
+def startup_untouched(
+    out: Path, spp: int = 256, res: tuple[int, int] = (96, 54), bounces: int = 8
+) -> dict[str, Any]:
+    """Blender's factory startup file as it opens (Principled cube with Multiscatter GGX, the
+    point light with Soft Falloff, grey world), rendered by Cycles and covray, two seeds each, at
+    ``bounces`` in both and with Cycles' biasing defaults off."""
+    bpy.ops.wm.read_factory_settings(use_empty=False)
+    if not hasattr(bpy.types.Scene, "covray"):
+        blender_addon.register()
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = res
+    scene.render.resolution_percentage = 100
+    _cycles_settings(scene, bounces)
+    s = scene.covray
+    s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, bounces, "BOX", 1.0
+    s.threads = 2
+    files: dict[str, list[str]] = {}
+    for engine in ("CYCLES", "COVRAY"):
+        scene.render.engine = engine
+        files[engine.lower()], errors = render_seeds(scene, out, f"untouched_{engine.lower()}", spp)
+        if errors:
+            return {"errors": errors}
+    return {"errors": [], "files": files, "reports": list(covray_engine.last_reports)}
