@@ -19,7 +19,7 @@ report.
 import math
 from typing import Any
 
-from .nodes import upstream
+from .nodes import upstream, value
 from .textures import image_texture, normal_map_texture
 
 #: Blender Math operations whose covray names are not their lower-case names.
@@ -183,7 +183,8 @@ class Graph:
                 self.ctx.report.unsupported_node(
                     self.where, src.name, src.bl_idname, "the socket's own value used"
                 )
-        v = getattr(socket, "default_value", 0.0)
+        v = value(socket)
+        v = 0.0 if v is None else v
         try:
             items = [float(x) for x in v][:3]
         except TypeError:

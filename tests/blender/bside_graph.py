@@ -211,3 +211,76 @@ def startup_procedural(
         if errors:
             return {"errors": errors}
     return {"errors": [], "files": files, "reports": list(covray_engine.last_reports)}
+
+
+def _group(name: str, inputs: dict[str, str], outputs: dict[str, str]) -> tuple[Any, Any, Any]:
+    """A shader node group with the given (name: socket type) inputs and outputs, and its
+    Group Input and Group Output nodes."""
+    ng = bpy.data.node_groups.new(name, "ShaderNodeTree")
+    for n, t in inputs.items():
+        ng.interface.new_socket(name=n, in_out="INPUT", socket_type=t)
+    for n, t in outputs.items():
+        ng.interface.new_socket(name=n, in_out="OUTPUT", socket_type=t)
+    return ng, ng.nodes.new("NodeGroupInput"), ng.nodes.new("NodeGroupOutput")
+
+
+def _pattern_into(nt: Any, scale_from: Any, target: Any) -> None:
+    """Noise (its Scale from ``scale_from``) -> Color Ramp -> ``target`` in tree ``nt``."""
+    noise = _noise(nt, 1.0, 3.0)
+    ramp = nt.nodes.new("ShaderNodeValToRGB")
+    ramp.color_ramp.elements[0].color = (0.05, 0.1, 0.4, 1.0)
+    ramp.color_ramp.elements[1].color = (0.9, 0.5, 0.1, 1.0)
+    nt.links.new(scale_from, noise.inputs["Scale"])
+    nt.links.new(noise.outputs["Fac"], ramp.inputs["Fac"])
+    nt.links.new(ramp.outputs["Color"], target)
+
+
+def node_groups(out: Path) -> dict[str, Any]:
+    """The same material twice: built flat (Value -> Noise Scale, Noise -> Color Ramp ->
+    Principled Base Color, Roughness 0.35), and through nested node groups (a "Pattern" group
+    whose Scale input is fed from outside and whose Noise reaches its output through a reroute;
+    its Color into a "Shade" group that holds the Principled BSDF and whose Roughness input
+    keeps the group node's own value). Returns both exported materials and the report."""
+    mats = {}
+    for kind in ("flat", "grouped"):
+        mat, nt, out_node = new_material(kind)
+        scale = nt.nodes.new("ShaderNodeValue")
+        scale.outputs[0].default_value = 6.0
+        if kind == "flat":
+            bsdf = nt.nodes.new("ShaderNodeBsdfPrincipled")
+            bsdf.inputs["Roughness"].default_value = 0.35
+            _pattern_into(nt, scale.outputs[0], bsdf.inputs["Base Color"])
+            nt.links.new(bsdf.outputs[0], out_node.inputs["Surface"])
+        else:
+            pat, gin, gout = _group("Pattern", {"Scale": "NodeSocketFloat"}, {"Color": "NodeSocketColor"})
+            reroute = pat.nodes.new("NodeReroute")
+            _pattern_into(pat, gin.outputs["Scale"], reroute.inputs[0])
+            pat.links.new(reroute.outputs[0], gout.inputs["Color"])
+            shade, sin, sout = _group(
+                "Shade",
+                {"Color": "NodeSocketColor", "Roughness": "NodeSocketFloat"},
+                {"Shader": "NodeSocketShader"},
+            )
+            inner = shade.nodes.new("ShaderNodeBsdfPrincipled")
+            shade.links.new(sin.outputs["Color"], inner.inputs["Base Color"])
+            shade.links.new(sin.outputs["Roughness"], inner.inputs["Roughness"])
+            shade.links.new(inner.outputs[0], sout.inputs["Shader"])
+            g1 = nt.nodes.new("ShaderNodeGroup")
+            g1.node_tree = pat
+            g2 = nt.nodes.new("ShaderNodeGroup")
+            g2.node_tree = shade
+            g2.inputs["Roughness"].default_value = 0.35
+            nt.links.new(scale.outputs[0], g1.inputs["Scale"])
+            nt.links.new(g1.outputs["Color"], g2.inputs["Color"])
+            nt.links.new(g2.outputs["Shader"], out_node.inputs["Surface"])
+        mats[kind] = mat
+    quad("Flat", 2.0, mats["flat"])
+    quad("Grouped", 2.0, mats["grouped"])  # the same place: the same Generated coordinates
+    camera((0, -6, 3), (0, 0, 0), 40.0)
+    exp = _export()
+    by_name = {m["name"]: m for m in exp.desc["materials"]}
+    return {
+        "flat": _plain(by_name["flat"]),
+        "grouped": _plain(by_name["grouped"]),
+        "warnings": exp.report.summary(max_sources=10),
+    }

@@ -157,3 +157,16 @@ def test_node_matches_blender(blender_values, where, case):
 
 def test_covray_is_importable_here():
     assert covray.__version__
+
+
+def test_node_groups_are_flattened(run_blender):
+    """A material built through nested node groups (an input fed from outside, one left at the
+    group node's value, a reroute inside, the BSDF itself inside a group) exports exactly as the
+    same material built flat."""
+    r = run_blender("bside_graph:node_groups")
+    assert not any("Group" in w for w in r["warnings"]), r["warnings"]
+    flat, grouped = r["flat"], r["grouped"]
+    for m in (flat, grouped):
+        m.pop("name")
+    assert grouped == flat, (grouped, flat)
+    assert flat["nodes"], flat  # the pattern is there (not the sockets' own values)
