@@ -40,14 +40,22 @@ rm -rf target/blender-wheel  # the extension's wheel: manylinux_2_28, linked by 
 .venv-blender/bin/python -m pytest -q tests/blender
 
 # The LTS releases the manifest supports (4.2+): the exit tests, which a headless Blender that
-# registered covray failed there (4.5 hung at exit, 4.2 crashed); docs/blender.md says why.
+# registered covray failed there (4.5 hung at exit, 4.2 crashed; docs/blender.md says why), and
+# the export and render smoke tests against that Blender's Cycles: the startup file as it opens
+# and with a procedural material, the Principled/Glossy probe, node groups.
+lts_tests=(
+  tests/blender/test_exit.py
+  tests/blender/test_principled_cycles.py
+  tests/blender/test_startup_procedural.py
+  tests/blender/test_pattern_cycles.py::test_node_groups_are_flattened
+)
 for lts in 4.2.23 4.5.18; do
-  step "Blender ${lts} LTS (.venv-blender-${lts}): a headless Blender with covray exits"
+  step "Blender ${lts} LTS (.venv-blender-${lts}): exits, exports and renders as Cycles does"
   venv=".venv-blender-${lts}"
   if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
   fi
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check "bpy==${lts}" "numpy<2" pytest
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check "bpy==${lts}" "numpy<2" pytest "openimageio>=3.0,<3.1"
   "$venv/bin/python" -m pip install -q --disable-pip-version-check --force-reinstall --no-deps target/blender-wheel/covray-*.whl
-  "$venv/bin/python" -m pytest -q tests/blender/test_exit.py
+  "$venv/bin/python" -m pytest -q "${lts_tests[@]}"
 done
