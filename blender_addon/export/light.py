@@ -151,14 +151,12 @@ def export_light(ob: Any, matrix: Any, ctx: ExportContext) -> None:
     if intensity is None:
         return
     radius = bounds.length(light.shadow_soft_size, ctx.report, where, "Radius")
-    if radius > 0.0 and getattr(light, "use_soft_falloff", False):
-        ctx.report.warn(
-            where,
-            "Soft Falloff is not supported: rendered as a sphere (irradiance I/d², where Cycles gives "
-            "I/(d² + r²) near the light); turn Soft Falloff off to match",
-        )
+    # Cycles' Soft Falloff (on by default): a disk facing each lit point, I/(d² + r²).
+    soft = {"soft_falloff": True} if radius > 0.0 and getattr(light, "use_soft_falloff", False) else {}
     if light.type == "POINT":
-        ctx.lights.append({"type": "point", "position": position, "intensity": intensity, "radius": radius})
+        ctx.lights.append(
+            {"type": "point", "position": position, "intensity": intensity, "radius": radius, **soft}
+        )
     elif light.type == "SPOT":
         half = 0.5 * float(light.spot_size)
         blend = float(light.spot_blend)
@@ -177,6 +175,7 @@ def export_light(ob: Any, matrix: Any, ctx: ExportContext) -> None:
                 "cone_angle_deg": math.degrees(2.0 * half),
                 "cone_delta_deg": max(math.degrees(half - inner), 0.0),  # acos(cos x) may round below x
                 "radius": radius,
+                **soft,
             }
         )
     else:

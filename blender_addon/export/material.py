@@ -297,8 +297,17 @@ def _principled(node: Any, ctx: ExportContext, where: str) -> Shader:
         transmission = node.inputs["Transmission Weight"]
         if upstream(transmission)[0] is not None or float(transmission.default_value) > 0.0:
             rep.warn(where, "rough transmission is rendered single-scattering (darker than Multiscatter GGX)")
+    coat = input_named(node, "Coat Weight")
+    if coat is not None and (upstream(coat)[0] is not None or float(coat.default_value) > 0.0):
+        bsdf["coat"] = {
+            "weight": float_input(coat, ctx, where),
+            "roughness": float_input(node.inputs["Coat Roughness"], ctx, where),
+            "ior": constant_float(node, "Coat IOR", 1.5, where, rep),
+            "tint": color_input(node.inputs["Coat Tint"], ctx, where),
+        }
+        if upstream(node.inputs["Coat Normal"])[0] is not None:
+            rep.warn(where, "a Coat Normal is not supported (the coat uses the surface's normal)")
     for socket, label in (
-        ("Coat Weight", "Coat"),
         ("Sheen Weight", "Sheen"),
         ("Subsurface Weight", "Subsurface"),
         ("Anisotropic", "Anisotropic"),

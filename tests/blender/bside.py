@@ -1050,10 +1050,10 @@ def light_extents_export(out: Path) -> dict[str, Any]:
 
 
 def extended_lights_vs_cycles(out: Path, spp: int = 256, res: tuple[int, int] = (48, 36)) -> dict[str, Any]:
-    """A grey floor with a floating box under a 15° sun (soft shadow), lit also by a sphere point light
-    (Radius 0.3, Soft Falloff off) and by a small sphere light in view that neither engine
-    shows to the camera (Visibility > Camera off, Blender's default); Cycles and covray, two
-    seeds each."""
+    """A grey floor with a floating box under a 15° sun (soft shadow), lit also by a point light
+    (Radius 0.3, Soft Falloff on: Blender's default) and by a small sphere light in view that
+    neither engine shows to the camera (Visibility > Camera off, Blender's default); Cycles and
+    covray, two seeds each. ``covray_sphere`` renders the Soft Falloff light as a sphere."""
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = res
     scene.render.resolution_percentage = 100
@@ -1064,7 +1064,7 @@ def extended_lights_vs_cycles(out: Path, spp: int = 256, res: tuple[int, int] = 
     box.location = (0.2, 0.6, 1.6)
     scene.collection.objects.link(box)
     sun = _light("SUN", "Sun", 6.0, rot=(math.radians(-50), 0, math.radians(15)), angle=math.radians(15.0))
-    _light("POINT", "Bulb", 60.0, (-1.2, -0.8, 1.2), shadow_soft_size=0.3, use_soft_falloff=False)
+    bulb = _light("POINT", "Bulb", 60.0, (-1.2, -0.8, 0.5), shadow_soft_size=0.3, use_soft_falloff=True)
     _light("POINT", "InView", 40.0, (0.9, -1.5, 0.6), shadow_soft_size=0.15, use_soft_falloff=False)
     world_color((0.05, 0.06, 0.08), 1.0)
     camera((0, -6.0, 2.2), (0, 0.5, 0.5), 40.0)
@@ -1072,11 +1072,20 @@ def extended_lights_vs_cycles(out: Path, spp: int = 256, res: tuple[int, int] = 
     s = scene.covray
     s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, 3, "BOX", 1.0
     s.threads = 2
-    files: dict[str, list[str]] = {"cycles": [], "covray": [], "covray_delta_sun": []}
-    for engine, key in (("CYCLES", "cycles"), ("COVRAY", "covray"), ("COVRAY", "covray_delta_sun")):
+    files: dict[str, list[str]] = {"cycles": [], "covray": [], "covray_delta_sun": [], "covray_sphere": []}
+    runs = (
+        ("CYCLES", "cycles"),
+        ("COVRAY", "covray"),
+        ("COVRAY", "covray_delta_sun"),
+        ("COVRAY", "covray_sphere"),
+    )
+    for engine, key in runs:
         scene.render.engine = engine
         if key == "covray_delta_sun":
             sun.data.angle = 0.0  # what covray rendered before suns had an angle
+        if key == "covray_sphere":
+            sun.data.angle = math.radians(15.0)
+            bulb.data.use_soft_falloff = False  # what covray rendered before Soft Falloff
         files[key], errors = render_seeds(scene, out, f"lights_{key}", spp)
         if errors:
             return {"errors": errors}

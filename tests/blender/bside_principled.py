@@ -25,6 +25,11 @@ def _principled(params: dict[str, Any]) -> Any:
     p.inputs["Roughness"].default_value = params.get("roughness", 0.5)
     p.inputs["Metallic"].default_value = params.get("metallic", 0.0)
     p.inputs["IOR"].default_value = params.get("ior", 1.5)
+    if "coat" in params:
+        weight, roughness, tint = params["coat"]
+        p.inputs["Coat Weight"].default_value = weight
+        p.inputs["Coat Roughness"].default_value = roughness
+        p.inputs["Coat Tint"].default_value = (*tint, 1.0)
     nt.links.new(p.outputs[0], out.inputs["Surface"])
     return mat
 

@@ -100,7 +100,6 @@ def test_unsupported_nodes_are_reported_and_approximated(run_blender):
     text = "\n".join(r["summary"])
     for needle in (
         "Principled Sheen is not supported",
-        "Principled Coat is not supported",
         "ShaderNodeTexWave is not supported",
         "the Bump 'Bump' on it is dropped",
         "displacement (method BUMP) is not supported",
@@ -114,6 +113,7 @@ def test_unsupported_nodes_are_reported_and_approximated(run_blender):
         r["fancy"]["bsdf"]["base_color"], [0.2, 0.6, 0.3]
     )
     assert r["toony"]["bsdf"] == {"type": "diffuse", "reflectance": [0.8, 0.8, 0.8]}
+    assert r["fancy"]["bsdf"]["coat"]["weight"] > 0.0, r["fancy"]["bsdf"]  # Coat is supported
     assert "normal map" not in text  # a Non-Color tangent-space Normal Map is supported
     assert r["errors"] == []
     warnings = [m for kind, m in r["engine_reports"] if kind == "WARNING"]

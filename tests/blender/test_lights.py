@@ -22,10 +22,10 @@ def test_sun_angle_radius_and_visibility_are_exported(run_blender):
     (spot,) = by_type["spot"]
     assert math.isclose(spot["radius"], 0.2, rel_tol=1e-6)
     warnings = "\n".join(r["warnings"])
-    soft_lines = [w for w in r["warnings"] if "Soft Falloff" in w]
-    assert len(soft_lines) == 1, warnings
-    assert "'Soft'" in soft_lines[0], warnings
-    assert "'Bulb'" not in soft_lines[0], warnings
+    assert soft.get("soft_falloff") is True, soft
+    assert "soft_falloff" not in bulb, bulb
+    assert "soft_falloff" not in spot, spot
+    assert "Soft Falloff" not in warnings, warnings
     camera_on = [w for w in r["warnings"] if "Camera is on" in w]
     assert len(camera_on) == 1, warnings
     assert "'Seen'" in camera_on[0], warnings
@@ -58,3 +58,6 @@ def test_sun_angle_and_sphere_lights_match_cycles(run_blender):
     delta = _compare(cycles, [_rgb(p) for p in r["files"]["covray_delta_sun"]])
     print(f"covray with a delta sun vs Cycles: {delta}")
     assert not _agrees(delta), delta
+    sphere = _compare(cycles, [_rgb(p) for p in r["files"]["covray_sphere"]])
+    print(f"covray with the Soft Falloff light as a sphere vs Cycles: {sphere}")
+    assert not _agrees(sphere), sphere

@@ -24,6 +24,15 @@ def _cases():
                 cases.append({"roughness": rough, "metallic": metal, "view_deg": view, "color": color})
         for view in (0.0, 60.0):
             cases.append({"bsdf": "glossy", "roughness": rough, "view_deg": view, "color": (0.8, 0.8, 0.8)})
+    # A clear coat (Blender's default Coat Roughness 0.03, a rough one, a tinted one) over a
+    # dielectric and a metal base.
+    for coat in ((1.0, 0.03, (1, 1, 1)), (0.7, 0.3, (1, 1, 1)), (1.0, 0.1, (0.9, 0.5, 0.3))):
+        for metal in (0.0, 1.0):
+            for view in (0.0, 60.0):
+                color = (0.9, 0.6, 0.3) if metal else (0.8, 0.8, 0.8)
+                cases.append(
+                    {"roughness": 0.5, "metallic": metal, "view_deg": view, "color": color, "coat": coat}
+                )
     # The check can fail: covray rendering single-scattering GGX where Cycles has Multiscatter.
     metal = {"roughness": 0.8, "metallic": 1.0, "view_deg": 0.0, "color": (0.9, 0.6, 0.3)}
     cases.append({**metal, "covray_distribution": "GGX"})

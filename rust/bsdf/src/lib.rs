@@ -29,6 +29,7 @@ mod albedo_quadrature;
 mod albedo_tables;
 pub mod beckmann;
 mod bounded_vndf;
+pub mod coat;
 pub mod conductor;
 pub mod dielectric;
 pub mod diffuse;
@@ -41,6 +42,7 @@ pub mod principled;
 mod specular_tables;
 mod world;
 
+pub use coat::CoatParams;
 pub use conductor::{Conductor, ConductorFresnel};
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;

@@ -54,6 +54,7 @@
 //! blend ([`Principled::with_beckmann_share`], [`crate::lobe`]); the glass lobes, reflection
 //! and refraction, keep plain GGX, whose sampler [`Dielectric`] owns.
 
+use crate::coat::{Coat, CoatParams};
 use crate::dielectric::Dielectric;
 use crate::fresnel::{eta_from_f0, f0_from_eta, fr_dielectric, fr_schlick};
 use crate::lobe::MicrofacetLobe;
@@ -89,6 +90,8 @@ pub struct PrincipledParams {
     pub multiscatter: bool,
     /// How the diffuse base sits under the specular layer.
     pub layering: Layering,
+    /// A clear coat over everything ([`crate::coat`]; weight 0: none).
+    pub coat: CoatParams,
 }
 
 /// How the diffuse base of [`Principled`] sits under its specular layer (module docs).
@@ -113,6 +116,7 @@ impl Default for PrincipledParams {
             transmission: 0.0,
             multiscatter: false,
             layering: Layering::Fresnel,
+            coat: CoatParams::default(),
         }
     }
 }
@@ -139,11 +143,13 @@ pub struct Principled {
     /// Multiple-scattering compensation of the metal and specular lobes.
     ms_metal: MultiScatter,
     ms_spec: MultiScatter,
+    coat: Option<Coat>,
 }
 
 /// Lobe-selection probabilities at one `wo`.
 #[derive(Clone, Copy)]
 struct Probs {
+    coat: f32,
     metal: f32,
     spec: f32,
     glass: f32,
@@ -175,6 +181,7 @@ impl Principled {
             multiscatter: p.multiscatter,
             ms_metal: MultiScatter::NONE,
             ms_spec: MultiScatter::NONE,
+            coat: Coat::new(p.coat),
         }
         .with_multiscatter()
     }
@@ -253,12 +260,26 @@ impl Principled {
         let glass = self.w_glass * (fg + (1.0 - fg) * luminance(self.base));
         let spec = self.w_layer * luminance(self.tint) * fs;
         let diff = self.w_layer * luminance(self.base) * (1.0 - fs);
-        let sum = metal + spec + glass + diff;
+        let coat = self.coat.map_or(0.0, |k| k.estimate(c));
+        let under = 1.0 - coat;
+        let sum = coat + under * (metal + spec + glass + diff);
         if !(sum > 0.0) {
-            return Probs { metal: 0.0, spec: 0.0, glass: 0.0, diff: 0.0 };
+            return Probs { coat: 0.0, metal: 0.0, spec: 0.0, glass: 0.0, diff: 0.0 };
         }
-        let k = 1.0 / sum;
-        Probs { metal: metal * k, spec: spec * k, glass: glass * k, diff: diff * k }
+        let (kc, k) = (1.0 / sum, under / sum);
+        Probs { coat: coat * kc, metal: metal * k, spec: spec * k, glass: glass * k, diff: diff * k }
+    }
+
+    /// The coat's attenuation of the base for a pair (1 without a coat).
+    #[inline]
+    fn under_coat(&self, wo: Vec3A, wi: Vec3A, mode: Transport) -> Rgb {
+        self.coat.map_or(Rgb::ONE, |c| c.attenuation_of(wo, wi, mode))
+    }
+
+    /// True when the coat is a rough lobe (not absent, not a mirror).
+    #[inline(always)]
+    fn rough_coat(&self) -> bool {
+        self.coat.is_some_and(|c| !c.smooth())
     }
 
     /// The diffuse base's value for a same-side pair.
@@ -284,24 +305,44 @@ impl Principled {
             + Rgb::splat(self.w_glass * fr_dielectric(wo.z, self.glass.eta()))
     }
 
+    /// The mirror delta of a sample number in a delta range: the smooth coat's and (for a
+    /// smooth base) the base's mirror reflections coincide, one sample with their summed
+    /// reflectance and probability.
+    #[inline]
+    fn sample_mirror(&self, wo: Vec3A, p: Probs) -> Option<BsdfSample> {
+        let cos_o = wo.z.abs();
+        let mut r = Rgb::ZERO;
+        let mut pdf = 0.0;
+        if let Some(c) = self.coat.filter(|c| c.smooth()) {
+            r += Rgb::splat(c.mirror_reflectance(cos_o));
+            pdf += p.coat;
+        }
+        if self.smooth() {
+            let fg = fr_dielectric(wo.z, self.glass.eta());
+            r += self.mirror_reflectance(wo) * self.coat.map_or(Rgb::ONE, |c| c.attenuation(cos_o));
+            pdf += p.metal + p.spec + p.glass * fg;
+        }
+        Some(BsdfSample {
+            f: r / cos_o,
+            wi: Vec3A::new(-wo.x, -wo.y, wo.z),
+            pdf,
+            flags: LobeFlags::SPECULAR_REFLECTION,
+            eta: 1.0,
+        })
+    }
+
+    /// A smooth base's share of a sample number `uc` past the coat's range.
     #[inline]
     fn sample_smooth(&self, wo: Vec3A, uc: f32, u: Vec2, p: Probs, mode: Transport) -> Option<BsdfSample> {
-        let cos_o = wo.z.abs();
         let fg = fr_dielectric(wo.z, self.glass.eta());
-        let p_mirror = p.metal + p.spec + p.glass * fg;
-        if uc < p_mirror {
-            return Some(BsdfSample {
-                f: self.mirror_reflectance(wo) / cos_o,
-                wi: Vec3A::new(-wo.x, -wo.y, wo.z),
-                pdf: p_mirror,
-                flags: LobeFlags::SPECULAR_REFLECTION,
-                eta: 1.0,
-            });
+        if uc < p.metal + p.spec + p.glass * fg {
+            return self.sample_mirror(wo, p);
         }
         if uc < p.metal + p.spec + p.glass {
             // The glass's refraction: its own sample with a number that forces transmission.
             let s = self.glass.sample(wo, 1.0, u, mode)?;
-            return Some(BsdfSample { f: s.f * self.w_glass, pdf: p.glass * s.pdf, ..s });
+            let a = self.under_coat(wo, s.wi, mode);
+            return Some(BsdfSample { f: s.f * a * self.w_glass, pdf: p.glass * s.pdf, ..s });
         }
         self.sample_diffuse(wo, u, p, mode)
     }
@@ -315,10 +356,10 @@ impl Principled {
         if wo.z < 0.0 {
             wi.z = -wi.z;
         }
-        if self.smooth() {
+        if self.smooth() && !self.rough_coat() {
             let pdf = p.diff * cosine_hemisphere_pdf(wi.z.abs());
             return Some(BsdfSample {
-                f: self.diffuse(wo, wi, mode),
+                f: self.diffuse(wo, wi, mode) * self.under_coat(wo, wi, mode),
                 wi,
                 pdf,
                 flags: LobeFlags::DIFFUSE_REFLECTION,
@@ -354,7 +395,10 @@ impl Principled {
         if wo.z * wi.z < 0.0 {
             return if p.glass > 0.0 { p.glass * self.glass.pdf(wo, wi, mode) } else { 0.0 };
         }
-        let pd = p.diff * cosine_hemisphere_pdf(wi.z.abs());
+        let mut pd = p.diff * cosine_hemisphere_pdf(wi.z.abs());
+        if let Some(c) = self.coat {
+            pd += p.coat * c.pdf(wo, wi);
+        }
         if self.smooth() {
             return pd;
         }
@@ -383,6 +427,9 @@ impl BxdfModel for Principled {
         if self.w_glass > 0.0 && self.base != Rgb::ZERO {
             f |= micro | LobeFlags::TRANSMISSION;
         }
+        if let Some(c) = self.coat {
+            f |= LobeFlags::REFLECTION | if c.smooth() { LobeFlags::SPECULAR } else { LobeFlags::GLOSSY };
+        }
         f
     }
 
@@ -392,30 +439,13 @@ impl BxdfModel for Principled {
             return Rgb::ZERO;
         }
         if wo.z * wi.z < 0.0 {
-            return if self.w_glass > 0.0 { self.glass.eval(wo, wi, mode) * self.w_glass } else { Rgb::ZERO };
+            if !(self.w_glass > 0.0) {
+                return Rgb::ZERO;
+            }
+            return self.glass.eval(wo, wi, mode) * self.under_coat(wo, wi, mode) * self.w_glass;
         }
-        let diff = self.diffuse(wo, wi, mode);
-        if self.smooth() {
-            return diff;
-        }
-        let Some(wm) = half_vector(wo, wi) else { return diff };
-        let c = wo.dot(wm).abs();
-        let mut metal = fr_schlick(self.base, c) * self.w_metal;
-        let mut spec = self.tint * (self.w_layer * fr_dielectric(c, self.eta_spec));
-        if self.multiscatter {
-            let mu = eye_cos(wo, wi, mode);
-            metal *= self.ms_metal.factor(mu);
-            spec *= self.ms_spec.factor(mu);
-        }
-        let compensated = (metal + spec) * self.energy.factor(wo.z, wi.z);
-        let glass = self.w_glass * fr_dielectric(wo.dot(wm), self.glass.eta());
-        let dg = self.distrib.reflection_dg(wo, wi, wm, mode);
-        let dg_glass = if self.distrib.beckmann_share() == 0.0 || !(glass > 0.0) {
-            dg
-        } else {
-            self.distrib.ggx_part().reflection_dg(wo, wi, wm)
-        };
-        diff + compensated * dg + Rgb::splat(glass * dg_glass)
+        let coat = self.coat.map_or(0.0, |c| c.eval(wo, wi, mode));
+        self.base_eval(wo, wi, mode) * self.under_coat(wo, wi, mode) + Rgb::splat(coat)
     }
 
     #[inline]
@@ -424,6 +454,18 @@ impl BxdfModel for Principled {
             return None;
         }
         let p = self.probs(wo);
+        if uc < p.coat {
+            let c = self.coat?;
+            if c.smooth() {
+                return self.sample_mirror(wo, p);
+            }
+            let wi = reflect(wo, c.sample_normal(wo, u));
+            if wo.z * wi.z <= 0.0 {
+                return None;
+            }
+            return self.full_sample(wo, wi, p, LobeFlags::GLOSSY_REFLECTION, 1.0, mode);
+        }
+        let uc = uc - p.coat;
         if self.smooth() {
             return self.sample_smooth(wo, uc, u, p, mode);
         }
@@ -450,5 +492,34 @@ impl BxdfModel for Principled {
             return 0.0;
         }
         self.pdf_with(wo, wi, self.probs(wo), mode)
+    }
+}
+
+impl Principled {
+    /// The base's (everything under the coat) non-delta value for a same-side pair.
+    #[inline]
+    fn base_eval(&self, wo: Vec3A, wi: Vec3A, mode: Transport) -> Rgb {
+        let diff = self.diffuse(wo, wi, mode);
+        if self.smooth() {
+            return diff;
+        }
+        let Some(wm) = half_vector(wo, wi) else { return diff };
+        let c = wo.dot(wm).abs();
+        let mut metal = fr_schlick(self.base, c) * self.w_metal;
+        let mut spec = self.tint * (self.w_layer * fr_dielectric(c, self.eta_spec));
+        if self.multiscatter {
+            let mu = eye_cos(wo, wi, mode);
+            metal *= self.ms_metal.factor(mu);
+            spec *= self.ms_spec.factor(mu);
+        }
+        let compensated = (metal + spec) * self.energy.factor(wo.z, wi.z);
+        let glass = self.w_glass * fr_dielectric(wo.dot(wm), self.glass.eta());
+        let dg = self.distrib.reflection_dg(wo, wi, wm, mode);
+        let dg_glass = if self.distrib.beckmann_share() == 0.0 || !(glass > 0.0) {
+            dg
+        } else {
+            self.distrib.ggx_part().reflection_dg(wo, wi, wm)
+        };
+        diff + compensated * dg + Rgb::splat(glass * dg_glass)
     }
 }

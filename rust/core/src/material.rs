@@ -49,7 +49,7 @@ use crate::pattern::{MAX_OUTPUTS, PatternCtx, Program, Reg};
 use crate::shape::tangents::bitangent_sign;
 use crate::texture::{SlopeStats, TexCtx, Texture};
 use covray_bsdf::{
-    Bsdf, Bxdf, Conductor, ConductorFresnel, Dielectric, Diffuse, Principled, PrincipledParams,
+    Bsdf, Bxdf, CoatParams, Conductor, ConductorFresnel, Dielectric, Diffuse, Principled, PrincipledParams,
 };
 use covray_math::frame::Frame;
 use covray_math::{Rgb, Vec3A};
@@ -160,7 +160,22 @@ pub enum MaterialKind {
         multiscatter: bool,
         /// The diffuse base's layering.
         layering: covray_bsdf::Layering,
+        /// A clear coat.
+        coat: Option<CoatSrc>,
     },
+}
+
+/// A principled material's clear coat parameters.
+#[derive(Clone, Debug)]
+pub struct CoatSrc {
+    /// Weight.
+    pub weight: FloatSrc,
+    /// Artist roughness.
+    pub roughness: FloatSrc,
+    /// Index of refraction.
+    pub ior: f32,
+    /// Tint.
+    pub tint: ColorSrc,
 }
 
 /// K in σ²_slope = α²/K, the slope variance a GGX width stands for (module docs).
@@ -537,8 +552,15 @@ impl Material {
                 transmission,
                 multiscatter,
                 layering,
+                coat,
             } => {
                 let base = base_color.eval(&ctx, textures, outs);
+                let coat = coat.as_ref().map_or_else(CoatParams::default, |c| CoatParams {
+                    weight: c.weight.eval(&ctx, textures, outs),
+                    alpha: alphas(c.roughness.eval(&ctx, textures, outs), 0.0).0,
+                    eta: c.ior,
+                    tint: c.tint.eval(&ctx, textures, outs),
+                });
                 let (a0, _) = alphas(roughness.eval(&ctx, textures, outs), 0.0);
                 // One isotropic width: keep the trace of the total slope covariance.
                 let a2 = a0 * a0 + 0.5 * GGX_SLOPE_VAR_DIVISOR * (cov[0] + cov[2]);
@@ -554,6 +576,7 @@ impl Material {
                     transmission: transmission.eval(&ctx, textures, outs),
                     multiscatter: *multiscatter,
                     layering: *layering,
+                    coat,
                 })
                 .with_beckmann_share(share)
                 .with_widening_compensation(a0);
@@ -631,11 +654,16 @@ impl Material {
                 push(transmittance.texture());
                 push(roughness.texture());
             }
-            MaterialKind::Principled { base_color, metallic, roughness, transmission, .. } => {
+            MaterialKind::Principled { base_color, metallic, roughness, transmission, coat, .. } => {
                 push(base_color.texture());
                 push(roughness.texture());
                 push(metallic.texture());
                 push(transmission.texture());
+                if let Some(c) = coat {
+                    push(c.weight.texture());
+                    push(c.roughness.texture());
+                    push(c.tint.texture());
+                }
             }
         }
         if let Some(o) = &self.opacity {

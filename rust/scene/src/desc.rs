@@ -657,7 +657,33 @@ pub enum BsdfDesc {
         /// How the diffuse base sits under the specular layer.
         #[serde(default, skip_serializing_if = "is_fresnel_layering")]
         layering: Layering,
+        /// A clear coat over the whole model (absent: none).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        coat: Option<Box<CoatDesc>>,
     },
+}
+
+/// A dielectric clear coat over a `principled` material (Blender's Principled Coat): a GGX
+/// reflection layer that reflects `weight` times its albedo and tints what passes through
+/// (covray_bsdf::coat).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CoatDesc {
+    /// Weight in [0, 1].
+    pub weight: FloatInput,
+    /// Artist roughness (α = roughness²); Blender's default 0.03.
+    #[serde(default = "coat_roughness")]
+    pub roughness: FloatInput,
+    /// Index of refraction (≥ 1).
+    #[serde(default = "default_ior")]
+    pub ior: f32,
+    /// Colour of light that passes through the coat and back at normal incidence.
+    #[serde(default = "white")]
+    pub tint: ColorInput,
+}
+
+fn coat_roughness() -> FloatInput {
+    FloatInput::Value(0.03)
 }
 
 /// A named material.
@@ -877,6 +903,13 @@ pub enum LightDesc {
         /// Radius of the emitting sphere; 0 is a delta point light.
         #[serde(default)]
         radius: f32,
+        /// Blender's Soft Falloff: with `radius` > 0 the light is a disk of that radius facing
+        /// each lit point (radiance `intensity / (π radius²)`), so a facing surface at distance
+        /// d receives intensity / (d² + radius²) instead of the sphere's intensity / d².
+        /// Bidirectional integrators render it as the sphere (a light path needs an emitter
+        /// that does not depend on where the light lands; reported).
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        soft_falloff: bool,
     },
     /// A point source restricted to a cone, with a smooth falloff (pbrt-v4 `SpotLight`).
     Spot {
@@ -895,6 +928,9 @@ pub enum LightDesc {
         /// cone applied to each ray's direction); 0 is a delta spot light.
         #[serde(default)]
         radius: f32,
+        /// Blender's Soft Falloff, as for a point light.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        soft_falloff: bool,
     },
     /// A light at infinity (sun), delta when `angle_deg` is 0; otherwise a disk of uniform
     /// radiance `irradiance / (π sin²(angle/2))` subtending the cone of full angle `angle_deg`

@@ -433,8 +433,15 @@ fn check_material(m: &MaterialDesc, at: &str, textures: &HashMap<&str, usize>, r
             specular,
             specular_tint,
             transmission,
+            coat,
             ..
         } => {
+            if let Some(c) = coat {
+                check_float(&c.weight, &format!("{b}/coat/weight"), (0.0, 1.0), tex, r);
+                check_float(&c.roughness, &format!("{b}/coat/roughness"), (0.0, 1.0), tex, r);
+                check_color(&c.tint, &format!("{b}/coat/tint"), tex, r);
+                check_ior(c.ior, &format!("{b}/coat/ior"), r);
+            }
             check_color(base_color, &format!("{b}/base_color"), tex, r);
             check_float(metallic, &format!("{b}/metallic"), (0.0, 1.0), tex, r);
             check_float(roughness, &format!("{b}/roughness"), (0.0, 1.0), tex, r);
@@ -758,11 +765,13 @@ fn check_light(l: &LightDesc, at: &str, r: &mut Report) {
         }
     };
     let ok = match l {
-        LightDesc::Point { position, intensity, radius } => {
+        LightDesc::Point { position, intensity, radius, .. } => {
             radius_ok(*radius, r);
             finite(position) && non_negative(intensity)
         }
-        LightDesc::Spot { position, direction, intensity, cone_angle_deg, cone_delta_deg, radius } => {
+        LightDesc::Spot {
+            position, direction, intensity, cone_angle_deg, cone_delta_deg, radius, ..
+        } => {
             if !(*cone_angle_deg > 0.0 && *cone_angle_deg <= 180.0 && *cone_delta_deg >= 0.0) {
                 r.error(
                     at.into(),
@@ -784,7 +793,7 @@ fn check_light(l: &LightDesc, at: &str, r: &mut Report) {
         return;
     }
     let (power, position, radius): (&[f32], &[f32], f32) = match l {
-        LightDesc::Point { position, intensity, radius } => (intensity, position, *radius),
+        LightDesc::Point { position, intensity, radius, .. } => (intensity, position, *radius),
         LightDesc::Spot { position, intensity, radius, .. } => (intensity, position, *radius),
         LightDesc::Distant { irradiance, .. } => (irradiance, &[], 0.0),
     };
@@ -895,7 +904,12 @@ mod tests {
             irradiance: [3.4e38; 3],
             angle_deg: 0.5,
         });
-        s.lights.push(LightDesc::Point { position: [1e13, 0.0, 0.0], intensity: [1.0; 3], radius: 0.0 });
+        s.lights.push(LightDesc::Point {
+            position: [1e13, 0.0, 0.0],
+            intensity: [1.0; 3],
+            radius: 0.0,
+            soft_falloff: false,
+        });
         s.world = WorldDesc::Constant { radiance: [1e19, 0.0, 0.0] };
         let at: Vec<String> = validate(&s).errors().map(|e| e.at.clone()).collect();
         assert_eq!(at, ["/lights/0", "/lights/1", "/world/radiance"], "{at:?}");

@@ -17,7 +17,12 @@ fn scene(instanced: bool) -> Scene {
         // Placed twice: a shared mesh under the top-level BVH.
         d.instances.push(instance("floor", "white", scale_translate(1.0, [0.0, 0.0, -2.0])));
     }
-    d.lights.push(LightDesc::Point { position: [0.0, 0.0, 2.0], intensity: [1.0; 3], radius: 0.0 });
+    d.lights.push(LightDesc::Point {
+        position: [0.0, 0.0, 2.0],
+        intensity: [1.0; 3],
+        radius: 0.0,
+        soft_falloff: false,
+    });
     Scene::build(&d).unwrap()
 }
 

@@ -64,7 +64,12 @@ fn mixed_scene(res: u32) -> SceneDesc {
     ] {
         d.instances.push(instance(m, mat, identity16()));
     }
-    d.lights.push(LightDesc::Point { position: [0.8, -1.0, 2.0], intensity: [1.5, 1.5, 1.5], radius: 0.0 });
+    d.lights.push(LightDesc::Point {
+        position: [0.8, -1.0, 2.0],
+        intensity: [1.5, 1.5, 1.5],
+        radius: 0.0,
+        soft_falloff: false,
+    });
     d.lights.push(LightDesc::Spot {
         position: [1.3, -2.0, 2.2],
         direction: [-0.5, 0.8, -0.6],
@@ -72,6 +77,7 @@ fn mixed_scene(res: u32) -> SceneDesc {
         cone_angle_deg: 25.0,
         cone_delta_deg: 8.0,
         radius: 0.0,
+        soft_falloff: false,
     });
     d.world = WorldDesc::Constant { radiance: [0.15, 0.2, 0.3] };
     d.integrator.max_depth = 6;
@@ -262,7 +268,12 @@ fn light_tracing_alone_matches_pt() {
     for (m, mat) in [("floor", "grey"), ("back", "grey"), ("ball", "grey"), ("lamp", "lamp")] {
         d.instances.push(instance(m, mat, identity16()));
     }
-    d.lights.push(LightDesc::Point { position: [1.0, -1.0, 2.0], intensity: [2.0, 1.8, 1.6], radius: 0.0 });
+    d.lights.push(LightDesc::Point {
+        position: [1.0, -1.0, 2.0],
+        intensity: [2.0, 1.8, 1.6],
+        radius: 0.0,
+        soft_falloff: false,
+    });
     d.lights.push(LightDesc::Spot {
         position: [-1.5, -1.5, 1.5],
         direction: [0.6, 0.6, -0.4],
@@ -270,6 +281,7 @@ fn light_tracing_alone_matches_pt() {
         cone_angle_deg: 30.0,
         cone_delta_deg: 10.0,
         radius: 0.0,
+        soft_falloff: false,
     });
     d.integrator.max_depth = 4;
     d.sampler.kind = SamplerKind::Independent;

@@ -116,6 +116,28 @@ fn cases_principled() -> Vec<Case> {
     // Smooth: only the diffuse base is non-delta; its χ² also checks the delta probability.
     v.push(case("principled-smooth-m0-t0", principled(0.0, 0.0, 0.0), 0.5, R));
     v.push(case("principled-smooth-m0.3-t0.5", principled(0.3, 0.5, 0.0), 0.3, R));
+    // A clear coat: rough over rough, rough over a smooth base, a mirror coat over rough.
+    let coated = |m, t, a, coat_alpha| {
+        Principled::new(PrincipledParams {
+            base_color: Rgb::new(0.8, 0.5, 0.3),
+            metallic: m,
+            alpha: a,
+            transmission: t,
+            multiscatter: true,
+            layering: covray_bsdf::Layering::Albedo,
+            coat: covray_bsdf::CoatParams {
+                weight: 0.8,
+                alpha: coat_alpha,
+                eta: 1.6,
+                tint: Rgb::new(0.9, 0.7, 0.5),
+            },
+            ..Default::default()
+        })
+    };
+    v.push(case("principled-coat0.05-m0.3-a0.5", coated(0.3, 0.0, 0.5, 0.05), 0.7, R));
+    v.push(case("principled-coat0.2-smooth-base", coated(0.0, 0.0, 0.0, 0.2), 0.4, R));
+    v.push(case("principled-mirror-coat-a0.4-t0.5", coated(0.0, 0.5, 0.4, 0.0009), 0.5, R));
+    v.push(case("principled-coat0.1-importance", coated(0.5, 0.0, 0.3, 0.1), 0.3, I));
     v
 }
 

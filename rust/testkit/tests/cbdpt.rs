@@ -45,8 +45,13 @@ fn point_light_seen_directly_leaves_the_eye_footprint_unchanged() {
     let sun = Light::Distant { to_light: Vec3A::Z, irradiance: Rgb::ONE };
     assert!(cov::emitter_covariance(&sun, dir, 10.0, 1.0).is_none());
     // A sphere light of radius 0.1: extent r²/4 per axis, so still unconstrained directly.
-    let ball =
-        Light::Sphere { center: Vec3A::new(0.0, 0.0, 3.0), radius: 0.1, radiance: Rgb::ONE, cone: None };
+    let ball = Light::Sphere {
+        center: Vec3A::new(0.0, 0.0, 3.0),
+        radius: 0.1,
+        radiance: Rgb::ONE,
+        cone: None,
+        soft: false,
+    };
     let c = cov::emitter_covariance(&ball, dir, 10.0, 1.0).unwrap();
     assert!((c.s.get(0, 0) - 0.0025).abs() < 1e-9, "{:?}", c.s);
     let sl = cov::conditional_footprint(&c, 3.0, &f);
@@ -118,6 +123,7 @@ fn caustic_focused_on_the_vertex_gives_a_caustic_sized_footprint() {
         cone_angle_deg: 6.0,
         cone_delta_deg: 0.0,
         radius: 0.0,
+        soft_falloff: false,
     });
     d.integrator.kind = IntegratorKind::Cbdpt;
     d.integrator.max_depth = 3;
@@ -206,6 +212,7 @@ fn fig9_scene(res: u32, kind: IntegratorKind, mode: ConnectionFootprint) -> Scen
         cone_angle_deg: 10.0,
         cone_delta_deg: 2.0,
         radius: 0.0,
+        soft_falloff: false,
     });
     d.integrator.kind = kind;
     d.integrator.max_depth = 3;

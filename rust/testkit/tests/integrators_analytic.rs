@@ -49,7 +49,12 @@ fn point_light_inside_diffuse_sphere() {
         d.meshes.push(uv_sphere("ball", [0.0; 3], r, 64, 128, true));
         d.materials.push(diffuse("grey", rho));
         d.instances.push(instance("ball", "grey", identity16()));
-        d.lights.push(LightDesc::Point { position: [0.0; 3], intensity: [intensity; 3], radius: 0.0 });
+        d.lights.push(LightDesc::Point {
+            position: [0.0; 3],
+            intensity: [intensity; 3],
+            radius: 0.0,
+            soft_falloff: false,
+        });
         d.integrator.max_depth = 200;
         d.sampler.kind = kind;
         let (_, stats, beauty, _) = run(&d, 64);
@@ -207,7 +212,12 @@ fn lights_match_analytic_irradiance() {
     }
     // Point light straight above: E = I / h².
     let mut d = base();
-    d.lights.push(LightDesc::Point { position: [0.0, 0.0, h], intensity: [5.0; 3], radius: 0.0 });
+    d.lights.push(LightDesc::Point {
+        position: [0.0, 0.0, h],
+        intensity: [5.0; 3],
+        radius: 0.0,
+        soft_falloff: false,
+    });
     check(&d, rho / PI * 5.0 / (h * h) as f64, "point light");
     // Spot pointing down, the point well inside the cone.
     let mut d = base();
@@ -218,6 +228,7 @@ fn lights_match_analytic_irradiance() {
         cone_angle_deg: 60.0,
         cone_delta_deg: 5.0,
         radius: 0.0,
+        soft_falloff: false,
     });
     check(&d, rho / PI * 5.0 / (h * h) as f64, "spot light");
     // Distant light from 60° off the normal: E cos 60°.

@@ -206,6 +206,7 @@ fn sphere_light_irradiance_matches_the_form_factor() {
         position: [0.0; 3],
         intensity: [intensity as f32; 3],
         radius: r as f32,
+        soft_falloff: false,
     });
     let (scene, i) = the_light(&d);
     let l = intensity / (PI * r * r);
@@ -258,9 +259,15 @@ fn sphere_lights_conserve_the_point_lights_power() {
                     cone_angle_deg: 120.0,
                     cone_delta_deg: 10.0,
                     radius,
+                    soft_falloff: false,
                 }
             } else {
-                LightDesc::Point { position: [0.3, 0.2, 1.2], intensity: [3.0, 2.0, 1.0], radius }
+                LightDesc::Point {
+                    position: [0.3, 0.2, 1.2],
+                    intensity: [3.0, 2.0, 1.0],
+                    radius,
+                    soft_falloff: false,
+                }
             });
             d.integrator.max_depth = 2;
             imgs.push(render_rgb(&d, 128, 5 + (radius > 0.0) as u64));
@@ -280,6 +287,7 @@ fn sphere_lights_conserve_the_point_lights_power() {
         cone_angle_deg: 40.0,
         cone_delta_deg: 5.0,
         radius: 0.2,
+        soft_falloff: false,
     });
     let (scene, i) = the_light(&d);
     let inside = nee_irradiance(&scene, i, Vec3A::ZERO, Vec3A::Z, 20_000);
@@ -312,7 +320,12 @@ fn extent_scene(res: u32) -> SceneDesc {
         irradiance: [1.5, 1.3, 1.0],
         angle_deg: 10.0,
     });
-    d.lights.push(LightDesc::Point { position: [-0.7, -0.8, 1.6], intensity: [0.8, 0.9, 1.0], radius: 0.25 });
+    d.lights.push(LightDesc::Point {
+        position: [-0.7, -0.8, 1.6],
+        intensity: [0.8, 0.9, 1.0],
+        radius: 0.25,
+        soft_falloff: false,
+    });
     d.lights.push(LightDesc::Spot {
         position: [1.1, -1.6, 2.0],
         direction: [-0.5, 0.7, -0.6],
@@ -320,6 +333,7 @@ fn extent_scene(res: u32) -> SceneDesc {
         cone_angle_deg: 40.0,
         cone_delta_deg: 10.0,
         radius: 0.15,
+        soft_falloff: false,
     });
     d.world = WorldDesc::Constant { radiance: [0.05, 0.07, 0.1] };
     d.integrator.max_depth = 5;
@@ -415,7 +429,12 @@ fn bdpt_matches_pt_with_extended_lights() {
 #[test]
 fn sphere_emission_carries_the_power() {
     let mut d = SceneDesc::default();
-    d.lights.push(LightDesc::Point { position: [1.0, 2.0, 3.0], intensity: [2.0; 3], radius: 0.3 });
+    d.lights.push(LightDesc::Point {
+        position: [1.0, 2.0, 3.0],
+        intensity: [2.0; 3],
+        radius: 0.3,
+        soft_falloff: false,
+    });
     let (scene, i) = the_light(&d);
     let mut rng = Pcg32::new(9, 3);
     let n = 100_000;
@@ -432,4 +451,46 @@ fn sphere_emission_carries_the_power() {
     }
     let phi = phi / n as f64;
     assert!((phi / (4.0 * PI * 2.0) - 1.0).abs() < 1e-3, "flux {phi}");
+}
+
+/// Soft Falloff (Blender): next-event estimation sees a disk of the light's radius facing the
+/// lit point, so a facing surface at distance d receives I / (d² + r²) (the disk's form factor
+/// r² / (d² + r²) times π r² radiance I / (π r²)), where the sphere gives I / d²; a tilted
+/// surface gets the disk's exact form factor. Bidirectional integrators render it as the sphere
+/// and say so.
+#[test]
+fn soft_falloff_is_a_disk_facing_the_lit_point() {
+    let (i0, r) = (2.0f64, 0.5f64);
+    let soft = |integrator: IntegratorKind| {
+        let mut d = SceneDesc::default();
+        d.integrator.kind = integrator;
+        d.lights.push(LightDesc::Point {
+            position: [0.0; 3],
+            intensity: [i0 as f32; 3],
+            radius: r as f32,
+            soft_falloff: true,
+        });
+        d
+    };
+    let (scene, i) = the_light(&soft(IntegratorKind::Pt));
+    for dist in [0.3f64, 1.0, 2.0, 6.0] {
+        let p = Vec3A::new(0.0, 0.0, -dist as f32);
+        let e = nee_irradiance(&scene, i, p, Vec3A::Z, 200_000);
+        let want = i0 / (dist * dist + r * r);
+        assert!((e / want - 1.0).abs() < 0.01, "d {dist}: {e} vs {want}");
+    }
+    // Tilted by 60°: the disk (normal towards p) seen from a plane whose normal makes 60° with
+    // the axis; the form factor of a coaxial disk onto a tilted element is cos 60° times the
+    // facing one when the disk stays above the element's horizon.
+    let p = Vec3A::new(0.0, 0.0, -2.0);
+    let n = Vec3A::new(60f32.to_radians().sin(), 0.0, 60f32.to_radians().cos());
+    let e = nee_irradiance(&scene, i, p, n, 200_000);
+    let want = 0.5 * i0 / (4.0 + r * r);
+    assert!((e / want - 1.0).abs() < 0.01, "tilted: {e} vs {want}");
+    // Bidirectional: the sphere, reported.
+    let scene = Scene::build(&soft(IntegratorKind::Bdpt)).unwrap();
+    assert!(scene.lights.iter().all(|l| !matches!(l, Light::Sphere { soft: true, .. })));
+    assert!(scene.warnings.iter().any(|w| w.contains("Soft Falloff")), "{:?}", scene.warnings);
+    let e = nee_irradiance(&scene, 0, Vec3A::new(0.0, 0.0, -1.0), Vec3A::Z, 200_000);
+    assert!((e / i0 - 1.0).abs() < 0.01, "the sphere gives I/d²: {e}");
 }

@@ -128,6 +128,7 @@ fn eye_side_factors_have_their_adjoint() {
     let models: Vec<(&str, Box<dyn BxdfModel>)> = vec![
         ("compensated metal", Box::new(compensated(0.5, ConductorFresnel::Schlick(Rgb::new(0.9, 0.6, 0.3))))),
         ("albedo-layered", Box::new(principled(Rgb::new(0.7, 0.4, 0.2), 0.4, true))),
+        ("coated", Box::new(coated(Rgb::new(0.7, 0.4, 0.2), 0.1, Rgb::new(0.9, 0.6, 0.4)))),
         (
             "albedo-layered metal",
             Box::new(Principled::new(PrincipledParams {
@@ -157,5 +158,51 @@ fn eye_side_factors_have_their_adjoint() {
         }
         // The factor depends on the eye side, so swapping the directions alone changes f.
         assert!(asymmetric, "{name} came out reciprocal: the eye-side factor is missing");
+    }
+}
+
+fn coated(base: Rgb, coat_alpha: f32, tint: Rgb) -> Principled {
+    Principled::new(PrincipledParams {
+        base_color: base,
+        alpha: 0.3,
+        multiscatter: true,
+        layering: Layering::Albedo,
+        coat: covray_bsdf::CoatParams { weight: 1.0, alpha: coat_alpha, eta: 1.5, tint },
+        ..Default::default()
+    })
+}
+
+#[test]
+fn a_clear_coat_over_a_white_base_keeps_all_light() {
+    for coat_alpha in [0.0009f32, 0.04, 0.3] {
+        for c in [1.0f32, 0.6, 0.2] {
+            let m = coated(Rgb::ONE, coat_alpha, Rgb::ONE);
+            let s = albedo_sampled(&m, wo(c), Transport::Radiance, SIDE, 16);
+            let (e, se) = (s.total().x, s.std_err.x);
+            assert!((e - 1.0).abs() < 4.0 * se + 0.012, "coat α {coat_alpha} cos {c}: {e} ± {se}");
+        }
+    }
+}
+
+#[test]
+fn coat_tint_is_beers_law_along_the_refracted_view() {
+    // A white base under a coat tinted 0.5: at normal incidence the base returns (1 − E_c) 0.5,
+    // at cos θo = 0.5 it returns (1 − E_c) 0.5^(1/cos θt), cos θt = √(1 − 0.75/1.5²).
+    for c in [1.0f32, 0.5] {
+        let m = coated(Rgb::ONE, 0.04, Rgb::splat(0.5));
+        let white = coated(Rgb::ONE, 0.04, Rgb::ONE);
+        let coat = covray_bsdf::coat::Coat::new(covray_bsdf::CoatParams {
+            weight: 1.0,
+            alpha: 0.04,
+            eta: 1.5,
+            tint: Rgb::ONE,
+        });
+        let e_c = coat.expect("a coat").albedo(c); // the white base under it returns all it gets
+        let cos_t = (1.0 - (1.0 - c * c) / 2.25).sqrt();
+        let want = e_c + (1.0 - e_c) * 0.5f32.powf(1.0 / cos_t);
+        let s = albedo_sampled(&m, wo(c), Transport::Radiance, SIDE, 18);
+        assert!((s.total().x - want).abs() < 4.0 * s.std_err.x + 0.01, "cos {c}: {} vs {want}", s.total().x);
+        let w = albedo_sampled(&white, wo(c), Transport::Radiance, SIDE, 19).total().x;
+        assert!(s.total().x < w - 0.2, "the tint darkens: {} vs {w}", s.total().x);
     }
 }

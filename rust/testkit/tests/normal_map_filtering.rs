@@ -383,6 +383,7 @@ fn principled_and_dielectric_lobes_widen_too() {
         transmission: FloatSrc::Const(0.0),
         multiscatter: false,
         layering: covray_bsdf::Layering::Fresnel,
+        coat: None,
     };
     let (b, _) = m.bsdf(&hit_at(ctx.uv), &textures, &ctx);
     let (ax, ay) = b.bxdf.microfacet_alphas();

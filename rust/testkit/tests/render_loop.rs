@@ -16,7 +16,12 @@ fn small_scene() -> SceneDesc {
     d.instances.push(instance("ball", "grey", identity16()));
     d.instances.push(instance("floor", "grey", identity16()));
     d.world = WorldDesc::Constant { radiance: [0.5, 0.6, 0.8] };
-    d.lights.push(LightDesc::Point { position: [1.0, -1.0, 2.0], intensity: [4.0; 3], radius: 0.0 });
+    d.lights.push(LightDesc::Point {
+        position: [1.0, -1.0, 2.0],
+        intensity: [4.0; 3],
+        radius: 0.0,
+        soft_falloff: false,
+    });
     d
 }
 

@@ -17,7 +17,9 @@ pub use sampler::LightSampler;
 
 use crate::texture::{TexCtx, Texture};
 use covray_math::frame::Frame;
-use covray_math::sampling::{UNIFORM_SPHERE_PDF, square_to_triangle, square_to_uniform_sphere};
+use covray_math::sampling::{
+    UNIFORM_SPHERE_PDF, square_to_disk_concentric, square_to_triangle, square_to_uniform_sphere,
+};
 use covray_math::spectrum::luminance;
 use covray_math::{PI, Rgb, Vec2, Vec3A};
 
@@ -133,6 +135,10 @@ pub enum Light {
         radiance: Rgb,
         /// A spot cone weighting each emitted ray by the direction it leaves in.
         cone: Option<SpotCone>,
+        /// Blender's Soft Falloff: next-event estimation sees a disk of the same radius and
+        /// radiance facing the lit point instead of the sphere (`LightDesc::Point`). Only
+        /// unidirectional integrators keep it (the scene build clears it for the others).
+        soft: bool,
     },
     /// A light at infinity with an angular radius: uniform radiance from the cone of
     /// directions within θ of `frame.n` (the direction towards the light).
@@ -290,6 +296,32 @@ pub(crate) fn sample_sphere(center: Vec3A, r: f32, p: Vec3A, u: Vec2) -> Option<
     Some((pl, wi, 1.0 / (2.0 * PI * one_minus_cos)))
 }
 
+/// Samples the disk (`center`, `r`) that faces `p`, uniformly by area: (point, unit direction
+/// from `p` to it, solid-angle density dist² / (cos θ_l π r²)). A Soft Falloff light (after
+/// Cycles' `point_light_sample`, the disk branch); unit radiance gives a facing surface at
+/// distance d the irradiance π r² / (d² + r²).
+pub(crate) fn sample_facing_disk(center: Vec3A, r: f32, p: Vec3A, u: Vec2) -> Option<(Vec3A, Vec3A, f32)> {
+    let to_p = p - center;
+    let d = to_p.length();
+    if !(d > 0.0) {
+        return None;
+    }
+    let f = Frame::from_z(to_p / d);
+    let q = square_to_disk_concentric(u) * r;
+    let pl = center + f.s * q.x + f.t * q.y;
+    let v = pl - p;
+    let dist2 = v.length_squared();
+    if !(dist2 > 0.0) {
+        return None;
+    }
+    let wi = v / dist2.sqrt();
+    let cos_l = -f.n.dot(wi);
+    if !(cos_l > 0.0) {
+        return None;
+    }
+    Some((pl, wi, dist2 / (cos_l * PI * r * r)))
+}
+
 /// Bounding sphere of the scene, used by infinite lights (power, shadow-ray length).
 #[derive(Clone, Copy, Debug)]
 pub struct SceneSphere {
@@ -441,8 +473,12 @@ impl Light {
                     uv: Vec2::ZERO,
                 })
             }
-            Light::Sphere { center, radius, radiance, cone } => {
-                let (pl, wi, pdf) = sample_sphere(*center, *radius, p, u)?;
+            Light::Sphere { center, radius, radiance, cone, soft } => {
+                let (pl, wi, pdf) = if *soft {
+                    sample_facing_disk(*center, *radius, p, u)?
+                } else {
+                    sample_sphere(*center, *radius, p, u)?
+                };
                 let fall = cone.as_ref().map_or(1.0, |c| c.falloff(-wi));
                 if !(fall > 0.0) {
                     return None;

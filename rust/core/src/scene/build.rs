@@ -126,20 +126,51 @@ fn infinite_light(desc: &SceneDesc, textures: &[Texture], tex_index: &HashMap<St
     }
 }
 
+/// Bidirectional integrators emit light paths from a fixed emitter, which a Soft Falloff disk
+/// (it faces whichever point it lights) is not: they render such lights as their spheres.
+fn soft_lights_as_spheres(lights: &mut [Light], warnings: &mut Vec<String>) {
+    let mut n = 0;
+    for l in lights.iter_mut() {
+        if let Light::Sphere { soft, .. } = l
+            && *soft
+        {
+            *soft = false;
+            n += 1;
+        }
+    }
+    if n > 0 {
+        warnings.push(format!(
+            "{n} light(s) with Soft Falloff are rendered as spheres by the bidirectional integrator \
+             (irradiance I/d², not I/(d² + r²), near the light)"
+        ));
+    }
+}
+
 fn point_lights(desc: &SceneDesc) -> Vec<Light> {
     desc.lights
         .iter()
         .map(|l| match l {
-            LightDesc::Point { position, intensity, radius } if *radius > 0.0 => Light::Sphere {
-                center: Vec3A::from(*position),
-                radius: *radius,
-                radiance: Rgb::from(*intensity) / (PI * radius * radius),
-                cone: None,
-            },
+            LightDesc::Point { position, intensity, radius, soft_falloff } if *radius > 0.0 => {
+                Light::Sphere {
+                    center: Vec3A::from(*position),
+                    radius: *radius,
+                    radiance: Rgb::from(*intensity) / (PI * radius * radius),
+                    cone: None,
+                    soft: *soft_falloff,
+                }
+            }
             LightDesc::Point { position, intensity, .. } => {
                 Light::Point { p: Vec3A::from(*position), intensity: Rgb::from(*intensity) }
             }
-            LightDesc::Spot { position, direction, intensity, cone_angle_deg, cone_delta_deg, radius } => {
+            LightDesc::Spot {
+                position,
+                direction,
+                intensity,
+                cone_angle_deg,
+                cone_delta_deg,
+                radius,
+                soft_falloff,
+            } => {
                 let half = (cone_angle_deg * 0.5).to_radians();
                 let start = (half - cone_delta_deg.to_radians()).max(0.0);
                 let frame = Frame::from_z(Vec3A::from(*direction).normalize());
@@ -149,6 +180,7 @@ fn point_lights(desc: &SceneDesc) -> Vec<Light> {
                         radius: *radius,
                         radiance: Rgb::from(*intensity) / (PI * radius * radius),
                         cone: Some(SpotCone { frame, cos_start: start.cos(), cos_end: half.cos() }),
+                        soft: *soft_falloff,
                     }
                 } else {
                     Light::Spot {
@@ -440,6 +472,9 @@ impl Scene {
             crate::integrator::plan::light_side_paths(&materials, &lights, sphere.radius, focus)
         };
         let plan = crate::integrator::Plan::new(&desc.integrator, &materials, &textures, caustics.as_deref());
+        if matches!(plan.kind, IntegratorKind::Bdpt | IntegratorKind::Cbdpt) {
+            soft_lights_as_spheres(&mut lights, &mut warnings);
+        }
         stats.filterable_materials = plan.filterable_materials;
         stats.build_seconds = t0.elapsed().as_secs_f64();
         let has_opacity = materials.iter().any(|m| m.opacity.is_some());

@@ -47,10 +47,15 @@ fn used_textures(desc: &SceneDesc) -> HashSet<&str> {
                 float_textures(roughness, &mut used);
                 color_textures(transmittance, &mut used);
             }
-            BsdfDesc::Principled { base_color, metallic, roughness, transmission, .. } => {
+            BsdfDesc::Principled { base_color, metallic, roughness, transmission, coat, .. } => {
                 color_textures(base_color, &mut used);
                 for f in [metallic, roughness, transmission] {
                     float_textures(f, &mut used);
+                }
+                if let Some(c) = coat {
+                    float_textures(&c.weight, &mut used);
+                    float_textures(&c.roughness, &mut used);
+                    color_textures(&c.tint, &mut used);
                 }
             }
         }
@@ -367,6 +372,7 @@ pub fn material(
             transmission,
             multiscatter,
             layering,
+            coat,
         } => MaterialKind::Principled {
             base_color: color(base_color, tex, w),
             metallic: float(metallic, tex, w),
@@ -380,6 +386,12 @@ pub fn material(
                 covray_scene::Layering::Fresnel => covray_bsdf::Layering::Fresnel,
                 covray_scene::Layering::Albedo => covray_bsdf::Layering::Albedo,
             },
+            coat: coat.as_ref().map(|c| crate::material::CoatSrc {
+                weight: float(&c.weight, tex, w),
+                roughness: float(&c.roughness, tex, w),
+                ior: c.ior,
+                tint: color(&c.tint, tex, w),
+            }),
         },
     };
     let emission = m.emission.as_ref().and_then(|e| {

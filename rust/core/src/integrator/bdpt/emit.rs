@@ -122,7 +122,7 @@ fn sample_le_signed(
                 uv: Vec2::ZERO,
             })
         }
-        Light::Sphere { center, radius, radiance, cone } => {
+        Light::Sphere { center, radius, radiance, cone, .. } => {
             let (dir, fall, pdf_dir) = match cone {
                 None => (square_to_uniform_sphere(u_dir), 1.0, UNIFORM_SPHERE_PDF),
                 Some(c) => {
