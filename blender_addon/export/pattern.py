@@ -5,8 +5,9 @@ Invert, Mapping, Separate/Combine XYZ or Color (RGB), Texture Coordinate (UV, Ob
 Generated), Geometry (Position, Normal), UV Map, Value or RGB nodes becomes a link into the
 material's ``nodes`` (an Image Texture inside such a chain too: a ``texture`` node on the
 unplaced exported texture, the Vector's chain carrying the placement), and so does a Bump on
-its Normal (Blender 5.0's Filter Width, the finite-difference width, has no counterpart:
-covray differences at the footprint's scale): the nodes between are translated one for one, so
+its Normal (the Filter Width of Blender 4.4+, the finite-difference width in pixels, has no
+counterpart: covray differences at the footprint's scale; before 4.4 Cycles differenced over a
+whole pixel, which is reported): the nodes between are translated one for one, so
 covray evaluates and prefilters the same pattern Cycles renders. A node of another kind inside
 such a chain is reported once and its input socket's own value stands in.
 
@@ -352,6 +353,19 @@ class Graph:
                 )
         if upstream(_sockets(node)["Height"])[0] is None:
             self.ctx.report.warn(label, "Bump with an unlinked Height tilts nothing")
+        width = _sockets(node).get("Filter Width")
+        if width is None:
+            self.ctx.report.warn(
+                label,
+                "Cycles before Blender 4.4 differences a Bump's height over a whole pixel: its bumps"
+                " are softer than covray's, which follows the height's gradient",
+            )
+        elif float(width.default_value) > 0.5:
+            self.ctx.report.warn(
+                label,
+                f"a Bump Filter Width of {float(width.default_value):g} px is not modelled (covray"
+                " follows the height's gradient: sharper than Cycles)",
+            )
         return {"type": "bump", "inputs": inputs, "params": {"invert": bool(node.invert)}}
 
     def _uvmap(self, node: Any) -> dict[str, Any]:

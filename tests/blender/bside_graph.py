@@ -210,7 +210,9 @@ def startup_procedural(
         files[key], errors = render_seeds(scene, out, f"startup_{key}", spp)
         if errors:
             return {"errors": errors}
-    return {"errors": [], "files": files, "reports": list(covray_engine.last_reports)}
+        if key == "covray":
+            reports = list(covray_engine.last_reports)  # the material as built, Bump included
+    return {"errors": [], "files": files, "reports": reports}
 
 
 def _group(name: str, inputs: dict[str, str], outputs: dict[str, str]) -> tuple[Any, Any, Any]:
