@@ -129,6 +129,17 @@ def output(scene: Any, path: Path, multilayer: bool) -> None:
     scene.render.use_file_extension = False
 
 
+def startup_file(res: tuple[int, int]) -> Any:
+    """Blender's factory startup file (cube, light, camera) with covray registered, at ``res``."""
+    bpy.ops.wm.read_factory_settings(use_empty=False)
+    if not hasattr(bpy.types.Scene, "covray"):
+        blender_addon.register()
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = res
+    scene.render.resolution_percentage = 100
+    return scene
+
+
 def covray_setup(scene: Any, res: tuple[int, int], spp: int) -> None:
     scene.render.engine = "COVRAY"
     scene.render.resolution_x, scene.render.resolution_y = res

@@ -5,11 +5,10 @@ Blender by ``_bootstrap.py`` as ``bside_graph:<function>``."""
 from pathlib import Path
 from typing import Any
 
-import blender_addon
 import bpy
 import numpy as np
 from blender_addon import engine as covray_engine
-from bside import _cycles_settings, _export, camera, new_material, quad, render_seeds
+from bside import _cycles_settings, _export, camera, new_material, quad, render_seeds, startup_file
 
 #: Bake resolution (texels per side) of the bump test's plane.
 BAKE = 48
@@ -151,19 +150,12 @@ def startup_procedural(
 ) -> dict[str, Any]:
     """Blender's factory startup file with the cube's surface a Diffuse BSDF whose colour is
     Noise -> Math -> Color Ramp (the Noise on its default Generated coordinates), rendered by
-    Cycles and by covray, two seeds each, the point light's Soft Falloff off (covray does not
-    model it yet). With ``bump`` a second Noise (``bump_scale``, ``bump_detail``) drives a Bump
-    on the Diffuse's Normal, and covray renders the scene once more without it (``covray_flat``);
-    with ``subdivide`` the cube carries a Subdivision Surface modifier (level 2). The
-    Principled BSDF is left out: it differs from Cycles' by its own margin (multiscatter GGX
-    and more), which the pattern must not be judged by."""
-    bpy.ops.wm.read_factory_settings(use_empty=False)
-    if not hasattr(bpy.types.Scene, "covray"):
-        blender_addon.register()
-    scene = bpy.context.scene
-    scene.render.resolution_x, scene.render.resolution_y = res
-    scene.render.resolution_percentage = 100
-    bpy.data.objects["Light"].data.use_soft_falloff = False
+    Cycles and by covray, two seeds each. With ``bump`` a second Noise (``bump_scale``,
+    ``bump_detail``) drives a Bump on the Diffuse's Normal, and covray renders the scene once
+    more without it (``covray_flat``); with ``subdivide`` the cube carries a Subdivision
+    Surface modifier (level 2). A Diffuse BSDF keeps the pattern apart from the Principled
+    BSDF, which test_principled_cycles judges."""
+    scene = startup_file(res)
     nt = bpy.data.materials["Material"].node_tree
     out_node = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeOutputMaterial")
     diffuse = nt.nodes.new("ShaderNodeBsdfDiffuse")

@@ -8,11 +8,20 @@ import math
 from pathlib import Path
 from typing import Any
 
-import blender_addon
 import bpy
 import numpy as np
 from blender_addon import engine as covray_engine
-from bside import _cycles_settings, camera, new_material, output, quad, render, render_seeds, world_color
+from bside import (
+    _cycles_settings,
+    camera,
+    new_material,
+    output,
+    quad,
+    render,
+    render_seeds,
+    startup_file,
+    world_color,
+)
 
 from conftest import read_exr_layers
 
@@ -90,12 +99,7 @@ def startup_untouched(
     """Blender's factory startup file as it opens (Principled cube with Multiscatter GGX, the
     point light with Soft Falloff, grey world), rendered by Cycles and covray, two seeds each, at
     ``bounces`` in both and with Cycles' biasing defaults off."""
-    bpy.ops.wm.read_factory_settings(use_empty=False)
-    if not hasattr(bpy.types.Scene, "covray"):
-        blender_addon.register()
-    scene = bpy.context.scene
-    scene.render.resolution_x, scene.render.resolution_y = res
-    scene.render.resolution_percentage = 100
+    scene = startup_file(res)
     _cycles_settings(scene, bounces)
     s = scene.covray
     s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, bounces, "BOX", 1.0
