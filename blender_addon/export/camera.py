@@ -69,7 +69,7 @@ def export_camera(scene: Any, cam_ob: Any, width: int, height: int, ctx: ExportC
         raise ExportError("the scene has no active camera")
     cd = cam_ob.data
     where = f"camera '{cam_ob.name}'"
-    if cd.type != "PERSP":
+    if cd.type not in ("PERSP", "ORTHO"):
         ctx.report.warn(where, f"{cd.type} cameras are rendered as perspective")
     render = scene.render
     if abs(render.pixel_aspect_x - render.pixel_aspect_y) > 1e-6:
@@ -87,6 +87,15 @@ def export_camera(scene: Any, cam_ob: Any, width: int, height: int, ctx: ExportC
         "near_clip": float(cd.clip_start),
         "far_clip": float(cd.clip_end),
     }
+    if cd.type == "ORTHO":
+        # Orthographic Scale spans the fitted side, as the field of view does.
+        if not (cd.ortho_scale > 0.0 and math.isfinite(cd.ortho_scale)):
+            raise ExportError(f"{where}: Orthographic Scale must be positive")
+        del desc["fov_deg"]
+        desc.update({"projection": "orthographic", "ortho_size": float(cd.ortho_scale)})
+        if cd.dof.use_dof:
+            ctx.report.warn(where, "depth of field of an orthographic camera is not rendered")
+        return desc
     dof = cd.dof
     if dof.use_dof:
         if dof.focus_object is not None:

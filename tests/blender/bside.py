@@ -745,8 +745,10 @@ def cycles_compare(
     sphere: bool = True,
     light_tilt_deg: float = 25.0,
     light_size: float = 0.5,
+    ortho_scale: float = 0.0,
 ) -> dict[str, Any]:
-    """The same small scene rendered by Cycles and covray, two seeds each (for the noise)."""
+    """The same small scene rendered by Cycles and covray, two seeds each (for the noise);
+    through an orthographic camera of that Orthographic Scale (shifted) when ``ortho_scale``."""
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = res
     scene.render.resolution_percentage = 100
@@ -762,7 +764,11 @@ def cycles_compare(
         (-1.0, -2.5, 4.5), light_size, light, rot=(math.radians(light_tilt_deg), 0, 0)
     )  # above the view
     world_color((0.25, 0.3, 0.4), world)
-    camera((0, -6.0, 2.2), (0, 0.5, 0.5), 40.0)
+    cam = camera((0, -6.0, 2.2), (0, 0.5, 0.5), 40.0)
+    if ortho_scale > 0.0:
+        cam.data.type = "ORTHO"
+        cam.data.ortho_scale = ortho_scale
+        cam.data.shift_x, cam.data.shift_y = 0.1, -0.05
     _cycles_settings(scene, bounces)
     s = scene.covray
     s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, bounces, "BOX", 1.0

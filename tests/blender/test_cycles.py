@@ -115,3 +115,19 @@ def test_matches_cycles_in_mean_and_block_means(run_blender):
         y[8:24, 18:34] *= 1.10
         brighter.append(y)
     assert not _agrees(_compare(cycles, brighter))
+
+
+def test_orthographic_camera_matches_cycles(run_blender):
+    """The same scene through an orthographic camera (Orthographic Scale 7, shifted): covray's
+    image is Cycles' in every block."""
+    r = run_blender("cycles_compare", timeout=300.0, spp=256, ortho_scale=7.0)
+    assert r["errors"] == []
+    assert not any("orthographic" in m or "ORTHO" in m for _, m in r["reports"]), r["reports"]
+    cycles = [_rgb(p) for p in r["files"]["cycles"]]
+    covray = [_rgb(p) for p in r["files"]["covray"]]
+    stats = _compare(cycles, covray)
+    print(f"orthographic, covray vs Cycles: {stats}")
+    assert _agrees(stats), stats
+    # The comparison can fail: covray's image one pixel to the side is caught.
+    moved = [np.asarray(x)[:, 1:] for x in covray]
+    assert not _agrees(_compare([np.asarray(x)[:, :-1] for x in cycles], moved))
