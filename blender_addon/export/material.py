@@ -35,6 +35,9 @@ class Shader:
     #: The shading normal as SceneDesc material fields: ``{"normal_map": NormalMapDesc}`` or
     #: ``{"normal": link}`` (None: the interpolated normal).
     normal: dict[str, Any] | None = None
+    #: Coverage as a SceneDesc FloatInput (None: opaque): Principled Alpha, or the weight of
+    #: the BSDF in a Mix Shader with a Transparent BSDF.
+    opacity: Any = None
 
 
 def default_material(ctx: ExportContext) -> str:
@@ -101,6 +104,9 @@ def export_material(mat: Any, ctx: ExportContext) -> str:
             desc["bump_correction"] = bool(getattr(cycles, "use_bump_map_correction", True))
         if displacement is not None:
             desc["displacement"] = displacement
+    if shader.opacity is not None and shader.bsdf is not None:
+        # Coverage: camera and scattered paths pass; shadow rays are blocked (docs/blender.md).
+        desc["opacity"] = shader.opacity
     if shader.emission is not None and shader.strength > 0.0:
         desc["emission"] = shader.emission
         desc["emission_strength"] = shader.strength
@@ -317,14 +323,15 @@ def _principled(node: Any, ctx: ExportContext, where: str) -> Shader:
         if s is not None and (upstream(s)[0] is not None or float(s.default_value) > 0.0):
             rep.warn(where, f"Principled {label} is not supported yet (ignored)")
     alpha = input_named(node, "Alpha")
+    opacity = None
     if alpha is not None and (upstream(alpha)[0] is not None or alpha.default_value < 1.0):
-        rep.warn(where, "Alpha (transparency) is not supported (rendered opaque)")
+        opacity = float_input(alpha, ctx, where)
     nm = normal_input(input_named(node, "Normal"), ctx, where)
     emission = color_input(node.inputs["Emission Color"], ctx, where, linkable=False)
     strength = constant_float(node, "Emission Strength", 0.0, where, rep)
     if strength <= 0.0 or emission == [0.0, 0.0, 0.0]:
-        return Shader(bsdf, normal=nm)
-    return Shader(bsdf, emission, strength, normal=nm)
+        return Shader(bsdf, normal=nm, opacity=opacity)
+    return Shader(bsdf, emission, strength, normal=nm, opacity=opacity)
 
 
 def _close(a: Any, b: Any) -> bool:
@@ -391,7 +398,52 @@ def _emission(node: Any, ctx: ExportContext, where: str) -> Shader:
     return Shader(None, color_input(node.inputs["Color"], ctx, where, linkable=False), strength)
 
 
+def _clear(node: Any) -> bool:
+    """True for a white, unlinked Transparent BSDF (light passes unchanged)."""
+    if node is None or node.bl_idname != "ShaderNodeBsdfTransparent":
+        return False
+    color = node.inputs["Color"]
+    return upstream(color)[0] is None and all(abs(c - 1.0) < 1e-6 for c in value(color)[:3])
+
+
+def _transparent_mix(node: Any, ctx: ExportContext, where: str) -> Shader | None:
+    """A Mix Shader of a white Transparent BSDF and another shader: that shader with the
+    coverage of its weight (None for other mixes)."""
+    sides = [upstream(node.inputs[k])[0] for k in (1, 2)]
+    clear = [
+        n is not None
+        and n.bl_idname == "ShaderNodeBsdfTransparent"
+        and upstream(n.inputs["Color"])[0] is None
+        and all(abs(c - 1.0) < 1e-6 for c in value(n.inputs["Color"])[:3])
+        for n in sides
+    ]
+    if clear[0] == clear[1]:
+        return None
+    other = sides[1] if clear[0] else sides[0]
+    shader = surface(other, ctx, where) if other is not None else Shader(None)
+    fac_socket = node.inputs[0]
+    if upstream(fac_socket)[0] is not None and clear[0]:
+        coverage: Any = float_input(fac_socket, ctx, where)  # mix = (1 - fac) clear + fac other
+    else:
+        if upstream(fac_socket)[0] is not None:
+            ctx.report.warn(
+                f"{where}: node '{node.name}'",
+                "a linked factor with the Transparent BSDF in the second slot is read at its own value",
+            )
+        fac = min(max(float(fac_socket.default_value), 0.0), 1.0)
+        coverage = fac if clear[0] else 1.0 - fac
+    if shader.opacity is not None:
+        if isinstance(shader.opacity, float) and isinstance(coverage, float):
+            coverage *= shader.opacity
+        else:
+            ctx.report.warn(f"{where}: node '{node.name}'", "two coverages in series keep the Mix Shader's")
+    return Shader(shader.bsdf, shader.emission, shader.strength, shader.normal, coverage)
+
+
 def _mix(node: Any, ctx: ExportContext, where: str) -> Shader:
+    transparent = _transparent_mix(node, ctx, where)
+    if transparent is not None:
+        return transparent
     fac_socket = node.inputs[0]
     fac = float(fac_socket.default_value)
     if upstream(fac_socket)[0] is not None:

@@ -14,6 +14,7 @@ from blender_addon import engine as covray_engine
 from bside import (
     _cycles_settings,
     camera,
+    image_from_rows,
     new_material,
     output,
     quad,
@@ -108,6 +109,60 @@ def startup_untouched(
     for engine in ("CYCLES", "COVRAY"):
         scene.render.engine = engine
         files[engine.lower()], errors = render_seeds(scene, out, f"untouched_{engine.lower()}", spp)
+        if errors:
+            return {"errors": errors}
+    return {"errors": [], "files": files, "reports": list(covray_engine.last_reports)}
+
+
+def alpha_vs_cycles(out: Path, spp: int = 256, res: tuple[int, int] = (48, 36)) -> dict[str, Any]:
+    """Three cards in front of a coloured world, nothing else in the scene (so no shadow can
+    differ: covray's shadow rays stop at partly covered surfaces, Cycles' pass): a Principled
+    BSDF with Alpha 0.35, a Mix Shader of a Transparent BSDF and a Diffuse BSDF (factor 0.6), and
+    a Principled BSDF whose Alpha is an image's alpha (a ramp from 0 to 1 across the card).
+    Cycles and covray, two seeds each."""
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = res
+    scene.render.resolution_percentage = 100
+    world_color((0.2, 0.4, 0.9), 1.0)
+    mat, nt, o = new_material("AlphaConstant")
+    p = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    p.inputs["Base Color"].default_value = (0.9, 0.2, 0.1, 1.0)
+    p.inputs["Alpha"].default_value = 0.35
+    nt.links.new(p.outputs[0], o.inputs["Surface"])
+    quad("A", 1.6, mat).location = (-1.8, 0.0, 0.0)
+    mat, nt, o = new_material("AlphaMix")
+    t = nt.nodes.new("ShaderNodeBsdfTransparent")
+    d = nt.nodes.new("ShaderNodeBsdfDiffuse")
+    d.inputs["Color"].default_value = (0.1, 0.8, 0.2, 1.0)
+    mix = nt.nodes.new("ShaderNodeMixShader")
+    mix.inputs[0].default_value = 0.6
+    nt.links.new(t.outputs[0], mix.inputs[1])
+    nt.links.new(d.outputs[0], mix.inputs[2])
+    nt.links.new(mix.outputs[0], o.inputs["Surface"])
+    quad("B", 1.6, mat).location = (0.0, 0.0, 0.0)
+    mat, nt, o = new_material("AlphaImage")
+    rows = np.ones((4, 16, 4), np.float32)
+    rows[..., 3] = np.linspace(0.0, 1.0, 16)[None, :]
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image = image_from_rows("ramp", rows)
+    tex.interpolation = "Closest"
+    p = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    p.inputs["Base Color"].default_value = (0.9, 0.9, 0.2, 1.0)
+    nt.links.new(tex.outputs["Alpha"], p.inputs["Alpha"])
+    nt.links.new(p.outputs[0], o.inputs["Surface"])
+    quad("C", 1.6, mat).location = (1.8, 0.0, 0.0)
+    for name in ("A", "B", "C"):
+        bpy.data.objects[name].rotation_euler = (math.radians(90), 0, 0)
+    camera((0, -6.0, 0.0), (0, 0, 0), 45.0)
+    _cycles_settings(scene, 4)
+    s = scene.covray
+    s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, 4, "BOX", 1.0
+    s.filter_textures = False
+    s.threads = 2
+    files: dict[str, list[str]] = {}
+    for engine in ("CYCLES", "COVRAY"):
+        scene.render.engine = engine
+        files[engine.lower()], errors = render_seeds(scene, out, f"alpha_{engine.lower()}", spp)
         if errors:
             return {"errors": errors}
     return {"errors": [], "files": files, "reports": list(covray_engine.last_reports)}

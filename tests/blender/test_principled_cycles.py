@@ -95,3 +95,22 @@ def test_startup_file_as_it_opens_matches_cycles(run_blender):
     rms = float(np.sqrt(np.mean(rel[cube] ** 2)))
     print(f"startup file: mean ratio {b.mean() / a.mean():.4f}, cube blocks rel RMS {rms:.4f}")
     assert rms < 0.01, rms
+
+
+def test_alpha_and_transparent_mixes_match_cycles(run_blender):
+    """Principled Alpha (a constant and an image's alpha) and a Mix Shader with a Transparent
+    BSDF are covray's coverage: the cards and the world behind them match Cycles block by
+    block (bside_principled.alpha_vs_cycles; nothing in the scene casts a shadow, where the two
+    engines differ)."""
+    from test_cycles import _agrees, _compare
+
+    r = run_blender("bside_principled:alpha_vs_cycles", timeout=300.0, spp=256)
+    assert r["errors"] == [], r["errors"]
+    assert not any("Alpha" in m or "Transparent" in m for _, m in r["reports"]), r["reports"]
+    cycles = [_rgb(p) for p in r["files"]["cycles"]]
+    covray = [_rgb(p) for p in r["files"]["covray"]]
+    stats = _compare(cycles, covray)
+    print(f"alpha cards, covray vs Cycles: {stats}")
+    assert _agrees(stats), stats
+    # The comparison can fail: covray 3% brighter is caught.
+    assert not _agrees(_compare(cycles, [np.asarray(x) * 1.03 for x in covray]))
