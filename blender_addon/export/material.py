@@ -154,6 +154,8 @@ def color_input(socket: Any, ctx: ExportContext, where: str, linkable: bool = Tr
     if linkable and ctx.graph is not None and ctx.graph.maps(node, out):
         return ctx.graph.link(node, out)
     kind = node.bl_idname
+    if kind == "ShaderNodeTexImage" and linkable and _placed_by_graph(node, ctx):
+        return ctx.graph.link(node, out)
     if kind == "ShaderNodeTexImage":
         if out.identifier == "Alpha":
             ctx.report.warn(f"{where}: node '{node.name}'", "image Alpha used as a colour is not supported")
@@ -169,6 +171,22 @@ def color_input(socket: Any, ctx: ExportContext, where: str, linkable: bool = Tr
     return ctx.color.rgb(value(socket))
 
 
+def _placed_by_graph(node: Any, ctx: ExportContext) -> bool:
+    """True when an Image Texture's Vector needs the pattern graph: a Mapping with a rotation,
+    or coordinates other than UV (a texture's own placement is uv scale and offset only)."""
+    if ctx.graph is None:
+        return False
+    src, out = upstream(node.inputs["Vector"])
+    while src is not None and src.bl_idname == "ShaderNodeMapping":
+        rot = src.inputs.get("Rotation")
+        if rot is not None and (upstream(rot)[0] is not None or any(abs(r) > 1e-6 for r in value(rot))):
+            return True
+        src, out = upstream(src.inputs["Vector"])
+    if src is None or src.bl_idname == "ShaderNodeUVMap":
+        return False
+    return not (src.bl_idname == "ShaderNodeTexCoord" and out.identifier == "UV") and ctx.graph.maps(src, out)
+
+
 def float_input(socket: Any, ctx: ExportContext, where: str) -> Any:
     """A FloatInput for a float socket: a constant or one channel of an image texture."""
     node, out = upstream(socket)
@@ -177,6 +195,8 @@ def float_input(socket: Any, ctx: ExportContext, where: str) -> Any:
     image_channel = node.bl_idname == "ShaderNodeSeparateColor" and upstream(node.inputs[0])[0] is not None
     image_channel = image_channel and upstream(node.inputs[0])[0].bl_idname == "ShaderNodeTexImage"
     if not image_channel and ctx.graph is not None and ctx.graph.maps(node, out):
+        return ctx.graph.link(node, out)
+    if node.bl_idname == "ShaderNodeTexImage" and out.identifier == "Alpha" and _placed_by_graph(node, ctx):
         return ctx.graph.link(node, out)
     channel = 0
     if node.bl_idname == "ShaderNodeSeparateColor" and node.mode == "RGB":

@@ -746,14 +746,23 @@ def cycles_compare(
     light_tilt_deg: float = 25.0,
     light_size: float = 0.5,
     ortho_scale: float = 0.0,
+    uv_rotation_deg: float = 0.0,
 ) -> dict[str, Any]:
     """The same small scene rendered by Cycles and covray, two seeds each (for the noise);
-    through an orthographic camera of that Orthographic Scale (shifted) when ``ortho_scale``."""
+    through an orthographic camera of that Orthographic Scale (shifted) when ``ortho_scale``;
+    the floor's texture through a Mapping rotated by ``uv_rotation_deg`` about z."""
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = res
     scene.render.resolution_percentage = 100
     scene.render.film_transparent = False
     floor_mat = textured_plane_material(checks=8, interpolation="Closest") if textured else _diffuse(0.8)
+    if uv_rotation_deg:
+        nt = floor_mat.node_tree
+        tex = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeTexImage")
+        mapping, coords = nt.nodes.new("ShaderNodeMapping"), nt.nodes.new("ShaderNodeTexCoord")
+        mapping.inputs["Rotation"].default_value = (0.0, 0.0, math.radians(uv_rotation_deg))
+        nt.links.new(coords.outputs["UV"], mapping.inputs["Vector"])
+        nt.links.new(mapping.outputs["Vector"], tex.inputs["Vector"])
     floor = quad("Floor", 8.0, floor_mat)
     floor.data.uv_layers.active.uv.foreach_set(
         "vector", (np.array([(0, 0), (1, 0), (1, 1), (0, 1)], np.float32) * 2.0).ravel()

@@ -131,3 +131,19 @@ def test_orthographic_camera_matches_cycles(run_blender):
     # The comparison can fail: covray's image one pixel to the side is caught.
     moved = [np.asarray(x)[:, 1:] for x in covray]
     assert not _agrees(_compare([np.asarray(x)[:, :-1] for x in cycles], moved))
+
+
+def test_rotated_texture_mapping_matches_cycles(run_blender):
+    """The floor's image through a Mapping rotated by 30 degrees (the texture then reads through
+    the pattern graph, whose Mapping rotates): covray's image is Cycles' in every block."""
+    r = run_blender("cycles_compare", timeout=300.0, spp=256, uv_rotation_deg=30.0, sphere=False)
+    assert r["errors"] == []
+    assert not any("rotation" in m for _, m in r["reports"]), r["reports"]
+    cycles = [_rgb(p) for p in r["files"]["cycles"]]
+    covray = [_rgb(p) for p in r["files"]["covray"]]
+    stats = _compare(cycles, covray)
+    print(f"rotated uv, covray vs Cycles: {stats}")
+    assert _agrees(stats), stats
+    # The comparison can fail: the unrotated floor is caught.
+    plain = run_blender("cycles_compare", timeout=300.0, spp=16, sphere=False)
+    assert not _agrees(_compare(cycles, [_rgb(p) for p in plain["files"]["covray"]]))
