@@ -7,6 +7,7 @@ space and are converted to Rec.709; non-colour images are raw.
 """
 
 import math
+import os
 from typing import Any
 
 import numpy as np
@@ -28,10 +29,16 @@ def image_source(img: Any, ctx: ExportContext, where: str) -> tuple[dict[str, An
     if cached is not None:
         return cached
     label = f"image '{img.name}'"
-    if img.source == "TILED":
-        ctx.report.warn(label, "UDIM tiles are not supported (only the first tile is rendered)")
-    elif img.source in {"SEQUENCE", "MOVIE"}:
+    if img.source in {"SEQUENCE", "MOVIE"}:
         ctx.report.warn(label, "image sequences and movies render their first frame")
+    result = _read(img, ctx, where, label)
+    ctx.image_sources[key] = result
+    return result
+
+
+def _read(img: Any, ctx: ExportContext, where: str, label: str) -> tuple[dict[str, Any], str]:
+    """``img``'s texels as an inline source, and its colour space."""
+    cs_name = img.colorspace_settings.name
     w, h = img.size
     if w * h == 0 or (not img.has_data and not _load(img)):
         path = img.filepath_from_user() if img.filepath else "no file"
@@ -55,8 +62,34 @@ def image_source(img: Any, ctx: ExportContext, where: str) -> tuple[dict[str, An
         ctx.report.warn(label, f"colour space '{cs_name}' is read as sRGB")
         space = "srgb"
     source = {"inline": {"width": w, "height": h, "channels": texels.shape[2], "data": texels}}
-    ctx.image_sources[key] = (source, space)
     return source, space
+
+
+def udim_tiles(img: Any, ctx: ExportContext, where: str) -> list[dict[str, Any]] | None:
+    """Every tile of a tiled (UDIM) image as ``{"tile": n, "source": ...}``, each read from its
+    file (Blender's pixels show the first tile only); None, reported, when the tiles are not on
+    disk (packed or generated tiles render their first tile)."""
+    import bpy
+
+    label = f"image '{img.name}'"
+    path = bpy.path.abspath(img.filepath) if img.filepath else ""
+    if "<UDIM>" not in path or img.packed_file is not None:
+        ctx.report.warn(label, "UDIM tiles not on disk (packed or generated) render the first tile only")
+        return None
+    tiles = []
+    for tile in img.tiles:
+        file = path.replace("<UDIM>", str(tile.number))
+        if not os.path.isfile(file):
+            ctx.report.warn(label, f"UDIM tile {tile.number} is missing ({file}): black there")
+            continue
+        part = bpy.data.images.load(file, check_existing=False)
+        try:
+            part.colorspace_settings.name = img.colorspace_settings.name
+            source, _ = _read(part, ctx, where, f"{label} tile {tile.number}")
+        finally:
+            bpy.data.images.remove(part)
+        tiles.append({"tile": int(tile.number), "source": source})
+    return tiles or None
 
 
 def srgb_to_linear(a: np.ndarray) -> np.ndarray:
@@ -130,7 +163,23 @@ def image_texture(node: Any, ctx: ExportContext, where: str, placement: bool = T
     source, space = image_source(img, ctx, where)
     key = ("image", img.as_pointer(), space, filt, node.extension, tuple(scale), tuple(offset))
     name = ctx.texture_names.get(key)
-    if name is None:
+    tiles = udim_tiles(img, ctx, where) if name is None and img.source == "TILED" else None
+    if name is None and tiles is not None:
+        name = ctx.unique_name(f"tex:{img.name}")
+        ctx.texture_names[key] = name
+        ctx.textures.append(
+            {
+                "type": "udim",
+                "name": name,
+                "tiles": tiles,
+                "color_space": space,
+                "filter": filt,
+                "missing": [0.0, 0.0, 0.0, 1.0],
+                "uv_scale": scale,
+                "uv_offset": offset,
+            }
+        )
+    elif name is None:
         name = ctx.unique_name(f"tex:{img.name}")
         ctx.texture_names[key] = name
         ctx.textures.append(

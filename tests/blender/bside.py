@@ -1375,3 +1375,45 @@ def pattern_nodes_in_blender(
         mod.node_group = None
         bpy.data.node_groups.remove(tree)
     return {"values": values}
+
+
+def udim_vs_cycles(out: Path, spp: int = 64, res: tuple[int, int] = (32, 32)) -> dict[str, Any]:
+    """A floor whose uvs span [0, 2]² under a UDIM image of four tiles on disk (1001, 1002,
+    1011, 1012, each its own colour, 4 x 4 texels of a checker), seen from above under a white
+    world; Cycles and covray, two seeds each. Also the exported texture's type and tiles."""
+    scene = bpy.context.scene
+    covray_setup(scene, res, spp)
+    world_color((1.0, 1.0, 1.0), 1.0)
+    colours = {1001: (0.8, 0.1, 0.1), 1002: (0.1, 0.7, 0.1), 1011: (0.1, 0.2, 0.9), 1012: (0.9, 0.8, 0.1)}
+    for number, c in colours.items():
+        ij = np.indices((4, 4)).sum(0) % 2
+        rows = np.where(ij[..., None] == 1, c, [0.5 * x for x in c]).astype(np.float32)
+        tile = image_from_rows(f"tile{number}", rows)
+        tile.filepath_raw = str(out / f"udim.{number}.png")
+        tile.file_format = "PNG"
+        tile.save()
+    img = bpy.data.images.load(str(out / "udim.1001.png"))
+    img.source = "TILED"  # Blender finds the other tiles beside it
+    mat, nt, o = new_material("Tiled")
+    tex = nt.nodes.new("ShaderNodeTexImage")
+    tex.image, tex.interpolation = img, "Closest"
+    d = nt.nodes.new("ShaderNodeBsdfDiffuse")
+    nt.links.new(tex.outputs["Color"], d.inputs["Color"])
+    nt.links.new(d.outputs[0], o.inputs["Surface"])
+    floor = quad("Floor", 4.0, mat)
+    floor.data.uv_layers.active.uv.foreach_set("vector", [0, 0, 2, 0, 2, 2, 0, 2])
+    _top_down(4.0, 2.0)
+    _cycles_settings(scene, 2)
+    s = scene.covray
+    s.max_bounces, s.pixel_filter, s.filter_width, s.filter_textures = 2, "BOX", 1.0, False
+    exp = _export()
+    tiled = [
+        {"type": t["type"], "tiles": [x["tile"] for x in t.get("tiles", [])]} for t in exp.desc["textures"]
+    ]
+    files: dict[str, list[str]] = {}
+    for engine in ("CYCLES", "COVRAY"):
+        scene.render.engine = engine
+        files[engine.lower()], errors = render_seeds(scene, out, f"udim_{engine.lower()}", spp)
+        if errors:
+            return {"errors": errors}
+    return {"errors": [], "files": files, "textures": tiled, "warnings": exp.report.summary(max_sources=10)}

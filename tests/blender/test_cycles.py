@@ -147,3 +147,20 @@ def test_rotated_texture_mapping_matches_cycles(run_blender):
     # The comparison can fail: the unrotated floor is caught.
     plain = run_blender("cycles_compare", timeout=300.0, spp=16, sphere=False)
     assert not _agrees(_compare(cycles, [_rgb(p) for p in plain["files"]["covray"]]))
+
+
+def test_udim_tiles_match_cycles(run_blender):
+    """A UDIM image of four tiles on disk exports as a `udim` texture of those four tiles, and
+    the floor spanning them renders as Cycles renders it, block for block."""
+    r = run_blender("udim_vs_cycles", timeout=300.0, spp=64)
+    assert r["errors"] == []
+    assert r["textures"] == [{"type": "udim", "tiles": [1001, 1002, 1011, 1012]}], r["textures"]
+    assert not any("UDIM" in w for w in r["warnings"]), r["warnings"]
+    cycles = [_rgb(p) for p in r["files"]["cycles"]]
+    covray = [_rgb(p) for p in r["files"]["covray"]]
+    stats = _compare(cycles, covray)
+    print(f"UDIM, covray vs Cycles: {stats}")
+    assert _agrees(stats), stats
+    # The comparison can fail: one tile's quarter stretched over the floor is caught.
+    first = [np.repeat(np.repeat(x[x.shape[0] // 2 :, : x.shape[1] // 2], 2, 0), 2, 1) for x in covray]
+    assert not _agrees(_compare(cycles, first))
