@@ -20,7 +20,7 @@
 
 use crate::fresnel::fr_dielectric;
 use crate::lobe::MicrofacetLobe;
-use crate::multiscatter::{MultiScatter, dielectric_average, dielectric_specular_albedo};
+use crate::multiscatter::{MultiScatter, dielectric_average};
 use crate::{Transport, microfacet::half_vector, multiscatter::eye_cos};
 use covray_math::{Rgb, Vec2, Vec3A};
 
@@ -74,8 +74,7 @@ impl Coat {
     /// The coat's directional albedo w E_c(μ).
     #[inline]
     pub fn albedo(&self, mu: f32) -> f32 {
-        let e = dielectric_specular_albedo(self.lobe.alpha_x(), mu, self.eta) * self.ms.factor(mu).x;
-        (self.w * e).clamp(0.0, 1.0)
+        (self.w * self.ms.dielectric_albedo(self.lobe.alpha_x(), mu, self.eta)).clamp(0.0, 1.0)
     }
 
     /// A(μ): what reaches the base and comes back, at eye-side cosine `mu`.

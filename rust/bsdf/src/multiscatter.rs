@@ -228,6 +228,13 @@ impl MultiScatter {
         (1.0 - self.b) * g + self.b * directional_albedo(Shape::MapAggregate, mu, self.alpha)
     }
 
+    /// The directional albedo E_s(μ) k(μ) of a compensated dielectric GGX reflection layer of
+    /// width `alpha` and index `eta` (this its compensation) at |cos θ| = `mu`.
+    #[inline]
+    pub fn dielectric_albedo(&self, alpha: f32, mu: f32, eta: f32) -> f32 {
+        dielectric_specular_albedo(alpha, mu, eta) * self.factor(mu).x
+    }
+
     /// The factor k(μ) at the eye-side cosine `mu`.
     #[inline]
     pub fn factor(&self, mu: f32) -> Rgb {

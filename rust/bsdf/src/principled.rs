@@ -59,9 +59,7 @@ use crate::dielectric::Dielectric;
 use crate::fresnel::{eta_from_f0, f0_from_eta, fr_dielectric, fr_schlick};
 use crate::lobe::MicrofacetLobe;
 use crate::microfacet::{TrowbridgeReitz, WideningCompensation, half_vector};
-use crate::multiscatter::{
-    MultiScatter, dielectric_average, dielectric_specular_albedo, eye_cos, schlick_average,
-};
+use crate::multiscatter::{MultiScatter, dielectric_average, eye_cos, schlick_average};
 use crate::{BsdfSample, BxdfModel, LobeFlags, Transport};
 use covray_math::float::{COS_GRAZING, PDF_MIN};
 use covray_math::frame::reflect;
@@ -203,8 +201,7 @@ impl Principled {
     /// (module docs, [`Layering::Albedo`]).
     #[inline]
     fn layer_albedo(&self, mu: f32) -> f32 {
-        let a = self.distrib.alpha_x();
-        let e = dielectric_specular_albedo(a, mu, self.eta_spec) * self.ms_spec.factor(mu).x;
+        let e = self.ms_spec.dielectric_albedo(self.distrib.alpha_x(), mu, self.eta_spec);
         (self.tint_max * e).clamp(0.0, 1.0)
     }
 

@@ -514,24 +514,28 @@ impl Material {
             MaterialKind::Conductor { roughness, anisotropy, fresnel, multiscatter } => {
                 let (ax0, ay0) = alphas(roughness.eval(&ctx, textures, outs), *anisotropy);
                 let (ax, ay, share) = widen(ax0, ay0);
-                let (f, albedo, average) = match fresnel {
+                let (f, albedo) = match fresnel {
                     FresnelSrc::Schlick(f0) => {
                         let f0 = f0.eval(&ctx, textures, outs);
-                        let f = ConductorFresnel::Schlick(f0);
-                        (f, f0, f.hemispherical_average())
+                        (ConductorFresnel::Schlick(f0), f0)
                     }
                     FresnelSrc::Constant(c) => {
                         let c = c.eval(&ctx, textures, outs);
-                        (ConductorFresnel::Constant(c), c, c)
+                        (ConductorFresnel::Constant(c), c)
                     }
-                    FresnelSrc::Complex { eta, k, average } => {
+                    FresnelSrc::Complex { eta, k, .. } => {
                         let f0 = covray_bsdf::fresnel::fr_conductor_rgb(1.0, *eta, *k);
-                        (ConductorFresnel::Complex { eta: *eta, k: *k }, f0, *average)
+                        (ConductorFresnel::Complex { eta: *eta, k: *k }, f0)
                     }
                 };
                 let mut c = Conductor::new(ax, ay, f).with_beckmann_share(share);
                 if *multiscatter {
-                    c = c.with_multiscatter(average);
+                    // Closed forms for Schlick and constant; the complex index's is stored.
+                    let fss = match fresnel {
+                        FresnelSrc::Complex { average, .. } => *average,
+                        _ => f.hemispherical_average(),
+                    };
+                    c = c.with_multiscatter(fss);
                 }
                 (c.with_widening_compensation(ax0, ay0).into(), albedo)
             }
