@@ -72,16 +72,21 @@ def _wrap_socket(socket: Any, path: tuple[Any, ...]) -> Any:
     return GroupedSocket(socket, path) if path else socket
 
 
-class GroupedNode:
-    """A node inside (nested) node groups, seen from the material: its inputs follow Group
-    Input links out to the group nodes' inputs, its name is prefixed with the groups', and
-    ``as_pointer`` tells one group instance's copy from another's."""
+class _InGroup:
+    """A Blender node or socket (``real``) inside the group nodes ``path`` (outermost first),
+    answering for it except where the subclass knows better."""
 
-    def __init__(self, node: Any, path: tuple[Any, ...]) -> None:
-        self.real, self.path = node, path
+    def __init__(self, real: Any, path: tuple[Any, ...]) -> None:
+        self.real, self.path = real, path
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.real, name)
+
+
+class GroupedNode(_InGroup):
+    """A node inside (nested) node groups, seen from the material: its inputs follow Group
+    Input links out to the group nodes' inputs, its name is prefixed with the groups', and
+    ``as_pointer`` tells one group instance's copy from another's."""
 
     @property
     def name(self) -> str:
@@ -99,15 +104,9 @@ class GroupedNode:
         return hash((self.real.as_pointer(), *(g.as_pointer() for g in self.path)))
 
 
-class GroupedSocket:
+class GroupedSocket(_InGroup):
     """A socket of a :class:`GroupedNode`: an input linked (through reroutes) to a Group Input
     takes the group node's input, its value included."""
-
-    def __init__(self, socket: Any, path: tuple[Any, ...]) -> None:
-        self.real, self.path = socket, path
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.real, name)
 
     @property
     def node(self) -> Any:

@@ -38,7 +38,6 @@ def image_source(img: Any, ctx: ExportContext, where: str) -> tuple[dict[str, An
 
 def _read(img: Any, ctx: ExportContext, where: str, label: str) -> tuple[dict[str, Any], str]:
     """``img``'s texels as an inline source, and its colour space."""
-    cs_name = img.colorspace_settings.name
     w, h = img.size
     if w * h == 0 or (not img.has_data and not _load(img)):
         path = img.filepath_from_user() if img.filepath else "no file"
@@ -49,20 +48,24 @@ def _read(img: Any, ctx: ExportContext, where: str, label: str) -> tuple[dict[st
     texels = np.ascontiguousarray(px.reshape(h, w, ch)[::-1])  # Blender stores the bottom row first
     if ch == 2:  # grey + alpha
         texels = np.ascontiguousarray(texels[..., :1])
-    if img.colorspace_settings.is_data:
-        space = "raw"
-    elif img.is_float:
-        space = "linear"
+    space = color_space(img, ctx, label)
+    if img.is_float and not img.colorspace_settings.is_data:
         ctx.color.image(texels)
-    elif cs_name in SRGB_NAMES:
-        space = "srgb"
-    elif cs_name in LINEAR_NAMES:
-        space = "linear"
-    else:
-        ctx.report.warn(label, f"colour space '{cs_name}' is read as sRGB")
-        space = "srgb"
     source = {"inline": {"width": w, "height": h, "channels": texels.shape[2], "data": texels}}
     return source, space
+
+
+def color_space(img: Any, ctx: ExportContext, label: str) -> str:
+    """How covray decodes ``img``: ``raw`` (data), ``linear`` (float images, converted from the
+    working space, and linear colour spaces) or ``srgb``."""
+    cs_name = img.colorspace_settings.name
+    if img.colorspace_settings.is_data:
+        return "raw"
+    if img.is_float or cs_name in LINEAR_NAMES:
+        return "linear"
+    if cs_name not in SRGB_NAMES:
+        ctx.report.warn(label, f"colour space '{cs_name}' is read as sRGB")
+    return "srgb"
 
 
 def udim_tiles(img: Any, ctx: ExportContext, where: str) -> list[dict[str, Any]] | None:
@@ -160,40 +163,24 @@ def image_texture(node: Any, ctx: ExportContext, where: str, placement: bool = T
         filt = "nearest"
     else:
         filt = "ewa" if ctx.options.filter_textures else "bilinear"
-    source, space = image_source(img, ctx, where)
+    tiled = img.source == "TILED"
+    # A tiled image's texels come from its tile files: Blender's pixels (its first tile) are
+    # read only if the tiles are not on disk.
+    space = color_space(img, ctx, f"image '{img.name}'") if tiled else image_source(img, ctx, where)[1]
     key = ("image", img.as_pointer(), space, filt, node.extension, tuple(scale), tuple(offset))
     name = ctx.texture_names.get(key)
-    tiles = udim_tiles(img, ctx, where) if name is None and img.source == "TILED" else None
-    if name is None and tiles is not None:
+    if name is None:
+        tiles = udim_tiles(img, ctx, where) if tiled else None
         name = ctx.unique_name(f"tex:{img.name}")
         ctx.texture_names[key] = name
-        ctx.textures.append(
-            {
-                "type": "udim",
-                "name": name,
-                "tiles": tiles,
-                "color_space": space,
-                "filter": filt,
-                "missing": [0.0, 0.0, 0.0, 1.0],
-                "uv_scale": scale,
-                "uv_offset": offset,
-            }
-        )
-    elif name is None:
-        name = ctx.unique_name(f"tex:{img.name}")
-        ctx.texture_names[key] = name
-        ctx.textures.append(
-            {
-                "type": "image",
-                "name": name,
-                "source": source,
-                "color_space": space,
-                "filter": filt,
-                "wrap": WRAP.get(node.extension, "repeat"),
-                "uv_scale": scale,
-                "uv_offset": offset,
-            }
-        )
+        common = {"name": name, "color_space": space, "filter": filt, "uv_scale": scale, "uv_offset": offset}
+        if tiles is not None:
+            ctx.textures.append({"type": "udim", "tiles": tiles, "missing": [0.0, 0.0, 0.0, 1.0], **common})
+        else:
+            source = image_source(img, ctx, where)[0]
+            ctx.textures.append(
+                {"type": "image", "source": source, "wrap": WRAP.get(node.extension, "repeat"), **common}
+            )
     return name
 
 

@@ -174,6 +174,28 @@ def render_seeds(scene: Any, out: Path, stem: str, spp: int) -> tuple[list[str],
     return paths, []
 
 
+def comparable(scene: Any, bounces: int, spp: int, filter_textures: bool = False) -> None:
+    """Cycles unbiased (``_cycles_settings``) and covray alike: ``bounces``, ``spp``, a 1-pixel
+    box filter, two threads, textures point-sampled unless ``filter_textures``."""
+    _cycles_settings(scene, bounces)
+    scene.cycles.samples = spp
+    s = scene.covray
+    s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, bounces, "BOX", 1.0
+    s.filter_textures, s.threads = filter_textures, 2
+
+
+def render_both(scene: Any, out: Path, stem: str, spp: int) -> tuple[dict[str, list[str]], list[str]]:
+    """Cycles then covray, two seeds each (``render_seeds``) to ``out/<stem>_<engine>_<seed>.exr``:
+    the files by engine (``cycles``, ``covray``) and the errors (empty when fine)."""
+    files: dict[str, list[str]] = {}
+    for engine in ("CYCLES", "COVRAY"):
+        scene.render.engine = engine
+        files[engine.lower()], errors = render_seeds(scene, out, f"{stem}_{engine.lower()}", spp)
+        if errors:
+            return files, errors
+    return files, []
+
+
 def textured_plane_material(name: str = "Checker", checks: int = 8, interpolation: str = "Closest") -> Any:
     mat, nt, out = new_material(name)
     ij = np.indices((checks, checks)).sum(0) % 2
@@ -1403,17 +1425,12 @@ def udim_vs_cycles(out: Path, spp: int = 64, res: tuple[int, int] = (32, 32)) ->
     floor = quad("Floor", 4.0, mat)
     floor.data.uv_layers.active.uv.foreach_set("vector", [0, 0, 2, 0, 2, 2, 0, 2])
     _top_down(4.0, 2.0)
-    _cycles_settings(scene, 2)
-    s = scene.covray
-    s.max_bounces, s.pixel_filter, s.filter_width, s.filter_textures = 2, "BOX", 1.0, False
+    comparable(scene, 2, spp)
     exp = _export()
     tiled = [
         {"type": t["type"], "tiles": [x["tile"] for x in t.get("tiles", [])]} for t in exp.desc["textures"]
     ]
-    files: dict[str, list[str]] = {}
-    for engine in ("CYCLES", "COVRAY"):
-        scene.render.engine = engine
-        files[engine.lower()], errors = render_seeds(scene, out, f"udim_{engine.lower()}", spp)
-        if errors:
-            return {"errors": errors}
+    files, errors = render_both(scene, out, "udim", spp)
+    if errors:
+        return {"errors": errors}
     return {"errors": [], "files": files, "textures": tiled, "warnings": exp.report.summary(max_sources=10)}

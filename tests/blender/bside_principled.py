@@ -12,14 +12,14 @@ import bpy
 import numpy as np
 from blender_addon import engine as covray_engine
 from bside import (
-    _cycles_settings,
     camera,
+    comparable,
     image_from_rows,
     new_material,
     output,
     quad,
     render,
-    render_seeds,
+    render_both,
     startup_file,
     world_color,
 )
@@ -62,12 +62,7 @@ def albedo_probe(out: Path, cases: list[dict[str, Any]], spp: int = 256, res: in
     scene.render.resolution_x = scene.render.resolution_y = res
     scene.render.resolution_percentage = 100
     world_color((1.0, 1.0, 1.0), 1.0)
-    _cycles_settings(scene, 2)
-    s = scene.covray
-    s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, 2, "BOX", 1.0
-    s.filter_textures = False
-    s.threads = 2
-    scene.cycles.samples = spp
+    comparable(scene, 2, spp)
     plane = quad("Plane", 200.0)
     results = []
     for k, case in enumerate(cases):
@@ -101,16 +96,10 @@ def startup_untouched(
     point light with Soft Falloff, grey world), rendered by Cycles and covray, two seeds each, at
     ``bounces`` in both and with Cycles' biasing defaults off."""
     scene = startup_file(res)
-    _cycles_settings(scene, bounces)
-    s = scene.covray
-    s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, bounces, "BOX", 1.0
-    s.threads = 2
-    files: dict[str, list[str]] = {}
-    for engine in ("CYCLES", "COVRAY"):
-        scene.render.engine = engine
-        files[engine.lower()], errors = render_seeds(scene, out, f"untouched_{engine.lower()}", spp)
-        if errors:
-            return {"errors": errors}
+    comparable(scene, bounces, spp, filter_textures=True)
+    files, errors = render_both(scene, out, "untouched", spp)
+    if errors:
+        return {"errors": errors}
     return {"errors": [], "files": files, "reports": list(covray_engine.last_reports)}
 
 
@@ -154,15 +143,8 @@ def alpha_vs_cycles(out: Path, spp: int = 256, res: tuple[int, int] = (48, 36)) 
     for name in ("A", "B", "C"):
         bpy.data.objects[name].rotation_euler = (math.radians(90), 0, 0)
     camera((0, -6.0, 0.0), (0, 0, 0), 45.0)
-    _cycles_settings(scene, 4)
-    s = scene.covray
-    s.samples, s.max_bounces, s.pixel_filter, s.filter_width = spp, 4, "BOX", 1.0
-    s.filter_textures = False
-    s.threads = 2
-    files: dict[str, list[str]] = {}
-    for engine in ("CYCLES", "COVRAY"):
-        scene.render.engine = engine
-        files[engine.lower()], errors = render_seeds(scene, out, f"alpha_{engine.lower()}", spp)
-        if errors:
-            return {"errors": errors}
+    comparable(scene, 4, spp)
+    files, errors = render_both(scene, out, "alpha", spp)
+    if errors:
+        return {"errors": errors}
     return {"errors": [], "files": files, "reports": list(covray_engine.last_reports)}

@@ -98,6 +98,18 @@ def _agrees(stats):
     return stats["max_z"] < stats["threshold"] and abs(stats["z_mean"]) < 4.0
 
 
+def _agreeing(r, label):
+    """The Cycles and covray images of a run (``render_both``'s files), asserted free of errors
+    and equal block by block (``_agrees``); printed with ``label``."""
+    assert r["errors"] == [], r["errors"]
+    cycles = [_rgb(p) for p in r["files"]["cycles"]]
+    covray = [_rgb(p) for p in r["files"]["covray"]]
+    stats = _compare(cycles, covray)
+    print(f"{label}, covray vs Cycles: {stats}")
+    assert _agrees(stats), stats
+    return cycles, covray
+
+
 def test_matches_cycles_in_mean_and_block_means(run_blender):
     r = run_blender("cycles_compare", timeout=300.0, spp=512)
     assert r["errors"] == []
@@ -121,13 +133,8 @@ def test_orthographic_camera_matches_cycles(run_blender):
     """The same scene through an orthographic camera (Orthographic Scale 7, shifted): covray's
     image is Cycles' in every block."""
     r = run_blender("cycles_compare", timeout=300.0, spp=256, ortho_scale=7.0)
-    assert r["errors"] == []
     assert not any("orthographic" in m or "ORTHO" in m for _, m in r["reports"]), r["reports"]
-    cycles = [_rgb(p) for p in r["files"]["cycles"]]
-    covray = [_rgb(p) for p in r["files"]["covray"]]
-    stats = _compare(cycles, covray)
-    print(f"orthographic, covray vs Cycles: {stats}")
-    assert _agrees(stats), stats
+    cycles, covray = _agreeing(r, "orthographic")
     # The comparison can fail: covray's image one pixel to the side is caught.
     moved = [np.asarray(x)[:, 1:] for x in covray]
     assert not _agrees(_compare([np.asarray(x)[:, :-1] for x in cycles], moved))
@@ -137,13 +144,8 @@ def test_rotated_texture_mapping_matches_cycles(run_blender):
     """The floor's image through a Mapping rotated by 30 degrees (the texture then reads through
     the pattern graph, whose Mapping rotates): covray's image is Cycles' in every block."""
     r = run_blender("cycles_compare", timeout=300.0, spp=256, uv_rotation_deg=30.0, sphere=False)
-    assert r["errors"] == []
     assert not any("rotation" in m for _, m in r["reports"]), r["reports"]
-    cycles = [_rgb(p) for p in r["files"]["cycles"]]
-    covray = [_rgb(p) for p in r["files"]["covray"]]
-    stats = _compare(cycles, covray)
-    print(f"rotated uv, covray vs Cycles: {stats}")
-    assert _agrees(stats), stats
+    cycles, _ = _agreeing(r, "rotated uv")
     # The comparison can fail: the unrotated floor is caught.
     plain = run_blender("cycles_compare", timeout=300.0, spp=16, sphere=False)
     assert not _agrees(_compare(cycles, [_rgb(p) for p in plain["files"]["covray"]]))
@@ -153,14 +155,9 @@ def test_udim_tiles_match_cycles(run_blender):
     """A UDIM image of four tiles on disk exports as a `udim` texture of those four tiles, and
     the floor spanning them renders as Cycles renders it, block for block."""
     r = run_blender("udim_vs_cycles", timeout=300.0, spp=64)
-    assert r["errors"] == []
     assert r["textures"] == [{"type": "udim", "tiles": [1001, 1002, 1011, 1012]}], r["textures"]
     assert not any("UDIM" in w for w in r["warnings"]), r["warnings"]
-    cycles = [_rgb(p) for p in r["files"]["cycles"]]
-    covray = [_rgb(p) for p in r["files"]["covray"]]
-    stats = _compare(cycles, covray)
-    print(f"UDIM, covray vs Cycles: {stats}")
-    assert _agrees(stats), stats
+    cycles, covray = _agreeing(r, "UDIM")
     # The comparison can fail: one tile's quarter stretched over the floor is caught.
     first = [np.repeat(np.repeat(x[x.shape[0] // 2 :, : x.shape[1] // 2], 2, 0), 2, 1) for x in covray]
     assert not _agrees(_compare(cycles, first))

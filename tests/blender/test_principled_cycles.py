@@ -102,15 +102,10 @@ def test_alpha_and_transparent_mixes_match_cycles(run_blender):
     BSDF are covray's coverage: the cards and the world behind them match Cycles block by
     block (bside_principled.alpha_vs_cycles; nothing in the scene casts a shadow, where the two
     engines differ)."""
-    from test_cycles import _agrees, _compare
+    from test_cycles import _agreeing, _agrees, _compare
 
     r = run_blender("bside_principled:alpha_vs_cycles", timeout=300.0, spp=256)
-    assert r["errors"] == [], r["errors"]
     assert not any("Alpha" in m or "Transparent" in m for _, m in r["reports"]), r["reports"]
-    cycles = [_rgb(p) for p in r["files"]["cycles"]]
-    covray = [_rgb(p) for p in r["files"]["covray"]]
-    stats = _compare(cycles, covray)
-    print(f"alpha cards, covray vs Cycles: {stats}")
-    assert _agrees(stats), stats
+    cycles, covray = _agreeing(r, "alpha cards")
     # The comparison can fail: covray 3% brighter is caught.
     assert not _agrees(_compare(cycles, [np.asarray(x) * 1.03 for x in covray]))
