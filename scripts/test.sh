@@ -6,6 +6,14 @@ cd "$(dirname "$0")/.."
 
 step() { printf '\n== %s\n' "$*"; }
 
+# On CI the machine's disk can be nearly full: keep no pip cache (three bpy wheels alone are
+# ~1 GB), say how much room there is, and free each Blender venv and build folder once used.
+if [ "${CI:-}" = true ]; then
+  export PIP_NO_CACHE_DIR=1
+  df -h . | tail -1 | awk '{print "disk: " $4 " free of " $2}'
+fi
+ci_free() { if [ "${CI:-}" = true ]; then rm -rf "$@"; fi; }
+
 step "python tools (.venv)"
 if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
@@ -36,8 +44,10 @@ fi
 rm -rf target/blender-wheel  # the extension's wheel: manylinux_2_28, linked by zig (a second release build)
 .venv/bin/python -m pip install -q --disable-pip-version-check maturin ziglang
 .venv/bin/python blender_addon/build.py --zig yes --wheel-only target/blender-wheel
+ci_free target/x86_64-unknown-linux-gnu
 .venv-blender/bin/python -m pip install -q --disable-pip-version-check --force-reinstall --no-deps target/blender-wheel/covray-*.whl
 .venv-blender/bin/python -m pytest -q tests/blender
+ci_free .venv-blender
 
 # The LTS releases the manifest supports (4.2+): the exit tests, which a headless Blender that
 # registered covray failed there (4.5 hung at exit, 4.2 crashed; docs/blender.md says why), and
@@ -58,4 +68,5 @@ for lts in 4.2.23 4.5.18; do
   "$venv/bin/python" -m pip install -q --disable-pip-version-check "bpy==${lts}" "numpy<2" pytest "openimageio>=3.0,<3.1"
   "$venv/bin/python" -m pip install -q --disable-pip-version-check --force-reinstall --no-deps target/blender-wheel/covray-*.whl
   "$venv/bin/python" -m pytest -q "${lts_tests[@]}"
+  ci_free "$venv"
 done

@@ -26,7 +26,7 @@
 //!
 //! by which a model multiplies its widened microfacet lobe, so that the lobe keeps the narrow
 //! lobe's albedo at normal incidence. Why this and not the alternatives (measured against
-//! supersampled normal maps in `testkit/tests/normal_map_filtering.rs`):
+//! supersampled normal maps in `testkit/tests/suite/normal_map_filtering.rs`):
 //! - Kulla & Conty 2017 ("Revisiting Physically Based Shading at Imageworks", SIGGRAPH course
 //!   notes, §"Energy compensation") add a multiple-scattering lobe with albedo 1 − E(μo; α).
 //!   Full compensation of the wide lobe would also brighten unfiltered rough metal (and break

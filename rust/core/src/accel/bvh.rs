@@ -39,7 +39,7 @@ const NODE_T_MIN: f32 = 1e-4;
 /// A BLAS of at most this many triangles is searched by testing every triangle, four at a
 /// time ([`TriPack4`]): for small meshes obvhs' traversal (ray setup, node decoding, the
 /// stack) costs more than the triangle tests it would save. Measured on bumpy patches, one
-/// thread (`accel_timings`, rust/testkit/tests/accel_timings.rs, two runs), closest-hit /
+/// thread (`accel_timings`, rust/testkit/tests/suite/accel_timings.rs, two runs), closest-hit /
 /// shadow query: 8 triangles 37 / 37–40 ns by packs against 64 / 60–61 ns through the BVH,
 /// 32 triangles 65–82 / 60–73 against 77–95 / 71–90 ns; at 48 about even, at 64 the BVH wins.
 const LINEAR_MAX: usize = 32;
@@ -75,7 +75,7 @@ impl Blas {
 
     /// [`Blas::build`], with meshes of at most `linear_max` triangles searched by testing them
     /// all (packs of four) instead of through the BVH: the threshold's timing
-    /// (`accel_timings` in rust/testkit/tests/accel_timings.rs) builds both sides of it.
+    /// (`accel_timings` in rust/testkit/tests/suite/accel_timings.rs) builds both sides of it.
     pub fn build_searching(mesh: &TriangleMesh, linear_max: usize) -> Blas {
         let obvhs_tris: Vec<Triangle> = mesh
             .tris

@@ -1,7 +1,7 @@
 //! Inputs and loops for timing texture lookups without a benchmark framework: build a texture
 //! and a batch of queries once, then time `run_*` over the batch (each returns a checksum so
 //! the work cannot be optimized away). The release-mode timing is the `#[ignore]` test
-//! `lookup_timings` in `rust/testkit/tests/texture_filters.rs`.
+//! `lookup_timings` in `rust/testkit/tests/suite/texture_filters.rs`.
 
 use super::{Image, MipMap};
 use covray_math::Vec2;

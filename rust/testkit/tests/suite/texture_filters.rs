@@ -720,7 +720,7 @@ fn filters_have_serde_names_and_scenes_build_pyramids_for_used_textures() {
 
 // ---- Timing ----
 
-/// `cargo test --release -p covray-testkit --test texture_filters -- --ignored --nocapture`
+/// `cargo test --release -p covray-testkit --test suite texture_filters::lookup_timings -- --ignored --nocapture`
 ///
 /// Two access patterns: a scanline sweep of a cache-resident 256² RGB texture (the arithmetic
 /// cost) and random points on a 2048² one (every row of a footprint a cache miss).

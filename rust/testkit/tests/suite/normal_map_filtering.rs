@@ -604,8 +604,8 @@ fn bad_normal_maps_warn_name_the_texture_and_fall_back_visibly() {
     let _ = BsdfDesc::Diffuse { reflectance: ColorInput::Grey(0.5) };
 }
 
-/// Release-mode timings (`cargo test --release -p covray-testkit --test normal_map_filtering
-/// -- --ignored --nocapture`): ns per slope-statistics lookup and per `Material::bsdf` with and
+/// Release-mode timings (`cargo test --release -p covray-testkit --test suite
+/// normal_map_filtering::normal_map_timings -- --ignored --nocapture`): ns per slope-statistics lookup and per `Material::bsdf` with and
 /// without a normal map, on a 1024² map at random points.
 #[test]
 #[ignore]

@@ -8,7 +8,7 @@
 //! negative, zero or overflowing values (1e300 parses to an f32 infinity), arrays truncated,
 //! emptied or padded, strings renamed (dangling references), object keys deleted.
 //!
-//! `cargo test --release -p covray-testkit --test fuzz_scene` runs `CASES` seeds;
+//! `cargo test --release -p covray-testkit --test suite fuzz_scene::` runs `CASES` seeds;
 //! `COVRAY_FUZZ_CASES=N` runs N (a campaign).
 
 use covray_core::render::{NoProgress, RenderOptions, render};

@@ -4,7 +4,7 @@
 //! timings (`#[ignore]`d, release only) set the threshold `LINEAR_MAX` in rust/core/src/accel/bvh.rs:
 //!
 //! ```text
-//! cargo test --release -p covray-testkit --test accel_timings -- --ignored --nocapture
+//! cargo test --release -p covray-testkit --test suite accel_timings:: -- --ignored --nocapture
 //! ```
 
 use covray_core::accel::Blas;
