@@ -192,7 +192,8 @@ def float_input(socket: Any, ctx: ExportContext, where: str) -> Any:
     node, out = upstream(socket)
     if node is None:
         return float(socket.default_value)
-    image_channel = node.bl_idname == "ShaderNodeSeparateColor" and upstream(node.inputs[0])[0] is not None
+    image_channel = node.bl_idname == "ShaderNodeSeparateColor" and node.mode == "RGB"
+    image_channel = image_channel and upstream(node.inputs[0])[0] is not None
     image_channel = image_channel and upstream(node.inputs[0])[0].bl_idname == "ShaderNodeTexImage"
     if not image_channel and ctx.graph is not None and ctx.graph.maps(node, out):
         return ctx.graph.link(node, out)

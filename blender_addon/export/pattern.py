@@ -1,7 +1,8 @@
 """Blender's procedural shader nodes to a SceneDesc pattern graph (docs/pattern_graph.md).
 
-A BSDF's colour or float input fed by Noise Texture, Color Ramp, Math, Mix, Map Range, Clamp,
-Invert, Mapping, Separate/Combine XYZ or Color (RGB), Texture Coordinate (UV, Object,
+A BSDF's colour or float input fed by Noise, Gradient or Wave Texture, Color Ramp, RGB Curves,
+Math, Vector Math, Mix, Map Range, Clamp, Invert, Gamma, Bright/Contrast, Hue/Saturation/Value,
+Mapping, Separate/Combine XYZ or Color (RGB, HSV, HSL), Texture Coordinate (UV, Object,
 Generated), Geometry (Position, Normal), UV Map, Value or RGB nodes becomes a link into the
 material's ``nodes`` (an Image Texture inside such a chain too: a ``texture`` node on the
 unplaced exported texture, the Vector's chain carrying the placement), and so does a Bump on
@@ -52,7 +53,20 @@ OUTPUTS: dict[str, dict[str, str]] = {
     "ShaderNodeUVMap": {"UV": "uv"},
     "ShaderNodeBump": {"Normal": "normal"},
     "ShaderNodeTexImage": {"Color": "color", "Alpha": "alpha"},
+    "ShaderNodeGamma": {"Color": "color"},
+    "ShaderNodeBrightContrast": {"Color": "color"},
+    "ShaderNodeHueSaturation": {"Color": "color"},
+    "ShaderNodeVectorMath": {"Vector": "vector", "Value": "value"},
+    "ShaderNodeTexGradient": {"Color": "color", "Fac": "fac"},
+    "ShaderNodeTexWave": {"Color": "color", "Fac": "fac"},
+    "ShaderNodeRGBCurve": {"Color": "color"},
 }
+
+#: Separate/Combine Color modes: covray's node types and channel names.
+_COLOR_MODES = {"RGB": ("rgb", "rgb"), "HSV": ("hsv", "hsv"), "HSL": ("hsl", "hsl")}
+
+#: Samples of a baked RGB Curves table (Blender bakes 257 for Cycles: RAMP_TABLE_SIZE + 1).
+CURVE_SAMPLES = 257
 
 #: Nodes the graph maps only inside a chain: on a BSDF input directly they stay material slots.
 _NESTED_ONLY = {"ShaderNodeTexImage"}
@@ -92,14 +106,17 @@ class Graph:
         if node.bl_idname in _NESTED_ONLY and not nested:
             return False
         if node.bl_idname in {"ShaderNodeSeparateColor", "ShaderNodeCombineColor"}:
-            return node.mode == "RGB"
+            return node.mode in _COLOR_MODES
         return not (node.bl_idname == "ShaderNodeMix" and node.data_type == "ROTATION")
 
     def link(self, node: Any, socket: Any) -> dict[str, Any]:
         """The link to ``socket`` of ``node`` (which :meth:`maps`), translating the chain."""
         if node.bl_idname == "ShaderNodeTexCoord" and socket.identifier in {"Object", "Generated"}:
             return {"node": self._coordinates(socket.identifier)}
-        return {"node": self._node(node), "output": OUTPUTS[node.bl_idname][socket.identifier]}
+        output = OUTPUTS[node.bl_idname][socket.identifier]
+        if node.bl_idname == "ShaderNodeSeparateColor":
+            output = _COLOR_MODES[node.mode][1]["rgb".index(output)]
+        return {"node": self._node(node), "output": output}
 
     # -- nodes ------------------------------------------------------------------------------
 
@@ -311,10 +328,74 @@ class Graph:
         return {"type": "combine_xyz", "inputs": self._inputs(node, {"X": "x", "Y": "y", "Z": "z"})}
 
     def _separatecolor(self, node: Any) -> dict[str, Any]:
-        return {"type": "separate_rgb", "inputs": self._inputs(node, {"Color": "color"}, ("Color",))}
+        kind = _COLOR_MODES[node.mode][0]
+        return {"type": f"separate_{kind}", "inputs": self._inputs(node, {"Color": "color"}, ("Color",))}
 
     def _combinecolor(self, node: Any) -> dict[str, Any]:
-        return {"type": "combine_rgb", "inputs": self._inputs(node, {"Red": "r", "Green": "g", "Blue": "b"})}
+        kind, names = _COLOR_MODES[node.mode]
+        inputs = self._inputs(node, dict(zip(("Red", "Green", "Blue"), names, strict=True)))
+        return {"type": f"combine_{kind}", "inputs": inputs}
+
+    def _gamma(self, node: Any) -> dict[str, Any]:
+        return {
+            "type": "gamma",
+            "inputs": self._inputs(node, {"Color": "color", "Gamma": "gamma"}, ("Color",)),
+        }
+
+    def _brightcontrast(self, node: Any) -> dict[str, Any]:
+        names = {"Color": "color", "Bright": "bright", "Contrast": "contrast"}
+        return {"type": "bright_contrast", "inputs": self._inputs(node, names, ("Color",))}
+
+    def _huesaturation(self, node: Any) -> dict[str, Any]:
+        names = {"Hue": "hue", "Saturation": "saturation", "Value": "value", "Fac": "fac", "Color": "color"}
+        return {"type": "hue_saturation", "inputs": self._inputs(node, names, ("Color",))}
+
+    def _vectormath(self, node: Any) -> dict[str, Any]:
+        names = {"Vector": "a", "Vector_001": "b", "Vector_002": "c", "Scale": "scale"}
+        return {
+            "type": "vector_math",
+            "inputs": self._inputs(node, names),
+            "params": {"operation": node.operation.lower()},
+        }
+
+    def _texture_vector(self, node: Any) -> Any:
+        """A texture node's Vector: its link, or Generated coordinates (Blender's default)."""
+        vec = _sockets(node)["Vector"]
+        if upstream(vec)[0] is None:
+            return {"node": self._coordinates("Generated")}
+        return self._value(vec, False)
+
+    def _texgradient(self, node: Any) -> dict[str, Any]:
+        return {
+            "type": "gradient",
+            "inputs": {"vector": self._texture_vector(node)},
+            "params": {"gradient_type": node.gradient_type.lower()},
+        }
+
+    def _texwave(self, node: Any) -> dict[str, Any]:
+        names = {"Scale": "scale", "Distortion": "distortion", "Detail": "detail"}
+        names.update({"Detail Scale": "detail_scale", "Detail Roughness": "detail_roughness"})
+        names["Phase Offset"] = "phase"
+        inputs = self._inputs(node, names)
+        inputs["vector"] = self._texture_vector(node)
+        profile = {"SIN": "sine", "SAW": "saw", "TRI": "triangle"}[node.wave_profile]
+        params = {
+            "wave_type": node.wave_type.lower(),
+            "bands_direction": node.bands_direction.lower(),
+            "rings_direction": node.rings_direction.lower(),
+            "profile": profile,
+        }
+        return {"type": "wave", "inputs": inputs, "params": params}
+
+    def _rgbcurve(self, node: Any) -> dict[str, Any]:
+        params = curve_table(node.mapping)
+        if params is None:
+            self.ctx.report.warn(
+                f"{self.where}: node '{node.name}'", "RGB Curves with non-finite points (identity used)"
+            )
+            params = {}
+        inputs = self._inputs(node, {"Fac": "fac", "Color": "color"}, ("Color",))
+        return {"type": "rgb_curves", "inputs": inputs, "params": params}
 
     def _texcoord(self, node: Any) -> dict[str, Any]:
         return {"type": "texture_coordinate"}
@@ -374,3 +455,25 @@ class Graph:
                 f"{self.where}: node '{node.name}'", "a named UV map reads the active render UV map"
             )
         return {"type": "texture_coordinate"}
+
+
+def curve_table(mapping: Any) -> dict[str, Any] | None:
+    """An RGB Curves mapping as Cycles bakes it (``curvemapping_color_to_array``): the combined
+    curve, then each channel's, sampled at ``CURVE_SAMPLES`` points over the x range of all
+    four curves' points; None when a point or sample is not finite."""
+    mapping.initialize()
+    curves = list(mapping.curves)[:4]
+    xs = [float(p.location[0]) for c in curves for p in (c.points[0], c.points[-1])]
+    lo, hi = min(xs), max(xs)
+    if not (_ok(lo) and _ok(hi)):
+        return None
+    if not hi > lo:
+        hi = lo + 1.0
+    table = []
+    for i in range(CURVE_SAMPLES):
+        x = lo + (hi - lo) * i / (CURVE_SAMPLES - 1)
+        intensity = mapping.evaluate(curves[3], x)
+        table.append([float(mapping.evaluate(curves[k], intensity)) for k in range(3)])
+    if not all(_ok(v) for row in table for v in row):
+        return None
+    return {"curves": table, "range": [lo, hi], "extrapolate": mapping.extend == "EXTRAPOLATED"}

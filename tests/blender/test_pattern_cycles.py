@@ -122,7 +122,7 @@ def blender_values(tmp_path_factory):
         cases = [c for where, c in CASES if where == name]
         r = _run(
             tmp_path_factory.mktemp(name),
-            "pattern_nodes_in_blender",
+            "bside_nodes:pattern_nodes_in_blender",
             600.0,
             {"cases": cases, "points": pts.tolist()},
         )

@@ -24,6 +24,9 @@
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+mod nodes;
+pub use nodes::{BLEND_MODES, GRADIENT_TYPES, MATH_OPS, MAX_CURVE, MAX_STOPS, NODES, VECTOR_MATH_OPS};
+
 /// A pattern node of a material's graph.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -130,6 +133,11 @@ pub enum ParamKind {
     Stops,
     /// The name of one of the scene's `textures` (required).
     Texture,
+    /// A curve table: `[[r, g, b], ...]`, 2 to [`MAX_CURVE`] samples evenly spaced over the
+    /// node's `range` (default: the identity).
+    Curve,
+    /// An input range `[min, max]`, min < max (default [0, 1]).
+    Range,
 }
 
 /// A parameter: name and kind.
@@ -153,237 +161,6 @@ pub struct NodeSpec {
     /// Parameters.
     pub params: &'static [ParamSpec],
 }
-
-/// Most stops a colour ramp takes.
-pub const MAX_STOPS: usize = 32;
-
-/// Blender's scalar Math operations (ShaderNodeMath), in lower case.
-pub const MATH_OPS: &[&str] = &[
-    "add",
-    "subtract",
-    "multiply",
-    "divide",
-    "multiply_add",
-    "power",
-    "logarithm",
-    "sqrt",
-    "inverse_sqrt",
-    "absolute",
-    "exponent",
-    "minimum",
-    "maximum",
-    "less_than",
-    "greater_than",
-    "sign",
-    "compare",
-    "smooth_min",
-    "smooth_max",
-    "round",
-    "floor",
-    "ceil",
-    "truncate",
-    "fraction",
-    "modulo",
-    "floored_modulo",
-    "wrap",
-    "snap",
-    "pingpong",
-    "sine",
-    "cosine",
-    "tangent",
-    "arcsine",
-    "arccosine",
-    "arctangent",
-    "arctan2",
-    "sinh",
-    "cosh",
-    "tanh",
-    "radians",
-    "degrees",
-];
-
-/// Blender's colour blend modes (the Mix node in colour mode), in lower case.
-pub const BLEND_MODES: &[&str] = &[
-    "mix",
-    "darken",
-    "multiply",
-    "burn",
-    "lighten",
-    "screen",
-    "dodge",
-    "add",
-    "overlay",
-    "soft_light",
-    "linear_light",
-    "difference",
-    "exclusion",
-    "subtract",
-    "divide",
-    "hue",
-    "saturation",
-    "color",
-    "value",
-];
-
-const fn f(name: &'static str, v: f32) -> SocketSpec {
-    SocketSpec { name, ty: SocketType::Float, default: [v; 3], implicit: Implicit::Default }
-}
-const fn c(name: &'static str, v: [f32; 3]) -> SocketSpec {
-    SocketSpec { name, ty: SocketType::Color, default: v, implicit: Implicit::Default }
-}
-const fn v(name: &'static str, v: [f32; 3]) -> SocketSpec {
-    SocketSpec { name, ty: SocketType::Vector, default: v, implicit: Implicit::Default }
-}
-/// A vector input that reads the shading point's `implicit` value when unset.
-const fn point(name: &'static str, implicit: Implicit) -> SocketSpec {
-    SocketSpec { name, ty: SocketType::Vector, default: [0.0; 3], implicit }
-}
-const fn choice(name: &'static str, options: &'static [&'static str]) -> ParamSpec {
-    ParamSpec { name, kind: ParamKind::Choice(options) }
-}
-const fn flag(name: &'static str, default: bool) -> ParamSpec {
-    ParamSpec { name, kind: ParamKind::Bool(default) }
-}
-
-const F: SocketType = SocketType::Float;
-const C: SocketType = SocketType::Color;
-const V: SocketType = SocketType::Vector;
-
-/// Every node type. An unset `vector` input of a texture node reads the surface's uv
-/// (u, v, 0), and a Bump's unset `normal` the shading normal ([`Implicit`]).
-pub const NODES: &[NodeSpec] = &[
-    NodeSpec {
-        kind: "texture_coordinate",
-        inputs: &[],
-        outputs: &[("uv", V), ("position", V), ("normal", V)],
-        params: &[],
-    },
-    NodeSpec {
-        kind: "mapping",
-        inputs: &[
-            v("vector", [0.0; 3]),
-            v("location", [0.0; 3]),
-            v("rotation", [0.0; 3]),
-            v("scale", [1.0; 3]),
-        ],
-        outputs: &[("vector", V)],
-        params: &[choice("type", &["point", "texture", "vector", "normal"])],
-    },
-    NodeSpec {
-        kind: "noise",
-        inputs: &[
-            point("vector", Implicit::Uv),
-            f("w", 0.0),
-            f("scale", 5.0),
-            f("detail", 2.0),
-            f("roughness", 0.5),
-            f("lacunarity", 2.0),
-            f("distortion", 0.0),
-        ],
-        outputs: &[("fac", F), ("color", C)],
-        params: &[choice("dimensions", &["3d", "1d", "2d", "4d"]), flag("normalize", true)],
-    },
-    NodeSpec {
-        kind: "math",
-        inputs: &[f("a", 0.5), f("b", 0.5), f("c", 0.5)],
-        outputs: &[("value", F)],
-        params: &[choice("operation", MATH_OPS), flag("clamp", false)],
-    },
-    NodeSpec {
-        kind: "mix",
-        inputs: &[f("factor", 0.5), c("a", [0.5; 3]), c("b", [0.5; 3])],
-        outputs: &[("result", C)],
-        params: &[choice("blend", BLEND_MODES), flag("clamp_factor", true), flag("clamp_result", false)],
-    },
-    NodeSpec {
-        kind: "color_ramp",
-        inputs: &[f("fac", 0.5)],
-        outputs: &[("color", C), ("alpha", F)],
-        params: &[
-            choice("interpolation", &["linear", "constant", "ease"]),
-            ParamSpec { name: "stops", kind: ParamKind::Stops },
-        ],
-    },
-    NodeSpec {
-        kind: "map_range",
-        inputs: &[
-            f("value", 1.0),
-            f("from_min", 0.0),
-            f("from_max", 1.0),
-            f("to_min", 0.0),
-            f("to_max", 1.0),
-            f("steps", 4.0),
-        ],
-        outputs: &[("result", F)],
-        params: &[
-            choice("interpolation", &["linear", "stepped", "smoothstep", "smootherstep"]),
-            flag("clamp", true),
-        ],
-    },
-    NodeSpec {
-        kind: "clamp",
-        inputs: &[f("value", 1.0), f("min", 0.0), f("max", 1.0)],
-        outputs: &[("result", F)],
-        params: &[choice("mode", &["min_max", "range"])],
-    },
-    NodeSpec {
-        kind: "invert",
-        inputs: &[f("fac", 1.0), c("color", [0.0; 3])],
-        outputs: &[("color", C)],
-        params: &[],
-    },
-    NodeSpec {
-        kind: "separate_xyz",
-        inputs: &[v("vector", [0.0; 3])],
-        outputs: &[("x", F), ("y", F), ("z", F)],
-        params: &[],
-    },
-    NodeSpec {
-        kind: "combine_xyz",
-        inputs: &[f("x", 0.0), f("y", 0.0), f("z", 0.0)],
-        outputs: &[("vector", V)],
-        params: &[],
-    },
-    NodeSpec {
-        kind: "separate_rgb",
-        inputs: &[c("color", [0.8; 3])],
-        outputs: &[("r", F), ("g", F), ("b", F)],
-        params: &[],
-    },
-    NodeSpec {
-        kind: "combine_rgb",
-        inputs: &[f("r", 0.0), f("g", 0.0), f("b", 0.0)],
-        outputs: &[("color", C)],
-        params: &[],
-    },
-    NodeSpec {
-        kind: "texture",
-        inputs: &[point("vector", Implicit::Uv)],
-        outputs: &[("color", C), ("alpha", F)],
-        params: &[ParamSpec { name: "texture", kind: ParamKind::Texture }],
-    },
-    NodeSpec {
-        kind: "normal_map",
-        inputs: &[f("strength", 1.0), point("vector", Implicit::Uv)],
-        outputs: &[("normal", V)],
-        params: &[
-            ParamSpec { name: "texture", kind: ParamKind::Texture },
-            flag("flip_y", false),
-            choice("filtering", &["lean", "toksvig"]),
-        ],
-    },
-    NodeSpec {
-        kind: "bump",
-        inputs: &[
-            f("strength", 1.0),
-            f("distance", 1.0),
-            f("height", 1.0),
-            point("normal", Implicit::Normal),
-        ],
-        outputs: &[("normal", V)],
-        params: &[flag("invert", false)],
-    },
-];
 
 /// The node type `kind`, if there is one.
 pub fn node_spec(kind: &str) -> Option<&'static NodeSpec> {
@@ -432,6 +209,43 @@ impl NodeDesc {
     /// The parameter `name` as a string (a texture name; empty when unset).
     pub fn text(&self, name: &str) -> &str {
         self.params.get(name).and_then(|v| v.as_str()).unwrap_or("")
+    }
+
+    /// A curve table's samples (the identity, two samples, when unset or malformed;
+    /// validation reports malformed tables).
+    pub fn curve(&self, name: &str) -> Vec<[f32; 3]> {
+        let parsed: Option<Vec<[f32; 3]>> = self.params.get(name).and_then(|v| {
+            v.as_array()?
+                .iter()
+                .map(|s| {
+                    let a = s.as_array()?;
+                    if a.len() != 3 {
+                        return None;
+                    }
+                    let mut out = [0.0f32; 3];
+                    for (k, x) in a.iter().enumerate() {
+                        out[k] = x.as_f64()? as f32;
+                    }
+                    Some(out)
+                })
+                .collect()
+        });
+        match parsed {
+            Some(t) if t.len() >= 2 => t,
+            _ => vec![[0.0; 3], [1.0; 3]],
+        }
+    }
+
+    /// A `[min, max]` parameter ([0, 1] when unset or malformed).
+    pub fn range(&self, name: &str) -> [f32; 2] {
+        let r = self.params.get(name).and_then(|v| {
+            let a = v.as_array()?;
+            Some([a.first()?.as_f64()? as f32, a.get(1)?.as_f64()? as f32])
+        });
+        match r {
+            Some([lo, hi]) if lo.is_finite() && hi.is_finite() && lo < hi => [lo, hi],
+            _ => [0.0, 1.0],
+        }
     }
 
     /// Colour-ramp stops `[position, r, g, b, a]`, sorted by position (the default ramp, black

@@ -1,7 +1,7 @@
 //! Validation of a material's pattern graph: node types, ids, parameters, inputs, links and
 //! cycles, each finding at its JSON pointer (`/materials/2/nodes/4/inputs/scale`).
 
-use crate::graph::{LinkDesc, MAX_STOPS, NodeDesc, ParamKind, SocketValue, node_spec};
+use crate::graph::{LinkDesc, MAX_CURVE, MAX_STOPS, NodeDesc, ParamKind, SocketValue, node_spec};
 use crate::validate::Report;
 use std::collections::HashMap;
 
@@ -139,6 +139,28 @@ fn check_param(id: &str, kind: ParamKind, value: &serde_json::Value, at: &str, r
                 r.error(at.into(), format!("node `{id}`: {value} is not a texture name"));
             }
         }
+        ParamKind::Curve => {
+            let ok = value.as_array().is_some_and(|t| {
+                (2..=MAX_CURVE).contains(&t.len())
+                    && t.iter().all(|s| s.as_array().is_some_and(|a| a.len() == 3 && a.iter().all(finite)))
+            });
+            if !ok {
+                r.error(
+                    at.into(),
+                    format!(
+                        "node `{id}`: a curve must be 2 to {MAX_CURVE} arrays [r, g, b] of finite numbers"
+                    ),
+                );
+            }
+        }
+        ParamKind::Range => {
+            let ok = value
+                .as_array()
+                .is_some_and(|a| a.len() == 2 && a.iter().all(finite) && a[0].as_f64() < a[1].as_f64());
+            if !ok {
+                r.error(at.into(), format!("node `{id}`: a range must be [min, max] finite with min < max"));
+            }
+        }
         ParamKind::Stops => {
             let ok = value.as_array().is_some_and(|stops| {
                 (1..=MAX_STOPS).contains(&stops.len())
@@ -162,6 +184,11 @@ fn check_param(id: &str, kind: ParamKind, value: &serde_json::Value, at: &str, r
             }
         }
     }
+}
+
+/// A finite JSON number no larger than 10¹⁸ in magnitude (what a node parameter may hold).
+fn finite(x: &serde_json::Value) -> bool {
+    x.as_f64().is_some_and(|x| x.is_finite() && x.abs() <= 1e18)
 }
 
 /// Reports each cycle once, at the first node (in list order) found on it.
@@ -308,6 +335,24 @@ mod tests {
                 serde_json::json!(0.5),
                 "/materials/0/nodes/0/params/stops",
                 "position in [0, 1]",
+            ),
+            (
+                serde_json::json!([{"id": "a", "type": "rgb_curves", "params": {"curves": [[0, 0, 0]]}}]),
+                serde_json::json!(0.5),
+                "/materials/0/nodes/0/params/curves",
+                "2 to 1025 arrays [r, g, b]",
+            ),
+            (
+                serde_json::json!([{"id": "a", "type": "rgb_curves", "params": {"range": [1, 0]}}]),
+                serde_json::json!(0.5),
+                "/materials/0/nodes/0/params/range",
+                "min < max",
+            ),
+            (
+                serde_json::json!([{"id": "a", "type": "vector_math", "params": {"operation": "cross"}}]),
+                serde_json::json!(0.5),
+                "/materials/0/nodes/0/params/operation",
+                "is not one of",
             ),
             (
                 serde_json::json!([{"id": "a", "type": "texture"}]),

@@ -112,7 +112,7 @@ impl Blend {
     }
 }
 
-fn rgb_to_hsv(c: [f32; 3]) -> [f32; 3] {
+pub(super) fn rgb_to_hsv(c: [f32; 3]) -> [f32; 3] {
     let max = c[0].max(c[1]).max(c[2]);
     let min = c[0].min(c[1]).min(c[2]);
     let d = max - min;
@@ -135,7 +135,7 @@ fn rgb_to_hsv(c: [f32; 3]) -> [f32; 3] {
     [h, s, max]
 }
 
-fn hsv_to_rgb(hsv: [f32; 3]) -> [f32; 3] {
+pub(super) fn hsv_to_rgb(hsv: [f32; 3]) -> [f32; 3] {
     let [h, s, v] = hsv;
     if s == 0.0 {
         return [v; 3];

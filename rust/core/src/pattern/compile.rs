@@ -5,13 +5,19 @@
 //! (deduplication); type conversions are explicit operations, made once per register.
 
 use super::color::{Blend, Ramp, RampMode};
+use super::convert::ColorModel;
+use super::curves::CurveTable;
 use super::gauss::expect;
 use super::math::{self, MathOp};
 use super::noise::{Fbm, Moments};
+use super::procedural::{Gradient, Wave};
+use super::vector::VecOp;
 use super::{LUMINANCE, MAX_REGS, Op, PatternCtx, Program, Reg, exec, operands};
 use covray_math::{Vec2, Vec3A};
 use covray_scene::NormalFiltering;
-use covray_scene::graph::{Implicit, LinkDesc, NodeDesc, NodeSpec, SocketType, SocketValue, node_spec};
+use covray_scene::graph::{
+    GRADIENT_TYPES, Implicit, LinkDesc, NodeDesc, NodeSpec, SocketType, SocketValue, node_spec,
+};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -245,9 +251,18 @@ impl<'a> Compiler<'a> {
         }
         let ins: Vec<u16> =
             spec.inputs.iter().map(|s| self.input(i, spec, s.name)).collect::<Result<_, _>>()?;
-        if matches!(spec.kind, "separate_xyz" | "separate_rgb") {
+        if matches!(spec.kind, "separate_xyz" | "separate_rgb" | "separate_hsv" | "separate_hsl") {
+            let x = match spec.kind {
+                "separate_hsv" => self
+                    .dedup_op(Op::ColorModel { model: ColorModel::ToHsv, x: ins[0], out: u16::MAX }, &ins)?
+                    [0],
+                "separate_hsl" => self
+                    .dedup_op(Op::ColorModel { model: ColorModel::ToHsl, x: ins[0], out: u16::MAX }, &ins)?
+                    [0],
+                _ => ins[0],
+            };
             for k in 0..3u8 {
-                let out = self.dedup_op(Op::Component { x: ins[0], k, out: u16::MAX }, &ins)?;
+                let out = self.dedup_op(Op::Component { x, k, out: u16::MAX }, &[x])?;
                 self.outputs.insert((i, k as usize), out[0]);
             }
             self.state[i] = 2;
@@ -407,6 +422,53 @@ impl<'a> Compiler<'a> {
                 Op::NormalMap { tex, strength: ins[0], uv: ins[1], out: X }
             }
             "combine_xyz" | "combine_rgb" => Op::Combine { x: [ins[0], ins[1], ins[2]], out: X },
+            "combine_hsv" | "combine_hsl" => {
+                let hsv = self.dedup_op(Op::Combine { x: [ins[0], ins[1], ins[2]], out: X }, ins)?[0];
+                let model =
+                    if spec.kind == "combine_hsv" { ColorModel::FromHsv } else { ColorModel::FromHsl };
+                Op::ColorModel { model, x: hsv, out: X }
+            }
+            "gamma" => Op::Gamma { c: ins[0], gamma: ins[1], out: X },
+            "bright_contrast" => Op::BrightContrast { c: ins[0], bright: ins[1], contrast: ins[2], out: X },
+            "hue_saturation" => Op::HueSat {
+                ins: ins.try_into().map_err(|_| err(&node.id, "hue/saturation takes 5 inputs"))?,
+                out: X,
+            },
+            "vector_math" => Op::VectorMath {
+                op: VecOp::from_name(node.choice(spec, "operation")).unwrap_or(VecOp::Add),
+                ins: ins.try_into().map_err(|_| err(&node.id, "vector math takes 4 inputs"))?,
+                vector: X,
+                value: X,
+            },
+            "gradient" => {
+                let i =
+                    GRADIENT_TYPES.iter().position(|k| *k == node.choice(spec, "gradient_type")).unwrap_or(0);
+                Op::Gradient { kind: Gradient::from_index(i), x: ins[0], fac: X, color: X }
+            }
+            "wave" => {
+                let pick = |name: &str, options: &[&str]| {
+                    options.iter().position(|k| *k == node.choice(spec, name)).unwrap_or(0) as u8
+                };
+                let rings = node.choice(spec, "wave_type") == "rings";
+                let direction = if rings {
+                    pick("rings_direction", &["x", "y", "z", "spherical"])
+                } else {
+                    pick("bands_direction", &["x", "y", "z", "diagonal"])
+                };
+                let wave = Wave { rings, direction, profile: pick("profile", &["sine", "saw", "triangle"]) };
+                let ins7 = ins.try_into().map_err(|_| err(&node.id, "wave takes 7 inputs"))?;
+                Op::Wave { wave, ins: ins7, fac: X, color: X }
+            }
+            "rgb_curves" => {
+                let [lo, hi] = node.range("range");
+                let table = CurveTable {
+                    lo,
+                    hi,
+                    extrapolate: node.flag(spec, "extrapolate"),
+                    samples: node.curve("curves"),
+                };
+                Op::Curves { table: Arc::new(table), fac: ins[0], c: ins[1], out: X }
+            }
             other => return Err(err(&node.id, format!("node type `{other}` cannot be compiled"))),
         })
     }
@@ -418,6 +480,8 @@ fn outputs_mut(op: &mut Op) -> Vec<&mut u16> {
         Op::Coords { uv, position, normal } => vec![uv, position, normal],
         Op::Noise { fac, color, .. } => vec![fac, color],
         Op::Ramp { color, alpha, .. } | Op::Texture { color, alpha, .. } => vec![color, alpha],
+        Op::Gradient { fac, color, .. } | Op::Wave { fac, color, .. } => vec![fac, color],
+        Op::VectorMath { vector, value, .. } => vec![vector, value],
         Op::Component { out, .. }
         | Op::Affine { out, .. }
         | Op::MapNormal { out, .. }
@@ -431,7 +495,12 @@ fn outputs_mut(op: &mut Op) -> Vec<&mut u16> {
         | Op::Dot { out, .. }
         | Op::Splat { out, .. }
         | Op::NormalMap { out, .. }
-        | Op::Bump { out, .. } => vec![out],
+        | Op::Bump { out, .. }
+        | Op::Gamma { out, .. }
+        | Op::BrightContrast { out, .. }
+        | Op::HueSat { out, .. }
+        | Op::ColorModel { out, .. }
+        | Op::Curves { out, .. } => vec![out],
     }
 }
 
@@ -583,6 +652,44 @@ mod tests {
         assert!(!p.reads_footprint);
         let out = run(&p, &PatternCtx::point(Vec2::ZERO, Vec3A::ZERO, Vec3A::Z));
         assert_eq!(out[0].m[0], 2.5);
+    }
+
+    #[test]
+    fn converter_nodes_fold_to_blenders_values() {
+        let n = nodes(serde_json::json!([
+            {"id": "red", "type": "combine_hsv", "inputs": {"h": 0, "s": 1, "v": 1}},
+            {"id": "hsl", "type": "separate_hsl", "inputs": {"color": {"node": "red"}}},
+            {"id": "g", "type": "gamma", "inputs": {"color": [0.5, 0.25, -0.5], "gamma": 2}},
+            {"id": "bc", "type": "bright_contrast", "inputs": {"color": [0.5, 0.1, 0.9], "bright": 0.1, "contrast": 1}},
+            {"id": "curve", "type": "rgb_curves", "inputs": {"color": [0.3, 0.6, 0.9]}},
+            {"id": "vm", "type": "vector_math", "inputs": {"a": [3, 4, 0]}, "params": {"operation": "length"}}
+        ]));
+        let outs = [
+            (link("red", None), Color),
+            (link("hsl", Some("l")), Float),
+            (link("g", None), Color),
+            (link("bc", None), Color),
+            (link("curve", None), Color),
+            (link("vm", Some("value")), Float),
+        ];
+        let p = compile(&n, &outs, &TextureIndex::none()).unwrap();
+        assert!(p.ops.is_empty(), "{:?}", p.ops);
+        let out = run(&p, &PatternCtx::point(Vec2::ZERO, Vec3A::ZERO, Vec3A::Z));
+        let want: [[f32; 3]; 6] = [
+            [1.0, 0.0, 0.0],
+            [0.5, 0.0, 0.0],
+            [0.25, 0.0625, -0.5],
+            // 2x + (0.1 − 0.5), clamped at 0.
+            [0.6, 0.0, 1.4],
+            [0.3, 0.6, 0.9],
+            [5.0, 0.0, 0.0],
+        ];
+        for (k, w) in want.iter().enumerate() {
+            let width = if matches!(outs[k].1, Float) { 1 } else { 3 };
+            for c in 0..width {
+                assert!((out[k].m[c] - w[c]).abs() < 1e-6, "output {k}: {:?} vs {w:?}", out[k].m);
+            }
+        }
     }
 
     #[test]

@@ -270,6 +270,18 @@ pub fn clamp(x: Moments, lo: f32, hi: f32) -> Moments {
     Moments { mean: e as f32, var: (e2 - e * e).max(0.0) as f32 }
 }
 
+/// max(X, lo) of X ~ N(mean, var): closed form from two linear pieces.
+pub fn at_least(x: Moments, lo: f32) -> Moments {
+    if x.var <= 0.0 {
+        return Moments { mean: x.mean.max(lo), var: 0.0 };
+    }
+    let (m, s, l) = (x.mean as f64, (x.var as f64).sqrt(), lo as f64);
+    let below = expect_linear_piece(l, 0.0, f64::NEG_INFINITY, l, m, s);
+    let above = expect_linear_piece(0.0, 1.0, l, f64::INFINITY, m, s);
+    let (e, e2) = (below.0 + above.0, below.1 + above.1);
+    Moments { mean: e as f32, var: (e2 - e * e).max(0.0) as f32 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -35,14 +35,23 @@ macro_rules! named_enum {
 mod bump;
 mod color;
 mod compile;
+mod convert;
+mod curves;
 mod gauss;
 mod math;
 mod noise;
+mod procedural;
+mod unscented;
+mod vector;
 
 pub use color::{Blend, Ramp, RampMode, blend};
 pub use compile::{CompileError, TextureIndex, compile};
+pub use convert::ColorModel;
+pub use curves::CurveTable;
 pub use math::MathOp;
 pub use noise::{Fbm, Moments, NoiseFootprint, OCTAVE_BLUR_A, SNOISE_VARIANCE, noise_texture, snoise};
+pub use procedural::{Gradient, Wave, WaveInputs};
+pub use vector::VecOp;
 
 use crate::texture::{TexCtx, Texture, UvCovariance};
 use covray_math::{Vec2, Vec3A};
@@ -219,6 +228,22 @@ pub(crate) enum Op {
     Dot { x: u16, w: [f32; 3], out: u16 },
     /// A float broadcast to three components.
     Splat { x: u16, out: u16 },
+    /// Gamma of a colour.
+    Gamma { c: u16, gamma: u16, out: u16 },
+    /// Bright/Contrast of a colour.
+    BrightContrast { c: u16, bright: u16, contrast: u16, out: u16 },
+    /// Hue/Saturation/Value: hue, saturation, value, fac, colour.
+    HueSat { ins: [u16; 5], out: u16 },
+    /// A colour-model change of a 3-wide register.
+    ColorModel { model: ColorModel, x: u16, out: u16 },
+    /// Vector Math: a, b, c, scale into the vector and value outputs.
+    VectorMath { op: VecOp, ins: [u16; 4], vector: u16, value: u16 },
+    /// Gradient Texture.
+    Gradient { kind: Gradient, x: u16, fac: u16, color: u16 },
+    /// Wave Texture: vector, scale, distortion, detail, detail scale, detail roughness, phase.
+    Wave { wave: Wave, ins: [u16; 7], fac: u16, color: u16 },
+    /// RGB Curves of a colour, mixed by fac.
+    Curves { table: std::sync::Arc<CurveTable>, fac: u16, c: u16, out: u16 },
     /// A scene texture (index `tex`) looked up at the uv in `uv` over its covariance.
     Texture { tex: u32, uv: u16, color: u16, alpha: u16 },
     /// A tangent-space normal map (texture index `tex`, a slope pyramid) at the uv in `uv`:
@@ -463,6 +488,47 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
             let v = r[*x as usize].scalar();
             r[*out as usize] = Reg { m: [v.mean; 3], c: [v.var; 6], rho: 0.0 };
         }
+        Op::Gamma { c, gamma, out } => {
+            let (x, g) = (r[*c as usize], r[*gamma as usize].m[0]);
+            r[*out as usize] =
+                Reg::from_components(std::array::from_fn(|k| convert::gamma_filtered(x.component(k), g)));
+        }
+        Op::BrightContrast { c, bright, contrast, out } => {
+            let (b, k) = (r[*bright as usize].m[0], r[*contrast as usize].m[0]);
+            r[*out as usize] = convert::bright_contrast(&r[*c as usize], b, k);
+        }
+        Op::HueSat { ins, out } => {
+            let [h, s, v, f] = [0, 1, 2, 3].map(|k| r[ins[k] as usize].m[0]);
+            r[*out as usize] =
+                convert::over_color(&r[ins[4] as usize], |c| convert::hue_saturation(c, h, s, v, f));
+        }
+        Op::ColorModel { model, x, out } => {
+            r[*out as usize] = convert::over_color(&r[*x as usize], |c| model.apply(c));
+        }
+        Op::VectorMath { op, ins, vector, value } => {
+            let [a, b, c, s] = ins.map(|k| r[k as usize]);
+            let (v, x) = op.filtered(&a, &b, &c, s.scalar());
+            r[*vector as usize] = v;
+            r[*value as usize] = x;
+        }
+        Op::Gradient { kind, x, fac, color } => {
+            let v = kind.filtered(&r[*x as usize]);
+            r[*fac as usize] = Reg::from_scalar(v);
+            r[*color as usize] = Reg { m: [v.mean; 3], c: [v.var; 6], rho: 0.0 };
+        }
+        Op::Wave { wave, ins, fac, color } => {
+            let [scale, distortion, detail, detail_scale, detail_roughness, phase] =
+                [1, 2, 3, 4, 5, 6].map(|k| r[ins[k] as usize].m[0]);
+            let inp = WaveInputs { scale, distortion, detail, detail_scale, detail_roughness, phase };
+            let v = wave.filtered(&r[ins[0] as usize], &inp);
+            r[*fac as usize] = Reg::from_scalar(v);
+            r[*color as usize] = Reg { m: [v.mean; 3], c: [v.var; 6], rho: 0.0 };
+        }
+        Op::Curves { table, fac, c, out } => {
+            let (f, x) = (r[*fac as usize].m[0], r[*c as usize]);
+            r[*out as usize] =
+                Reg::from_components(std::array::from_fn(|k| table.filtered(k, f, x.component(k))));
+        }
     }
 }
 
@@ -514,6 +580,14 @@ pub(crate) fn operands(op: &Op) -> Operands {
         Op::Clamp { x, lo, hi, out, .. } => Operands::new(&[*x, *lo, *hi], &[*out]),
         Op::Invert { fac, c, out } => Operands::new(&[*fac, *c], &[*out]),
         Op::Combine { x, out } => Operands::new(x, &[*out]),
+        Op::Gamma { c, gamma, out } => Operands::new(&[*c, *gamma], &[*out]),
+        Op::BrightContrast { c, bright, contrast, out } => Operands::new(&[*c, *bright, *contrast], &[*out]),
+        Op::HueSat { ins, out } => Operands::new(ins, &[*out]),
+        Op::ColorModel { x, out, .. } => Operands::new(&[*x], &[*out]),
+        Op::VectorMath { ins, vector, value, .. } => Operands::new(ins, &[*vector, *value]),
+        Op::Gradient { x, fac, color, .. } => Operands::new(&[*x], &[*fac, *color]),
+        Op::Wave { ins, fac, color, .. } => Operands::new(ins, &[*fac, *color]),
+        Op::Curves { fac, c, out, .. } => Operands::new(&[*fac, *c], &[*out]),
         Op::Texture { uv, color, alpha, .. } => Operands::new(&[*uv], &[*color, *alpha]),
         Op::NormalMap { strength, uv, out, .. } => Operands::new(&[*strength, *uv], &[*out]),
         Op::Bump { height, strength, distance, normal, out, .. } => {

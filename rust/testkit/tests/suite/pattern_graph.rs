@@ -23,6 +23,23 @@ use covray_testkit::scenes::{camera_scene, instance, quad, scale_translate};
 const RES: u32 = 48;
 
 fn scene(filter: bool, kind: IntegratorKind, spp: u32) -> SceneDesc {
+    let nodes = serde_json::json!([
+        {"id": "tc", "type": "texture_coordinate"},
+        {"id": "n", "type": "noise", "inputs": {"vector": {"node": "tc", "output": "position"}, "scale": 3.0, "detail": 3.0}},
+        {"id": "ramp", "type": "color_ramp", "inputs": {"fac": {"node": "n"}},
+         "params": {"stops": [[0.42, 0.05, 0.05, 0.05, 1], [0.58, 0.9, 0.8, 0.6, 1]]}}
+    ]);
+    graph_scene(nodes, "ramp", filter, kind, spp)
+}
+
+/// The plane of [`scene`] with its albedo the output `out` (colour) of `nodes`.
+fn graph_scene(
+    nodes: serde_json::Value,
+    out: &str,
+    filter: bool,
+    kind: IntegratorKind,
+    spp: u32,
+) -> SceneDesc {
     let mut d = camera_scene([0.0, -6.0, 0.6], [0.0, 10.0, 0.0], 20.0, RES);
     d.integrator.kind = kind;
     d.integrator.max_depth = 2;
@@ -34,15 +51,9 @@ fn scene(filter: bool, kind: IntegratorKind, spp: u32) -> SceneDesc {
         [[-20.0, -20.0, 0.0], [20.0, -20.0, 0.0], [20.0, 20.0, 0.0], [-20.0, 20.0, 0.0]],
     ));
     let mut m = covray_testkit::scenes::diffuse("noise", 0.5);
-    m.nodes = serde_json::from_value(serde_json::json!([
-        {"id": "tc", "type": "texture_coordinate"},
-        {"id": "n", "type": "noise", "inputs": {"vector": {"node": "tc", "output": "position"}, "scale": 3.0, "detail": 3.0}},
-        {"id": "ramp", "type": "color_ramp", "inputs": {"fac": {"node": "n"}},
-         "params": {"stops": [[0.42, 0.05, 0.05, 0.05, 1], [0.58, 0.9, 0.8, 0.6, 1]]}}
-    ]))
-    .expect("nodes");
+    m.nodes = serde_json::from_value(nodes).expect("nodes");
     m.bsdf = BsdfDesc::Diffuse {
-        reflectance: ColorInput::Node(graph::LinkDesc { node: "ramp".into(), output: Some("color".into()) }),
+        reflectance: ColorInput::Node(graph::LinkDesc { node: out.into(), output: None }),
     };
     d.materials.push(m);
     d.instances.push(instance("plane", "noise", scale_translate(1.0, [0.0; 3])));
@@ -70,6 +81,41 @@ fn prefiltered_noise_and_ramp_at_4_spp_beat_point_evaluation() {
             "{kind:?}: prefiltering must cut the 4 spp error by 1.5x: {e_point} vs {e_filtered}"
         );
     }
+}
+
+/// Point against prefiltered RMSE at 4 spp (3 seeds) against the 2048-spp point-evaluated
+/// reference, for `kind`.
+fn ratio_at_4_spp(make: impl Fn(bool, IntegratorKind, u32) -> SceneDesc, kind: IntegratorKind) -> f64 {
+    let reference = beauty_red(&make(false, IntegratorKind::Pt, 2048), 99);
+    let (mut e_point, mut e_filtered) = (0.0, 0.0);
+    for seed in 0..3 {
+        e_point += rmse(&beauty_red(&make(false, kind, 4), seed), &reference);
+        e_filtered += rmse(&beauty_red(&make(true, kind, 4), seed), &reference);
+    }
+    println!("{kind:?}: RMSE point {:.4}, filtered {:.4}", e_point / 3.0, e_filtered / 3.0);
+    e_point / e_filtered
+}
+
+#[test]
+fn prefiltered_waves_curves_and_vector_math_at_4_spp_beat_point_evaluation() {
+    // Saw-profile bands on world x through RGB Curves (a steep S), and rings around the
+    // origin through a Vector Math length: both alias towards the horizon unless filtered.
+    let nodes = serde_json::json!([
+        {"id": "tc", "type": "texture_coordinate"},
+        {"id": "w", "type": "wave", "inputs": {"vector": {"node": "tc", "output": "position"}, "scale": 0.6},
+         "params": {"profile": "saw", "bands_direction": "diagonal"}},
+        {"id": "curve", "type": "rgb_curves", "inputs": {"color": {"node": "w", "output": "color"}},
+         "params": {"curves": [[0.0, 0.0, 0.0], [0.05, 0.1, 0.0], [0.9, 0.8, 0.7], [1.0, 1.0, 1.0]]}},
+        {"id": "len", "type": "vector_math", "inputs": {"a": {"node": "tc", "output": "position"}},
+         "params": {"operation": "length"}},
+        {"id": "rings", "type": "math", "inputs": {"a": {"node": "len", "output": "value"}, "b": 0.7},
+         "params": {"operation": "pingpong"}},
+        {"id": "mix", "type": "mix", "inputs": {"factor": {"node": "rings"}, "a": {"node": "curve"}, "b": [0.1, 0.2, 0.6]}}
+    ]);
+    let make = |filter, kind, spp| graph_scene(nodes.clone(), "mix", filter, kind, spp);
+    let ratio = ratio_at_4_spp(make, IntegratorKind::Pt);
+    println!("ratio {ratio:.2}");
+    assert!(ratio >= 1.5, "prefiltering must cut the 4 spp error by 1.5x: ratio {ratio:.2}");
 }
 
 #[test]
