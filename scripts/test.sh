@@ -52,7 +52,7 @@ ci_free .venv-blender
 # The LTS releases the manifest supports (4.2+): the exit tests, which a headless Blender that
 # registered covray failed there (4.5 hung at exit, 4.2 crashed; docs/blender.md says why), and
 # the export and render smoke tests against that Blender's Cycles: the startup file as it opens
-# and with a procedural material, the Principled/Glossy probe, node groups.
+# and with a procedural material, the Principled/Glossy probe, node groups, Voronoi's cells.
 lts_tests=(
   tests/blender/test_exit.py
   tests/blender/test_principled_cycles.py
@@ -68,5 +68,7 @@ for lts in 4.2.23 4.5.18; do
   "$venv/bin/python" -m pip install -q --disable-pip-version-check "bpy==${lts}" "numpy<2" pytest "openimageio>=3.0,<3.1"
   "$venv/bin/python" -m pip install -q --disable-pip-version-check --force-reinstall --no-deps target/blender-wheel/covray-*.whl
   "$venv/bin/python" -m pytest -q "${lts_tests[@]}"
+  # Voronoi hashes its cells as that Blender does (float coordinates before 5.0).
+  "$venv/bin/python" -m pytest -q tests/blender/test_nodes_cycles.py -k voronoi
   ci_free "$venv"
 done

@@ -1,6 +1,6 @@
 """Blender's procedural shader nodes to a SceneDesc pattern graph (docs/pattern_graph.md).
 
-A BSDF's colour or float input fed by Noise, Gradient or Wave Texture, Color Ramp, RGB Curves,
+A BSDF's colour or float input fed by Noise, Voronoi, Gradient or Wave Texture, Color Ramp, RGB Curves,
 Math, Vector Math, Mix, Map Range, Clamp, Invert, Gamma, Bright/Contrast, Hue/Saturation/Value,
 Mapping, Separate/Combine XYZ or Color (RGB, HSV, HSL), Texture Coordinate (UV, Object,
 Generated), Geometry (Position, Normal), UV Map, Value or RGB nodes becomes a link into the
@@ -60,6 +60,13 @@ OUTPUTS: dict[str, dict[str, str]] = {
     "ShaderNodeTexGradient": {"Color": "color", "Fac": "fac"},
     "ShaderNodeTexWave": {"Color": "color", "Fac": "fac"},
     "ShaderNodeRGBCurve": {"Color": "color"},
+    "ShaderNodeTexVoronoi": {
+        "Distance": "distance",
+        "Color": "color",
+        "Position": "position",
+        "W": "w",
+        "Radius": "radius",
+    },
 }
 
 #: Separate/Combine Color modes: covray's node types and channel names.
@@ -386,6 +393,24 @@ class Graph:
             "profile": profile,
         }
         return {"type": "wave", "inputs": inputs, "params": params}
+
+    def _texvoronoi(self, node: Any) -> dict[str, Any]:
+        import bpy  # the export runs inside Blender; the version picks Cycles' cell hash
+
+        names = {"W": "w", "Scale": "scale", "Detail": "detail", "Roughness": "roughness"}
+        names.update({"Lacunarity": "lacunarity", "Smoothness": "smoothness", "Exponent": "exponent"})
+        names["Randomness"] = "randomness"
+        inputs = self._inputs(node, names)
+        inputs["vector"] = self._texture_vector(node)
+        params = {
+            "dimensions": node.voronoi_dimensions.lower(),
+            "feature": node.feature.lower(),
+            "distance": node.distance.lower(),
+            "normalize": bool(getattr(node, "normalize", False)),
+            # Cycles hashes cells by their integer coordinates from Blender 5 on.
+            "hash": "pcg" if bpy.app.version >= (5, 0, 0) else "float",
+        }
+        return {"type": "voronoi", "inputs": inputs, "params": params}
 
     def _rgbcurve(self, node: Any) -> dict[str, Any]:
         params = curve_table(node.mapping)

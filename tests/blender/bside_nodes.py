@@ -99,6 +99,17 @@ def _gn_case(tree: Any, case: dict[str, Any]) -> tuple[Any, str]:
         if case["output"] == "value":
             return n.outputs["Value"], "FLOAT"
         return n.outputs["Vector"], "FLOAT_COLOR"
+    if kind == "voronoi":
+        n = nodes.new("ShaderNodeTexVoronoi")
+        n.voronoi_dimensions, n.feature, n.distance = case["dims"], case["feature"], case["metric"]
+        n.normalize = case["normalize"]
+        sockets = {s.identifier: s for s in n.inputs}  # W, Smoothness, Exponent hide by mode
+        links.new(pos.outputs[0], sockets["Vector"])
+        links.new(xyz.outputs[2], sockets["W"])
+        for name, v in case["inputs"].items():
+            sockets[name].default_value = v
+        out = {s.identifier: s for s in n.outputs}[case["output"]]
+        return out, {"Color": "FLOAT_COLOR", "Position": "FLOAT_COLOR"}.get(case["output"], "FLOAT")
     if kind == "gradient":
         n = nodes.new("ShaderNodeTexGradient")
         n.gradient_type = case["type"]

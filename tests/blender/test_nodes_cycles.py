@@ -5,6 +5,8 @@ point cloud for the nodes it has, a Cycles bake for the colour nodes it lacks
 (tests/blender/bside_nodes.py). covray evaluates the equivalent graph with
 ``covray.pattern.evaluate``."""
 
+from importlib.metadata import version
+
 import numpy as np
 import pytest
 
@@ -41,11 +43,31 @@ WAVES = [
      "inputs": {**_WAVE_IN, "Distortion": 1.2, "Detail": 1.5, "Detail Scale": 0.8, "Phase Offset": 1.0}},
 ]  # fmt: skip
 
+_VORONOI_IN = {"Scale": 1.7, "Detail": 0.0, "Roughness": 0.5, "Lacunarity": 2.0, "Randomness": 0.8}
+VORONOI = (
+    [{"dims": d, "feature": "F1", "metric": "EUCLIDEAN", "normalize": False, "inputs": _VORONOI_IN,
+      "output": o}
+     for d in ("1D", "2D", "3D", "4D") for o in ("Distance", "Color", "Position", "W")
+     if (o != "Position" or d != "1D") and (o != "W" or d in ("1D", "4D"))]  # the sockets each shows
+    + [{"dims": "3D", "feature": f, "metric": m, "normalize": False,
+        "inputs": {**_VORONOI_IN, "Exponent": 1.5}, "output": "Distance"}
+       for f in ("F1", "F2") for m in ("MANHATTAN", "CHEBYCHEV", "MINKOWSKI")]
+    + [{"dims": d, "feature": f, "metric": "EUCLIDEAN", "normalize": False,
+        "inputs": {**_VORONOI_IN, "Smoothness": 0.6}, "output": o}
+       for d in ("1D", "2D", "3D", "4D") for f, o in (("SMOOTH_F1", "Distance"), ("SMOOTH_F1", "Color"),
+                                          ("DISTANCE_TO_EDGE", "Distance"), ("N_SPHERE_RADIUS", "Radius"))]
+    + [{"dims": "3D", "feature": f, "metric": "EUCLIDEAN", "normalize": True,
+        "inputs": {**_VORONOI_IN, "Detail": 2.5, "Roughness": 0.6, "Lacunarity": 2.2}, "output": o}
+       for f, o in (("F1", "Distance"), ("F2", "Color"), ("DISTANCE_TO_EDGE", "Distance"),
+                    ("F1", "Position"))]
+)  # fmt: skip
+
 CASES = (
     [("wide", {"kind": "vector_math", "op": op, "output": "value" if op in SCALAR_OPS else "vector"})
      for op in VECTOR_OPS]
     + [(where, {"kind": "gradient", "type": t}) for t in GRADIENTS for where in ("unit", "wide")]
     + [("wide", {"kind": "wave", **w}) for w in WAVES]
+    + [("wide", {"kind": "voronoi", **v}) for v in VORONOI]
     + [("unit", {"kind": "separate_color", "mode": m, "channel": c})
        for m in ("HSV", "HSL") for c in ("Red", "Green", "Blue")]
     # Hues in [0, 1]: beyond it Cycles' HSV to RGB (the sector of floor(6h)) and Geometry
@@ -105,6 +127,21 @@ def _covray_graph(case, table):
         }
         nodes.append({"id": "out", "type": "wave", "inputs": inputs, "params": params})
         return nodes, {"node": "out", "output": "fac"}
+    if kind == "voronoi":
+        names = {"Scale": "scale", "Detail": "detail", "Roughness": "roughness", "Lacunarity": "lacunarity"}
+        names.update({"Smoothness": "smoothness", "Exponent": "exponent", "Randomness": "randomness"})
+        inputs = {names[k]: v for k, v in case["inputs"].items()}
+        inputs.update({"vector": POSITION, "w": _xyz(2)})
+        params = {
+            "dimensions": case["dims"].lower(),
+            "feature": case["feature"].lower(),
+            "distance": case["metric"].lower(),
+            "normalize": case["normalize"],
+            # Blender 5 hashes 2D-4D cells by their integer coordinates, Blender 4 by floats.
+            "hash": "pcg" if int(version("bpy").split(".")[0]) >= 5 else "float",
+        }
+        nodes.append({"id": "out", "type": "voronoi", "inputs": inputs, "params": params})
+        return nodes, {"node": "out", "output": case["output"].lower()}
     mode = case.get("mode", "").lower()
     if kind == "separate_color":
         nodes.append({"id": "out", "type": f"separate_{mode}", "inputs": {"color": POSITION}})
@@ -141,6 +178,7 @@ def blender_values(tmp_path_factory):
 
 def _label(case):
     keys = ("kind", "op", "type", "wave_type", "profile", "bands", "rings", "mode", "channel", "extend")
+    keys += ("dims", "feature", "metric", "output")
     return "-".join(str(v) for k, v in case.items() if k in keys)
 
 

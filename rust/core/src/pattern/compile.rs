@@ -12,6 +12,7 @@ use super::math::{self, MathOp};
 use super::noise::{Fbm, Moments};
 use super::procedural::{Gradient, Wave};
 use super::vector::VecOp;
+use super::voronoi::{Feature, Metric, Voronoi, VoronoiInputs};
 use super::{LUMINANCE, MAX_REGS, Op, PatternCtx, Program, Reg, exec, operands};
 use covray_math::{Vec2, Vec3A};
 use covray_scene::NormalFiltering;
@@ -459,6 +460,39 @@ impl<'a> Compiler<'a> {
                 let ins7 = ins.try_into().map_err(|_| err(&node.id, "wave takes 7 inputs"))?;
                 Op::Wave { wave, ins: ins7, fac: X, color: X }
             }
+            "voronoi" => {
+                let pick = |name: &str, options: &[&str]| {
+                    options.iter().position(|k| *k == node.choice(spec, name)).unwrap_or(0)
+                };
+                let dims = [3u8, 1, 2, 4][pick("dimensions", &["3d", "1d", "2d", "4d"])];
+                let feature = [
+                    Feature::F1,
+                    Feature::F2,
+                    Feature::SmoothF1,
+                    Feature::DistanceToEdge,
+                    Feature::NSphereRadius,
+                ][pick("feature", &["f1", "f2", "smooth_f1", "distance_to_edge", "n_sphere_radius"])];
+                let metric = [Metric::Euclidean, Metric::Manhattan, Metric::Chebychev, Metric::Minkowski]
+                    [pick("distance", &["euclidean", "manhattan", "chebychev", "minkowski"])];
+                let lattice = node.choice(spec, "hash") == "pcg";
+                let v = Voronoi { dims, feature, metric, normalize: node.flag(spec, "normalize"), lattice };
+                let ins9: [u16; 9] = ins.try_into().map_err(|_| err(&node.id, "voronoi takes 9 inputs"))?;
+                // The feature's statistics at the smoothness, exponent and randomness the node
+                // holds (their defaults where they are linked).
+                let at = |k: usize, default: f32| {
+                    if self.constant[ins9[k] as usize] { self.regs[ins9[k] as usize].m[0] } else { default }
+                };
+                let inp = VoronoiInputs {
+                    scale: 1.0,
+                    detail: 0.0,
+                    roughness: 0.5,
+                    lacunarity: 2.0,
+                    smoothness: at(6, 1.0),
+                    exponent: at(7, 0.5),
+                    randomness: at(8, 1.0),
+                };
+                Op::Voronoi { v, stats: v.stats(&inp), ins: ins9, outs: [X; 5] }
+            }
             "rgb_curves" => {
                 let [lo, hi] = node.range("range");
                 let table = CurveTable {
@@ -482,6 +516,7 @@ fn outputs_mut(op: &mut Op) -> Vec<&mut u16> {
         Op::Ramp { color, alpha, .. } | Op::Texture { color, alpha, .. } => vec![color, alpha],
         Op::Gradient { fac, color, .. } | Op::Wave { fac, color, .. } => vec![fac, color],
         Op::VectorMath { vector, value, .. } => vec![vector, value],
+        Op::Voronoi { outs, .. } => outs.iter_mut().collect(),
         Op::Component { out, .. }
         | Op::Affine { out, .. }
         | Op::MapNormal { out, .. }

@@ -43,6 +43,7 @@ mod noise;
 mod procedural;
 mod unscented;
 mod vector;
+mod voronoi;
 
 pub use color::{Blend, Ramp, RampMode, blend};
 pub use compile::{CompileError, TextureIndex, compile};
@@ -52,6 +53,7 @@ pub use math::MathOp;
 pub use noise::{Fbm, Moments, NoiseFootprint, OCTAVE_BLUR_A, SNOISE_VARIANCE, noise_texture, snoise};
 pub use procedural::{Gradient, Wave, WaveInputs};
 pub use vector::VecOp;
+pub use voronoi::{Feature, FeatureStats, Metric, Voronoi, VoronoiInputs, VoronoiOut};
 
 use crate::texture::{TexCtx, Texture, UvCovariance};
 use covray_math::{Vec2, Vec3A};
@@ -242,6 +244,10 @@ pub(crate) enum Op {
     Gradient { kind: Gradient, x: u16, fac: u16, color: u16 },
     /// Wave Texture: vector, scale, distortion, detail, detail scale, detail roughness, phase.
     Wave { wave: Wave, ins: [u16; 7], fac: u16, color: u16 },
+    /// Voronoi Texture: vector, w, scale, detail, roughness, lacunarity, smoothness,
+    /// exponent, randomness into distance, colour, position, w and radius; `stats` the
+    /// feature's mean and variance over space, measured when compiled.
+    Voronoi { v: Voronoi, stats: FeatureStats, ins: [u16; 9], outs: [u16; 5] },
     /// RGB Curves of a colour, mixed by fac.
     Curves { table: std::sync::Arc<CurveTable>, fac: u16, c: u16, out: u16 },
     /// A scene texture (index `tex`) looked up at the uv in `uv` over its covariance.
@@ -524,6 +530,30 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
             r[*fac as usize] = Reg::from_scalar(v);
             r[*color as usize] = Reg { m: [v.mean; 3], c: [v.var; 6], rho: 0.0 };
         }
+        Op::Voronoi { v, stats, ins, outs } => {
+            let x = r[ins[0] as usize];
+            let [w, scale, detail, roughness, lacunarity, smoothness, exponent, randomness] =
+                [1, 2, 3, 4, 5, 6, 7, 8].map(|k| r[ins[k] as usize].m[0]);
+            let inp =
+                VoronoiInputs { scale, detail, roughness, lacunarity, smoothness, exponent, randomness };
+            let wvar = r[ins[1] as usize].c[0] * scale * scale;
+            let c = &x.c;
+            let fp = match v.dims {
+                1 => NoiseFootprint::POINT.with_axis(wvar),
+                2 => NoiseFootprint::from_sym3(&[c[0], c[1], 0.0, c[3], 0.0, 0.0], scale),
+                3 => NoiseFootprint::from_sym3(c, scale),
+                _ => NoiseFootprint::from_sym3(c, scale).with_axis(wvar),
+            };
+            let (o, var, cvar) = v.filtered(x.m, w, &inp, &fp, *stats);
+            // The variance is the distance's, or the radius' for that feature.
+            let radius = v.feature == Feature::NSphereRadius;
+            let (dvar, rvar) = if radius { (0.0, var) } else { (var, 0.0) };
+            r[outs[0] as usize] = Reg::from_scalar(Moments { mean: o.distance, var: dvar });
+            r[outs[1] as usize] = Reg { m: o.color, c: [cvar, 0.0, 0.0, cvar, 0.0, cvar], rho: 0.0 };
+            r[outs[2] as usize] = Reg::constant([o.position[0], o.position[1], o.position[2]]);
+            r[outs[3] as usize] = Reg::constant([o.position[3], 0.0, 0.0]);
+            r[outs[4] as usize] = Reg::from_scalar(Moments { mean: o.radius, var: rvar });
+        }
         Op::Curves { table, fac, c, out } => {
             let (f, x) = (r[*fac as usize].m[0], r[*c as usize]);
             r[*out as usize] =
@@ -535,15 +565,15 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
 /// The registers an operation reads and writes, without allocating: `ins[..n_in]`,
 /// `outs[..n_out]`.
 pub(crate) struct Operands {
-    pub ins: [u16; 7],
+    pub ins: [u16; 9],
     pub n_in: u8,
-    pub outs: [u16; 3],
+    pub outs: [u16; 5],
     pub n_out: u8,
 }
 
 impl Operands {
     fn new(ins: &[u16], outs: &[u16]) -> Operands {
-        let mut o = Operands { ins: [0; 7], n_in: ins.len() as u8, outs: [0; 3], n_out: outs.len() as u8 };
+        let mut o = Operands { ins: [0; 9], n_in: ins.len() as u8, outs: [0; 5], n_out: outs.len() as u8 };
         o.ins[..ins.len()].copy_from_slice(ins);
         o.outs[..outs.len()].copy_from_slice(outs);
         o
@@ -588,6 +618,7 @@ pub(crate) fn operands(op: &Op) -> Operands {
         Op::Gradient { x, fac, color, .. } => Operands::new(&[*x], &[*fac, *color]),
         Op::Wave { ins, fac, color, .. } => Operands::new(ins, &[*fac, *color]),
         Op::Curves { fac, c, out, .. } => Operands::new(&[*fac, *c], &[*out]),
+        Op::Voronoi { ins, outs, .. } => Operands::new(ins, outs),
         Op::Texture { uv, color, alpha, .. } => Operands::new(&[*uv], &[*color, *alpha]),
         Op::NormalMap { strength, uv, out, .. } => Operands::new(&[*strength, *uv], &[*out]),
         Op::Bump { height, strength, distance, normal, out, .. } => {
@@ -602,7 +633,7 @@ pub(crate) fn operands(op: &Op) -> Operands {
 /// texture (both scale by f′²); a texture or Bump sets its own.
 #[inline]
 fn carry_rho(op: &Op, r: &mut [Reg]) {
-    if matches!(op, Op::Noise { .. } | Op::Coords { .. } | Op::Bump { .. }) {
+    if matches!(op, Op::Noise { .. } | Op::Coords { .. } | Op::Bump { .. } | Op::Voronoi { .. }) {
         return;
     }
     let o = operands(op);

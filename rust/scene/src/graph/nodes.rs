@@ -352,4 +352,27 @@ pub const NODES: &[NodeSpec] = &[
             flag("extrapolate", false),
         ],
     },
+    NodeSpec {
+        kind: "voronoi",
+        inputs: &[
+            point("vector", Implicit::Uv),
+            f("w", 0.0),
+            f("scale", 5.0),
+            f("detail", 0.0),
+            f("roughness", 0.5),
+            f("lacunarity", 2.0),
+            f("smoothness", 1.0),
+            f("exponent", 0.5),
+            f("randomness", 1.0),
+        ],
+        outputs: &[("distance", F), ("color", C), ("position", V), ("w", F), ("radius", F)],
+        params: &[
+            choice("dimensions", &["3d", "1d", "2d", "4d"]),
+            choice("feature", &["f1", "f2", "smooth_f1", "distance_to_edge", "n_sphere_radius"]),
+            choice("distance", &["euclidean", "manhattan", "chebychev", "minkowski"]),
+            flag("normalize", false),
+            // Blender 5 hashes 2D-4D cells by integer coordinates (PCG), Blender 4 by floats.
+            choice("hash", &["pcg", "float"]),
+        ],
+    },
 ];

@@ -119,6 +119,27 @@ fn prefiltered_waves_curves_and_vector_math_at_4_spp_beat_point_evaluation() {
 }
 
 #[test]
+fn prefiltered_voronoi_at_4_spp_beats_point_evaluation() {
+    // Fractal F1 distances through a steep ramp (cell centres dark, borders bright), and the
+    // cells' colours mixed in: the cells shrink below a pixel towards the horizon.
+    let nodes = serde_json::json!([
+        {"id": "tc", "type": "texture_coordinate"},
+        {"id": "v", "type": "voronoi", "inputs": {"vector": {"node": "tc", "output": "position"}, "scale": 1.5, "detail": 1.0},
+         "params": {"feature": "f1"}},
+        {"id": "ramp", "type": "color_ramp", "inputs": {"fac": {"node": "v", "output": "distance"}},
+         "params": {"stops": [[0.25, 0.05, 0.05, 0.05, 1], [0.45, 0.9, 0.85, 0.8, 1]]}},
+        {"id": "mix", "type": "mix", "inputs": {"factor": 0.3, "a": {"node": "ramp", "output": "color"}, "b": {"node": "v", "output": "color"}}}
+    ]);
+    let make = |filter, kind, spp| graph_scene(nodes.clone(), "mix", filter, kind, spp);
+    // Measured 1.24 (point 0.0194, filtered 0.0156): the octaves' fade to their mean and the
+    // stencil average leave more of the cells' crease than the noise's regression does (noise
+    // 1.71 above); the filtered image still converges, 0.0033 at 64 spp.
+    let ratio = ratio_at_4_spp(make, IntegratorKind::Pt);
+    println!("ratio {ratio:.2}");
+    assert!(ratio >= 1.15, "prefiltering must cut the 4 spp error by 1.15x: ratio {ratio:.2}");
+}
+
+#[test]
 fn a_graph_material_is_filterable_and_named_in_the_plan() {
     let s = Scene::build(&scene(true, IntegratorKind::Auto, 1)).expect("scene");
     assert_eq!(s.plan.kind, IntegratorKind::Cpt, "{}", s.plan.reason);
