@@ -107,15 +107,14 @@ def _instance(inst: Any, depsgraph: Any, ctx: ExportContext, stats: dict[str, in
         materials = [export_material(m, ctx) for m in slots] or [default_material(ctx)]
     if not getattr(ob, "visible_camera", True):
         ctx.report.warn(where, "ray visibility is not supported (the object is visible to all rays)")
-    tangents = any(
-        m in ctx.needs_tangents
-        for m in (f"material '{s.material.name_full}'" for s in ob.material_slots if s.material)
-    )
+    labels = [f"material '{s.material.name_full}'" for s in ob.material_slots if s.material]
+    tangents = any(m in ctx.needs_tangents for m in labels)
+    attributes = tuple(sorted(set().union(*(ctx.needs_attributes.get(m, set()) for m in labels))))
     data = ob.data
     key = data.as_pointer() if data is not None and ob.type == "MESH" else ("object", ob.name)
     if ob.type == "MESH" and data is not None and not inst.is_instance and ob.modifiers:
         key = ("evaluated", ob.original.name)
-    mesh = export_mesh(ob, depsgraph, key, tangents, ctx)
+    mesh = export_mesh(ob, depsgraph, key, tangents, ctx, attributes)
     if mesh is None:
         return
     m = inst.matrix_world

@@ -35,6 +35,9 @@ class ExportContext:
     mesh_extent: dict[str, float] = field(default_factory=dict)  # max |coordinate| per mesh
     # materials that use a normal map need tangents on their meshes
     needs_tangents: set[str] = field(default_factory=set)
+    # mesh attributes a material's Attribute / Color Attribute nodes read ("" = the mesh's
+    # render colour attribute), by material label
+    needs_attributes: dict[str, set[str]] = field(default_factory=dict)
     # shader nodes on the path being mapped (a cyclic link must not recurse for ever)
     visiting: set[int] = field(default_factory=set)
     # the pattern graph of the material being mapped (pattern.Graph), and the object it is

@@ -21,9 +21,43 @@ def _get(coll: Any, attr: str, n: int, dtype: Any) -> np.ndarray:
     return a
 
 
-def mesh_arrays(me: Any, with_tangents: bool) -> dict[str, Any] | None:
-    """Positions, indices, normals, uvs, tangents and face materials of a Blender mesh, or
-    None if it has no triangles."""
+def _attribute(me: Any, name: str, loop_vert: np.ndarray) -> np.ndarray | None:
+    """Mesh attribute ``name`` per face corner as (corners, 3) floats (colours linear, a float
+    repeated, a 2D vector padded with 0); "" is the render colour attribute. None when the
+    mesh has no such attribute on a point, corner or face."""
+    if name == "":
+        colors = getattr(me, "color_attributes", None)
+        if colors is None or len(colors) == 0:
+            return None
+        index = getattr(colors, "render_color_index", -1)
+        attr = colors[index] if 0 <= index < len(colors) else colors.active_color
+    else:
+        attr = me.attributes.get(name)
+    if attr is None or attr.domain not in {"POINT", "CORNER", "FACE"}:
+        return None
+    n = len(attr.data)
+    if attr.data_type in {"FLOAT_COLOR", "BYTE_COLOR"}:
+        v = _get(attr.data, "color", n * 4, np.float32).reshape(n, 4)[:, :3]
+    elif attr.data_type in {"FLOAT_VECTOR", "FLOAT2"}:
+        width = 3 if attr.data_type == "FLOAT_VECTOR" else 2
+        v = np.zeros((n, 3), np.float32)
+        v[:, :width] = _get(attr.data, "vector", n * width, np.float32).reshape(n, width)
+    elif attr.data_type in {"FLOAT", "INT", "BOOLEAN", "INT8"}:
+        raw = np.array([float(d.value) for d in attr.data], np.float32)
+        v = np.repeat(raw[:, None], 3, axis=1)
+    else:
+        return None
+    if attr.domain == "POINT":
+        return v[loop_vert]
+    if attr.domain == "FACE":
+        starts = _get(me.polygons, "loop_total", len(me.polygons), np.int32)
+        return np.repeat(v, starts, axis=0)
+    return v
+
+
+def mesh_arrays(me: Any, with_tangents: bool, attributes: tuple[str, ...] = ()) -> dict[str, Any] | None:
+    """Positions, indices, normals, uvs, tangents, face materials and the named ``attributes``
+    of a Blender mesh, or None if it has no triangles."""
     me.calc_loop_triangles()
     nt, nl, nv = len(me.loop_triangles), len(me.loops), len(me.vertices)
     if nt == 0:
@@ -56,6 +90,14 @@ def mesh_arrays(me: Any, with_tangents: bool) -> dict[str, Any] | None:
             columns.append(np.concatenate([tan, sign], axis=1))
             names.append(("tangents", 4))
 
+    found: list[str] = []
+    for name in attributes:
+        a = _attribute(me, name, loop_vert)
+        if a is not None and np.all(np.isfinite(a)):
+            columns.append(a)
+            names.append((f"attr:{name}", 3))
+            found.append(name)
+
     out: dict[str, Any] = {}
     if columns:
         # One row per corner: the vertex index (bit-cast) and its attributes; equal rows merge.
@@ -68,6 +110,8 @@ def mesh_arrays(me: Any, with_tangents: bool) -> dict[str, Any] | None:
             out[name] = rows[first, col : col + width]
             col += width
         out["indices"] = inverse.reshape(-1).astype(np.uint32)[tri_loops]
+        if found:
+            out["attributes"] = {name: out.pop(f"attr:{name}") for name in found}
     else:
         out["positions"] = co
         out["indices"] = loop_vert[tri_loops].astype(np.uint32)
@@ -79,16 +123,26 @@ def mesh_arrays(me: Any, with_tangents: bool) -> dict[str, Any] | None:
 
 def _digest(arrays: dict[str, Any]) -> str:
     h = hashlib.blake2b(digest_size=20)
-    for key in sorted(arrays):
-        a = np.ascontiguousarray(arrays[key])
+    flat = {k: v for k, v in arrays.items() if k != "attributes"}
+    flat.update({f"attributes/{k}": v for k, v in arrays.get("attributes", {}).items()})
+    for key in sorted(flat):
+        a = np.ascontiguousarray(flat[key])
         h.update(f"{key}:{a.dtype}:{a.shape}".encode())
         h.update(a.tobytes())
     return h.hexdigest()
 
 
-def export_mesh(ob: Any, depsgraph: Any, key: Any, with_tangents: bool, ctx: ExportContext) -> str | None:
-    """The SceneDesc mesh name for the evaluated object ``ob`` (exported once per ``key``)."""
-    cache_key = (key, with_tangents)
+def export_mesh(
+    ob: Any,
+    depsgraph: Any,
+    key: Any,
+    with_tangents: bool,
+    ctx: ExportContext,
+    attributes: tuple[str, ...] = (),
+) -> str | None:
+    """The SceneDesc mesh name for the evaluated object ``ob`` (exported once per ``key``),
+    with the mesh ``attributes`` its materials read."""
+    cache_key = (key, with_tangents, attributes)
     if cache_key in ctx.mesh_names:
         return ctx.mesh_names[cache_key]
     try:
@@ -98,7 +152,7 @@ def export_mesh(ob: Any, depsgraph: Any, key: Any, with_tangents: bool, ctx: Exp
     name = None
     if me is not None:
         try:
-            arrays = mesh_arrays(me, with_tangents)
+            arrays = mesh_arrays(me, with_tangents, attributes)
         finally:
             ob.to_mesh_clear()
         if arrays is not None and not bounds.coordinates_ok(arrays["positions"]):

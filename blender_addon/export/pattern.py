@@ -60,6 +60,8 @@ OUTPUTS: dict[str, dict[str, str]] = {
     "ShaderNodeTexGradient": {"Color": "color", "Fac": "fac"},
     "ShaderNodeTexWave": {"Color": "color", "Fac": "fac"},
     "ShaderNodeRGBCurve": {"Color": "color"},
+    "ShaderNodeAttribute": {"Color": "color", "Vector": "vector", "Fac": "fac"},
+    "ShaderNodeVertexColor": {"Color": "color"},
     "ShaderNodeTexVoronoi": {
         "Distance": "distance",
         "Color": "color",
@@ -114,6 +116,8 @@ class Graph:
             return False
         if node.bl_idname in {"ShaderNodeSeparateColor", "ShaderNodeCombineColor"}:
             return node.mode in _COLOR_MODES
+        if node.bl_idname == "ShaderNodeAttribute":
+            return node.attribute_type == "GEOMETRY"
         return not (node.bl_idname == "ShaderNodeMix" and node.data_type == "ROTATION")
 
     def link(self, node: Any, socket: Any) -> dict[str, Any]:
@@ -411,6 +415,18 @@ class Graph:
             "hash": "pcg" if bpy.app.version >= (5, 0, 0) else "float",
         }
         return {"type": "voronoi", "inputs": inputs, "params": params}
+
+    def _attribute_node(self, name: str) -> dict[str, Any]:
+        """An ``attribute`` node reading mesh attribute ``name`` (the meshes of objects using
+        this material export it)."""
+        self.ctx.needs_attributes.setdefault(self.where, set()).add(name)
+        return {"type": "attribute", "params": {"name": name}}
+
+    def _attribute(self, node: Any) -> dict[str, Any]:
+        return self._attribute_node(node.attribute_name)
+
+    def _vertexcolor(self, node: Any) -> dict[str, Any]:
+        return self._attribute_node(node.layer_name)
 
     def _rgbcurve(self, node: Any) -> dict[str, Any]:
         params = curve_table(node.mapping)

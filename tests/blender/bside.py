@@ -645,10 +645,10 @@ def unsupported_report(out: Path) -> dict[str, Any]:
     p.inputs["Base Color"].default_value = (0.2, 0.6, 0.3, 1.0)
     p.inputs["Sheen Weight"].default_value = 0.5
     p.inputs["Coat Weight"].default_value = 0.3
-    wave = nt.nodes.new("ShaderNodeTexWave")
-    nt.links.new(wave.outputs["Color"], p.inputs["Base Color"])
+    magic = nt.nodes.new("ShaderNodeTexMagic")
+    nt.links.new(magic.outputs["Color"], p.inputs["Base Color"])
     bump = nt.nodes.new("ShaderNodeBump")
-    nt.links.new(wave.outputs["Fac"], bump.inputs["Height"])  # a height the graph cannot compute
+    nt.links.new(magic.outputs["Fac"], bump.inputs["Height"])  # a height the graph cannot compute
     nt.links.new(bump.outputs["Normal"], p.inputs["Normal"])
     disp = nt.nodes.new("ShaderNodeDisplacement")
     nt.links.new(disp.outputs[0], o.inputs["Displacement"])

@@ -12,7 +12,7 @@ from typing import Any
 import bpy
 import numpy as np
 from blender_addon.export.pattern import curve_table
-from bside import new_material, quad
+from bside import _export, _top_down, comparable, covray_setup, new_material, quad, render_both, world_color
 
 
 def _combined(nodes: Any, links: Any, xyz: Any, order: tuple[int, int, int]) -> Any:
@@ -237,3 +237,64 @@ def color_nodes_baked(out: Path, cases: list[dict[str, Any]], seed: int = 3) -> 
         baked.append(np.array(image.pixels[:], np.float32).reshape(n, n, 4)[..., :3].tolist())
         nt.nodes.remove(node)
     return {"inputs": colors.tolist(), "baked": baked}
+
+
+def attributes_vs_cycles(out: Path, spp: int = 64, res: tuple[int, int] = (32, 32)) -> dict[str, Any]:
+    """A 2 x 2 grid plane (4 x 4 faces) with a byte Color Attribute painted per corner (each
+    face its own colour) and a float vector attribute "paint" per point (a gradient), seen from
+    above under a white world: the left half's Diffuse colour is the Color Attribute node (the
+    render colour), the right half's an Attribute node reading "paint" times 0.8. Cycles and
+    covray, two seeds each; also the exported mesh attribute names."""
+    scene = bpy.context.scene
+    covray_setup(scene, res, spp)
+    world_color((1.0, 1.0, 1.0), 1.0)
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=5, y_subdivisions=5, size=2.0)
+    ob = bpy.context.active_object
+    me = ob.data
+    rng = np.random.default_rng(5)
+    paint_corner = me.color_attributes.new("Paint", "BYTE_COLOR", "CORNER")
+    face_colors = rng.uniform(0.05, 0.95, (len(me.polygons), 3))
+    rgba = np.zeros((len(me.loops), 4), np.float32)
+    for poly, c in zip(me.polygons, face_colors, strict=True):
+        rgba[poly.loop_start : poly.loop_start + poly.loop_total] = [*c, 1.0]
+    paint_corner.data.foreach_set("color", rgba.ravel())
+    me.color_attributes.render_color_index = 0
+    grad = me.attributes.new("paint", "FLOAT_VECTOR", "POINT")
+    co = np.array([v.co[:] for v in me.vertices], np.float32)
+    grad.data.foreach_set(
+        "vector", np.stack([0.5 + 0.4 * co[:, 0], 0.5 + 0.4 * co[:, 1], 0.3 + 0.0 * co[:, 0]], -1).ravel()
+    )
+    mat, nt, o = new_material("Painted")
+    d = nt.nodes.new("ShaderNodeBsdfDiffuse")
+    nt.links.new(d.outputs[0], o.inputs["Surface"])
+    geo = nt.nodes.new("ShaderNodeNewGeometry")
+    xyz = nt.nodes.new("ShaderNodeSeparateXYZ")
+    nt.links.new(geo.outputs["Position"], xyz.inputs[0])
+    side = nt.nodes.new("ShaderNodeMath")
+    side.operation = "GREATER_THAN"
+    side.inputs[1].default_value = 0.0
+    nt.links.new(xyz.outputs[0], side.inputs[0])
+    vc = nt.nodes.new("ShaderNodeVertexColor")  # layer_name "": the render colour attribute
+    attr = nt.nodes.new("ShaderNodeAttribute")
+    attr.attribute_name = "paint"
+    scale = nt.nodes.new("ShaderNodeVectorMath")
+    scale.operation = "SCALE"
+    scale.inputs["Scale"].default_value = 0.8
+    nt.links.new(attr.outputs["Vector"], scale.inputs[0])
+    mix = nt.nodes.new("ShaderNodeMix")
+    mix.data_type = "RGBA"
+    ins = {s.identifier: s for s in mix.inputs}
+    nt.links.new(side.outputs[0], ins["Factor_Float"])
+    nt.links.new(vc.outputs["Color"], ins["A_Color"])
+    nt.links.new(scale.outputs["Vector"], ins["B_Color"])
+    result = next(s for s in mix.outputs if s.identifier == "Result_Color")
+    nt.links.new(result, d.inputs["Color"])
+    ob.data.materials.append(mat)
+    _top_down(4.0, 1.0)
+    comparable(scene, 2, spp)
+    exp = _export()
+    names = sorted(a for m in exp.desc["meshes"] for a in m.get("attributes", {}))
+    files, errors = render_both(scene, out, "attributes", spp)
+    if errors:
+        return {"errors": errors}
+    return {"errors": [], "files": files, "attributes": names, "warnings": exp.report.summary(max_sources=10)}

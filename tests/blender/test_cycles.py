@@ -161,3 +161,16 @@ def test_udim_tiles_match_cycles(run_blender):
     # The comparison can fail: one tile's quarter stretched over the floor is caught.
     first = [np.repeat(np.repeat(x[x.shape[0] // 2 :, : x.shape[1] // 2], 2, 0), 2, 1) for x in covray]
     assert not _agrees(_compare(cycles, first))
+
+
+def test_mesh_attributes_match_cycles(run_blender):
+    """A Color Attribute painted per face corner (the render colour, read by a Color Attribute
+    node) and a per-point vector attribute (read by an Attribute node by name) export as mesh
+    attributes and render as Cycles renders them, block for block."""
+    r = run_blender("bside_nodes:attributes_vs_cycles", timeout=300.0, spp=64)
+    assert r["attributes"] == ["", "paint"], r["attributes"]
+    assert not any("Attribute" in w for w in r["warnings"]), r["warnings"]
+    cycles, covray = _agreeing(r, "attributes")
+    # The comparison can fail: the painted faces read as grey are caught.
+    grey = [np.full_like(x, x.mean()) for x in covray]
+    assert not _agrees(_compare(cycles, grey))

@@ -100,7 +100,7 @@ def test_unsupported_nodes_are_reported_and_approximated(run_blender):
     text = "\n".join(r["summary"])
     for needle in (
         "Principled Sheen is not supported",
-        "ShaderNodeTexWave is not supported",
+        "ShaderNodeTexMagic is not supported",
         "the Bump 'Bump' on it is dropped",
         "displacement (method BUMP) is not supported",
         "ShaderNodeBsdfToon is not supported",

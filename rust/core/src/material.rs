@@ -424,6 +424,7 @@ impl Material {
             tangent: hit.tangent,
             textures,
             stencil: true,
+            attrs: hit.attrs,
         };
         let n = p.run_outputs(&pc, buf);
         &buf[..n]

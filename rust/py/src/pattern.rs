@@ -105,6 +105,7 @@ pub fn _evaluate_pattern<'py>(
                 tangent: Vec3A::ZERO,
                 textures: &textures,
                 stencil: true,
+                attrs: Default::default(),
             };
             program.run_outputs(&ctx, &mut out);
             for k in 0..width {

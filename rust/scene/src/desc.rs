@@ -10,6 +10,7 @@
 //! - Colours are linear Rec.709 RGB.
 
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// A complete scene.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
@@ -858,6 +859,11 @@ pub struct MeshDesc {
     /// Optional per-triangle index into the instance's material list.
     #[serde(default)]
     pub face_materials: Option<Vec<u32>>,
+    /// Named per-vertex attributes, three values per vertex (a colour, a vector, or a float
+    /// repeated), read by the pattern graph's `attribute` node; the name "" is the mesh's
+    /// default colour (Blender's active render colour attribute, USD's displayColor).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub attributes: BTreeMap<String, Vec<f32>>,
 }
 
 impl MeshDesc {

@@ -138,6 +138,8 @@ pub enum ParamKind {
     Curve,
     /// An input range `[min, max]`, min < max (default [0, 1]).
     Range,
+    /// A mesh attribute's name (default "", the mesh's default colour).
+    Name,
 }
 
 /// A parameter: name and kind.

@@ -153,6 +153,11 @@ fn check_param(id: &str, kind: ParamKind, value: &serde_json::Value, at: &str, r
                 );
             }
         }
+        ParamKind::Name => {
+            if !value.is_string() {
+                r.error(at.into(), format!("node `{id}`: {value} is not an attribute name"));
+            }
+        }
         ParamKind::Range => {
             let ok = value
                 .as_array()

@@ -640,6 +640,24 @@ fn check_mesh(m: &MeshDesc, at: &str, r: &mut Report) {
     attr(m.normals.as_ref().map(Vec::len), 3, "normals", r);
     attr(m.uvs.as_ref().map(Vec::len), 2, "uvs", r);
     attr(m.tangents.as_ref().map(Vec::len), 4, "tangents", r);
+    for (attr_name, values) in &m.attributes {
+        let field = format!("attributes/{}", pointer_escape(attr_name));
+        if values.len() != nv * 3 {
+            r.error(
+                format!("{at}/{field}"),
+                format!(
+                    "mesh `{name}`: attribute `{attr_name}` has {} values, expected {} (3 per vertex)",
+                    values.len(),
+                    nv * 3
+                ),
+            );
+        } else if !finite(values) {
+            r.error(
+                format!("{at}/{field}"),
+                format!("mesh `{name}`: attribute `{attr_name}` contains NaN/Inf values"),
+            );
+        }
+    }
     for (field, v) in [("normals", &m.normals), ("uvs", &m.uvs), ("tangents", &m.tangents)] {
         if v.as_ref().is_some_and(|v| !finite(v)) {
             r.warn(
@@ -834,6 +852,11 @@ fn check_world(w: &WorldDesc, textures: &HashMap<&str, usize>, r: &mut Report) {
         }
         _ => {}
     }
+}
+
+/// A key as a JSON-pointer segment (RFC 6901: `~` as `~0`, `/` as `~1`).
+fn pointer_escape(key: &str) -> String {
+    key.replace('~', "~0").replace('/', "~1")
 }
 
 #[cfg(test)]

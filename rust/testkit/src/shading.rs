@@ -25,6 +25,7 @@ pub fn hit_at(uv: Vec2) -> SurfaceHit {
         dndv: Vec3A::ZERO,
         material: 0,
         light: u32::MAX,
+        attrs: Default::default(),
     }
 }
 

@@ -287,6 +287,7 @@ mod tests {
             p: vec![Vec3A::new(-half, -half, z), Vec3A::new(half, -half, z), Vec3A::new(0.0, half, z)],
             tris: vec![[0, 1, 2]],
             tri_slot: vec![0],
+            attrs: Vec::new(),
             ..TriangleMesh::default()
         }
     }

@@ -33,6 +33,9 @@ pub struct SurfaceHit {
     pub material: u32,
     /// Index of the area light in the scene's light table, or `u32::MAX`.
     pub light: u32,
+    /// The mesh attributes the scene's pattern graphs read, interpolated at the hit (zero
+    /// where the mesh lacks one).
+    pub attrs: [[f32; 3]; crate::shape::mesh::MAX_ATTRIBUTES],
 }
 
 impl SurfaceHit {

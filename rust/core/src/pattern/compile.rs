@@ -29,6 +29,8 @@ pub struct TextureIndex<'a> {
     pub images: &'a HashMap<String, u32>,
     /// Normal maps' slope pyramids by (texture, flip_y, filtering) (`normal_map` nodes).
     pub normal_maps: &'a HashMap<(String, bool, NormalFiltering), u32>,
+    /// The mesh attributes hits carry, by slot (`attribute` nodes; another name reads 0).
+    pub attributes: &'a [String],
 }
 
 /// Both tables empty.
@@ -38,7 +40,7 @@ impl TextureIndex<'static> {
     /// No textures (a graph with a texture node does not compile).
     pub fn none() -> TextureIndex<'static> {
         static EMPTY: std::sync::LazyLock<NoTextures> = std::sync::LazyLock::new(Default::default);
-        TextureIndex { images: &EMPTY.0, normal_maps: &EMPTY.1 }
+        TextureIndex { images: &EMPTY.0, normal_maps: &EMPTY.1, attributes: &[] }
     }
 }
 
@@ -221,7 +223,9 @@ impl<'a> Compiler<'a> {
 
     /// Appends `op` (reading `ins`), or evaluates it now if every input is constant.
     fn emit(&mut self, op: Op, ins: &[u16]) {
-        if ins.iter().all(|&r| self.constant[r as usize]) {
+        // An attribute has no inputs but reads the shading point: never folded.
+        let reads_point = matches!(op, Op::Attribute { .. });
+        if !reads_point && ins.iter().all(|&r| self.constant[r as usize]) {
             let ctx = PatternCtx::point(Vec2::ZERO, Vec3A::ZERO, Vec3A::Z);
             exec(&op, &ctx, &mut self.regs);
             for o in outputs_of(&op) {
@@ -493,6 +497,12 @@ impl<'a> Compiler<'a> {
                 };
                 Op::Voronoi { v, stats: v.stats(&inp), ins: ins9, outs: [X; 5] }
             }
+            "attribute" => {
+                let name = node.params.get("name").and_then(|v| v.as_str()).unwrap_or("");
+                let slot =
+                    self.textures.attributes.iter().position(|a| a == name).map_or(u8::MAX, |k| k as u8);
+                Op::Attribute { slot, color: X, vector: X, fac: X }
+            }
             "rgb_curves" => {
                 let [lo, hi] = node.range("range");
                 let table = CurveTable {
@@ -516,6 +526,7 @@ fn outputs_mut(op: &mut Op) -> Vec<&mut u16> {
         Op::Ramp { color, alpha, .. } | Op::Texture { color, alpha, .. } => vec![color, alpha],
         Op::Gradient { fac, color, .. } | Op::Wave { fac, color, .. } => vec![fac, color],
         Op::VectorMath { vector, value, .. } => vec![vector, value],
+        Op::Attribute { color, vector, fac, .. } => vec![color, vector, fac],
         Op::Voronoi { outs, .. } => outs.iter_mut().collect(),
         Op::Component { out, .. }
         | Op::Affine { out, .. }

@@ -169,6 +169,8 @@ pub struct PatternCtx<'a> {
     /// Noise averages partly resolved octaves with the unscented stencil (false: the
     /// regression alone, as a Bump's side evaluations read it; bump.rs).
     pub stencil: bool,
+    /// The hit's mesh attributes by slot ([`crate::geometry::SurfaceHit::attrs`]).
+    pub attrs: [[f32; 3]; crate::shape::mesh::MAX_ATTRIBUTES],
 }
 
 impl PatternCtx<'static> {
@@ -187,6 +189,7 @@ impl PatternCtx<'static> {
             tangent: Vec3A::ZERO,
             textures: &[],
             stencil: true,
+            attrs: Default::default(),
         }
     }
 }
@@ -248,6 +251,9 @@ pub(crate) enum Op {
     /// exponent, randomness into distance, colour, position, w and radius; `stats` the
     /// feature's mean and variance over space, measured when compiled.
     Voronoi { v: Voronoi, stats: FeatureStats, ins: [u16; 9], outs: [u16; 5] },
+    /// A mesh attribute (slot into [`PatternCtx::attrs`]; `u8::MAX`: one no mesh has, 0) as
+    /// colour, vector and the mean of its components.
+    Attribute { slot: u8, color: u16, vector: u16, fac: u16 },
     /// RGB Curves of a colour, mixed by fac.
     Curves { table: std::sync::Arc<CurveTable>, fac: u16, c: u16, out: u16 },
     /// A scene texture (index `tex`) looked up at the uv in `uv` over its covariance.
@@ -554,6 +560,14 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
             r[outs[3] as usize] = Reg::constant([o.position[3], 0.0, 0.0]);
             r[outs[4] as usize] = Reg::from_scalar(Moments { mean: o.radius, var: rvar });
         }
+        Op::Attribute { slot, color, vector, fac } => {
+            // Vertex data varies at most once per triangle: its spread within a footprint is
+            // not carried (docs/pattern_graph.md).
+            let v = ctx.attrs.get(*slot as usize).copied().unwrap_or([0.0; 3]);
+            r[*color as usize] = Reg::constant(v);
+            r[*vector as usize] = Reg::constant(v);
+            r[*fac as usize] = Reg::constant([(v[0] + v[1] + v[2]) / 3.0, 0.0, 0.0]);
+        }
         Op::Curves { table, fac, c, out } => {
             let (f, x) = (r[*fac as usize].m[0], r[*c as usize]);
             r[*out as usize] =
@@ -619,6 +633,7 @@ pub(crate) fn operands(op: &Op) -> Operands {
         Op::Wave { ins, fac, color, .. } => Operands::new(ins, &[*fac, *color]),
         Op::Curves { fac, c, out, .. } => Operands::new(&[*fac, *c], &[*out]),
         Op::Voronoi { ins, outs, .. } => Operands::new(ins, outs),
+        Op::Attribute { color, vector, fac, .. } => Operands::new(&[], &[*color, *vector, *fac]),
         Op::Texture { uv, color, alpha, .. } => Operands::new(&[*uv], &[*color, *alpha]),
         Op::NormalMap { strength, uv, out, .. } => Operands::new(&[*strength, *uv], &[*out]),
         Op::Bump { height, strength, distance, normal, out, .. } => {
@@ -633,7 +648,10 @@ pub(crate) fn operands(op: &Op) -> Operands {
 /// texture (both scale by f′²); a texture or Bump sets its own.
 #[inline]
 fn carry_rho(op: &Op, r: &mut [Reg]) {
-    if matches!(op, Op::Noise { .. } | Op::Coords { .. } | Op::Bump { .. } | Op::Voronoi { .. }) {
+    if matches!(
+        op,
+        Op::Noise { .. } | Op::Coords { .. } | Op::Bump { .. } | Op::Voronoi { .. } | Op::Attribute { .. }
+    ) {
         return;
     }
     let o = operands(op);

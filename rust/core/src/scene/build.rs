@@ -5,6 +5,7 @@ use crate::accel::{Accel, AccelInstance, Blas};
 use crate::camera::{Camera, PixelFilter, mat4_from_row_major};
 use crate::light::{EnvMap, Light, LightSampler, SceneSphere, SpotCone};
 use crate::shape::TriangleMesh;
+use crate::shape::mesh::MAX_ATTRIBUTES;
 use crate::texture::Texture;
 use covray_math::frame::Frame;
 use covray_math::{Mat4, PI, Rgb, Vec2, Vec3A, Vec4};
@@ -38,8 +39,30 @@ impl std::fmt::Display for BuildError {
 
 impl std::error::Error for BuildError {}
 
+/// The mesh attributes the materials' `attribute` nodes read, in slot order (at most
+/// [`MAX_ATTRIBUTES`]; a warning names the ones beyond, which read 0).
+fn attribute_slots(desc: &SceneDesc, warnings: &mut Vec<String>) -> Vec<String> {
+    let mut names: Vec<String> = desc
+        .materials
+        .iter()
+        .flat_map(|m| m.nodes.iter())
+        .filter(|n| n.kind == "attribute")
+        .map(|n| n.params.get("name").and_then(|v| v.as_str()).unwrap_or("").to_string())
+        .collect();
+    names.sort();
+    names.dedup();
+    if names.len() > MAX_ATTRIBUTES {
+        let beyond = names.split_off(MAX_ATTRIBUTES);
+        warnings.push(format!(
+            "a scene's pattern graphs read at most {MAX_ATTRIBUTES} mesh attributes: {beyond:?} read 0"
+        ));
+    }
+    names
+}
+
 /// Object-space mesh with degenerate triangles dropped; returns it and the number dropped.
-fn mesh_from_desc(m: &MeshDesc) -> (TriangleMesh, usize) {
+/// `attrs` names the attribute slots to carry (absent ones stay empty and read 0).
+fn mesh_from_desc(m: &MeshDesc, attrs: &[String]) -> (TriangleMesh, usize) {
     let v3 = |a: &[f32]| a.chunks_exact(3).map(|c| Vec3A::new(c[0], c[1], c[2])).collect::<Vec<_>>();
     let p = v3(&m.positions);
     let n = m.normals.as_ref().map(|n| {
@@ -69,7 +92,15 @@ fn mesh_from_desc(m: &MeshDesc) -> (TriangleMesh, usize) {
         tris.push([t[0], t[1], t[2]]);
         tri_slot.push(m.face_materials.as_ref().map_or(0, |f| f[k]));
     }
-    (TriangleMesh { p, n, uv, tangent, tris, tri_slot }, dropped)
+    let attrs = attrs
+        .iter()
+        .map(|name| {
+            m.attributes
+                .get(name)
+                .map_or_else(Vec::new, |v| v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+        })
+        .collect();
+    (TriangleMesh { p, n, uv, tangent, tris, tri_slot, attrs }, dropped)
 }
 
 /// Appends `src` transformed by `m` to the world mesh.
@@ -104,6 +135,20 @@ fn flatten_into(world: &mut TriangleMesh, src: &TriangleMesh, m: &Mat4) {
                 Vec4::new(v.x, v.y, v.z, t.w)
             })),
             None => w.extend(std::iter::repeat_n(Vec4::ZERO, src.p.len())),
+        }
+    }
+    // Attribute slots: the world mesh has one list per slot once any mesh has it.
+    if world.attrs.len() < src.attrs.len() {
+        world.attrs.resize(src.attrs.len(), Vec::new());
+    }
+    for (k, w) in world.attrs.iter_mut().enumerate() {
+        let s = src.attrs.get(k).filter(|s| !s.is_empty());
+        if s.is_some() || !w.is_empty() {
+            w.resize(count, [0.0; 3]);
+            match s {
+                Some(s) => w.extend_from_slice(s),
+                None => w.extend(std::iter::repeat_n([0.0; 3], src.p.len())),
+            }
         }
     }
     world.tris.extend(src.tris.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
@@ -219,9 +264,10 @@ impl Scene {
         warnings.extend(tex_warn);
         let (nmap_index, nmap_warn) = convert::normal_maps(desc, &mut textures);
         warnings.extend(nmap_warn);
+        let attr_slots = attribute_slots(desc, &mut warnings);
         let mut materials = Vec::with_capacity(desc.materials.len());
         for m in &desc.materials {
-            let (m, w) = convert::material(m, &tex_index, &nmap_index);
+            let (m, w) = convert::material(m, &tex_index, &nmap_index, &attr_slots);
             materials.push(m);
             warnings.extend(w);
         }
@@ -315,7 +361,7 @@ impl Scene {
             .zip(&wants_tangents)
             .zip(&disp_plan)
             .map(|((m, &wants), plan)| {
-                let (mut mesh, dropped) = mesh_from_desc(m);
+                let (mut mesh, dropped) = mesh_from_desc(m, &attr_slots);
                 let mut report = None;
                 if let Some((k, budget)) = plan {
                     let maps: Vec<Option<&displace::HeightMap>> =

@@ -336,6 +336,7 @@ pub fn material(
     m: &MaterialDesc,
     tex: &HashMap<String, u32>,
     nmaps: &HashMap<NormalMapKey, u32>,
+    attributes: &[String],
 ) -> (Material, Option<String>) {
     let mut wanted = Wanted::new();
     let w = &mut wanted;
@@ -419,7 +420,7 @@ pub fn material(
         match crate::pattern::compile(
             &m.nodes,
             &wanted,
-            &crate::pattern::TextureIndex { images: tex, normal_maps: nmaps },
+            &crate::pattern::TextureIndex { images: tex, normal_maps: nmaps, attributes },
         ) {
             Ok(p) => (Some(std::sync::Arc::new(p)), None),
             Err(e) => (

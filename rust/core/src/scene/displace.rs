@@ -127,6 +127,7 @@ pub fn displace(
         tangent: None,
         tris: Vec::new(),
         tri_slot: Vec::new(),
+        attrs: mesh.attrs.clone(),
     };
     let mut nrm = normals.clone();
     let mut uvs = uv.clone();
@@ -160,6 +161,10 @@ pub fn displace(
                         let u =
                             w[0] * uv[t[0] as usize] + w[1] * uv[t[1] as usize] + w[2] * uv[t[2] as usize];
                         out.p.push(p);
+                        for a in out.attrs.iter_mut().filter(|a| !a.is_empty()) {
+                            let (a0, a1, a2) = (a[t[0] as usize], a[t[1] as usize], a[t[2] as usize]);
+                            a.push(std::array::from_fn(|c| w[0] * a0[c] + w[1] * a1[c] + w[2] * a2[c]));
+                        }
                         nrm.push(nn);
                         uvs.push(u);
                         displaced.push(false);

@@ -40,7 +40,7 @@ pub struct PatternTextureIndex {
 impl PatternTextureIndex {
     /// The index a compile reads.
     pub fn index(&self) -> crate::pattern::TextureIndex<'_> {
-        crate::pattern::TextureIndex { images: &self.images, normal_maps: &self.normal_maps }
+        crate::pattern::TextureIndex { images: &self.images, normal_maps: &self.normal_maps, attributes: &[] }
     }
 }
 

@@ -22,7 +22,13 @@ pub struct TriangleMesh {
     pub tris: Vec<[u32; 3]>,
     /// Material slot of each triangle (an index into the instance's material table).
     pub tri_slot: Vec<u32>,
+    /// Per-vertex attributes by the scene's attribute slot ([`MAX_ATTRIBUTES`] at most; an
+    /// empty list: the mesh lacks that attribute, which then reads 0, as in Cycles).
+    pub attrs: Vec<Vec<[f32; 3]>>,
 }
+
+/// Most mesh attributes the pattern graphs of one scene read.
+pub const MAX_ATTRIBUTES: usize = 2;
 
 /// Reconstructs a [`SurfaceHit`] on triangle `tri` at barycentrics (b1, b2). Material and light
 /// are left for the caller to fill in.
@@ -92,7 +98,29 @@ pub fn surface_hit(m: &TriangleMesh, tri: u32, b1: f32, b2: f32, t: f32) -> Surf
         }
         None => Vec3A::ZERO,
     };
-    SurfaceHit { p, p_err, t, ng, ns, tangent, uv, dpdu, dpdv, dndu, dndv, material: 0, light: u32::MAX }
+    let mut attrs = [[0.0f32; 3]; MAX_ATTRIBUTES];
+    for (out, a) in attrs.iter_mut().zip(&m.attrs) {
+        if !a.is_empty() {
+            let (a0, a1, a2) = (a[i0], a[i1], a[i2]);
+            *out = std::array::from_fn(|k| b0 * a0[k] + b1 * a1[k] + b2 * a2[k]);
+        }
+    }
+    SurfaceHit {
+        p,
+        p_err,
+        t,
+        ng,
+        ns,
+        tangent,
+        uv,
+        dpdu,
+        dpdv,
+        dndu,
+        dndv,
+        material: 0,
+        light: u32::MAX,
+        attrs,
+    }
 }
 
 /// Moves an object-space hit into world space, growing its error bound by the transform's
@@ -125,5 +153,24 @@ pub fn transform_hit(h: &mut SurfaceHit, world_from_object: &Mat4, normal_matrix
     h.dpdv = tv(h.dpdv);
     if h.tangent != Vec3A::ZERO {
         h.tangent = tv(h.tangent).normalize_or_zero();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn attributes_interpolate_barycentrically_and_absent_ones_read_zero() {
+        let m = TriangleMesh {
+            p: vec![Vec3A::ZERO, Vec3A::X, Vec3A::Y],
+            tris: vec![[0, 1, 2]],
+            tri_slot: vec![0],
+            attrs: vec![vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], Vec::new()],
+            ..TriangleMesh::default()
+        };
+        let h = surface_hit(&m, 0, 0.25, 0.5, 1.0);
+        assert_eq!(h.attrs[0], [0.25, 0.25, 0.5]);
+        assert_eq!(h.attrs[1], [0.0; 3]);
     }
 }

@@ -180,6 +180,7 @@ mod tests {
             tangent: None,
             tris: vec![[0, 1, 2], [0, 2, 3]],
             tri_slot: vec![0, 0],
+            attrs: Vec::new(),
         }
     }
 
@@ -210,6 +211,7 @@ mod tests {
             tangent: None,
             tris: vec![[0, 1, 2], [0, 2, 3]],
             tri_slot: vec![0, 0],
+            attrs: Vec::new(),
         };
         let r = generate_tangents(&mut m).unwrap();
         assert_eq!(r.split_vertices, 2, "vertices 0 and 2 lie on the seam");
@@ -241,6 +243,7 @@ mod tests {
             tangent: None,
             tris: vec![[0, 1, 2], [0, 3, 1]],
             tri_slot: vec![0, 0],
+            attrs: Vec::new(),
         };
         generate_tangents(&mut m).unwrap();
         let t0 = m.tangent.as_ref().unwrap()[0].truncate();

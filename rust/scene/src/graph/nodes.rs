@@ -375,4 +375,10 @@ pub const NODES: &[NodeSpec] = &[
             choice("hash", &["pcg", "float"]),
         ],
     },
+    NodeSpec {
+        kind: "attribute",
+        inputs: &[],
+        outputs: &[("color", C), ("vector", V), ("fac", F)],
+        params: &[ParamSpec { name: "name", kind: ParamKind::Name }],
+    },
 ];

@@ -21,6 +21,7 @@ mod footprint_view;
 mod fuzz_scene;
 mod integrators_analytic;
 mod lights_extended;
+mod mesh_attributes;
 mod multiscatter;
 mod normal_map_filtering;
 mod normal_map_highlight;
