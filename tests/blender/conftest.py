@@ -40,6 +40,25 @@ def _run(out_dir: Path, name: str, timeout: float, kwargs: dict[str, Any]) -> di
     return json.loads(result.read_text())
 
 
+def nodes_in_blender(
+    tmp_path_factory: Any, points: dict[str, Any], cases: list[tuple[str, dict[str, Any]]]
+) -> dict[str, dict[int, tuple[Any, Any]]]:
+    """Blender's own value of each case's node at the points of its set (``bside_nodes:
+    pattern_nodes_in_blender``, one Blender run per point set): ``{set: {id(case): (values,
+    curve table or None)}}``."""
+    out: dict[str, dict[int, tuple[Any, Any]]] = {}
+    for name, pts in points.items():
+        mine = [c for where, c in cases if where == name]
+        r = _run(
+            tmp_path_factory.mktemp(name),
+            "bside_nodes:pattern_nodes_in_blender",
+            600.0,
+            {"cases": mine, "points": pts.tolist()},
+        )
+        out[name] = dict(zip(map(id, mine), zip(r["values"], r["tables"], strict=True), strict=True))
+    return out
+
+
 @pytest.fixture
 def run_blender(tmp_path: Path) -> Callable[..., dict[str, Any]]:
     def run(name: str, timeout: float = DEFAULT_TIMEOUT, **kwargs: Any) -> dict[str, Any]:

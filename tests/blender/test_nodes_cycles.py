@@ -160,20 +160,9 @@ def _covray_graph(case, table):
 
 @pytest.fixture(scope="module")
 def blender_values(tmp_path_factory):
-    from conftest import _run
+    from conftest import nodes_in_blender
 
-    out = {}
-    for name, pts in POINTS.items():
-        cases = [c for where, c in CASES if where == name]
-        r = _run(
-            tmp_path_factory.mktemp(name),
-            "bside_nodes:pattern_nodes_in_blender",
-            600.0,
-            {"cases": cases, "points": pts.tolist()},
-        )
-        keys = [id(c) for where, c in CASES if where == name]
-        out[name] = dict(zip(keys, zip(r["values"], r["tables"], strict=True), strict=True))
-    return out
+    return nodes_in_blender(tmp_path_factory, POINTS, CASES)
 
 
 def _label(case):

@@ -115,19 +115,9 @@ CASES = (
 
 @pytest.fixture(scope="module")
 def blender_values(tmp_path_factory):
-    from conftest import _run
+    from conftest import nodes_in_blender
 
-    out = {}
-    for name, pts in POINTS.items():
-        cases = [c for where, c in CASES if where == name]
-        r = _run(
-            tmp_path_factory.mktemp(name),
-            "bside_nodes:pattern_nodes_in_blender",
-            600.0,
-            {"cases": cases, "points": pts.tolist()},
-        )
-        out[name] = dict(zip((id(c) for where, c in CASES if where == name), r["values"], strict=True))
-    return out
+    return nodes_in_blender(tmp_path_factory, POINTS, CASES)
 
 
 def _label(case):
@@ -140,7 +130,7 @@ def _label(case):
     ("where", "case"), CASES, ids=[_label(c) + f"-{i}" for i, (_, c) in enumerate(CASES)]
 )
 def test_node_matches_blender(blender_values, where, case):
-    want = np.asarray(blender_values[where][id(case)], dtype=np.float64)
+    want = np.asarray(blender_values[where][id(case)][0], dtype=np.float64)
     nodes, output = _covray_graph(case)
     got, var = evaluate(nodes, output, position=POINTS[where])
     if want.ndim == 1:
