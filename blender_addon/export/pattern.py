@@ -1,6 +1,6 @@
 """Blender's procedural shader nodes to a SceneDesc pattern graph (docs/pattern_graph.md).
 
-A BSDF's colour or float input fed by Noise, Voronoi, Gradient or Wave Texture, Color Ramp, RGB Curves,
+A BSDF's colour or float input fed by Noise, Voronoi, Gradient, Wave or Brick Texture, Color Ramp, RGB Curves,
 Math, Vector Math, Mix, Map Range, Clamp, Invert, Gamma, Bright/Contrast, Hue/Saturation/Value,
 Mapping, Separate/Combine XYZ or Color (RGB, HSV, HSL), Texture Coordinate (UV, Object,
 Generated), Geometry (Position, Normal), UV Map, Value or RGB nodes becomes a link into the
@@ -60,6 +60,7 @@ OUTPUTS: dict[str, dict[str, str]] = {
     "ShaderNodeTexGradient": {"Color": "color", "Fac": "fac"},
     "ShaderNodeTexWave": {"Color": "color", "Fac": "fac"},
     "ShaderNodeRGBCurve": {"Color": "color"},
+    "ShaderNodeTexBrick": {"Color": "color", "Fac": "fac"},
     "ShaderNodeAttribute": {"Color": "color", "Vector": "vector", "Fac": "fac"},
     "ShaderNodeVertexColor": {"Color": "color"},
     "ShaderNodeTexVoronoi": {
@@ -397,6 +398,18 @@ class Graph:
             "profile": profile,
         }
         return {"type": "wave", "inputs": inputs, "params": params}
+
+    def _texbrick(self, node: Any) -> dict[str, Any]:
+        names = {"Scale": "scale", "Mortar Size": "mortar_size", "Mortar Smooth": "mortar_smooth"}
+        names.update({"Bias": "bias", "Brick Width": "brick_width", "Row Height": "row_height"})
+        names.update({"Color1": "color1", "Color2": "color2", "Mortar": "mortar"})
+        inputs = self._inputs(node, names, ("Color1", "Color2", "Mortar"))
+        inputs["vector"] = self._texture_vector(node)
+        inputs["offset"] = float(node.offset)
+        inputs["offset_frequency"] = float(node.offset_frequency)
+        inputs["squash"] = float(node.squash)
+        inputs["squash_frequency"] = float(node.squash_frequency)
+        return {"type": "brick", "inputs": inputs}
 
     def _texvoronoi(self, node: Any) -> dict[str, Any]:
         import bpy  # the export runs inside Blender; the version picks Cycles' cell hash

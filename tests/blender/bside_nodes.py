@@ -198,14 +198,17 @@ def pattern_nodes_in_blender(
 COLOR_TEXELS = 16
 
 
-def color_nodes_baked(out: Path, cases: list[dict[str, Any]], seed: int = 3) -> dict[str, Any]:
-    """Each case's colour node (Gamma, Bright/Contrast or Hue/Saturation/Value, its other inputs
-    constants) applied to an image of random colours read with Closest interpolation, so each
-    texel's input is one exact colour, and baked by Cycles (Emission, EMIT bake, one sample per
-    texel): the input colours and, per case, the node's output per texel."""
+def color_nodes_baked(
+    out: Path, cases: list[dict[str, Any]], seed: int = 3, low: float = -0.1, high: float = 1.3
+) -> dict[str, Any]:
+    """Each case's node (Gamma, Bright/Contrast or Hue/Saturation/Value on its Color input, a
+    texture on its Vector: the case's ``socket``; its other inputs and ``props`` constants) fed
+    by an image of random values in [``low``, ``high``) read with Closest interpolation, so each
+    texel's input is one exact value, and baked by Cycles (Emission of the case's ``output``,
+    EMIT bake, one sample per texel): the inputs and, per case, the output per texel."""
     rng = np.random.default_rng(seed)
     n = COLOR_TEXELS
-    colors = rng.uniform(-0.1, 1.3, (n, n, 3)).astype(np.float32)
+    colors = rng.uniform(low, high, (n, n, 3)).astype(np.float32)
     src = bpy.data.images.new("inputs", n, n, float_buffer=True)
     src.colorspace_settings.is_data = True
     src.pixels.foreach_set(np.concatenate([colors, np.ones((n, n, 1), np.float32)], -1).ravel())
@@ -227,8 +230,10 @@ def color_nodes_baked(out: Path, cases: list[dict[str, Any]], seed: int = 3) -> 
         node = nt.nodes.new(case["node"])
         for name, v in case["inputs"].items():
             node.inputs[name].default_value = v
-        nt.links.new(tex.outputs["Color"], node.inputs["Color"])
-        nt.links.new(node.outputs["Color"], emit.inputs["Color"])
+        for name, v in case.get("props", {}).items():
+            setattr(node, name, v)
+        nt.links.new(tex.outputs["Color"], node.inputs[case.get("socket", "Color")])
+        nt.links.new(node.outputs[case.get("output", "Color")], emit.inputs["Color"])
         image = bpy.data.images.new(f"bake{i}", n, n, float_buffer=True)
         image.colorspace_settings.is_data = True
         target.image = image

@@ -230,3 +230,38 @@ def test_color_nodes_match_a_cycles_bake(run_blender):
         got, _ = evaluate(nodes, {"node": "out"}, position=colors)
         want = np.asarray(baked, dtype=np.float64).reshape(-1, 3)
         _assert_close(got, want, 2e-5, colors)
+
+
+BRICK_CASES = [
+    {"node": "ShaderNodeTexBrick", "socket": "Vector", "output": o, "inputs": ins, "props": props}
+    for ins, props in (
+        ({"Scale": 2.0, "Mortar Size": 0.04, "Mortar Smooth": 0.3, "Bias": 0.1}, {}),
+        (
+            {"Scale": 3.0, "Mortar Size": 0.02, "Mortar Smooth": 0.0, "Brick Width": 0.4, "Row Height": 0.3},
+            {"offset": 0.3, "offset_frequency": 3, "squash": 0.6, "squash_frequency": 2},
+        ),
+    )
+    for o in ("Color", "Fac")
+]
+_BRICK_NAMES = {
+    "Scale": "scale", "Mortar Size": "mortar_size", "Mortar Smooth": "mortar_smooth", "Bias": "bias",
+    "Brick Width": "brick_width", "Row Height": "row_height",
+}  # fmt: skip
+
+
+def test_brick_matches_a_cycles_bake(run_blender):
+    """Brick Texture at 256 random points (the Vector an image of random coordinates, exact per
+    texel), two walls (offset and squashed rows, sharp and smoothed mortar), baked by Cycles,
+    against covray's node at the same points."""
+    r = run_blender("bside_nodes:color_nodes_baked", cases=BRICK_CASES, low=-3.0, high=3.0)
+    points = np.asarray(r["inputs"], dtype=np.float32).reshape(-1, 3)
+    for case, baked in zip(BRICK_CASES, r["baked"], strict=True):
+        inputs = {_BRICK_NAMES[k]: v for k, v in case["inputs"].items()}
+        inputs.update({k: float(v) for k, v in case["props"].items()})
+        inputs["vector"] = POSITION
+        nodes = [{"id": "tc", "type": "texture_coordinate"}, {"id": "out", "type": "brick", "inputs": inputs}]
+        got, _ = evaluate(nodes, {"node": "out", "output": case["output"].lower()}, position=points)
+        want = np.asarray(baked, dtype=np.float64).reshape(-1, 3)
+        if case["output"] == "Fac":
+            got, want = got[:, 0], want[:, 0]
+        _assert_close(got, want, 2e-5, points)

@@ -497,6 +497,14 @@ impl<'a> Compiler<'a> {
                 };
                 Op::Voronoi { v, stats: v.stats(&inp), ins: ins9, outs: [X; 5] }
             }
+            "brick" => {
+                let ins14: [u16; 14] = ins.try_into().map_err(|_| err(&node.id, "brick takes 14 inputs"))?;
+                // The wall's averages from the geometry the node holds (linked inputs at their
+                // compile-time values, the defaults).
+                let geometry: [u16; 10] = ins14[4..].try_into().unwrap_or([0; 10]);
+                let stats = super::brick::stats(&super::brick_inputs(&geometry, &self.regs));
+                Op::Brick { stats, ins: ins14, color: X, fac: X }
+            }
             "attribute" => {
                 let name = node.params.get("name").and_then(|v| v.as_str()).unwrap_or("");
                 let slot =
@@ -526,6 +534,7 @@ fn outputs_mut(op: &mut Op) -> Vec<&mut u16> {
         Op::Ramp { color, alpha, .. } | Op::Texture { color, alpha, .. } => vec![color, alpha],
         Op::Gradient { fac, color, .. } | Op::Wave { fac, color, .. } => vec![fac, color],
         Op::VectorMath { vector, value, .. } => vec![vector, value],
+        Op::Brick { color, fac, .. } => vec![color, fac],
         Op::Attribute { color, vector, fac, .. } => vec![color, vector, fac],
         Op::Voronoi { outs, .. } => outs.iter_mut().collect(),
         Op::Component { out, .. }

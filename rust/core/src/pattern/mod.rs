@@ -32,6 +32,7 @@ macro_rules! named_enum {
     };
 }
 
+mod brick;
 mod bump;
 mod color;
 mod compile;
@@ -254,6 +255,9 @@ pub(crate) enum Op {
     /// A mesh attribute (slot into [`PatternCtx::attrs`]; `u8::MAX`: one no mesh has, 0) as
     /// colour, vector and the mean of its components.
     Attribute { slot: u8, color: u16, vector: u16, fac: u16 },
+    /// Brick Texture: vector, colour 1, colour 2, mortar, then the wall's geometry; `stats`
+    /// its averages, measured when compiled from the geometry the node holds.
+    Brick { stats: brick::BrickStats, ins: [u16; 14], color: u16, fac: u16 },
     /// RGB Curves of a colour, mixed by fac.
     Curves { table: std::sync::Arc<CurveTable>, fac: u16, c: u16, out: u16 },
     /// A scene texture (index `tex`) looked up at the uv in `uv` over its covariance.
@@ -568,6 +572,19 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
             r[*vector as usize] = Reg::constant(v);
             r[*fac as usize] = Reg::constant([(v[0] + v[1] + v[2]) / 3.0, 0.0, 0.0]);
         }
+        Op::Brick { stats, ins, color, fac } => {
+            let v = r[ins[0] as usize];
+            let [c1, c2, mortar] = [1, 2, 3].map(|k| r[ins[k] as usize].m);
+            let b = brick_inputs(&ins[4..].try_into().unwrap_or([0; 10]), r);
+            // The footprint in rows: the coordinate's covariance (x, y) times (scale / row)².
+            let fp = NoiseFootprint::from_sym3(
+                &[v.c[0], v.c[1], 0.0, v.c[3], 0.0, 0.0],
+                b.scale / b.row_height.abs().max(1e-6),
+            );
+            let (rgb, f) = brick::shade(brick::filtered(v.m, &b, &fp, *stats), c1, c2, mortar);
+            r[*color as usize] = Reg::constant(rgb);
+            r[*fac as usize] = Reg::constant([f, 0.0, 0.0]);
+        }
         Op::Curves { table, fac, c, out } => {
             let (f, x) = (r[*fac as usize].m[0], r[*c as usize]);
             r[*out as usize] =
@@ -576,10 +593,27 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
     }
 }
 
+/// The Brick geometry from the registers of its ten float inputs (scale .. squash frequency).
+pub(crate) fn brick_inputs(ins: &[u16; 10], r: &[Reg]) -> brick::BrickInputs {
+    let v = ins.map(|k| r[k as usize].m[0]);
+    brick::BrickInputs {
+        scale: v[0],
+        mortar_size: v[1],
+        mortar_smooth: v[2],
+        bias: v[3],
+        brick_width: v[4],
+        row_height: v[5],
+        offset: v[6],
+        offset_frequency: v[7] as i32,
+        squash: v[8],
+        squash_frequency: v[9] as i32,
+    }
+}
+
 /// The registers an operation reads and writes, without allocating: `ins[..n_in]`,
 /// `outs[..n_out]`.
 pub(crate) struct Operands {
-    pub ins: [u16; 9],
+    pub ins: [u16; 14],
     pub n_in: u8,
     pub outs: [u16; 5],
     pub n_out: u8,
@@ -587,7 +621,7 @@ pub(crate) struct Operands {
 
 impl Operands {
     fn new(ins: &[u16], outs: &[u16]) -> Operands {
-        let mut o = Operands { ins: [0; 9], n_in: ins.len() as u8, outs: [0; 5], n_out: outs.len() as u8 };
+        let mut o = Operands { ins: [0; 14], n_in: ins.len() as u8, outs: [0; 5], n_out: outs.len() as u8 };
         o.ins[..ins.len()].copy_from_slice(ins);
         o.outs[..outs.len()].copy_from_slice(outs);
         o
@@ -633,6 +667,7 @@ pub(crate) fn operands(op: &Op) -> Operands {
         Op::Wave { ins, fac, color, .. } => Operands::new(ins, &[*fac, *color]),
         Op::Curves { fac, c, out, .. } => Operands::new(&[*fac, *c], &[*out]),
         Op::Voronoi { ins, outs, .. } => Operands::new(ins, outs),
+        Op::Brick { ins, color, fac, .. } => Operands::new(ins, &[*color, *fac]),
         Op::Attribute { color, vector, fac, .. } => Operands::new(&[], &[*color, *vector, *fac]),
         Op::Texture { uv, color, alpha, .. } => Operands::new(&[*uv], &[*color, *alpha]),
         Op::NormalMap { strength, uv, out, .. } => Operands::new(&[*strength, *uv], &[*out]),

@@ -140,6 +140,22 @@ fn prefiltered_voronoi_at_4_spp_beats_point_evaluation() {
 }
 
 #[test]
+fn prefiltered_bricks_at_4_spp_beat_point_evaluation() {
+    // Offset rows of tinted bricks in dark mortar on the ground: bricks shrink below a pixel
+    // towards the horizon.
+    let nodes = serde_json::json!([
+        {"id": "tc", "type": "texture_coordinate"},
+        {"id": "b", "type": "brick", "inputs": {"vector": {"node": "tc", "output": "position"}, "scale": 1.0,
+         "mortar_size": 0.03, "color1": [0.9, 0.5, 0.3], "color2": [0.6, 0.2, 0.1], "mortar": [0.05, 0.05, 0.05]}}
+    ]);
+    let make = |filter, kind, spp| graph_scene(nodes.clone(), "b", filter, kind, spp);
+    // Measured 2.10 (point 0.0807, filtered 0.0385).
+    let ratio = ratio_at_4_spp(make, IntegratorKind::Pt);
+    println!("ratio {ratio:.2}");
+    assert!(ratio >= 1.5, "prefiltering must cut the 4 spp error by 1.5x: ratio {ratio:.2}");
+}
+
+#[test]
 fn a_graph_material_is_filterable_and_named_in_the_plan() {
     let s = Scene::build(&scene(true, IntegratorKind::Auto, 1)).expect("scene");
     assert_eq!(s.plan.kind, IntegratorKind::Cpt, "{}", s.plan.reason);
