@@ -199,6 +199,19 @@ impl NodeDesc {
         }
     }
 
+    /// The position of the parameter `name`'s choice among the spec's options (0, the
+    /// default, when unset or not one of them).
+    pub fn choice_index(&self, spec: &NodeSpec, name: &str) -> usize {
+        let chosen = self.choice(spec, name);
+        spec.params
+            .iter()
+            .find_map(|p| match p.kind {
+                ParamKind::Choice(o) if p.name == name => o.iter().position(|k| *k == chosen),
+                _ => None,
+            })
+            .unwrap_or(0)
+    }
+
     /// The parameter `name` as a switch (its default when unset).
     pub fn flag(&self, spec: &NodeSpec, name: &str) -> bool {
         let default = spec.params.iter().find_map(|p| match p.kind {

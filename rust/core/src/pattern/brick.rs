@@ -115,7 +115,8 @@ pub fn filtered(v: [f32; 3], b: &BrickInputs, fp: &NoiseFootprint, stats: BrickS
     }
     // The stencil: the centre and ±√3 along the footprint's axes (rows back to scaled units).
     let rank = (fp.rank as usize).min(3);
-    let (w_tap, spread) = (1.0 / 6.0, 3f32.sqrt() * b.row_height);
+    let (spread, w_tap) = super::unscented::sigma_weights(rank);
+    let spread = spread * b.row_height;
     let mut avg = at_point.map(|x| x * (1.0 - 2.0 * rank as f32 * w_tap));
     for axis in &fp.axes[..rank] {
         for sign in [-1.0f32, 1.0] {

@@ -16,9 +16,7 @@ use super::voronoi::{Feature, Metric, Voronoi, VoronoiInputs};
 use super::{LUMINANCE, MAX_REGS, Op, PatternCtx, Program, Reg, exec, operands};
 use covray_math::{Vec2, Vec3A};
 use covray_scene::NormalFiltering;
-use covray_scene::graph::{
-    GRADIENT_TYPES, Implicit, LinkDesc, NodeDesc, NodeSpec, SocketType, SocketValue, node_spec,
-};
+use covray_scene::graph::{Implicit, LinkDesc, NodeDesc, NodeSpec, SocketType, SocketValue, node_spec};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -337,10 +335,7 @@ impl<'a> Compiler<'a> {
         let node = &self.nodes[i];
         Ok(match spec.kind {
             "mapping" => {
-                let kind = ["point", "texture", "vector", "normal"]
-                    .iter()
-                    .position(|k| *k == node.choice(spec, "type"))
-                    .unwrap_or(0) as u8;
+                let kind = node.choice_index(spec, "type") as u8;
                 let (x, loc, rot, scale) = (ins[0], ins[1], ins[2], ins[3]);
                 if [loc, rot, scale].iter().all(|&r| self.constant[r as usize]) {
                     let (a, t) = mapping_matrix(
@@ -393,10 +388,7 @@ impl<'a> Compiler<'a> {
                 Op::Ramp { ramp: Arc::new(Ramp { mode, stops: node.stops() }), t: ins[0], color: X, alpha: X }
             }
             "map_range" => {
-                let mode = ["linear", "stepped", "smoothstep", "smootherstep"]
-                    .iter()
-                    .position(|k| *k == node.choice(spec, "interpolation"))
-                    .unwrap_or(0) as u8;
+                let mode = node.choice_index(spec, "interpolation") as u8;
                 let ins6: [u16; 6] = ins.try_into().map_err(|_| err(&node.id, "map range takes 6 inputs"))?;
                 Op::MapRange { mode, clamp: node.flag(spec, "clamp"), ins: ins6, out: X }
             }
@@ -446,38 +438,29 @@ impl<'a> Compiler<'a> {
                 value: X,
             },
             "gradient" => {
-                let i =
-                    GRADIENT_TYPES.iter().position(|k| *k == node.choice(spec, "gradient_type")).unwrap_or(0);
-                Op::Gradient { kind: Gradient::from_index(i), x: ins[0], fac: X, color: X }
+                let kind = Gradient::from_index(node.choice_index(spec, "gradient_type"));
+                Op::Gradient { kind, x: ins[0], fac: X, color: X }
             }
             "wave" => {
-                let pick = |name: &str, options: &[&str]| {
-                    options.iter().position(|k| *k == node.choice(spec, name)).unwrap_or(0) as u8
-                };
+                let pick = |name: &str| node.choice_index(spec, name) as u8;
                 let rings = node.choice(spec, "wave_type") == "rings";
-                let direction = if rings {
-                    pick("rings_direction", &["x", "y", "z", "spherical"])
-                } else {
-                    pick("bands_direction", &["x", "y", "z", "diagonal"])
-                };
-                let wave = Wave { rings, direction, profile: pick("profile", &["sine", "saw", "triangle"]) };
+                let direction = pick(if rings { "rings_direction" } else { "bands_direction" });
+                let wave = Wave { rings, direction, profile: pick("profile") };
                 let ins7 = ins.try_into().map_err(|_| err(&node.id, "wave takes 7 inputs"))?;
                 Op::Wave { wave, ins: ins7, fac: X, color: X }
             }
             "voronoi" => {
-                let pick = |name: &str, options: &[&str]| {
-                    options.iter().position(|k| *k == node.choice(spec, name)).unwrap_or(0)
-                };
-                let dims = [3u8, 1, 2, 4][pick("dimensions", &["3d", "1d", "2d", "4d"])];
+                let pick = |name: &str| node.choice_index(spec, name);
+                let dims = [3u8, 1, 2, 4][pick("dimensions")];
                 let feature = [
                     Feature::F1,
                     Feature::F2,
                     Feature::SmoothF1,
                     Feature::DistanceToEdge,
                     Feature::NSphereRadius,
-                ][pick("feature", &["f1", "f2", "smooth_f1", "distance_to_edge", "n_sphere_radius"])];
+                ][pick("feature")];
                 let metric = [Metric::Euclidean, Metric::Manhattan, Metric::Chebychev, Metric::Minkowski]
-                    [pick("distance", &["euclidean", "manhattan", "chebychev", "minkowski"])];
+                    [pick("distance")];
                 let lattice = node.choice(spec, "hash") == "pcg";
                 let v = Voronoi { dims, feature, metric, normalize: node.flag(spec, "normalize"), lattice };
                 let ins9: [u16; 9] = ins.try_into().map_err(|_| err(&node.id, "voronoi takes 9 inputs"))?;
@@ -506,7 +489,7 @@ impl<'a> Compiler<'a> {
                 Op::Brick { stats, ins: ins14, color: X, fac: X }
             }
             "attribute" => {
-                let name = node.params.get("name").and_then(|v| v.as_str()).unwrap_or("");
+                let name = node.text("name");
                 let slot =
                     self.textures.attributes.iter().position(|a| a == name).map_or(u8::MAX, |k| k as u8);
                 Op::Attribute { slot, color: X, vector: X, fac: X }

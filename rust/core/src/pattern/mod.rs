@@ -94,6 +94,13 @@ impl Reg {
         Reg { m: [x.mean, 0.0, 0.0], c: [x.var, 0.0, 0.0, 0.0, 0.0, 0.0], rho: 0.0 }
     }
 
+    /// A float broadcast to three components (a grey colour), every entry of the covariance
+    /// its variance (the components are one value).
+    #[inline]
+    pub fn splat(x: Moments) -> Reg {
+        Reg { m: [x.mean; 3], c: [x.var; 6], rho: 0.0 }
+    }
+
     /// Component `k` as (mean, variance).
     #[inline]
     pub fn component(&self, k: usize) -> Moments {
@@ -385,14 +392,7 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
             let f = Fbm { detail, roughness: rough, lacunarity: lac, ..*fbm };
             // The footprint in noise space: the coordinate's covariance times the scale², over
             // the dimensions the noise reads (W as one more axis).
-            let wvar = r[ins[1] as usize].c[0] * scale * scale;
-            let c = &v.c;
-            let fp = match *dims_in {
-                1 => NoiseFootprint::POINT.with_axis(wvar),
-                2 => NoiseFootprint::from_sym3(&[c[0], c[1], 0.0, c[3], 0.0, 0.0], scale),
-                3 => NoiseFootprint::from_sym3(c, scale),
-                _ => NoiseFootprint::from_sym3(c, scale).with_axis(wvar),
-            };
+            let fp = noise_footprint(*dims_in, &v, &r[ins[1] as usize], scale);
             let p = [v.m[0] * scale, v.m[1] * scale, v.m[2] * scale, w * scale];
             let fp = if ctx.stencil { fp } else { NoiseFootprint { rank: 0, ..fp } };
             let out = noise_texture(&f, p, dist, &fp);
@@ -502,7 +502,7 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
         }
         Op::Splat { x, out } => {
             let v = r[*x as usize].scalar();
-            r[*out as usize] = Reg { m: [v.mean; 3], c: [v.var; 6], rho: 0.0 };
+            r[*out as usize] = Reg::splat(v);
         }
         Op::Gamma { c, gamma, out } => {
             let (x, g) = (r[*c as usize], r[*gamma as usize].m[0]);
@@ -530,7 +530,7 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
         Op::Gradient { kind, x, fac, color } => {
             let v = kind.filtered(&r[*x as usize]);
             r[*fac as usize] = Reg::from_scalar(v);
-            r[*color as usize] = Reg { m: [v.mean; 3], c: [v.var; 6], rho: 0.0 };
+            r[*color as usize] = Reg::splat(v);
         }
         Op::Wave { wave, ins, fac, color } => {
             let [scale, distortion, detail, detail_scale, detail_roughness, phase] =
@@ -538,7 +538,7 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
             let inp = WaveInputs { scale, distortion, detail, detail_scale, detail_roughness, phase };
             let v = wave.filtered(&r[ins[0] as usize], &inp);
             r[*fac as usize] = Reg::from_scalar(v);
-            r[*color as usize] = Reg { m: [v.mean; 3], c: [v.var; 6], rho: 0.0 };
+            r[*color as usize] = Reg::splat(v);
         }
         Op::Voronoi { v, stats, ins, outs } => {
             let x = r[ins[0] as usize];
@@ -546,14 +546,7 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
                 [1, 2, 3, 4, 5, 6, 7, 8].map(|k| r[ins[k] as usize].m[0]);
             let inp =
                 VoronoiInputs { scale, detail, roughness, lacunarity, smoothness, exponent, randomness };
-            let wvar = r[ins[1] as usize].c[0] * scale * scale;
-            let c = &x.c;
-            let fp = match v.dims {
-                1 => NoiseFootprint::POINT.with_axis(wvar),
-                2 => NoiseFootprint::from_sym3(&[c[0], c[1], 0.0, c[3], 0.0, 0.0], scale),
-                3 => NoiseFootprint::from_sym3(c, scale),
-                _ => NoiseFootprint::from_sym3(c, scale).with_axis(wvar),
-            };
+            let fp = noise_footprint(v.dims, &x, &r[ins[1] as usize], scale);
             let (o, var, cvar) = v.filtered(x.m, w, &inp, &fp, *stats);
             // The variance is the distance's, or the radius' for that feature.
             let radius = v.feature == Feature::NSphereRadius;
@@ -590,6 +583,20 @@ fn exec(op: &Op, ctx: &PatternCtx, r: &mut [Reg]) {
             r[*out as usize] =
                 Reg::from_components(std::array::from_fn(|k| table.filtered(k, f, x.component(k))));
         }
+    }
+}
+
+/// The footprint in lattice cells of a `dims`-dimensional texture read at coordinate `v` and
+/// W `w`, scaled by `scale`: the coordinate's covariance over the axes the dimensions read,
+/// W's variance as one more axis (1D reads W alone).
+fn noise_footprint(dims: u8, v: &Reg, w: &Reg, scale: f32) -> NoiseFootprint {
+    let wvar = w.c[0] * scale * scale;
+    let c = &v.c;
+    match dims {
+        1 => NoiseFootprint::POINT.with_axis(wvar),
+        2 => NoiseFootprint::from_sym3(&[c[0], c[1], 0.0, c[3], 0.0, 0.0], scale),
+        3 => NoiseFootprint::from_sym3(c, scale),
+        _ => NoiseFootprint::from_sym3(c, scale).with_axis(wvar),
     }
 }
 

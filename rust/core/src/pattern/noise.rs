@@ -292,13 +292,6 @@ impl NoiseFootprint {
         let tr = a + d + f;
         let e2 = a * d - b * b + a * f - cc * cc + d * f - e * e;
         let det = a * (d * f - e * e) - b * (b * f - e * cc) + cc * (b * e - d * cc);
-        // Cholesky with pivots clamped at zero (a surface's footprint has rank 2).
-        let eps = 1e-12 * tr.max(1e-300);
-        let l00 = a.max(0.0).sqrt();
-        let (l10, l20) = if l00 * l00 > eps { (b / l00, cc / l00) } else { (0.0, 0.0) };
-        let l11 = (d - l10 * l10).max(0.0).sqrt();
-        let l21 = if l11 * l11 > eps { (e - l20 * l10) / l11 } else { 0.0 };
-        let l22 = (f - l20 * l20 - l21 * l21).max(0.0).sqrt();
         let s = scale as f64;
         let mut out = NoiseFootprint {
             tr: (k * tr).max(0.0) as f32,
@@ -306,14 +299,12 @@ impl NoiseFootprint {
             det: (k * k * k * det).max(0.0) as f32,
             ..NoiseFootprint::POINT
         };
-        for col in [[l00, l10, l20], [0.0, l11, l21], [0.0, 0.0, l22]] {
-            let n2 = col[0] * col[0] + col[1] * col[1] + col[2] * col[2];
-            if n2 > eps && n2.is_finite() {
-                out.axes[out.rank as usize] =
-                    [(s * col[0]) as f32, (s * col[1]) as f32, (s * col[2]) as f32, 0.0];
-                out.rank += 1;
-            }
+        // Cholesky with pivots clamped at zero (a surface's footprint has rank 2).
+        let (cols, rank) = super::unscented::sqrt_axes64(c);
+        for (axis, col) in out.axes.iter_mut().zip(&cols[..rank]) {
+            *axis = [(s * col[0]) as f32, (s * col[1]) as f32, (s * col[2]) as f32, 0.0];
         }
+        out.rank = rank as u8;
         out
     }
 

@@ -16,11 +16,11 @@ use super::noise::Moments;
 const MAX_AXES: usize = 12;
 
 /// Square-root factor columns of a covariance (Cholesky with pivots clamped at zero, so a
-/// footprint of rank 2 has two): the non-zero columns and how many.
-pub fn sqrt_axes(c: &Sym3) -> ([[f32; 3]; 3], usize) {
+/// footprint of rank 2 has two), in f64: the non-zero columns and how many.
+pub fn sqrt_axes64(c: &Sym3) -> ([[f64; 3]; 3], usize) {
     let [a, b, cc, d, e, f] = c.map(|x| x as f64);
     let tr = a + d + f;
-    let mut out = [[0.0f32; 3]; 3];
+    let mut out = [[0.0f64; 3]; 3];
     if !(tr > 0.0) || !tr.is_finite() {
         return (out, 0);
     }
@@ -34,11 +34,23 @@ pub fn sqrt_axes(c: &Sym3) -> ([[f32; 3]; 3], usize) {
     for col in [[l00, l10, l20], [0.0, l11, l21], [0.0, 0.0, l22]] {
         let n2 = col[0] * col[0] + col[1] * col[1] + col[2] * col[2];
         if n2 > eps && n2.is_finite() {
-            out[n] = col.map(|x| x as f32);
+            out[n] = col;
             n += 1;
         }
     }
     (out, n)
+}
+
+/// [`sqrt_axes64`] in f32.
+pub fn sqrt_axes(c: &Sym3) -> ([[f32; 3]; 3], usize) {
+    let (cols, n) = sqrt_axes64(c);
+    (cols.map(|col| col.map(|x| x as f32)), n)
+}
+
+/// The sigma points' spread along each axis and the weight of each of the 2n taps for `n`
+/// axes (κ = 3 − n up to three axes, 0 beyond); the centre takes the rest, 1 − 2n · weight.
+pub fn sigma_weights(n: usize) -> (f32, f32) {
+    if n <= 3 { (3f32.sqrt(), 1.0 / 6.0) } else { ((n as f32).sqrt(), 0.5 / n as f32) }
 }
 
 /// E and Var of each of `f`'s K outputs over N independent 3-component Gaussian inputs (means
@@ -66,7 +78,7 @@ pub fn unscented<const N: usize, const K: usize>(
     if n == 0 {
         return point();
     }
-    let (spread, w_tap) = if n <= 3 { (3f32.sqrt(), 1.0 / 6.0) } else { ((n as f32).sqrt(), 0.5 / n as f32) };
+    let (spread, w_tap) = sigma_weights(n);
     let w_centre = 1.0 - 2.0 * n as f32 * w_tap;
     let mut e1 = centre.map(|x| w_centre as f64 * x as f64);
     let mut e2 = centre.map(|x| w_centre as f64 * (x as f64) * (x as f64));

@@ -541,10 +541,10 @@ impl Voronoi {
 
     /// One octave's distance and colour averaged over the footprint `fp` (cell units at the
     /// first octave; this octave is `scale` times finer) by the unscented stencil: the centre
-    /// and ±√3 along each of the footprint's square-root axes (±2 with four axes).
+    /// and ± the sigma spread along each of the footprint's square-root axes.
     fn stencil(&self, q: P4, fp: &NoiseFootprint, scale: f32, inp: &VoronoiInputs) -> (f32, [f32; 3]) {
         let rank = fp.rank as usize;
-        let (spread, w_tap) = if rank <= 3 { (3f32.sqrt(), 1.0 / 6.0) } else { (2.0, 1.0 / 8.0) };
+        let (spread, w_tap) = super::unscented::sigma_weights(rank);
         let w_centre = 1.0 - 2.0 * rank as f32 * w_tap;
         let (d0, c0, _) = self.octave(q, inp);
         let (mut d, mut c) = (w_centre * d0, c0.map(|x| w_centre * x));

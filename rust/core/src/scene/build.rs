@@ -47,7 +47,7 @@ fn attribute_slots(desc: &SceneDesc, warnings: &mut Vec<String>) -> Vec<String> 
         .iter()
         .flat_map(|m| m.nodes.iter())
         .filter(|n| n.kind == "attribute")
-        .map(|n| n.params.get("name").and_then(|v| v.as_str()).unwrap_or("").to_string())
+        .map(|n| n.text("name").to_string())
         .collect();
     names.sort();
     names.dedup();
